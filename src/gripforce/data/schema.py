@@ -1,0 +1,97 @@
+"""The on-disk schema of a dataset's ``index.sqlite`` (described for people in docs/dataset.md).
+
+Bump :data:`SCHEMA_VERSION` on any change a reader of the old layout would misread, and add a
+migration note to docs/dataset.md.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field
+
+from gripforce.config import ConfigModel, positive
+from gripforce.labels import LabelParams
+
+__all__ = ["SCHEMA_VERSION", "DatasetMeta", "DDL"]
+
+SCHEMA_VERSION = 1
+
+
+class DatasetMeta(ConfigModel):
+    """Dataset-wide metadata, stored as JSON in the ``meta`` table."""
+
+    name: str = Field("dataset", description="A person's name for the dataset.")
+    rig: Literal["simulated", "real"] = Field("simulated", description="Which rig recorded it.")
+    rig_description: dict[str, Any] = Field(default_factory=dict, description="Devices, addresses, simulator version and constants.")
+    sensor: str = Field("GelSight R1.5", description="Tactile sensor model.")
+    image_width: positive(int) = Field(640, description="Width of every stored tactile image, px.")
+    image_height: positive(int) = Field(480, description="Height of every stored tactile image, px.")
+    logging_rate_hz: positive() = Field(500.0, description="Rate of the pull logs, Hz.")
+    labels: LabelParams = Field(default_factory=LabelParams, description="The rule the stored labels were computed with.")
+    campaign: dict[str, Any] = Field(default_factory=dict, description="The campaign config that produced the trials.")
+    units: dict[str, str] = Field(
+        default_factory=lambda: {
+            "y_mm": "mm",
+            "z_mm": "mm",
+            "theta_deg": "deg",
+            "grip_force_n": "N",
+            "f_max_n": "N",
+            "t_slip_s": "s",
+            "true_slip_force_n": "N",
+            "pull.t": "s",
+            "pull.f_des": "N",
+            "pull.f_z": "N",
+            "pull.z": "mm",
+        },
+        description="Unit of every column and logged array.",
+    )
+
+
+DDL = """
+CREATE TABLE meta (
+    key   TEXT PRIMARY KEY,
+    value TEXT NOT NULL
+);
+CREATE TABLE trials (
+    id                INTEGER PRIMARY KEY AUTOINCREMENT,
+    config_key        TEXT NOT NULL UNIQUE,
+    part              TEXT NOT NULL,
+    face              TEXT NOT NULL,
+    y_mm              REAL NOT NULL,
+    z_mm              REAL NOT NULL,
+    theta_deg         REAL NOT NULL,
+    grip_force_n      REAL NOT NULL CHECK (grip_force_n > 0),
+    repeat            INTEGER NOT NULL DEFAULT 0,
+    status            TEXT NOT NULL CHECK (status IN ('ok', 'no-slip-before-cap', 'failed')),
+    reason            TEXT NOT NULL DEFAULT '',
+    fault             TEXT,
+    f_max_n           REAL,
+    t_slip_s          REAL,
+    label             REAL CHECK (label IS NULL OR (label >= 0 AND label <= 1)),
+    label_epsilon_n   REAL,
+    seed              INTEGER,
+    true_slip_force_n REAL,
+    left_sha256       TEXT,
+    right_sha256      TEXT,
+    pull_sha256       TEXT,
+    created_at        TEXT NOT NULL,
+    CHECK ((status = 'ok') = (label IS NOT NULL))
+);
+CREATE INDEX trials_part_status ON trials (part, status);
+CREATE TABLE splits (
+    name     TEXT NOT NULL,
+    trial_id INTEGER NOT NULL REFERENCES trials (id),
+    PRIMARY KEY (name, trial_id)
+);
+CREATE TABLE label_history (
+    trial_id        INTEGER NOT NULL REFERENCES trials (id),
+    replaced_at     TEXT NOT NULL,
+    status          TEXT NOT NULL,
+    reason          TEXT NOT NULL,
+    f_max_n         REAL,
+    t_slip_s        REAL,
+    label           REAL,
+    label_epsilon_n REAL
+);
+"""

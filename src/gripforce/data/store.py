@@ -1,0 +1,489 @@
+"""The dataset store: one folder per dataset, ``index.sqlite`` plus ``trials/<id>/`` files.
+
+A trial becomes visible only once complete. :meth:`Dataset.append` writes the files into a
+hidden temporary folder, syncs them, renames the folder into place and only then commits the
+row. A writer killed at any point leaves either nothing visible or the whole trial; what it
+left behind (a temporary folder, or a renamed folder whose row never committed) is swept
+aside the next time the dataset is opened for writing. Swept folders are moved to
+``trials/.orphans/``, never deleted, since they may hold the only copy of a real grip.
+
+One process writes a dataset at a time (an exclusive lock on ``.writer.lock``); any number
+read it.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import fcntl
+import hashlib
+import os
+import shutil
+import sqlite3
+import uuid
+from collections import Counter
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gripforce import __version__
+from gripforce.data.images import check_rgb, encode_png, read_png
+from gripforce.data.records import GripConfig, PullLog, TrialOutcome, TrialRow
+from gripforce.data.schema import DDL, SCHEMA_VERSION, DatasetMeta
+from gripforce.errors import DatasetError, DuplicateTrialError, SchemaVersionError, TrialDataError
+from gripforce.labels import TrialStatus
+
+__all__ = ["Dataset", "LabelChange"]
+
+INDEX = "index.sqlite"
+TRIALS = "trials"
+FILES = ("left.png", "right.png", "pull.npz")
+_HASH_COLUMNS = {"left.png": "left_sha256", "right.png": "right_sha256", "pull.npz": "pull_sha256"}
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds")
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _write_synced(path: Path, data: bytes) -> None:
+    with open(path, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+@dataclass(frozen=True)
+class LabelChange:
+    """A new label for one trial, as :meth:`Dataset.update_labels` takes it."""
+
+    trial_id: int
+    status: TrialStatus
+    f_max_n: float | None
+    t_slip_s: float | None
+    label: float | None
+    reason: str
+
+
+class Dataset:
+    """A dataset folder. Use :meth:`create` or :meth:`open`; close it, or use it as a context manager."""
+
+    def __init__(self, root: Path, conn: sqlite3.Connection, meta: DatasetMeta, writable: bool, lock: Any) -> None:
+        self.root = root
+        self._conn = conn
+        self.meta = meta
+        self.writable = writable
+        self._lock = lock
+
+    # -- opening -------------------------------------------------------------------------------
+
+    @staticmethod
+    def _connect(path: Path) -> sqlite3.Connection:
+        conn = sqlite3.connect(path, isolation_level=None, timeout=30.0)
+        conn.row_factory = sqlite3.Row
+        conn.execute("PRAGMA journal_mode=WAL")
+        conn.execute("PRAGMA synchronous=FULL")
+        conn.execute("PRAGMA foreign_keys=ON")
+        return conn
+
+    @staticmethod
+    def _take_lock(root: Path) -> Any:
+        handle = open(root / ".writer.lock", "a+")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            handle.close()
+            raise DatasetError(f"{root}: dataset is open for writing by {holder}") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()}")
+        handle.flush()
+        return handle
+
+    @classmethod
+    def create(cls, root: str | Path, meta: DatasetMeta | None = None) -> "Dataset":
+        """Create a new, empty dataset at ``root`` (which must not hold one) and open it for writing."""
+        root = Path(root)
+        meta = meta or DatasetMeta()
+        if (root / INDEX).exists():
+            raise DatasetError(f"{root}: a dataset already exists here; open it instead of creating it")
+        if root.exists() and any(p for p in root.iterdir() if p.name != ".writer.lock"):
+            raise DatasetError(f"{root}: folder is not empty; a new dataset needs an empty or new folder")
+        (root / TRIALS).mkdir(parents=True, exist_ok=True)
+        lock = cls._take_lock(root)
+        tmp = root / f".{INDEX}.creating"
+        tmp.unlink(missing_ok=True)
+        conn = cls._connect(tmp)
+        conn.executescript(DDL)
+        conn.execute("BEGIN")
+        for key, value in (
+            ("schema_version", str(SCHEMA_VERSION)),
+            ("created_at", _now()),
+            ("created_by", f"gripforce {__version__}"),
+            ("dataset", meta.model_dump_json()),
+        ):
+            conn.execute("INSERT INTO meta (key, value) VALUES (?, ?)", (key, value))
+        conn.execute("COMMIT")
+        conn.close()
+        for suffix in ("-wal", "-shm"):  # a clean close checkpoints the WAL; nothing should remain
+            Path(str(tmp) + suffix).unlink(missing_ok=True)
+        os.replace(tmp, root / INDEX)  # the index appears whole or not at all
+        _fsync_dir(root)
+        return cls(root, cls._connect(root / INDEX), meta, True, lock)
+
+    @classmethod
+    def open(cls, root: str | Path, writable: bool = False) -> "Dataset":
+        """Open an existing dataset; the schema version must be this release's."""
+        root = Path(root)
+        index = root / INDEX
+        if not index.is_file():
+            raise DatasetError(f"{root}: not a gripforce dataset (no {INDEX})")
+        lock = cls._take_lock(root) if writable else None
+        try:
+            try:
+                conn = cls._connect(index)
+                rows = dict(conn.execute("SELECT key, value FROM meta").fetchall())
+            except sqlite3.DatabaseError as exc:
+                raise DatasetError(f"{index}: not a gripforce dataset index ({exc})") from None
+            version = rows.get("schema_version")
+            if version != str(SCHEMA_VERSION):
+                conn.close()
+                raise SchemaVersionError(
+                    f"{root}: dataset has schema version {version}; gripforce {__version__} reads version "
+                    f"{SCHEMA_VERSION} only (see docs/dataset.md, 'Schema versions')"
+                )
+            meta = DatasetMeta.model_validate_json(rows["dataset"])
+        except BaseException:
+            if lock is not None:
+                lock.close()
+            raise
+        ds = cls(root, conn, meta, writable, lock)
+        if writable:
+            ds._sweep()
+        return ds
+
+    def close(self) -> None:
+        """Close the index and release the writer lock."""
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None  # type: ignore[assignment]
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
+    def __enter__(self) -> "Dataset":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def conn(self) -> sqlite3.Connection:
+        if self._conn is None:
+            raise DatasetError(f"{self.root}: dataset is closed")
+        return self._conn
+
+    def _require_writable(self) -> None:
+        if not self.writable:
+            raise DatasetError(f"{self.root}: dataset is open read-only")
+
+    @contextmanager
+    def _transaction(self) -> Iterator[sqlite3.Connection]:
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            yield self.conn
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        self.conn.execute("COMMIT")
+
+    # -- recovery ------------------------------------------------------------------------------
+
+    def _sweep(self) -> list[Path]:
+        """Move aside what an interrupted writer left: temporary folders and uncommitted trials."""
+        trials = self.root / TRIALS
+        known = {row[0] for row in self.conn.execute("SELECT id FROM trials")}
+        moved = []
+        for entry in sorted(trials.iterdir()):
+            if entry.name == ".orphans":
+                continue
+            uncommitted = entry.name.startswith(".tmp-") or not (entry.name.isdigit() and int(entry.name) in known)
+            if entry.is_dir() and uncommitted:
+                moved.append(self._quarantine(entry))
+        return moved
+
+    def _quarantine(self, folder: Path) -> Path:
+        target_dir = self.root / TRIALS / ".orphans"
+        target_dir.mkdir(exist_ok=True)
+        target = target_dir / f"{folder.name.lstrip('.')}-{uuid.uuid4().hex[:8]}"
+        os.replace(folder, target)
+        return target
+
+    # -- writing -------------------------------------------------------------------------------
+
+    def trial_dir(self, trial_id: int) -> Path:
+        """The folder of trial ``trial_id`` (ids zero-padded to six digits, so they list in order)."""
+        return self.root / TRIALS / f"{trial_id:06d}"
+
+    def append(
+        self,
+        grip: GripConfig,
+        outcome: TrialOutcome,
+        left: np.ndarray | None,
+        right: np.ndarray | None,
+        pull: PullLog | None,
+        splits: Iterable[str] = (),
+    ) -> TrialRow:
+        """Record one complete trial atomically and return its row.
+
+        Images (RGB uint8 of the dataset's size) and the pull log are required unless the trial
+        failed before they were taken. ``splits`` names the splits the trial joins.
+
+        Raises:
+            DuplicateTrialError: a trial with the same grip configuration is already recorded.
+            TrialDataError: an image or the log breaks the dataset's rules.
+        """
+        self._require_writable()
+        where = f"trial {grip.key}"
+        size = (self.meta.image_width, self.meta.image_height)
+        payload: dict[str, bytes] = {}
+        for name, image in (("left.png", left), ("right.png", right)):
+            if image is not None:
+                payload[name] = encode_png(check_rgb(image, f"{where}: {name}", size))
+        if pull is not None:
+            payload["pull.npz"] = pull.to_bytes()
+        if outcome.status is not TrialStatus.FAILED and len(payload) != len(FILES):
+            missing = [f for f in FILES if f not in payload]
+            raise TrialDataError(f"{where}: status {outcome.status.value} needs both images and the pull log; missing {missing}")
+        if self.has_key(grip.key):
+            raise DuplicateTrialError(f"{where}: already recorded in {self.root}")
+
+        tmp = self.root / TRIALS / f".tmp-{uuid.uuid4().hex}"
+        tmp.mkdir()
+        hashes = {}
+        trial_id: int | None = None
+        try:
+            for name, data in payload.items():
+                _write_synced(tmp / name, data)
+                hashes[_HASH_COLUMNS[name]] = hashlib.sha256(data).hexdigest()
+            _fsync_dir(tmp)
+            with self._transaction() as conn:
+                cur = conn.execute(
+                    """INSERT INTO trials (config_key, part, face, y_mm, z_mm, theta_deg, grip_force_n, repeat,
+                           status, reason, fault, f_max_n, t_slip_s, label, label_epsilon_n, seed,
+                           true_slip_force_n, left_sha256, right_sha256, pull_sha256, created_at)
+                       VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
+                    (
+                        grip.key, grip.part, grip.face, grip.y_mm, grip.z_mm, grip.theta_deg, grip.grip_force_n,
+                        grip.repeat, outcome.status.value, outcome.reason, outcome.fault, outcome.f_max_n,
+                        outcome.t_slip_s, outcome.label,
+                        self.meta.labels.epsilon_n if outcome.fault is None and pull is not None else None,
+                        outcome.seed, outcome.true_slip_force_n, hashes.get("left_sha256"),
+                        hashes.get("right_sha256"), hashes.get("pull_sha256"), _now(),
+                    ),
+                )
+                trial_id = int(cur.lastrowid)
+                for split in splits:
+                    conn.execute("INSERT INTO splits (name, trial_id) VALUES (?, ?)", (split, trial_id))
+                final = self.trial_dir(trial_id)
+                if final.exists():  # left by a writer that died between rename and commit
+                    self._quarantine(final)
+                os.replace(tmp, final)
+                _fsync_dir(final.parent)
+        except BaseException:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+            elif trial_id is not None and self.trial_dir(trial_id).exists() and not self._row_exists(trial_id):
+                self._quarantine(self.trial_dir(trial_id))
+            raise
+        return self.trial(trial_id)
+
+    def _row_exists(self, trial_id: int) -> bool:
+        return self.conn.execute("SELECT 1 FROM trials WHERE id = ?", (trial_id,)).fetchone() is not None
+
+    def set_split(self, name: str, trial_ids: Iterable[int], replace: bool = False) -> int:
+        """Make the named split hold exactly ``trial_ids``; an existing split is kept unless ``replace``."""
+        self._require_writable()
+        ids = sorted(set(int(i) for i in trial_ids))
+        with self._transaction() as conn:
+            exists = conn.execute("SELECT COUNT(*) FROM splits WHERE name = ?", (name,)).fetchone()[0]
+            if exists and not replace:
+                raise DatasetError(f"{self.root}: split '{name}' already exists ({exists} trials); pass replace=True to redefine it")
+            unknown = [i for i in ids if not self._row_exists(i)]
+            if unknown:
+                raise DatasetError(f"{self.root}: split '{name}': unknown trial ids {unknown[:10]}")
+            conn.execute("DELETE FROM splits WHERE name = ?", (name,))
+            conn.executemany("INSERT INTO splits (name, trial_id) VALUES (?, ?)", [(name, i) for i in ids])
+        return len(ids)
+
+    def update_labels(self, changes: Iterable[LabelChange], epsilon_n: float) -> int:
+        """Replace the labels of the given trials, keeping each old label in ``label_history``,
+        and mark every labelled trial as labelled with ``epsilon_n``.
+
+        Returns how many labels changed. Images and logs are not touched; trials that ended in a
+        device fault are never relabelled.
+        """
+        self._require_writable()
+        changes = list(changes)
+        now = _now()
+        with self._transaction() as conn:
+            for c in changes:
+                conn.execute(
+                    """INSERT INTO label_history (trial_id, replaced_at, status, reason, f_max_n, t_slip_s, label,
+                           label_epsilon_n)
+                       SELECT id, ?, status, reason, f_max_n, t_slip_s, label, label_epsilon_n FROM trials
+                       WHERE id = ? AND fault IS NULL""",
+                    (now, c.trial_id),
+                )
+                conn.execute(
+                    "UPDATE trials SET status = ?, reason = ?, f_max_n = ?, t_slip_s = ?, label = ? WHERE id = ? AND fault IS NULL",
+                    (c.status.value, c.reason, c.f_max_n, c.t_slip_s, c.label, c.trial_id),
+                )
+            conn.execute(
+                "UPDATE trials SET label_epsilon_n = ? WHERE fault IS NULL AND pull_sha256 IS NOT NULL", (epsilon_n,)
+            )
+        return len(changes)
+
+    def set_label_params(self, meta: DatasetMeta) -> None:
+        """Store new dataset metadata (used when labels are recomputed with other parameters)."""
+        self._require_writable()
+        with self._transaction() as conn:
+            conn.execute("UPDATE meta SET value = ? WHERE key = 'dataset'", (meta.model_dump_json(),))
+        self.meta = meta
+
+    # -- reading -------------------------------------------------------------------------------
+
+    def has_key(self, config_key: str) -> bool:
+        """Whether a trial with this grip configuration key is recorded."""
+        return self.conn.execute("SELECT 1 FROM trials WHERE config_key = ?", (config_key,)).fetchone() is not None
+
+    def keys(self) -> set[str]:
+        """The configuration keys of every recorded trial."""
+        return {row[0] for row in self.conn.execute("SELECT config_key FROM trials")}
+
+    def __len__(self) -> int:
+        return int(self.conn.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
+
+    def _row(self, r: sqlite3.Row, splits: tuple[str, ...]) -> TrialRow:
+        grip = GripConfig(r["part"], r["face"], r["y_mm"], r["z_mm"], r["theta_deg"], r["grip_force_n"], r["repeat"])
+        outcome = TrialOutcome(
+            status=TrialStatus(r["status"]), f_max_n=r["f_max_n"], t_slip_s=r["t_slip_s"], label=r["label"],
+            reason=r["reason"], fault=r["fault"], seed=r["seed"], true_slip_force_n=r["true_slip_force_n"],
+        )
+        files = {name: r[col] for name, col in _HASH_COLUMNS.items() if r[col] is not None}
+        return TrialRow(r["id"], grip, outcome, r["created_at"], r["label_epsilon_n"], files, splits)
+
+    def _splits_of(self) -> dict[int, tuple[str, ...]]:
+        out: dict[int, list[str]] = {}
+        for trial_id, name in self.conn.execute("SELECT trial_id, name FROM splits ORDER BY name"):
+            out.setdefault(trial_id, []).append(name)
+        return {k: tuple(v) for k, v in out.items()}
+
+    def trials(
+        self,
+        part: str | None = None,
+        status: TrialStatus | str | None = None,
+        split: str | None = None,
+        face: str | None = None,
+    ) -> list[TrialRow]:
+        """Committed trials in id order, filtered by part, status, split and face."""
+        where, args = [], []
+        for column, value in (("part", part), ("status", status), ("face", face)):
+            if value is not None:
+                where.append(f"{column} = ?")
+                args.append(value.value if isinstance(value, TrialStatus) else value)
+        if split is not None:
+            where.append("id IN (SELECT trial_id FROM splits WHERE name = ?)")
+            args.append(split)
+        sql = "SELECT * FROM trials" + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY id"
+        splits = self._splits_of()
+        return [self._row(r, splits.get(r["id"], ())) for r in self.conn.execute(sql, args)]
+
+    def trial(self, trial_id: int) -> TrialRow:
+        """One trial by id."""
+        r = self.conn.execute("SELECT * FROM trials WHERE id = ?", (trial_id,)).fetchone()
+        if r is None:
+            raise DatasetError(f"{self.root}: no trial with id {trial_id}")
+        names = tuple(n for (n,) in self.conn.execute("SELECT name FROM splits WHERE trial_id = ? ORDER BY name", (trial_id,)))
+        return self._row(r, names)
+
+    def splits(self) -> dict[str, int]:
+        """Split name -> number of trials."""
+        return dict(self.conn.execute("SELECT name, COUNT(*) FROM splits GROUP BY name ORDER BY name").fetchall())
+
+    def split_ids(self, name: str) -> list[int]:
+        """Ids of the trials in split ``name``."""
+        ids = [r[0] for r in self.conn.execute("SELECT trial_id FROM splits WHERE name = ? ORDER BY trial_id", (name,))]
+        if not ids and name not in self.splits():
+            raise DatasetError(f"{self.root}: no split named '{name}' (have: {', '.join(self.splits()) or 'none'})")
+        return ids
+
+    def images(self, trial_id: int) -> tuple[np.ndarray, np.ndarray]:
+        """The trial's (left, right) RGB images, checked against the dataset's image size."""
+        folder = self.trial_dir(trial_id)
+        where = f"{self.root}: trial {trial_id}"
+        size = (self.meta.image_width, self.meta.image_height)
+        return read_png(folder / "left.png", where, size), read_png(folder / "right.png", where, size)
+
+    def pull(self, trial_id: int) -> PullLog:
+        """The trial's pull log."""
+        return PullLog.read(self.trial_dir(trial_id) / "pull.npz", f"{self.root}: trial {trial_id}")
+
+    def verify(self) -> list[str]:
+        """Check every stored file against the sha256 in the index; returns one line per problem."""
+        problems = []
+        for row in self.trials():
+            for name, digest in row.files.items():
+                path = self.trial_dir(row.id) / name
+                if not path.is_file():
+                    problems.append(f"trial {row.id}: {name}: file is missing")
+                elif hashlib.sha256(path.read_bytes()).hexdigest() != digest:
+                    problems.append(f"trial {row.id}: {name}: content differs from the recorded checksum")
+        return problems
+
+    def fingerprint(self) -> str:
+        """A sha256 over every trial's key, label and file checksums: equal data, equal fingerprint."""
+        h = hashlib.sha256(f"schema {SCHEMA_VERSION}\n".encode())
+        for r in self.conn.execute(
+            "SELECT config_key, status, label, left_sha256, right_sha256, pull_sha256 FROM trials ORDER BY config_key"
+        ):
+            h.update(("|".join("" if v is None else str(v) for v in r) + "\n").encode())
+        return h.hexdigest()
+
+    def summary(self) -> dict[str, Any]:
+        """Counts per part, status and split, and the label range in N (what ``data info`` prints)."""
+        parts: dict[str, Counter[str]] = {}
+        for part, status, n in self.conn.execute("SELECT part, status, COUNT(*) FROM trials GROUP BY part, status"):
+            parts.setdefault(part, Counter())[status] = n
+        statuses = Counter({s.value: 0 for s in TrialStatus})
+        for c in parts.values():
+            statuses.update(c)
+        lo, hi, mean, n_ok = self.conn.execute(
+            "SELECT MIN(f_max_n), MAX(f_max_n), AVG(f_max_n), COUNT(*) FROM trials WHERE status = 'ok'"
+        ).fetchone()
+        return {
+            "path": str(self.root),
+            "schema_version": SCHEMA_VERSION,
+            "rig": self.meta.rig,
+            "sensor": self.meta.sensor,
+            "image_size": [self.meta.image_width, self.meta.image_height],
+            "trials": len(self),
+            "by_status": dict(statuses),
+            "by_part": {p: {s.value: c.get(s.value, 0) for s in TrialStatus} for p, c in sorted(parts.items())},
+            "by_split": self.splits(),
+            "label_range_n": None if n_ok == 0 else {"min": lo, "max": hi, "mean": mean, "n": n_ok},
+            "label_params": self.meta.labels.model_dump(),
+            "fingerprint": self.fingerprint(),
+        }

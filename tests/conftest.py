@@ -1,0 +1,59 @@
+"""Shared test helpers: synthetic pull logs and small datasets (no simulator needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gripforce.data import Dataset, DatasetMeta, GripConfig, PullLog, TrialOutcome
+from gripforce.labels import LabelParams, label_pull
+
+SMALL = {"image_width": 32, "image_height": 24}
+
+
+def step_pull(f_slip: float, f0: float = 2.0, df: float = 1.0, dt: float = 0.2, rate: float = 100.0,
+              cap: float = 60.0, lag_s: float = 0.05, noise: float = 0.0, seed: int = 0) -> PullLog:
+    """A pull that tracks the step profile (first-order lag) until F_des passes ``f_slip``,
+    then the part slides and the force falls to 40 % of it."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 60.0, 1.0 / rate)
+    f_des = np.minimum(f0 + np.floor(t / dt) * df, cap)
+    f_z = np.empty_like(t)
+    f = 0.0
+    slipped_at = None
+    for i, fd in enumerate(f_des):
+        if slipped_at is None and f > f_slip:
+            slipped_at = i
+        target = fd if slipped_at is None else 0.4 * f_slip
+        f += (target - f) * (1.0 / rate) / lag_s
+        f_z[i] = f
+    end = t.size if slipped_at is None else min(t.size, slipped_at + int(0.5 * rate))
+    z = np.where(np.arange(t.size) < (slipped_at or t.size), 0.0, np.arange(t.size) * 0.01)
+    f_z = f_z + rng.normal(0.0, noise, t.size) if noise else f_z
+    return PullLog(t[:end], f_des[:end], f_z[:end], z[:end], rate_hz=rate)
+
+
+def rgb(seed: int, width: int = 32, height: int = 24) -> np.ndarray:
+    return np.random.default_rng(seed).integers(0, 256, (height, width, 3), dtype=np.uint8)
+
+
+def add_trial(ds: Dataset, i: int, part: str = "gear", f_slip: float = 15.0, splits=("train",)):
+    grip = GripConfig(part, "face", float(i % 5), float(i // 5), 0.0, 20.0 + 5 * (i % 9))
+    log = step_pull(f_slip)
+    lab = label_pull(log.t, log.f_des, log.f_z, ds.meta.labels)
+    outcome = TrialOutcome(lab.status, lab.f_max_n, lab.t_slip_s, lab.label, lab.reason, seed=i, true_slip_force_n=f_slip)
+    w, h = ds.meta.image_width, ds.meta.image_height
+    return ds.append(grip, outcome, rgb(2 * i, w, h), rgb(2 * i + 1, w, h), log, splits=splits)
+
+
+@pytest.fixture
+def small_dataset(tmp_path: Path) -> Path:
+    """A closed dataset of 12 trials over three parts, two splits."""
+    root = tmp_path / "ds"
+    with Dataset.create(root, DatasetMeta(name="test", **SMALL, labels=LabelParams())) as ds:
+        for i in range(12):
+            part = ("gear", "ball_bearing", "gear_1")[i % 3]
+            add_trial(ds, i, part=part, f_slip=8.0 + 2 * i, splits=("validation",) if part == "gear_1" else ("train",))
+    return root

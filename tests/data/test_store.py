@@ -1,0 +1,162 @@
+import hashlib
+import sqlite3
+
+import numpy as np
+import pytest
+
+from gripforce.data import Dataset, DatasetMeta, GripConfig, PullLog, TrialOutcome
+from gripforce.errors import DatasetError, DuplicateTrialError, SchemaVersionError, TrialDataError
+from gripforce.labels import TrialStatus
+from tests.conftest import SMALL, add_trial, rgb, step_pull
+
+
+def test_create_append_list_filter(tmp_path):
+    with Dataset.create(tmp_path / "ds", DatasetMeta(**SMALL)) as ds:
+        row = add_trial(ds, 0, part="gear", f_slip=12.0)
+        add_trial(ds, 1, part="ball_bearing", f_slip=30.0, splits=("train", "fold-0"))
+        assert row.id == 1 and row.status is TrialStatus.OK and row.splits == ("train",)
+        assert set(row.files) == {"left.png", "right.png", "pull.npz"}
+    with Dataset.open(tmp_path / "ds") as ds:
+        assert len(ds) == 2
+        assert [r.part for r in ds.trials(part="ball_bearing")] == ["ball_bearing"]
+        assert [r.id for r in ds.trials(split="fold-0")] == [2]
+        assert ds.trials(status="failed") == []
+        left, right = ds.images(1)
+        assert np.array_equal(left, rgb(0)) and np.array_equal(right, rgb(1))
+        log = ds.pull(2)
+        assert np.array_equal(log.f_z, step_pull(30.0).f_z) and log.rate_hz == 100.0
+        assert ds.splits() == {"fold-0": 1, "train": 2}
+
+
+def test_create_refuses_existing_dataset(tmp_path, small_dataset):
+    with pytest.raises(DatasetError, match="already exists"):
+        Dataset.create(small_dataset)
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "x.txt").write_text("x")
+    with pytest.raises(DatasetError, match="not empty"):
+        Dataset.create(tmp_path / "junk")
+
+
+def test_schema_version_is_checked(small_dataset):
+    conn = sqlite3.connect(small_dataset / "index.sqlite")
+    conn.execute("UPDATE meta SET value = '7' WHERE key = 'schema_version'")
+    conn.commit()
+    conn.close()
+    with pytest.raises(SchemaVersionError, match="schema version 7; gripforce .* reads version 1"):
+        Dataset.open(small_dataset)
+
+
+def test_not_a_dataset(tmp_path):
+    with pytest.raises(DatasetError, match="not a gripforce dataset"):
+        Dataset.open(tmp_path)
+    (tmp_path / "index.sqlite").write_bytes(b"garbage" * 100)
+    with pytest.raises(DatasetError, match="not a gripforce dataset index"):
+        Dataset.open(tmp_path)
+
+
+def test_duplicate_configuration_refused(small_dataset):
+    with Dataset.open(small_dataset, writable=True) as ds:
+        with pytest.raises(DuplicateTrialError, match="already recorded"):
+            add_trial(ds, 3)
+        assert len(ds) == 12
+
+
+def test_wrong_image_size_and_dtype(small_dataset):
+    with Dataset.open(small_dataset, writable=True) as ds:
+        grip = GripConfig("gear", "face", 99.0, 0.0, 0.0, 20.0)
+        log = step_pull(10.0)
+        ok = TrialOutcome(TrialStatus.OK, 10.0, 1.0, 10 / 35)
+        with pytest.raises(TrialDataError, match=r"left.png: image is 64x24 px: must be 32x24 px"):
+            ds.append(grip, ok, rgb(0, 64, 24), rgb(1), log)
+        with pytest.raises(TrialDataError, match=r"right.png: dtype float64: must be uint8"):
+            ds.append(grip, ok, rgb(0), rgb(1).astype(float), log)
+        with pytest.raises(TrialDataError, match="needs both images and the pull log"):
+            ds.append(grip, ok, rgb(0), rgb(1), None)
+        assert len(ds) == 12 and not list((small_dataset / "trials").glob(".tmp-*"))
+
+
+def test_failed_trial_without_files(small_dataset):
+    with Dataset.open(small_dataset, writable=True) as ds:
+        grip = GripConfig("gear", "face", 50.0, 0.0, 0.0, 20.0)
+        row = ds.append(grip, TrialOutcome(TrialStatus.FAILED, fault="arm: protective stop"), None, None, None)
+        assert row.files == {} and row.outcome.fault == "arm: protective stop"
+    with pytest.raises(DatasetError, match="only ok trials carry a label"):
+        TrialOutcome(TrialStatus.FAILED, label=0.3)
+    with pytest.raises(DatasetError, match="requires status failed"):
+        TrialOutcome(TrialStatus.OK, label=0.3, fault="x")
+
+
+def test_missing_and_corrupt_images_name_trial_and_file(small_dataset):
+    folder = small_dataset / "trials" / "000004"
+    (folder / "right.png").unlink()
+    data = (small_dataset / "trials" / "000005" / "left.png").read_bytes()
+    (small_dataset / "trials" / "000005" / "left.png").write_bytes(data[: len(data) // 2])
+    (small_dataset / "trials" / "000006" / "left.png").write_bytes(b"JFIF not a png")
+    (small_dataset / "trials" / "000007" / "pull.npz").write_bytes(b"nonsense")
+    with Dataset.open(small_dataset) as ds:
+        with pytest.raises(TrialDataError, match=r"trial 4: right.png: file is missing"):
+            ds.images(4)
+        with pytest.raises(TrialDataError, match=r"trial 5: left.png: corrupt PNG"):
+            ds.images(5)
+        with pytest.raises(TrialDataError, match=r"trial 6: left.png: not a PNG file"):
+            ds.images(6)
+        with pytest.raises(TrialDataError, match=r"trial 7: pull.npz: not a readable force log"):
+            ds.pull(7)
+        problems = ds.verify()
+    assert problems == [
+        "trial 4: right.png: file is missing",
+        "trial 5: left.png: content differs from the recorded checksum",
+        "trial 6: left.png: content differs from the recorded checksum",
+        "trial 7: pull.npz: content differs from the recorded checksum",
+    ]
+
+
+def test_one_writer_at_a_time(small_dataset):
+    with Dataset.open(small_dataset, writable=True):
+        with pytest.raises(DatasetError, match=r"open for writing by pid \d+"):
+            Dataset.open(small_dataset, writable=True)
+        with Dataset.open(small_dataset) as reader:  # readers are welcome
+            assert len(reader) == 12
+    with Dataset.open(small_dataset) as ro:
+        with pytest.raises(DatasetError, match="read-only"):
+            add_trial(ro, 100)
+    Dataset.open(small_dataset, writable=True).close()  # the lock was released
+
+
+def test_splits(small_dataset):
+    with Dataset.open(small_dataset, writable=True) as ds:
+        assert ds.splits() == {"train": 8, "validation": 4}
+        with pytest.raises(DatasetError, match="already exists"):
+            ds.set_split("train", [1])
+        assert ds.set_split("fold-0", [1, 4, 4, 7]) == 3
+        assert ds.split_ids("fold-0") == [1, 4, 7]
+        with pytest.raises(DatasetError, match=r"unknown trial ids \[99\]"):
+            ds.set_split("bad", [99])
+        with pytest.raises(DatasetError, match="no split named 'nope'"):
+            ds.split_ids("nope")
+
+
+def test_fingerprint_follows_content(small_dataset, tmp_path):
+    with Dataset.open(small_dataset) as ds:
+        before = ds.fingerprint()
+    with Dataset.open(small_dataset, writable=True) as ds:
+        assert ds.fingerprint() == before
+        add_trial(ds, 40)
+        assert ds.fingerprint() != before
+
+
+def test_pull_log_validation():
+    with pytest.raises(DatasetError, match="equal length, got t=3, f_des=2"):
+        PullLog(np.zeros(3), np.zeros(2), np.zeros(3), np.zeros(3))
+
+
+def test_summary(small_dataset):
+    with Dataset.open(small_dataset) as ds:
+        info = ds.summary()
+        oks = [r.outcome.f_max_n for r in ds.trials(status="ok")]
+    assert info["trials"] == 12
+    assert info["by_part"]["gear"] == {"ok": 4, "no-slip-before-cap": 0, "failed": 0}
+    assert info["by_split"] == {"train": 8, "validation": 4}
+    assert info["label_range_n"]["min"] == pytest.approx(min(oks))
+    assert info["label_range_n"]["max"] == pytest.approx(max(oks))
+    assert len(info["fingerprint"]) == 64

@@ -1,0 +1,91 @@
+import hashlib
+import json
+import sqlite3
+import subprocess
+import sys
+
+import pytest
+
+from gripforce.cli import EXIT_NOT_BUILT, main
+from gripforce.data import Dataset
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.mark.parametrize(
+    "argv, issue",
+    [
+        (["acquire", "c.yaml", "--out", "x"], 4),
+        (["train", "--data", "d", "--model", "snn"], 5),
+        (["tune"], 6),
+        (["evaluate"], 7),
+        (["report", "compare", "a", "b"], 7),
+        (["predict", "a.png", "b.png"], 8),
+        (["export"], 8),
+        (["serve"], 8),
+        (["bench", "sim", "--json"], 3),
+        (["sim", "render"], 3),
+        (["rig", "check", "c.yaml"], 9),
+        (["data", "merge", "out", "a"], 4),
+        (["plot", "trial", "d", "1"], 4),
+        (["demo"], 10),
+    ],
+)
+def test_unbuilt_steps_say_so(capsys, argv, issue):
+    code, out, err = run(capsys, *argv)
+    assert code == EXIT_NOT_BUILT
+    assert "is not built yet" in err and f"issue {issue}" in err
+
+
+def test_data_info_table_and_json(capsys, small_dataset):
+    code, out, _ = run(capsys, "data", "info", str(small_dataset))
+    assert code == 0
+    assert "12 trials" in out and "gear_1" in out and "validation" in out and "F_max of ok trials" in out
+    code, out, _ = run(capsys, "data", "info", str(small_dataset), "--json")
+    info = json.loads(out)
+    assert info["by_split"] == {"train": 8, "validation": 4}
+    assert info["by_part"]["ball_bearing"]["ok"] == 4
+
+
+def test_errors_are_one_line_without_traceback(capsys, tmp_path):
+    code, out, err = run(capsys, "data", "info", str(tmp_path / "missing"))
+    assert code == 1
+    assert err.startswith("error: ") and "not a gripforce dataset" in err and "Traceback" not in err
+
+
+def test_label_recomputes_and_keeps_files(capsys, small_dataset):
+    files = sorted((small_dataset / "trials").rglob("*.*"))
+    before = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in files}
+    code, out, _ = run(capsys, "label", str(small_dataset))
+    assert code == 0 and "0 labels changed" in out
+    code, out, _ = run(capsys, "label", str(small_dataset), "--epsilon", "0.5", "--dry-run")
+    assert "12 labels would change" in out
+    with Dataset.open(small_dataset) as ds:
+        assert ds.meta.labels.epsilon_n == 3.0
+    code, out, _ = run(capsys, "label", str(small_dataset), "--epsilon", "0.5")
+    assert code == 0 and "12 labels changed" in out
+    with Dataset.open(small_dataset) as ds:
+        assert ds.meta.labels.epsilon_n == 0.5
+        assert {r.label_epsilon_n for r in ds.trials()} == {0.5}
+    after = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in files}
+    assert after == before  # no image or log touched
+    history = sqlite3.connect(small_dataset / "index.sqlite").execute("SELECT COUNT(*) FROM label_history").fetchone()[0]
+    assert history == 12  # the old labels are kept, not overwritten silently
+    code, out, err = run(capsys, "label", str(small_dataset), "--epsilon", "-2")
+    assert code == 1 and "epsilon_n = -2" in err and "must be > 0" in err
+
+
+def test_data_verify(capsys, small_dataset):
+    assert run(capsys, "data", "verify", str(small_dataset))[0] == 0
+    (small_dataset / "trials" / "000002" / "left.png").write_bytes(b"x")
+    code, _, err = run(capsys, "data", "verify", str(small_dataset))
+    assert code == 1 and "trial 2: left.png: content differs" in err
+
+
+def test_console_script_installed():
+    out = subprocess.run([sys.executable, "-m", "gripforce.cli", "--version"], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.startswith("gripforce ")
