@@ -27,8 +27,6 @@ def run(capsys, *argv):
         (["predict", "a.png", "b.png"], 8),
         (["export"], 8),
         (["serve"], 8),
-        (["bench", "sim", "--json"], 3),
-        (["sim", "render"], 3),
         (["rig", "check", "c.yaml"], 9),
         (["data", "merge", "out", "a"], 4),
         (["plot", "trial", "d", "1"], 4),
@@ -84,6 +82,11 @@ def test_data_verify(capsys, small_dataset):
     (small_dataset / "trials" / "000002" / "left.png").write_bytes(b"x")
     code, _, err = run(capsys, "data", "verify", str(small_dataset))
     assert code == 1 and "trial 2: left.png: content differs" in err
+
+
+def test_usage_errors_exit_2(capsys):
+    code, _, err = run(capsys, "sim", "render", "--part", "gear")
+    assert code == 2 and "Missing option" in err
 
 
 def test_console_script_installed():

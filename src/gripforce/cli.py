@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, NoReturn
 
@@ -21,7 +23,7 @@ from gripforce.errors import GripforceError, NotBuiltError
 EXIT_ERROR = 1
 EXIT_NOT_BUILT = 3
 
-console = Console(soft_wrap=True)
+console = Console(soft_wrap=True, width=None if sys.stdout.isatty() else 160)
 err_console = Console(stderr=True, soft_wrap=True)
 
 app = typer.Typer(
@@ -46,6 +48,11 @@ for sub, name in (
     (plot_app, "plot"),
 ):
     app.add_typer(sub, name=name)
+
+
+@contextmanager
+def _null() -> Iterator[None]:
+    yield
 
 
 def not_built(step: str, issue: int) -> NoReturn:
@@ -210,10 +217,31 @@ def serve() -> None:
     not_built("serve", 8)
 
 
-@bench_app.command("sim", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def bench_sim() -> None:
-    """Simulated trials per second."""
-    not_built("bench sim", 3)
+@bench_app.command("sim")
+def bench_sim(
+    size: Annotated[list[str] | None, typer.Option(help="Image sizes WxH (repeatable); default 640x480 and 160x120.")] = None,
+    trials: Annotated[int, typer.Option(min=1, help="Trials per setting.")] = 4,
+    batch: Annotated[int, typer.Option(min=1, help="Trials per batched taxim call.")] = 8,
+    no_shadow_only: Annotated[bool, typer.Option("--no-shadow-only", help="Skip the (slow) shadow settings.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Simulated trials per second (two images plus the pull), per image size, with and without shadows."""
+    from gripforce.sim.bench import bench_sim as run
+    from gripforce.sim.snapshot import parse_size
+
+    sizes = [parse_size(s) for s in (size or ["640x480", "160x120"])]
+    shadows = (False,) if no_shadow_only else (False, True)
+    with console.status("benchmarking the simulated rig") if not as_json else _null():
+        rows = run(sizes, trials=trials, batch=batch, shadows=shadows)
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    table = Table("size", "shadow", "grip ms", "render pair ms", "pull ms", "trials/s",
+                  f"render pair ms (batch {batch})", "trials/s batched", title="simulated rig, one CPU process")
+    for r in rows:
+        table.add_row(r["size"], str(r["shadow"]), f"{r['grip_ms']:.1f}", f"{r['render_pair_ms']:.1f}", f"{r['pull_ms']:.1f}",
+                      f"{r['trials_per_s']:.2f}", f"{r['batched_render_pair_ms']:.1f}", f"{r['batched_trials_per_s']:.2f}")
+    console.print(table)
 
 
 @bench_app.command("train", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
@@ -228,10 +256,80 @@ def bench_predict() -> None:
     not_built("bench predict", 8)
 
 
-@sim_app.command("render", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def sim_render() -> None:
-    """Render one grip's image pair on the simulated rig."""
-    not_built("sim render", 3)
+@sim_app.command("render")
+def sim_render(
+    out: Annotated[Path, typer.Option(help="Folder for left.png, right.png and grip.json.")],
+    face: Annotated[str, typer.Option(help="Surface: face or lateral.")],
+    force: Annotated[float, typer.Option(help="Grip force F_G per jaw, N.")],
+    part: Annotated[str | None, typer.Option(help="Built-in part name, or a part YAML file.")] = None,
+    mesh: Annotated[Path | None, typer.Option(help="A mesh file (STL, OBJ) instead of --part.")] = None,
+    y: Annotated[float, typer.Option(help="Grip position y, mm.")] = 0.0,
+    z: Annotated[float, typer.Option(help="Grip position z, mm.")] = 0.0,
+    theta: Annotated[float, typer.Option(help="Grip rotation theta, degrees.")] = 0.0,
+    size: Annotated[str, typer.Option(help="Image size WxH.")] = "640x480",
+    seed: Annotated[int, typer.Option(help="Rig seed.")] = 0,
+    shadow: Annotated[bool, typer.Option(help="Render taxim's shadows.")] = False,
+) -> None:
+    """Render one grip's image pair on the simulated rig, with its contact and slip force."""
+    from gripforce.sim.config import OpticsConfig, SimConfig
+    from gripforce.sim.snapshot import parse_size, render_grip, resolve_part, write_snapshot
+
+    spec = resolve_part(part, mesh)
+    cfg = SimConfig(optics=OpticsConfig(shadow=shadow))
+    left, right, summary = render_grip(spec, face, y, z, theta, force, parse_size(size), seed, cfg)
+    paths = write_snapshot(out, left, right, summary)
+    console.print(
+        f"{spec.name} {face} y={y:g} z={z:g} theta={theta:g} F_G={force:g} N: "
+        f"indentation {summary['left']['indentation_mm']:.2f} / {summary['right']['indentation_mm']:.2f} mm, "
+        f"contact {summary['left']['contact_area_mm2']:.1f} / {summary['right']['contact_area_mm2']:.1f} mm² (left / right), "
+        f"true slip force {summary['slip_force_n']:.2f} N"
+    )
+    for path in paths:
+        console.print(f"  wrote {path}")
+
+
+@sim_app.command("census")
+def sim_census(
+    per_surface: Annotated[int, typer.Option(min=1, help="Random grid poses per part surface (each at 9 grip forces).")] = 30,
+    seed: Annotated[int, typer.Option(help="Rig seed.")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """The distribution of labels per part over the paper's grid (no images rendered)."""
+    from rich.progress import Progress
+
+    from gripforce.sim.census import FORCES, census
+    from gripforce.sim.parts import builtin_parts
+
+    parts = builtin_parts()
+    total = sum(len(p.faces) for p in parts.values()) * per_surface * len(FORCES)
+    with Progress(console=err_console, transient=True) as bar:
+        task = bar.add_task("pulling", total=total)
+        result = census(parts, per_surface, seed, progress=lambda n: bar.advance(task, n))
+    if as_json:
+        print(json.dumps(result, indent=2))
+        return
+    table = Table("part", "role", "trials", "ok", "censored", "failed", "F_max p5..p95 (N)", "median", "in 0..35 N",
+                  "label - truth (N)", title="labels per part, simulated rig")
+    for name, r in result.items():
+        q = r["f_max_percentiles_n"]
+        e = r["label_error_vs_truth_n"]
+        table.add_row(name, r["role"], str(r["trials"]), str(r["by_status"]["ok"]), str(r["by_status"]["no-slip-before-cap"]),
+                      str(r["by_status"]["failed"]), f"{q['5']:.1f} .. {q['95']:.1f}", f"{q['50']:.1f}",
+                      f"{100 * r['within_label_range']:.0f} %", f"{e['mean']:+.2f} ± {e['std']:.2f}")
+    console.print(table)
+
+
+@sim_app.command("gallery")
+def sim_gallery(
+    out: Annotated[Path, typer.Option(help="PNG file to write.")] = Path("docs/images/gallery.png"),
+    force: Annotated[float, typer.Option(help="Grip force F_G, N.")] = 40.0,
+    size: Annotated[str, typer.Option(help="Image size WxH.")] = "640x480",
+) -> None:
+    """Image pairs of every built-in part's surfaces, side by side, in one PNG."""
+    from gripforce.sim.snapshot import gallery, parse_size
+
+    path = gallery(out, force, parse_size(size))
+    console.print(f"wrote {path}")
 
 
 @rig_app.command("check", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
@@ -247,27 +345,17 @@ def demo() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point; returns the exit code."""
+    """Console entry point; returns the exit code (2 for usage errors, as click has it)."""
     try:
-        app(args=argv, prog_name="gripforce", standalone_mode=False)
+        app(args=argv, prog_name="gripforce", standalone_mode=True)
+    except SystemExit as exc:  # standalone mode ends every run with one, usage errors included
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except NotBuiltError as exc:
         err_console.print(f"not built: {exc}", highlight=False, markup=False, soft_wrap=True)
         return EXIT_NOT_BUILT
     except GripforceError as exc:
         err_console.print(f"error: {exc}", highlight=False, markup=False, soft_wrap=True)
         return EXIT_ERROR
-    except typer.Exit as exc:
-        return int(exc.exit_code or 0)
-    except typer.Abort:
-        err_console.print("aborted")
-        return 130
-    except Exception as exc:  # click's usage errors
-        import click
-
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            return exc.exit_code
-        raise
     return 0
 
 

@@ -1,0 +1,1 @@
+"""The pull experiment: the procedure, the campaign grid, resumable recording."""

@@ -1,0 +1,1 @@
+"""Device interfaces and the real rig's drivers."""

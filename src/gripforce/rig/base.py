@@ -1,0 +1,148 @@
+"""The device interfaces every rig implements, real or simulated.
+
+Units: mm, degrees, N, seconds. Every driver is a context manager (``with`` connects and
+closes), refuses I/O when not connected, bounds every blocking call by a timeout, and reports
+faults as :class:`DeviceError` subclasses.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from gripforce.errors import GripforceError
+
+__all__ = [
+    "DeviceError",
+    "DeviceTimeout",
+    "NotConnectedError",
+    "ProtectiveStop",
+    "SafetyState",
+    "GripPoseCommand",
+    "ForceModeLimits",
+    "GripperState",
+    "Frame",
+    "Arm",
+    "Gripper",
+    "TactileSensor",
+]
+
+
+class DeviceError(GripforceError):
+    """A device fault: refused command, nonsense reply, lost connection."""
+
+
+class DeviceTimeout(DeviceError):
+    """A device did not answer within its timeout."""
+
+
+class NotConnectedError(DeviceError):
+    """I/O on a device that is not connected."""
+
+
+class ProtectiveStop(DeviceError):
+    """The arm's safety system stopped it."""
+
+
+class SafetyState(enum.StrEnum):
+    NORMAL = "normal"
+    PROTECTIVE_STOP = "protective_stop"
+    EMERGENCY_STOP = "emergency_stop"
+    FAULT = "fault"
+
+
+@dataclass(frozen=True)
+class GripPoseCommand:
+    """Where the arm brings the gripper: a part's surface, pad centre (y, z) mm, rotation theta deg."""
+
+    part: str
+    face: str
+    y_mm: float
+    z_mm: float
+    theta_deg: float
+
+
+@dataclass(frozen=True)
+class ForceModeLimits:
+    """Force mode's limits: speed along the compliant axis (mm/s) and deviation of the others (mm)."""
+
+    speed_mm_s: float = 50.0
+    deviation_mm: float = 5.0
+
+
+@dataclass(frozen=True)
+class GripperState:
+    """What the gripper reports: its grasping state, opening width (mm) and force (N)."""
+
+    state: str  # IDLE, HOLDING, NO_PART, LOST, ERROR, ...
+    width_mm: float
+    force_n: float
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One tactile frame: RGB uint8, height x width x 3, and its capture time (s, monotonic)."""
+
+    image: np.ndarray
+    timestamp: float
+
+
+@runtime_checkable
+class Arm(Protocol):
+    """A UR5e-like arm with a wrist force/torque sensor and force mode along the tool z."""
+
+    period_s: float
+    """The control cycle."""
+
+    def connect(self) -> None: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> "Arm": ...
+    def __exit__(self, *exc: object) -> None: ...
+    def move_to(self, pose: GripPoseCommand) -> None:
+        """Bring the open gripper to a grip pose (blocking, with a timeout)."""
+    def zero_ft_sensor(self) -> None: ...
+    def force_mode(self, wrench: Sequence[float], limits: ForceModeLimits) -> None:
+        """Command the wrench (Fx, Fy, Fz in N, Mx, My, Mz in Nm, tool frame) for the next
+        cycle; force mode is compliant along z only."""
+    def stop_force_mode(self) -> None:
+        """Leave force mode. Safe to call at any time, twice, or when never started."""
+    def wait_cycle(self) -> float:
+        """Block until the next control cycle; returns the rig's clock (s)."""
+    def tcp_wrench(self) -> np.ndarray:
+        """The measured wrench in the tool frame (6 values, N and Nm); [2] is F_z, positive
+        when it pulls the gripper off the part."""
+    def tcp_z_mm(self) -> float:
+        """The tool's displacement along z since the grip, mm."""
+    def safety(self) -> SafetyState: ...
+    def retreat(self) -> None:
+        """Move the (released) gripper away from the part."""
+
+
+@runtime_checkable
+class Gripper(Protocol):
+    """A WSG-50-like parallel gripper."""
+
+    def connect(self) -> None: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> "Gripper": ...
+    def __exit__(self, *exc: object) -> None: ...
+    def home(self) -> None: ...
+    def grip(self, force_n: float, width_mm: float, speed_mm_s: float = 50.0) -> GripperState:
+        """Close on a part with ``force_n`` per jaw; the returned state must be HOLDING."""
+    def release(self) -> None: ...
+    def state(self) -> GripperState: ...
+
+
+@runtime_checkable
+class TactileSensor(Protocol):
+    """A GelSight-like tactile sensor: 640x480 RGB frames (or the rig's configured size)."""
+
+    def connect(self) -> None: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> "TactileSensor": ...
+    def __exit__(self, *exc: object) -> None: ...
+    def read(self) -> Frame: ...

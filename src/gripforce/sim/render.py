@@ -1,0 +1,48 @@
+"""GelSight images with taxim (Si and Yuan, RA-L 2022), from the real R1.5 calibration it ships.
+
+taxim renders a height map (mm from the gel dome's top, negative towards the camera) into the
+sensor's RGB image over the real background frame; the image size is the height map's. On top,
+each jaw's sensor gets its own fixed RGB offset of the background (two real sensors never match)
+and every frame its own pixel noise.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+
+from gripforce.errors import GripforceError
+from gripforce.sim.config import OpticsConfig
+
+__all__ = ["TaximRenderer"]
+
+
+class TaximRenderer:
+    """Renders batches of height maps; the taxim backend is created on first use (JIT warm-up
+    takes a second or two per image size)."""
+
+    def __init__(self, cfg: OpticsConfig) -> None:
+        self.cfg = cfg
+        self._taxim: Any = None
+
+    def _backend(self) -> Any:
+        if self._taxim is None:
+            try:
+                from taxim import Taxim
+            except ImportError as exc:  # pragma: no cover - taxim is a dependency
+                raise GripforceError(f"the simulated rig needs the taxim package: {exc}") from None
+            try:
+                with warnings.catch_warnings():  # taxim 1.4 passes jit's deprecated `device` argument
+                    warnings.simplefilter("ignore", DeprecationWarning)
+                    self._taxim = Taxim(backend=self.cfg.backend)
+            except ImportError as exc:
+                raise GripforceError(f"taxim backend '{self.cfg.backend}' is not installed: {exc}") from None
+        return self._taxim
+
+    def render(self, height_maps: np.ndarray, jaw_offsets: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """``height_maps`` (n, h, w) float32 mm and ``jaw_offsets`` (n, 3) in 0..1 -> (n, h, w, 3) uint8 RGB."""
+        raw = np.asarray(self._backend().render(height_maps, with_shadow=self.cfg.shadow))  # (n, h, w, 3) in 0..1
+        noisy = raw + jaw_offsets[:, None, None, :] + rng.normal(0.0, self.cfg.frame_noise_sigma, raw.shape)
+        return np.clip(np.rint(noisy * 255.0), 0, 255).astype(np.uint8)

@@ -1,0 +1,249 @@
+"""The simulated rig behind the same Arm, Gripper and TactileSensor interfaces as the real one.
+
+One :class:`SimWorld` holds the scene (which part, where the gripper is, the grip) and the
+three devices act on it. Randomness is drawn per trial from the rig's seed and the grip
+configuration, so a trial's outcome does not depend on which trials ran before it (shards and
+resumed campaigns reproduce a single run exactly).
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from collections.abc import Sequence
+
+import numpy as np
+
+from gripforce.rig.base import (
+    DeviceError,
+    ForceModeLimits,
+    Frame,
+    GripperState,
+    GripPoseCommand,
+    NotConnectedError,
+    SafetyState,
+)
+from gripforce.sim.config import SimConfig
+from gripforce.sim.contact import NO_CONTACT_MM
+from gripforce.sim.grip import SIDES, GripPose, SimulatedGrip, height_map, simulate_grip
+from gripforce.sim.parts import PartSpec, Side
+from gripforce.sim.pull import PullPhysics
+from gripforce.sim.render import TaximRenderer
+
+__all__ = ["SimWorld", "SimArm", "SimGripper", "SimTactile", "trial_seed"]
+
+
+def trial_seed(rig_seed: int, part: str, face: str, y: float, z: float, theta: float, force: float) -> int:
+    """The seed of one grip configuration on a rig with ``rig_seed``: stable across runs and orders."""
+    key = f"{part}/{face}/{y:.3f}/{z:.3f}/{theta:.3f}/{force:.3f}".encode()
+    return (rig_seed * 1_000_003 + zlib.crc32(key)) % (2**31)
+
+
+class SimWorld:
+    """The simulated scene shared by the simulated devices."""
+
+    def __init__(self, parts: dict[str, PartSpec], cfg: SimConfig | None = None, image_size: tuple[int, int] = (640, 480),
+                 seed: int = 0) -> None:
+        self.parts = parts
+        self.cfg = cfg or SimConfig()
+        self.image_size = image_size
+        self.seed = seed
+        self.renderer = TaximRenderer(self.cfg.optics)
+        jaw_rng = np.random.default_rng([seed, 7])  # each sensor's fixed background offset
+        self.jaw_offsets = {side: jaw_rng.normal(0.0, self.cfg.optics.jaw_offset_sigma, 3) for side in SIDES}
+        self.pose: GripPoseCommand | None = None
+        self.grip: SimulatedGrip | None = None
+        self.physics: PullPhysics | None = None
+        self.rng = np.random.default_rng(seed)
+        self.current_seed: int | None = None
+        self._frames: dict[Side, np.ndarray] = {}
+        self.clock = 0.0
+        self.fault_at_cycle: int | None = None
+        """Inject a protective stop after this many force-mode cycles (tests of the runner)."""
+        self._cycles = 0
+
+    def move_to(self, pose: GripPoseCommand) -> None:
+        if pose.part not in self.parts:
+            raise DeviceError(f"simulated rig: no part '{pose.part}' on the board (have: {', '.join(sorted(self.parts))})")
+        part = self.parts[pose.part]
+        if pose.face not in part.faces:
+            raise DeviceError(f"simulated rig: part {pose.part} has no surface '{pose.face}'")
+        self.release()
+        self.pose = pose
+
+    def do_grip(self, force_n: float) -> SimulatedGrip:
+        if self.pose is None:
+            raise DeviceError("simulated rig: grip before the arm moved to a pose")
+        p = self.pose
+        self.current_seed = trial_seed(self.seed, p.part, p.face, p.y_mm, p.z_mm, p.theta_deg, force_n)
+        self.rng = np.random.default_rng(self.current_seed)
+        self.grip = simulate_grip(self.parts[p.part], p.face, GripPose(p.y_mm, p.z_mm, p.theta_deg), force_n, self.cfg, self.rng)
+        self._frames = {}
+        return self.grip
+
+    def release(self) -> None:
+        self.grip = None
+        self.physics = None
+        self._frames = {}
+
+    def frame(self, side: Side) -> np.ndarray:
+        """The current image of one jaw; both jaws are rendered together (one batched call)."""
+        if side not in self._frames:
+            w, h = self.image_size
+            if self.grip is None:
+                maps = np.full((2, h, w), NO_CONTACT_MM, np.float32)
+            else:
+                maps = np.stack([height_map(self.grip, s, w, h) for s in SIDES])
+            offsets = np.stack([self.jaw_offsets[s] for s in SIDES])
+            images = self.renderer.render(maps, offsets, self.rng)
+            self._frames = dict(zip(SIDES, images))
+        return self._frames[side]
+
+
+class _Device:
+    def __init__(self, world: SimWorld, name: str) -> None:
+        self.world = world
+        self.name = name
+        self.connected = False
+
+    def connect(self) -> None:
+        self.connected = True
+
+    def close(self) -> None:
+        self.connected = False
+
+    def __enter__(self):
+        self.connect()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _check(self) -> None:
+        if not self.connected:
+            raise NotConnectedError(f"{self.name}: not connected")
+
+
+class SimArm(_Device):
+    """A simulated UR5e: force mode along z at the pull config's rate, on a simulated clock."""
+
+    def __init__(self, world: SimWorld) -> None:
+        super().__init__(world, "simulated arm")
+        self.period_s = 1.0 / world.cfg.pull.rate_hz
+        self._wrench_z = 0.0
+        self._in_force_mode = False
+        self._measured = 0.0
+        self._z = 0.0
+        self._safety = SafetyState.NORMAL
+
+    def close(self) -> None:
+        self.stop_force_mode()
+        super().close()
+
+    def move_to(self, pose: GripPoseCommand) -> None:
+        self._check()
+        self.stop_force_mode()
+        self.world.move_to(pose)
+        self._z = 0.0
+        self._measured = 0.0
+
+    def zero_ft_sensor(self) -> None:
+        self._check()
+        self._measured = 0.0
+
+    def force_mode(self, wrench: Sequence[float], limits: ForceModeLimits) -> None:
+        self._check()
+        if self._safety is not SafetyState.NORMAL:
+            raise DeviceError(f"simulated arm: force mode refused in safety state {self._safety.value}")
+        if len(wrench) != 6 or not all(math.isfinite(w) for w in wrench):
+            raise DeviceError(f"simulated arm: wrench must be 6 finite values, got {list(wrench)}")
+        if self.world.grip is None:
+            raise DeviceError("simulated arm: force mode with nothing gripped")
+        if self.world.physics is None:
+            grip = self.world.grip
+            self.world.physics = PullPhysics(grip.slip_force_n, grip.part.material.kinetic_ratio, self.world.cfg.pull,
+                                             self.world.rng)
+        self._wrench_z = float(wrench[2])
+        self._in_force_mode = True
+
+    def stop_force_mode(self) -> None:
+        self._in_force_mode = False
+        self._wrench_z = 0.0
+
+    @property
+    def in_force_mode(self) -> bool:
+        return self._in_force_mode
+
+    def wait_cycle(self) -> float:
+        self._check()
+        w = self.world
+        if self._in_force_mode and w.physics is not None:
+            w._cycles += 1
+            if w.fault_at_cycle is not None and w._cycles >= w.fault_at_cycle:
+                self._safety = SafetyState.PROTECTIVE_STOP
+                self._in_force_mode = False
+            else:
+                self._measured, self._z = w.physics.step(self._wrench_z)
+        w.clock += self.period_s
+        return w.clock
+
+    def tcp_wrench(self) -> np.ndarray:
+        self._check()
+        return np.array([0.0, 0.0, self._measured, 0.0, 0.0, 0.0])
+
+    def tcp_z_mm(self) -> float:
+        self._check()
+        return self._z
+
+    def safety(self) -> SafetyState:
+        return self._safety
+
+    def unlock_protective_stop(self) -> None:
+        self._safety = SafetyState.NORMAL
+
+    def retreat(self) -> None:
+        self._check()
+        self.stop_force_mode()
+        self._z = 0.0
+
+
+class SimGripper(_Device):
+    """A simulated WSG-50."""
+
+    def __init__(self, world: SimWorld) -> None:
+        super().__init__(world, "simulated gripper")
+        self._state = GripperState("IDLE", 110.0, 0.0)
+
+    def home(self) -> None:
+        self._check()
+        self.world.release()
+        self._state = GripperState("IDLE", 110.0, 0.0)
+
+    def grip(self, force_n: float, width_mm: float, speed_mm_s: float = 50.0) -> GripperState:
+        self._check()
+        if not 5.0 <= force_n <= 80.0:
+            raise DeviceError(f"simulated gripper: grip force {force_n} N outside the WSG-50's 5..80 N")
+        self.world.do_grip(force_n)  # GripMissError when the pads miss the part
+        self._state = GripperState("HOLDING", width_mm, force_n)
+        return self._state
+
+    def release(self) -> None:
+        self._check()
+        self.world.release()
+        self._state = GripperState("IDLE", self._state.width_mm + 10.0, 0.0)
+
+    def state(self) -> GripperState:
+        self._check()
+        return self._state
+
+
+class SimTactile(_Device):
+    """A simulated GelSight R1.5 on one jaw."""
+
+    def __init__(self, world: SimWorld, side: Side) -> None:
+        super().__init__(world, f"simulated GelSight ({side})")
+        self.side = side
+
+    def read(self) -> Frame:
+        self._check()
+        return Frame(self.world.frame(self.side), self.world.clock)

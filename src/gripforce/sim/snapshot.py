@@ -1,0 +1,100 @@
+"""One grip, rendered: what ``gripforce sim render`` writes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gripforce import __version__
+from gripforce.data.images import encode_png
+from gripforce.errors import ConfigError
+from gripforce.rig.base import GripPoseCommand
+from gripforce.sim.config import SimConfig
+from gripforce.sim.parts import PartSpec, builtin_parts, load_part, part_from_mesh
+from gripforce.sim.rig import SimWorld
+
+__all__ = ["resolve_part", "render_grip", "write_snapshot", "parse_size"]
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"640x480"`` -> (640, 480), with a clear error otherwise."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ConfigError(f"--size {text!r}: must be WIDTHxHEIGHT, for example 640x480") from None
+    if not (16 <= w <= 4096 and 12 <= h <= 4096):
+        raise ConfigError(f"--size {text!r}: width must be within 16..4096 and height within 12..4096")
+    return w, h
+
+
+def resolve_part(part: str | None, mesh: Path | None) -> PartSpec:
+    """A built-in part by name, a part YAML file, or a bare mesh file."""
+    if (part is None) == (mesh is None):
+        raise ConfigError("give exactly one of --part NAME|FILE.yaml and --mesh FILE")
+    if mesh is not None:
+        return part_from_mesh(mesh)
+    assert part is not None
+    if part.endswith((".yaml", ".yml")):
+        return load_part(part)
+    parts = builtin_parts()
+    if part not in parts:
+        raise ConfigError(f"--part {part!r}: no such built-in part (have: {', '.join(parts)}); or give a part YAML file")
+    return parts[part]
+
+
+def render_grip(
+    part: PartSpec, face: str, y: float, z: float, theta: float, force: float,
+    size: tuple[int, int] = (640, 480), seed: int = 0, cfg: SimConfig | None = None,
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Grip ``part`` on the simulated rig and render both jaws: (left, right, summary)."""
+    world = SimWorld({part.name: part}, cfg, image_size=size, seed=seed)
+    world.move_to(GripPoseCommand(part.name, face, y, z, theta))
+    grip = world.do_grip(force)
+    summary = {
+        "part": part.name, "face": face, "y_mm": y, "z_mm": z, "theta_deg": theta, "grip_force_n": force,
+        "seed": seed, "trial_seed": world.current_seed, "image_size": list(size),
+        "shadow": world.cfg.optics.shadow, "gripforce": __version__, **grip.summary(),
+    }
+    return world.frame("left"), world.frame("right"), summary
+
+
+def write_snapshot(out: Path, left: np.ndarray, right: np.ndarray, summary: dict[str, Any]) -> list[Path]:
+    """Write left.png, right.png and grip.json into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "left.png", out / "right.png", out / "grip.json"]
+    paths[0].write_bytes(encode_png(left))
+    paths[1].write_bytes(encode_png(right))
+    paths[2].write_text(json.dumps(summary, indent=2) + "\n")
+    return paths
+
+
+def gallery(out: Path, force: float = 40.0, size: tuple[int, int] = (640, 480), seed: int = 0) -> Path:
+    """A figure of every built-in part's surfaces at the middle of their pose range: left and
+    right jaw, with the contact and the true slip force in each title."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cases = [(p, f) for p in builtin_parts().values() for f in p.faces]
+    fig, axes = plt.subplots(len(cases), 2, figsize=(7.0, 2.6 * len(cases)), squeeze=False)
+    for row, (part, face) in enumerate(cases):
+        pr = part.faces[face]
+        y, z, theta = float(np.mean(pr.y_mm)), float(np.mean(pr.z_mm)), 15.0
+        left, right, info = render_grip(part, face, y, z, theta, force, size, seed)
+        for col, (img, side) in enumerate(((left, "left"), (right, "right"))):
+            ax = axes[row][col]
+            ax.imshow(img)
+            ax.set_axis_off()
+            s = info[side]
+            ax.set_title(f"{part.name} {face} ({side}): {s['indentation_mm']:.2f} mm, {s['contact_area_mm2']:.0f} mm²", fontsize=7)
+        axes[row][0].text(0.01, 0.02, f"y={y:g} z={z:g} θ={theta:g} F_G={force:g} N, slip {info['slip_force_n']:.1f} N",
+                          transform=axes[row][0].transAxes, fontsize=6, color="white")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=60)
+    plt.close(fig)
+    return out

@@ -1,0 +1,126 @@
+"""The simulated rig through the device interfaces: images, pull, reproducibility, CLI."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from gripforce.cli import main
+from gripforce.experiment.pull import PullLimits, StepProfile, run_pull
+from gripforce.labels import TrialStatus, label_pull
+from gripforce.rig.base import Arm, Gripper, GripPoseCommand, TactileSensor
+from gripforce.sim.config import OpticsConfig, SimConfig
+from gripforce.sim.grip import height_map
+from gripforce.sim.parts import builtin_parts, load_part
+from gripforce.sim.rig import SimArm, SimGripper, SimTactile, SimWorld
+from gripforce.sim.snapshot import render_grip
+
+SIZE = (160, 120)
+
+
+def rig(seed=0, noise=0.008, size=SIZE):
+    world = SimWorld(builtin_parts(), SimConfig(optics=OpticsConfig(frame_noise_sigma=noise)), image_size=size, seed=seed)
+    devices = SimArm(world), SimGripper(world), SimTactile(world, "left"), SimTactile(world, "right")
+    for d in devices:
+        d.connect()
+    return world, devices
+
+
+def test_implements_the_device_interfaces():
+    _, (arm, gripper, left, right) = rig()
+    assert isinstance(arm, Arm) and isinstance(gripper, Gripper) and isinstance(left, TactileSensor)
+
+
+def test_images_differ_from_the_background_only_near_contact():
+    world, (arm, gripper, left, right) = rig(noise=0.0)
+    background = left.read().image.astype(int)
+    arm.move_to(GripPoseCommand("gear", "lateral", 0.0, 0.0, 30.0))
+    gripper.grip(40.0, 30.0)
+    image = left.read().image
+    assert image.shape == (120, 160, 3) and image.dtype == np.uint8
+    changed = np.abs(image.astype(int) - background).max(axis=-1) > 6
+    contact = height_map(world.grip, "left", *SIZE) < 0.3  # the part within 0.3 mm of the dome's top
+    near = np.zeros_like(contact)
+    ys, xs = np.nonzero(contact)
+    r = 12  # taxim spreads the deformation a few cells beyond the contact
+    for y, x in zip(ys, xs):
+        near[max(0, y - r) : y + r, max(0, x - r) : x + r] = True
+    assert changed.sum() > 200
+    assert (changed & ~near).sum() < 0.02 * changed.sum()
+    assert (changed & contact).sum() > 0.5 * contact.sum()
+
+
+def test_pull_finds_the_slip_force():
+    world, (arm, gripper, _, _) = rig()
+    errors = []
+    for k, force in enumerate((20.0, 40.0, 60.0)):
+        arm.move_to(GripPoseCommand("ball_bearing", "face", 0.0, 20.0, 0.0))
+        gripper.grip(force, 30.0)
+        result = run_pull(arm, StepProfile(), PullLimits())
+        assert result.stopped_by == "displacement"
+        assert not arm.in_force_mode
+        lab = label_pull(result.log.t, result.log.f_des, result.log.f_z)
+        assert lab.status is TrialStatus.OK
+        errors.append(lab.f_max_n - world.grip.slip_force_n)
+        gripper.release()
+    assert np.abs(errors).max() < 3.0  # within epsilon of the truth
+
+
+def test_censored_when_the_part_holds_beyond_the_cap():
+    world, (arm, gripper, _, _) = rig()
+    arm.move_to(GripPoseCommand("gear", "lateral", 0.0, 0.0, 0.0))
+    gripper.grip(60.0, 30.0)
+    assert world.grip.slip_force_n > 25.0
+    result = run_pull(arm, StepProfile(), PullLimits(force_cap_n=15.0, abort_force_n=40.0))
+    assert result.stopped_by == "force_cap"
+    assert max(result.log.f_des) == 15.0  # never commanded above the cap
+    assert label_pull(result.log.t, result.log.f_des, result.log.f_z).status is TrialStatus.CENSORED
+
+
+def test_seeded_runs_reproduce_and_do_not_depend_on_order():
+    def trial(world, arm, gripper, left, pose):
+        arm.move_to(GripPoseCommand(*pose))
+        gripper.grip(30.0, 30.0)
+        image = left.read().image
+        log = run_pull(arm, StepProfile(), PullLimits()).log
+        gripper.release()
+        return image, log.f_z
+
+    a_world, a = rig(seed=5)
+    b_world, b = rig(seed=5)
+    p1, p2 = ("gear", "face", 0.0, 30.0, 0.0), ("axle_long", "lateral", 60.0, 0.0, 15.0)
+    first = trial(a_world, a[0], a[1], a[2], p1)
+    trial(b_world, b[0], b[1], b[2], p2)  # another trial first on rig b
+    again = trial(b_world, b[0], b[1], b[2], p1)
+    assert np.array_equal(first[0], again[0]) and np.array_equal(first[1], again[1])
+
+
+def test_parts_from_yaml_and_from_a_mesh(tmp_path):
+    mesh = trimesh.creation.box(extents=(8.0, 30.0, 30.0))
+    mesh.export(tmp_path / "block.stl")
+    (tmp_path / "block.yaml").write_text(
+        "name: block\nshape:\n  kind: mesh\n  path: block.stl\n  view: x\n"
+        "material: {mu: 0.3}\nfaces:\n  face: {y_mm: [-5, 5], z_mm: [-5, 5]}\n"
+    )
+    part = load_part(tmp_path / "block.yaml")
+    left, right, summary = render_grip(part, "face", 0.0, 0.0, 0.0, 30.0, size=(64, 48))
+    assert left.shape == (48, 64, 3)
+    assert summary["left"]["contact_area_mm2"] > 100  # a flat block fills most of the pad
+    assert summary["left"]["friction_n"] == pytest.approx(0.3 * 30.0)
+    (tmp_path / "bad.yaml").write_text("name: Bad Name\nshape: {kind: gear}\nfaces: {}\n")
+    with pytest.raises(Exception, match=r"bad.yaml: name = 'Bad Name': string should match pattern"):
+        load_part(tmp_path / "bad.yaml")
+
+
+def test_sim_render_cli(tmp_path, capsys):
+    out = tmp_path / "snap"
+    code = main(["sim", "render", "--part", "gear_2", "--face", "face", "--z", "18", "--force", "35",
+                 "--size", "64x48", "--out", str(out)])
+    assert code == 0
+    info = json.loads((out / "grip.json").read_text())
+    assert info["image_size"] == [64, 48] and info["slip_force_n"] > 0
+    assert info["left"]["indentation_mm"] > 0 and info["right"]["contact_area_mm2"] > 0
+    assert (out / "left.png").stat().st_size > 0
+    assert main(["sim", "render", "--part", "gear", "--face", "face", "--force", "35", "--size", "64", "--out", str(out)]) == 1
+    assert "must be WIDTHxHEIGHT" in capsys.readouterr().err
