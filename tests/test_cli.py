@@ -19,7 +19,6 @@ def run(capsys, *argv):
 @pytest.mark.parametrize(
     "argv, issue",
     [
-        (["acquire", "c.yaml", "--out", "x"], 4),
         (["train", "--data", "d", "--model", "snn"], 5),
         (["tune"], 6),
         (["evaluate"], 7),
@@ -28,8 +27,6 @@ def run(capsys, *argv):
         (["export"], 8),
         (["serve"], 8),
         (["rig", "check", "c.yaml"], 9),
-        (["data", "merge", "out", "a"], 4),
-        (["plot", "trial", "d", "1"], 4),
         (["demo"], 10),
     ],
 )
@@ -82,6 +79,15 @@ def test_data_verify(capsys, small_dataset):
     (small_dataset / "trials" / "000002" / "left.png").write_bytes(b"x")
     code, _, err = run(capsys, "data", "verify", str(small_dataset))
     assert code == 1 and "trial 2: left.png: content differs" in err
+
+
+def test_real_rig_campaign_says_drivers_are_not_built(capsys, tmp_path):
+    camp = tmp_path / "real.yaml"
+    camp.write_text("rig: {kind: real, arm_host: 127.0.0.1, gripper_host: 127.0.0.1, "
+                    "left_sensor: {source: '0'}, right_sensor: {source: '1'}}\n")
+    code, _, err = run(capsys, "acquire", str(camp), "--out", str(tmp_path / "ds"))
+    assert code == EXIT_NOT_BUILT and "issue 9" in err
+    assert not (tmp_path / "ds").exists()
 
 
 def test_usage_errors_exit_2(capsys):

@@ -157,22 +157,82 @@ def data_verify(dataset: Annotated[Path, typer.Argument(help="Dataset folder.")]
 # -- steps not built yet: each says so and exits non-zero ---------------------------------------
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def acquire() -> None:
-    """Run a pull campaign on the simulated or the real rig."""
-    not_built("acquire", 4)
+def _campaign_path(name: str) -> Path:
+    from importlib import resources
+
+    path = Path(name)
+    if path.is_file():
+        return path
+    shipped = resources.files("gripforce.campaigns") / f"{name}.yaml"
+    if shipped.is_file():
+        return Path(str(shipped))
+    raise GripforceError(f"campaign {name!r}: no such file, and no shipped campaign of that name (shipped: quick, paper)")
 
 
-@data_app.command("merge", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def data_merge() -> None:
-    """Join dataset shards into one dataset."""
-    not_built("data merge", 4)
+@app.command()
+def acquire(
+    campaign: Annotated[str, typer.Argument(help="Campaign YAML file, or a shipped campaign: quick, paper.")],
+    out: Annotated[Path, typer.Option(help="Dataset folder (created, or resumed).")],
+    limit: Annotated[int | None, typer.Option(min=1, help="Record at most this many new trials.")] = None,
+    shard: Annotated[str | None, typer.Option(help="Run shard i of n (i/n): every n-th trial of the plan.")] = None,
+) -> None:
+    """Run a pull campaign (the paper's steps 1-5 per grip configuration); rerun to resume."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from gripforce.experiment.campaign import Campaign, parse_shard
+    from gripforce.experiment.runner import run_campaign
+
+    cfg = Campaign.load(_campaign_path(campaign))
+    shard_i_n = parse_shard(shard)
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[part]}"),
+               TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn())
+    with Progress(*columns, console=err_console) as bar:
+        task = bar.add_task("acquiring", total=None, part="")
+
+        def progress(trial, status, k, total):
+            bar.update(task, completed=k, total=total, part=f"{trial.grip.part} {trial.grip.face} F_G={trial.grip.grip_force_n:g} N")
+
+        report = run_campaign(cfg, out, limit=limit, shard=shard_i_n, progress=progress)
+    rec = report.recorded
+    console.print(
+        f"{cfg.name}: {report.planned} trials planned in shard {shard_i_n[0]}/{shard_i_n[1]}, {report.already_done} already recorded; "
+        f"recorded {sum(rec.values())} now: {rec['ok']} ok, {rec['no-slip-before-cap']} censored, {rec['failed']} failed -> {out}"
+    )
+    for line in report.faults[:10]:
+        err_console.print(f"  fault: {line}", highlight=False, markup=False)
+    if report.stopped_early:
+        raise GripforceError(f"campaign stopped early: {report.stopped_early}")
 
 
-@plot_app.command("trial", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def plot_trial() -> None:
+@data_app.command("merge")
+def data_merge(
+    out: Annotated[Path, typer.Argument(help="New dataset folder.")],
+    shards: Annotated[list[Path], typer.Argument(help="Shard dataset folders of one campaign.")],
+) -> None:
+    """Join dataset shards of one campaign into one dataset; refuses overlapping or inconsistent shards."""
+    from rich.progress import Progress
+
+    from gripforce.data.merge import merge_datasets
+
+    with Progress(console=err_console, transient=True) as bar:
+        task = bar.add_task("merging", total=None)
+        n = merge_datasets(out, shards, progress=lambda k: bar.advance(task, k))
+    console.print(f"merged {len(shards)} shards: {n} trials -> {out}")
+
+
+@plot_app.command("trial")
+def plot_trial(
+    dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
+    trial_id: Annotated[int, typer.Argument(help="Trial id.")],
+    out: Annotated[Path | None, typer.Option(help="PNG file (default: trial-ID.png here).")] = None,
+) -> None:
     """Plot one trial's pull: F_des, F_z, the epsilon band, T_slip and F_max."""
-    not_built("plot trial", 4)
+    from gripforce.data.store import Dataset
+    from gripforce.experiment.plots import plot_trial as draw
+
+    with Dataset.open(dataset) as ds:
+        path = draw(ds, trial_id, out or Path(f"trial-{trial_id}.png"))
+    console.print(f"wrote {path}")
 
 
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})

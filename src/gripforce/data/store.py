@@ -255,7 +255,6 @@ class Dataset:
             DuplicateTrialError: a trial with the same grip configuration is already recorded.
             TrialDataError: an image or the log breaks the dataset's rules.
         """
-        self._require_writable()
         where = f"trial {grip.key}"
         size = (self.meta.image_width, self.meta.image_height)
         payload: dict[str, bytes] = {}
@@ -264,6 +263,25 @@ class Dataset:
                 payload[name] = encode_png(check_rgb(image, f"{where}: {name}", size))
         if pull is not None:
             payload["pull.npz"] = pull.to_bytes()
+        epsilon = self.meta.labels.epsilon_n if outcome.fault is None and pull is not None else None
+        return self.append_files(grip, outcome, payload, splits, epsilon)
+
+    def append_files(
+        self,
+        grip: GripConfig,
+        outcome: TrialOutcome,
+        payload: dict[str, bytes],
+        splits: Iterable[str] = (),
+        label_epsilon_n: float | None = None,
+    ) -> TrialRow:
+        """Record a trial from its files' bytes (``left.png``, ``right.png``, ``pull.npz``), as
+        :meth:`append` and ``data merge`` do: written, synced and renamed into place before the
+        row commits."""
+        self._require_writable()
+        where = f"trial {grip.key}"
+        unknown = set(payload) - set(FILES)
+        if unknown:
+            raise TrialDataError(f"{where}: unknown files {sorted(unknown)}")
         if outcome.status is not TrialStatus.FAILED and len(payload) != len(FILES):
             missing = [f for f in FILES if f not in payload]
             raise TrialDataError(f"{where}: status {outcome.status.value} needs both images and the pull log; missing {missing}")
@@ -288,10 +306,8 @@ class Dataset:
                     (
                         grip.key, grip.part, grip.face, grip.y_mm, grip.z_mm, grip.theta_deg, grip.grip_force_n,
                         grip.repeat, outcome.status.value, outcome.reason, outcome.fault, outcome.f_max_n,
-                        outcome.t_slip_s, outcome.label,
-                        self.meta.labels.epsilon_n if outcome.fault is None and pull is not None else None,
-                        outcome.seed, outcome.true_slip_force_n, hashes.get("left_sha256"),
-                        hashes.get("right_sha256"), hashes.get("pull_sha256"), _now(),
+                        outcome.t_slip_s, outcome.label, label_epsilon_n, outcome.seed, outcome.true_slip_force_n,
+                        hashes.get("left_sha256"), hashes.get("right_sha256"), hashes.get("pull_sha256"), _now(),
                     ),
                 )
                 trial_id = int(cur.lastrowid)
@@ -309,6 +325,20 @@ class Dataset:
                 self._quarantine(self.trial_dir(trial_id))
             raise
         return self.trial(trial_id)
+
+    def read_files(self, trial_id: int) -> dict[str, bytes]:
+        """The stored files of a trial as bytes, checked against their recorded checksums."""
+        row = self.trial(trial_id)
+        out = {}
+        for name, digest in row.files.items():
+            path = self.trial_dir(trial_id) / name
+            if not path.is_file():
+                raise TrialDataError(f"{self.root}: trial {trial_id}: {name}: file is missing ({path})")
+            data = path.read_bytes()
+            if hashlib.sha256(data).hexdigest() != digest:
+                raise TrialDataError(f"{self.root}: trial {trial_id}: {name}: content differs from the recorded checksum")
+            out[name] = data
+        return out
 
     def _row_exists(self, trial_id: int) -> bool:
         return self.conn.execute("SELECT 1 FROM trials WHERE id = ?", (trial_id,)).fetchone() is not None

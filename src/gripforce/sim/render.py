@@ -9,6 +9,7 @@ and every frame its own pixel noise.
 from __future__ import annotations
 
 import warnings
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,21 @@ from gripforce.errors import GripforceError
 from gripforce.sim.config import OpticsConfig
 
 __all__ = ["TaximRenderer"]
+
+
+@lru_cache(maxsize=4)
+def _taxim(backend: str) -> Any:
+    """One taxim instance per backend and process: its JIT cache is per instance."""
+    try:
+        from taxim import Taxim
+    except ImportError as exc:  # pragma: no cover - taxim is a dependency
+        raise GripforceError(f"the simulated rig needs the taxim package: {exc}") from None
+    try:
+        with warnings.catch_warnings():  # taxim 1.4 passes jit's deprecated `device` argument
+            warnings.simplefilter("ignore", DeprecationWarning)
+            return Taxim(backend=backend)
+    except ImportError as exc:
+        raise GripforceError(f"taxim backend '{backend}' is not installed: {exc}") from None
 
 
 class TaximRenderer:
@@ -29,16 +45,7 @@ class TaximRenderer:
 
     def _backend(self) -> Any:
         if self._taxim is None:
-            try:
-                from taxim import Taxim
-            except ImportError as exc:  # pragma: no cover - taxim is a dependency
-                raise GripforceError(f"the simulated rig needs the taxim package: {exc}") from None
-            try:
-                with warnings.catch_warnings():  # taxim 1.4 passes jit's deprecated `device` argument
-                    warnings.simplefilter("ignore", DeprecationWarning)
-                    self._taxim = Taxim(backend=self.cfg.backend)
-            except ImportError as exc:
-                raise GripforceError(f"taxim backend '{self.cfg.backend}' is not installed: {exc}") from None
+            self._taxim = _taxim(self.cfg.backend)
         return self._taxim
 
     def render(self, height_maps: np.ndarray, jaw_offsets: np.ndarray, rng: np.random.Generator) -> np.ndarray:

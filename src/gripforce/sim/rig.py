@@ -58,9 +58,6 @@ class SimWorld:
         self.current_seed: int | None = None
         self._frames: dict[Side, np.ndarray] = {}
         self.clock = 0.0
-        self.fault_at_cycle: int | None = None
-        """Inject a protective stop after this many force-mode cycles (tests of the runner)."""
-        self._cycles = 0
 
     def move_to(self, pose: GripPoseCommand) -> None:
         if pose.part not in self.parts:
@@ -70,6 +67,7 @@ class SimWorld:
             raise DeviceError(f"simulated rig: part {pose.part} has no surface '{pose.face}'")
         self.release()
         self.pose = pose
+        self.clock = 0.0  # each trial on its own clock: its log does not depend on what ran before
 
     def do_grip(self, force_n: float) -> SimulatedGrip:
         if self.pose is None:
@@ -178,12 +176,7 @@ class SimArm(_Device):
         self._check()
         w = self.world
         if self._in_force_mode and w.physics is not None:
-            w._cycles += 1
-            if w.fault_at_cycle is not None and w._cycles >= w.fault_at_cycle:
-                self._safety = SafetyState.PROTECTIVE_STOP
-                self._in_force_mode = False
-            else:
-                self._measured, self._z = w.physics.step(self._wrench_z)
+            self._measured, self._z = w.physics.step(self._wrench_z)
         w.clock += self.period_s
         return w.clock
 
@@ -197,9 +190,6 @@ class SimArm(_Device):
 
     def safety(self) -> SafetyState:
         return self._safety
-
-    def unlock_protective_stop(self) -> None:
-        self._safety = SafetyState.NORMAL
 
     def retreat(self) -> None:
         self._check()

@@ -1,0 +1,50 @@
+"""``gripforce data merge``: join the shards of one campaign into one dataset."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from gripforce.data.store import Dataset
+from gripforce.errors import DatasetError
+
+__all__ = ["merge_datasets"]
+
+
+def merge_datasets(out: Path, shards: Sequence[Path], progress: Callable[[int], None] | None = None) -> int:
+    """Copy every trial of ``shards`` into a new dataset at ``out``; returns the trial count.
+
+    Refuses shards of different campaigns, image sizes, label rules or schema versions, and
+    shards that share a grip configuration (overlapping shards). Nothing is written to ``out``
+    until every shard has been checked.
+    """
+    if len(shards) < 1:
+        raise DatasetError("data merge: name at least one shard")
+    opened = [Dataset.open(s) for s in shards]
+    try:
+        first = opened[0].meta
+        seen: dict[str, Path] = {}
+        for ds in opened:
+            m = ds.meta
+            for what, a, b in (
+                ("campaign", first.campaign.get("fingerprint"), m.campaign.get("fingerprint")),
+                ("image size", (first.image_width, first.image_height), (m.image_width, m.image_height)),
+                ("label rule", first.labels, m.labels),
+                ("rig", first.rig, m.rig),
+            ):
+                if a != b:
+                    raise DatasetError(f"data merge: {ds.root}: {what} differs from {opened[0].root}'s ({b} vs {a})")
+            for key in ds.keys():
+                if key in seen:
+                    raise DatasetError(f"data merge: {ds.root} and {seen[key]} both hold trial {key}: overlapping shards")
+                seen[key] = ds.root
+        with Dataset.create(out, first) as merged:
+            for ds in opened:
+                for row in ds.trials():
+                    merged.append_files(row.grip, row.outcome, ds.read_files(row.id), row.splits, row.label_epsilon_n)
+                    if progress is not None:
+                        progress(1)
+            return len(merged)
+    finally:
+        for ds in opened:
+            ds.close()

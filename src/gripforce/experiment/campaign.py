@@ -1,0 +1,195 @@
+"""A campaign: which rig, which parts and surfaces, the grid of grip configurations, the pull.
+
+Loaded from YAML (``campaigns/quick.yaml``, ``campaigns/paper.yaml``). :meth:`Campaign.plan`
+expands it into the ordered list of trials; ``--shard i/n`` takes every n-th of them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from gripforce.config import ConfigModel, positive, within
+from gripforce.data.records import GripConfig
+from gripforce.errors import ConfigError
+from gripforce.experiment.pull import PullLimits, StepProfile
+from gripforce.labels import LabelParams
+
+__all__ = ["SimulatedRigConfig", "RealRigConfig", "PartChoice", "GripGrid", "Campaign", "PlannedTrial", "parse_shard"]
+
+
+class SimulatedRigConfig(ConfigModel):
+    """The simulated rig (the default)."""
+
+    kind: Literal["simulated"] = "simulated"
+    seed: int = Field(0, description="Rig seed; every trial's randomness derives from it and the grip configuration.")
+    image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field((640, 480), description="Rendered image size (w, h), px.")
+    part_files: list[Path] = Field(default_factory=list, description="Extra parts (YAML files, relative to the campaign file).")
+    sim: dict[str, Any] = Field(default_factory=dict, description="Overrides of the simulator's constants (SimConfig fields).")
+
+
+class SensorSource(ConfigModel):
+    """Where a GelSight R1.5 streams from: a device index, a /dev/v4l/by-id path or an MJPEG URL."""
+
+    source: str
+
+
+class RealRigConfig(ConfigModel):
+    """The paper's rig: UR5e over RTDE, WSG-50 over its text interface, two GelSight R1.5."""
+
+    kind: Literal["real"] = "real"
+    arm_host: str = Field(description="UR5e controller address.")
+    gripper_host: str = Field(description="WSG-50 address.")
+    gripper_port: within(1, 65535, int) = 1000
+    left_sensor: SensorSource
+    right_sensor: SensorSource
+    image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = (640, 480)
+
+
+RigConfig = Annotated[SimulatedRigConfig | RealRigConfig, Field(discriminator="kind")]
+
+
+class PartChoice(ConfigModel):
+    """One part of the campaign, by name (built-in or from ``rig.part_files``)."""
+
+    name: str
+    role: Literal["train", "validation"] | None = Field(None, description="Override the part's default split.")
+    surfaces: list[str] | None = Field(None, description="A subset of the part's surfaces (default: all).")
+    poses: dict[str, dict[str, Any]] = Field(default_factory=dict, description="Per surface, overrides of its pose range fields.")
+
+
+class GripGrid(ConfigModel):
+    """The grip forces of the grid and the gripper's motion."""
+
+    forces_n: list[within(20, 60)] = Field(
+        default_factory=lambda: [float(f) for f in range(20, 61, 5)], min_length=1,
+        description="Grip forces F_G per jaw, N (the paper: 20..60 N in 5 N steps).",
+    )
+    width_mm: within(1, 110) = Field(30.0, description="Gripper opening the grip closes from, mm.")
+    speed_mm_s: within(1, 420) = Field(50.0, description="Closing speed, mm/s.")
+
+
+class Campaign(ConfigModel):
+    """A pull campaign."""
+
+    name: str = "campaign"
+    rig: RigConfig = Field(default_factory=SimulatedRigConfig)
+    parts: list[PartChoice] = Field(
+        default_factory=lambda: [PartChoice(name=n) for n in ("gear", "ball_bearing", "axle_long", "gear_1", "gear_2", "pinion_shaft")],
+        min_length=1,
+    )
+    grip: GripGrid = Field(default_factory=GripGrid)
+    repeats: within(1, 100, int) = Field(1, description="Trials per grip configuration.")
+    profile: StepProfile = Field(default_factory=StepProfile)
+    limits: PullLimits = Field(default_factory=PullLimits)
+    labels: LabelParams = Field(default_factory=LabelParams)
+    sample: dict[Literal["train", "validation"], positive(int)] = Field(
+        default_factory=dict, description="Draw this many configurations per role from the grid (seeded); default: the whole grid."
+    )
+    sample_seed: int = 0
+    on_fault: Literal["continue", "stop"] = Field("continue", description="After a device fault: record it and go on, or stop.")
+
+    source: Path | None = Field(None, exclude=True, description="The file it was loaded from (set by load).")
+
+    @model_validator(mode="after")
+    def _unique_parts(self) -> "Campaign":
+        names = [p.name for p in self.parts]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise ValueError(f"parts: {dupes} listed more than once")
+        return self
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Campaign":
+        from gripforce.config import load_config
+
+        campaign = load_config(cls, path)
+        campaign.source = Path(path).resolve()
+        return campaign
+
+    def fingerprint(self) -> str:
+        """A hash of everything that decides the trials' content (not of ``on_fault``)."""
+        data = self.model_dump(mode="json", exclude={"on_fault"})
+        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+    def resolved_parts(self):  # -> dict[str, PartSpec]; the sim layer is imported only here
+        """The campaign's parts with roles, surfaces and pose overrides applied."""
+        from gripforce.sim.parts import PoseRange, builtin_parts, load_part
+
+        available = builtin_parts()
+        if isinstance(self.rig, SimulatedRigConfig):
+            base = self.source.parent if self.source else Path.cwd()
+            for file in self.rig.part_files:
+                part = load_part(file if file.is_absolute() else base / file)
+                available[part.name] = part
+        out = {}
+        for choice in self.parts:
+            if choice.name not in available:
+                raise ConfigError(f"parts: no part named '{choice.name}' (have: {', '.join(sorted(available))})")
+            part = available[choice.name]
+            faces = dict(part.faces)
+            if choice.surfaces is not None:
+                unknown = set(choice.surfaces) - set(faces)
+                if unknown:
+                    raise ConfigError(f"parts: {choice.name}: unknown surfaces {sorted(unknown)} (has: {', '.join(faces)})")
+                faces = {f: faces[f] for f in choice.surfaces}
+            for face, override in choice.poses.items():
+                if face not in faces:
+                    raise ConfigError(f"parts: {choice.name}: poses for unknown surface '{face}'")
+                faces[face] = PoseRange.model_validate({**faces[face].model_dump(), **override})
+            out[part.name] = part.model_copy(update={"faces": faces, "role": choice.role or part.role})
+        return out
+
+    def plan(self) -> list["PlannedTrial"]:
+        """Every trial of the campaign in a fixed order (part, surface, pose, force, repeat)."""
+        parts = self.resolved_parts()
+        by_role: dict[str, list[PlannedTrial]] = {"train": [], "validation": []}
+        for part in parts.values():
+            for face, pr in part.faces.items():
+                ys, zs, ts = pr.grid()
+                for y in ys:
+                    for z in zs:
+                        for t in ts:
+                            for f in self.grip.forces_n:
+                                for r in range(self.repeats):
+                                    grip = GripConfig(part.name, face, float(y), float(z), float(t), float(f), r)
+                                    by_role[part.role].append(PlannedTrial(grip, part.role))
+        plan = []
+        rng = np.random.default_rng(self.sample_seed)
+        for role, trials in by_role.items():
+            want = self.sample.get(role)
+            if want is not None:
+                if want > len(trials):
+                    raise ConfigError(f"sample.{role} = {want}: the grid has only {len(trials)} {role} configurations")
+                keep = np.sort(rng.choice(len(trials), size=want, replace=False))
+                trials = [trials[i] for i in keep]
+            plan.extend(trials)
+        return plan
+
+
+class PlannedTrial:
+    """One trial of the plan: its grip configuration and the split it joins."""
+
+    __slots__ = ("grip", "role")
+
+    def __init__(self, grip: GripConfig, role: str) -> None:
+        self.grip = grip
+        self.role = role
+
+
+def parse_shard(text: str | None) -> tuple[int, int]:
+    """``"i/n"`` -> (i, n) with 0 <= i < n; ``None`` -> (0, 1)."""
+    if text is None:
+        return 0, 1
+    try:
+        i, n = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise ConfigError(f"--shard {text!r}: must be i/n, for example 0/4") from None
+    if not (n >= 1 and 0 <= i < n):
+        raise ConfigError(f"--shard {text!r}: needs 0 <= i < n")
+    return i, n

@@ -1,0 +1,156 @@
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gripforce.cli import main
+from gripforce.data import Dataset
+from gripforce.errors import ConfigError, DatasetError
+from gripforce.experiment.campaign import Campaign
+from gripforce.experiment.rigs import Rig, open_rig
+from gripforce.experiment.runner import run_campaign
+from gripforce.sim.rig import SimGripper, SimTactile
+from tests.fakes.faulty_arm import FaultyArm
+
+TINY = """
+name: tiny
+rig: {kind: simulated, seed: 3, image_size: [64, 48]}
+parts:
+  - {name: gear, surfaces: [face], poses: {face: {y_mm: [-2, 2], z_mm: [30, 30], theta_deg: [0, 0], y_step_mm: 2}}}
+  - {name: gear_2, surfaces: [lateral], poses: {lateral: {y_mm: [0, 0], z_mm: [0, 0], theta_deg: [0, 45], theta_step_deg: 45}}}
+grip: {forces_n: [20, 40, 60]}
+"""
+
+
+def tiny(tmp_path: Path, extra: str = "", name: str = "tiny.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(TINY + extra)
+    return path
+
+
+def test_small_campaign_completes(tmp_path, capsys):
+    camp = tiny(tmp_path)
+    assert len(Campaign.load(camp).plan()) == 15  # (3 poses + 2 poses) x 3 forces
+    assert main(["acquire", str(camp), "--out", str(tmp_path / "ds")]) == 0
+    assert "recorded 15 now: 15 ok" in capsys.readouterr().out
+    with Dataset.open(tmp_path / "ds") as ds:
+        assert len(ds) == 15 and ds.verify() == []
+        assert ds.splits() == {"train": 9, "validation": 6}
+        row = ds.trials(part="gear")[0]
+        assert row.outcome.true_slip_force_n is not None and abs(row.outcome.f_max_n - row.outcome.true_slip_force_n) < 3
+        assert ds.images(row.id)[0].shape == (48, 64, 3)
+        assert ds.meta.campaign["name"] == "tiny" and ds.meta.rig == "simulated"
+    assert main(["plot", "trial", str(tmp_path / "ds"), "3", "--out", str(tmp_path / "t3.png")]) == 0
+    assert (tmp_path / "t3.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_campaign_errors_name_file_field_and_rule(tmp_path):
+    path = tmp_path / "campaign.yaml"
+    path.write_text("grip:\n  forces_n: [20, 30, 40, 75]\n")
+    with pytest.raises(ConfigError, match=r"^campaign.yaml: grip.forces_n\[3\] = 75: must be within 20..60 \(line 2\)$"):
+        Campaign.load(path)
+    path.write_text("parts: [{name: sprocket}]\n")
+    with pytest.raises(ConfigError, match="no part named 'sprocket'"):
+        Campaign.load(path).plan()
+    path.write_text("sample: {train: 100000}\n")
+    with pytest.raises(ConfigError, match="sample.train = 100000: the grid has only"):
+        Campaign.load(path).plan()
+
+
+def test_shipped_campaigns_plan_as_documented():
+    from gripforce.cli import _campaign_path
+
+    paper = Campaign.load(_campaign_path("paper")).plan()
+    roles = [t.role for t in paper]
+    assert len(paper) == 40_000 and roles.count("train") == 20_000
+    assert len(Campaign.load(_campaign_path("quick")).plan()) == 450
+    assert len({t.grip.key for t in paper}) == 40_000
+
+
+def test_another_campaign_cannot_resume_a_dataset(tmp_path):
+    out = tmp_path / "ds"
+    run_campaign(Campaign.load(tiny(tmp_path)), out, limit=2)
+    other = Campaign.load(tiny(tmp_path, "repeats: 2\n", name="other.yaml"))
+    with pytest.raises(DatasetError, match="holds trials of another campaign"):
+        run_campaign(other, out)
+
+
+def test_shards_merge_into_the_single_run(tmp_path):
+    camp = Campaign.load(tiny(tmp_path))
+    run_campaign(camp, tmp_path / "single")
+    run_campaign(camp, tmp_path / "s0", shard=(0, 2))
+    run_campaign(camp, tmp_path / "s1", shard=(1, 2))
+    assert main(["data", "merge", str(tmp_path / "merged"), str(tmp_path / "s1"), str(tmp_path / "s0")]) == 0
+    with Dataset.open(tmp_path / "single") as a, Dataset.open(tmp_path / "merged") as b:
+        assert len(a) == len(b) == 15
+        assert a.fingerprint() == b.fingerprint()  # same keys, labels and file checksums
+        assert a.splits() == b.splits()
+    with pytest.raises(DatasetError, match="overlapping shards"):
+        from gripforce.data.merge import merge_datasets
+
+        merge_datasets(tmp_path / "bad", [tmp_path / "s0", tmp_path / "single"])
+    assert not (tmp_path / "bad").exists()  # nothing written when the check fails
+
+
+def _faulty_rig(camp: Campaign, kind: str) -> tuple[Rig, FaultyArm]:
+    sim = open_rig(camp)
+    arm = FaultyArm(sim.world, trial=1, kind=kind)
+    return Rig(arm, SimGripper(sim.world), SimTactile(sim.world, "left"), SimTactile(sim.world, "right"),
+               sim.description, sim.world), arm
+
+
+def test_fault_mid_pull_leaves_the_rig_safe_and_the_trial_failed(tmp_path):
+    camp = Campaign.load(tiny(tmp_path))
+    rig, arm = _faulty_rig(camp, "drop")
+    report = run_campaign(camp, tmp_path / "ds", rig=rig)
+    assert arm.faulted and arm.force_mode_stopped_after_fault and not arm.in_force_mode
+    assert rig.world.grip is None  # released
+    assert report.recorded == {"ok": 14, "no-slip-before-cap": 0, "failed": 1} and report.stopped_early is None
+    with Dataset.open(tmp_path / "ds") as ds:
+        failed = ds.trials(status="failed")
+        assert len(failed) == 1 and "RTDE connection dropped" in failed[0].outcome.fault
+        assert set(failed[0].files) == {"left.png", "right.png"}  # the images taken before the fault are kept
+
+
+def test_protective_stop_stops_the_campaign(tmp_path):
+    camp = Campaign.load(tiny(tmp_path))
+    rig, arm = _faulty_rig(camp, "protective_stop")
+    report = run_campaign(camp, tmp_path / "ds", rig=rig)
+    assert report.stopped_early and "protective_stop" in report.stopped_early
+    assert not arm.in_force_mode and rig.world.grip is None
+    with Dataset.open(tmp_path / "ds") as ds:
+        assert [r.status.value for r in ds.trials()] == ["ok", "failed"]
+
+
+def test_killed_at_random_moments_and_resumed(tmp_path):
+    camp = tiny(tmp_path)
+    out = tmp_path / "ds"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    cmd = [sys.executable, "-m", "gripforce.cli", "acquire", str(camp), "--out", str(out)]
+    rnd = random.Random(7)
+    interrupted = 0
+    for _ in range(3):
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:  # wait until it is recording
+            if (out / "index.sqlite").exists():
+                with Dataset.open(out) as ds:
+                    if len(ds) > 0:
+                        break
+            time.sleep(0.05)
+        time.sleep(rnd.uniform(0.0, 0.3))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        with Dataset.open(out) as ds:
+            interrupted += 0 < len(ds) < 15
+    assert subprocess.run(cmd, env=env, capture_output=True, timeout=120).returncode == 0
+    with Dataset.open(out, writable=True) as ds:
+        keys = [r.grip.key for r in ds.trials()]
+        assert sorted(keys) == sorted(t.grip.key for t in Campaign.load(camp).plan())  # each planned trial once
+        assert ds.verify() == []
+    assert interrupted >= 1
