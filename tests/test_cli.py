@@ -19,7 +19,6 @@ def run(capsys, *argv):
 @pytest.mark.parametrize(
     "argv, issue",
     [
-        (["train", "--data", "d", "--model", "snn"], 5),
         (["tune"], 6),
         (["evaluate"], 7),
         (["report", "compare", "a", "b"], 7),

@@ -235,10 +235,56 @@ def plot_trial(
     console.print(f"wrote {path}")
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def train() -> None:
-    """Train the SNN or the ResNet-18 baseline with cross-validation."""
-    not_built("train", 5)
+@app.command()
+def train(
+    data: Annotated[Path, typer.Option(help="Dataset folder.")],
+    out: Annotated[Path, typer.Option(help="Run folder (created, or resumed).")],
+    model: Annotated[str | None, typer.Option(help="snn or resnet18 (default: the config's, else snn).")] = None,
+    theta: Annotated[bool | None, typer.Option("--theta/--no-theta", help="Give the model theta as an input.")] = None,
+    folds: Annotated[int | None, typer.Option(help="K of K-fold cross-validation (default 10).")] = None,
+    config: Annotated[Path | None, typer.Option(help="Training config YAML (TrainConfig fields).")] = None,
+    epochs: Annotated[int | None, typer.Option(help="Epochs per fold.")] = None,
+    input_size: Annotated[str | None, typer.Option(help="Model input WxH.")] = None,
+    fold: Annotated[list[int] | None, typer.Option(help="Train only these folds (repeatable; to spread folds over machines).")] = None,
+    bf16: Annotated[bool | None, typer.Option("--bf16/--no-bf16", help="bfloat16 autocast.")] = None,
+    device: Annotated[str | None, typer.Option(help="auto, cpu or cuda.")] = None,
+    max_trials: Annotated[int | None, typer.Option(help="Use at most this many training trials.")] = None,
+) -> None:
+    """Train the SNN or the ResNet-18 with K-fold cross-validation on the training parts.
+
+    Several GPUs: torchrun --nproc_per_node N -m gripforce.cli train ...
+    """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from gripforce.config import load_config, parse_config
+    from gripforce.sim.snapshot import parse_size
+    from gripforce.training.config import TrainConfig
+    from gripforce.training.run import train_run
+
+    base = load_config(TrainConfig, config).model_dump() if config else {}
+    flags = {"model": model, "theta": theta, "folds": folds, "epochs": epochs, "bf16": bf16, "device": device,
+             "max_trials": max_trials, "input_size": parse_size(input_size) if input_size else None}
+    cfg = parse_config(TrainConfig, {**base, **{k: v for k, v in flags.items() if v is not None}}, source="gripforce train")
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=err_console, transient=True) as bar:
+        cache_task = bar.add_task(f"caching {cfg.input_size[0]}x{cfg.input_size[1]}", total=None)
+        batch_task = bar.add_task("training", total=None, visible=False)
+
+        def on_epoch(r):
+            mark = " *" if r.best else ""
+            bar.console.print(f"fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: train loss {r.train_loss:.4f}, "
+                              f"held-out MSE {r.held_mse:.4f}, A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N{mark}")
+
+        result = train_run(
+            data, cfg, out, only_folds=fold, on_epoch=on_epoch,
+            on_batch=lambda b, n: bar.update(batch_task, completed=b, total=n, visible=True),
+            on_cache=lambda k, n: bar.update(cache_task, completed=k, total=n),
+        )
+    if result.get("trials"):
+        c = result["constant_predictor"]
+        console.print(f"{cfg.model}: cross-validated over {result['trials']} training trials ({len(result['folds_done'])} folds): "
+                      f"A ± P = {result['accuracy_n']:+.2f} ± {result['precision_n']:.2f} N "
+                      f"(constant predictor: ± {c['precision_n']:.2f} N) -> {out}")
 
 
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
@@ -304,10 +350,33 @@ def bench_sim(
     console.print(table)
 
 
-@bench_app.command("train", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def bench_train() -> None:
-    """Training samples per second, real loader against in-memory tensors."""
-    not_built("bench train", 5)
+@bench_app.command("train")
+def bench_train(
+    size: Annotated[str, typer.Option(help="Model input WxH.")] = "128x96",
+    model: Annotated[list[str] | None, typer.Option(help="Models (repeatable); default both.")] = None,
+    batch: Annotated[int, typer.Option(min=1)] = 16,
+    steps: Annotated[int, typer.Option(min=1, help="Batches timed per setting.")] = 4,
+    no_sam: Annotated[bool, typer.Option("--no-sam", help="Plain SGD instead of SAM.")] = False,
+    bf16: Annotated[bool, typer.Option("--bf16", help="bfloat16 autocast.")] = False,
+    data: Annotated[Path | None, typer.Option(help="A dataset to read (default: a small simulated one, made in a temp dir).")] = None,
+    device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Training samples/s: the real loader against in-memory tensors, side by side, per model."""
+    from gripforce.sim.snapshot import parse_size
+    from gripforce.training.bench import bench_train as run
+
+    with console.status("benchmarking training") if not as_json else _null():
+        rows = run(model or ["snn", "resnet18"], parse_size(size), batch, steps, not no_sam, bf16, data, device)
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    table = Table("model", "size", "batch", "SAM", "bf16", "device", "loader samples/s", "in-memory samples/s", "loader / in-memory",
+                  title="training throughput")
+    for r in rows:
+        table.add_row(r["model"], r["size"], str(r["batch"]), str(r["sam"]), str(r["bf16"]), r["device"],
+                      f"{r['loader_samples_per_s']:.1f}", f"{r['in_memory_samples_per_s']:.1f}", f"{r['loader_share']:.2f}")
+    console.print(table)
 
 
 @bench_app.command("predict", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})

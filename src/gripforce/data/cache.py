@@ -1,0 +1,103 @@
+"""The image cache: every labelled trial's pair resized once to a model input size.
+
+``DATASET/cache/pairs-<W>x<H>-<fingerprint>.npy`` holds uint8 (N, 2, H, W, 3) (memory-mapped
+when read) and a JSON beside it the trial ids, labels, theta, part and splits in the same
+order. It is rebuilt when the dataset changes (another fingerprint); it is written to a
+temporary name and renamed, so an interrupted build leaves no half cache.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gripforce.data.preprocess import resize_pair
+from gripforce.data.store import Dataset
+from gripforce.labels import TrialStatus
+
+__all__ = ["PairCache", "build_cache"]
+
+
+@dataclass
+class PairCache:
+    """A built cache: the pairs and, per row, the trial's id, label, theta, part and splits."""
+
+    pairs: np.ndarray
+    ids: np.ndarray
+    labels: np.ndarray
+    theta: np.ndarray
+    parts: list[str]
+    splits: list[list[str]]
+    true_labels: np.ndarray
+    """Normalised true slip force on the simulated rig, NaN elsewhere."""
+    fingerprint: str
+    size: tuple[int, int]
+
+    def rows(self, split: str) -> np.ndarray:
+        """Row indices of the trials in ``split``."""
+        return np.array([i for i, s in enumerate(self.splits) if split in s], dtype=np.int64)
+
+    def channel_stats(self, rows: np.ndarray, sample: int = 256, seed: int = 0) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Per-channel mean and std of x/255 over (a sample of) ``rows``."""
+        rng = np.random.default_rng(seed)
+        pick = rows if rows.size <= sample else np.sort(rng.choice(rows, sample, replace=False))
+        x = self.pairs[pick].astype(np.float32) / 255.0
+        mean = x.mean(axis=(0, 1, 2, 3))
+        std = x.std(axis=(0, 1, 2, 3)) + 1e-6
+        return tuple(float(v) for v in mean), tuple(float(v) for v in std)
+
+
+def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int], None] | None = None) -> PairCache:
+    """The cache of ``ds`` at ``size`` (w, h), built if missing or stale; ok trials only."""
+    fp = ds.fingerprint()[:16]
+    folder = ds.root / "cache"
+    stem = f"pairs-{size[0]}x{size[1]}-{fp}"
+    npy, meta_path = folder / f"{stem}.npy", folder / f"{stem}.json"
+    if not (npy.is_file() and meta_path.is_file()):
+        folder.mkdir(exist_ok=True)
+        rows = ds.trials(status=TrialStatus.OK)
+        tmp = folder / f".{stem}.{os.getpid()}.npy"
+        arr = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=(len(rows), 2, size[1], size[0], 3))
+        scale = ds.meta.labels.f_max_norm_n - ds.meta.labels.f_min_n
+        for k, row in enumerate(rows):
+            arr[k] = resize_pair(*ds.images(row.id), size)
+            if progress is not None:
+                progress(k + 1, len(rows))
+        arr.flush()
+        del arr
+        meta = {
+            "ids": [r.id for r in rows],
+            "labels": [r.outcome.label for r in rows],
+            "theta": [r.grip.theta_deg for r in rows],
+            "parts": [r.part for r in rows],
+            "splits": [list(r.splits) for r in rows],
+            "true_labels": [
+                None if r.outcome.true_slip_force_n is None
+                else min(max((r.outcome.true_slip_force_n - ds.meta.labels.f_min_n) / scale, 0.0), 1.0)
+                for r in rows
+            ],
+        }
+        meta_tmp = folder / f".{stem}.{os.getpid()}.json"
+        meta_tmp.write_text(json.dumps(meta))
+        os.replace(tmp, npy)
+        os.replace(meta_tmp, meta_path)
+        for old in folder.glob("pairs-*"):  # caches of an older state of the dataset
+            if old.name.startswith(f"pairs-{size[0]}x{size[1]}-") and fp not in old.name:
+                old.unlink(missing_ok=True)
+    meta = json.loads(meta_path.read_text())
+    return PairCache(
+        pairs=np.load(npy, mmap_mode="r"),
+        ids=np.asarray(meta["ids"], dtype=np.int64),
+        labels=np.asarray(meta["labels"], dtype=np.float32),
+        theta=np.asarray(meta["theta"], dtype=np.float32),
+        parts=meta["parts"],
+        splits=meta["splits"],
+        true_labels=np.asarray([np.nan if v is None else v for v in meta["true_labels"]], dtype=np.float32),
+        fingerprint=ds.fingerprint(),
+        size=size,
+    )

@@ -1,0 +1,42 @@
+"""The image preprocessing shared by training and deployment, so both apply exactly the same.
+
+A raw pair (two H x W x 3 uint8 RGB frames) becomes a float tensor (2, 3, h, w):
+resize each frame to the model's input size with area interpolation (on uint8, as the cache
+stores it), then ``(x / 255 - mean) / std`` per channel with the training data's statistics.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from pydantic import Field
+
+from gripforce.config import ConfigModel, positive
+
+__all__ = ["PreprocessSpec", "resize_pair", "normalize_batch"]
+
+
+class PreprocessSpec(ConfigModel):
+    """What a checkpoint stores about its input."""
+
+    input_size: tuple[positive(int), positive(int)] = Field((160, 120), description="Model input (width, height), px.")
+    mean: tuple[float, float, float] = Field((0.5, 0.5, 0.5), description="Per-channel mean of x/255 over training images.")
+    std: tuple[float, float, float] = Field((0.25, 0.25, 0.25), description="Per-channel std of x/255 over training images.")
+
+
+def resize_pair(left: np.ndarray, right: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Two RGB frames -> uint8 array (2, h, w, 3) at ``size`` = (w, h)."""
+    out = []
+    for img in (left, right):
+        out.append(img if (img.shape[1], img.shape[0]) == tuple(size) else cv2.resize(img, tuple(size), interpolation=cv2.INTER_AREA))
+    return np.stack(out)
+
+
+def normalize_batch(pairs, spec: PreprocessSpec):  # (B, 2, h, w, 3) uint8 tensor -> (B, 2, 3, h, w) float32
+    """Normalise a batch of resized pairs (a torch uint8 tensor) for the model."""
+    import torch
+
+    mean = torch.tensor(spec.mean, dtype=torch.float32, device=pairs.device).view(1, 1, 3, 1, 1)
+    std = torch.tensor(spec.std, dtype=torch.float32, device=pairs.device).view(1, 1, 3, 1, 1)
+    x = pairs.permute(0, 1, 4, 2, 3).to(torch.float32).div_(255.0)
+    return (x - mean) / std

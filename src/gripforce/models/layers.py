@@ -1,0 +1,68 @@
+"""Building blocks of the paper's networks."""
+
+from __future__ import annotations
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+__all__ = ["ResNetBlock", "Interpreter"]
+
+
+class ResNetBlock(nn.Module):
+    """The paper's ResNet block (section "ResNet Block").
+
+    conv3x3 -> ReLU -> BN -> conv3x3, then the input is added (zero-padded in channels when it
+    has fewer), then ReLU -> BN. When the block has *fewer* channels than its input (the
+    decoder halves them), the paper's zero padding cannot apply and a 1x1 convolution projects
+    the input instead (our choice; the paper is silent).
+    """
+
+    def __init__(self, in_channels: int, channels: int) -> None:
+        super().__init__()
+        self.conv1 = nn.Conv2d(in_channels, channels, 3, padding=1)
+        self.bn1 = nn.BatchNorm2d(channels)
+        self.conv2 = nn.Conv2d(channels, channels, 3, padding=1)
+        self.bn2 = nn.BatchNorm2d(channels)
+        self.pad = channels - in_channels if channels >= in_channels else 0
+        self.project = nn.Conv2d(in_channels, channels, 1, bias=False) if channels < in_channels else None
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:  # (B, C_in, H, W) -> (B, C, H, W)
+        y = self.conv2(self.bn1(F.relu(self.conv1(x))))
+        if self.project is not None:
+            skip = self.project(x)
+        elif self.pad:
+            skip = F.pad(x, (0, 0, 0, 0, 0, self.pad))  # zero channels appended
+        else:
+            skip = x
+        return self.bn2(F.relu(y + skip))
+
+
+class Interpreter(nn.Module):
+    """The decoder-interpreter (section "Decoder - Interpreter"): dense layers of 512, 256,
+    128 and 64 units with ReLU, dropout 0.5 after the 2nd and 4th, one sigmoid output.
+
+    With ``theta`` the grip rotation (degrees / 90) joins the features before the first layer.
+    """
+
+    def __init__(self, in_features: int, units: tuple[int, ...] = (512, 256, 128, 64), dropout: float = 0.5,
+                 theta: bool = False) -> None:
+        super().__init__()
+        self.theta = theta
+        layers: list[nn.Module] = []
+        width = in_features + (1 if theta else 0)
+        for i, n in enumerate(units):
+            layers += [nn.Linear(width, n), nn.ReLU()]
+            if i % 2 == 1:
+                layers.append(nn.Dropout(dropout))
+            width = n
+        layers += [nn.Linear(width, 1), nn.Sigmoid()]
+        self.mlp = nn.Sequential(*layers)
+
+    def forward(self, features: torch.Tensor, theta_deg: torch.Tensor | None = None) -> torch.Tensor:
+        # features (B, F), theta_deg (B,) -> (B,) in [0, 1]
+        if self.theta:
+            if theta_deg is None:
+                raise ValueError("this model takes theta as an input; pass theta_deg")
+            features = torch.cat([features, (theta_deg.to(features.dtype) / 90.0)[:, None]], dim=1)
+        return self.mlp(features).squeeze(1)

@@ -1,0 +1,41 @@
+"""Models built by name (as timm does): ``create_model("snn", theta=True)``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import torch.nn as nn
+
+from gripforce.errors import ConfigError
+
+__all__ = ["register_model", "create_model", "list_models"]
+
+_REGISTRY: dict[str, Callable[..., nn.Module]] = {}
+
+
+def register_model(name: str) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
+    """Class or factory decorator: make a model buildable by ``name``."""
+
+    def wrap(factory: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
+        if name in _REGISTRY:
+            raise ValueError(f"model '{name}' is registered twice")
+        _REGISTRY[name] = factory
+        return factory
+
+    return wrap
+
+
+def create_model(name: str, **args: Any) -> nn.Module:
+    """Build the registered model ``name`` with its keyword arguments."""
+    if name not in _REGISTRY:
+        raise ConfigError(f"model '{name}': not a registered model (have: {', '.join(list_models())})")
+    try:
+        return _REGISTRY[name](**args)
+    except TypeError as exc:
+        raise ConfigError(f"model '{name}': bad arguments {sorted(args)}: {exc}") from None
+
+
+def list_models() -> list[str]:
+    """Names of the registered models."""
+    return sorted(_REGISTRY)

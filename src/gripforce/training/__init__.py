@@ -1,0 +1,1 @@
+"""Training: SAM, the trainer, cross-validation, hyperband search."""

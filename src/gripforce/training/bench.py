@@ -1,0 +1,77 @@
+"""``gripforce bench train``: training samples per second with the real loader (cache on disk,
+DataLoader, normalisation per batch) against in-memory tensors of the same shape."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+
+from gripforce.data.cache import build_cache
+from gripforce.data.preprocess import PreprocessSpec, normalize_batch
+from gripforce.data.store import Dataset
+from gripforce.models import create_model
+from gripforce.training.sam import make_optimizer, training_step
+from gripforce.training.trainer import PairRows
+
+__all__ = ["bench_train", "bench_dataset"]
+
+
+def bench_dataset(root: Path, size: tuple[int, int], trials: int = 64) -> Path:
+    """A small simulated dataset at ``size`` for the benchmark (made once per folder)."""
+    from gripforce.experiment.campaign import Campaign, SimulatedRigConfig
+    from gripforce.experiment.runner import run_campaign
+
+    if not (root / "index.sqlite").exists():
+        camp = Campaign(name="bench", rig=SimulatedRigConfig(image_size=size), sample={"train": trials, "validation": 1})
+        run_campaign(camp, root)
+    return root
+
+
+def _steps(model, opt, batches, device, bf16: bool) -> float:
+    t0 = time.perf_counter()
+    n = 0
+    for x_fn, y in batches:
+        x = x_fn()
+        y = y.to(device)
+
+        def loss_fn():
+            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+                p = model(x)
+            return torch.nn.functional.mse_loss(p.float(), y)
+
+        training_step(model, opt, loss_fn)
+        n += y.shape[0]
+    return n / (time.perf_counter() - t0)
+
+
+def bench_train(models: list[str], size: tuple[int, int], batch: int = 16, steps: int = 6, sam: bool = True,
+                bf16: bool = False, data: Path | None = None, device: str = "cpu") -> list[dict[str, Any]]:
+    dev = torch.device(device)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = data or bench_dataset(Path(tmp) / "ds", size, trials=batch * steps)
+        with Dataset.open(root) as ds:
+            cache = build_cache(ds, size)
+        rows = np.arange(min(len(cache.ids), batch * steps))
+        spec = PreprocessSpec(input_size=size)
+        rows_out = []
+        for name in models:
+            torch.manual_seed(0)
+            model = create_model(name, input_size=size).to(dev).train()
+            opt = make_optimizer(model, 0.1, 0.9, 0.0, sam, 0.05)
+            loader = DataLoader(PairRows(cache, rows), batch_size=batch, shuffle=True)
+            warm = next(iter(loader))
+            _steps(model, opt, [(lambda: normalize_batch(warm[0].to(dev), spec), warm[2])], dev, bf16)  # warm-up
+            real = _steps(model, opt, ((lambda p=p: normalize_batch(p.to(dev), spec), y) for p, _, y in loader), dev, bf16)
+            x = torch.randn(batch, 2, 3, size[1], size[0], device=dev)
+            y = torch.rand(batch)
+            mem = _steps(model, opt, [(lambda: x, y)] * max(1, len(loader)), dev, bf16)
+            rows_out.append({"model": name, "size": f"{size[0]}x{size[1]}", "batch": batch, "sam": sam, "bf16": bf16,
+                             "device": str(dev), "loader_samples_per_s": real, "in_memory_samples_per_s": mem,
+                             "loader_share": real / mem})
+        return rows_out

@@ -1,0 +1,35 @@
+"""The training config: every value of the paper's "Training Parameters" is a field."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field
+
+from gripforce.config import ConfigModel, positive, within
+
+__all__ = ["TrainConfig"]
+
+
+class TrainConfig(ConfigModel):
+    """How to train one model with K-fold cross-validation (defaults: the paper's)."""
+
+    model: Literal["snn", "resnet18"] = Field("snn", description="Registered model name.")
+    model_args: dict[str, Any] = Field(default_factory=dict, description="Extra constructor arguments (widths, dropout, ...).")
+    theta: bool = Field(False, description="Also give the model the grip rotation theta (the paper's 'also using theta').")
+    input_size: tuple[within(32, 640, int), within(24, 480, int)] = Field((160, 120), description="Model input (w, h), px.")
+    folds: within(2, 50, int) = Field(10, description="K of K-fold cross-validation over the training parts (paper: 1:10).")
+    epochs: within(1, 1000, int) = Field(30, description="Epochs per fold.")
+    batch_size: within(1, 4096, int) = Field(16, description="Batch size (paper: 16).")
+    lr: within(1e-6, 10) = Field(0.1, description="SGD learning rate eta (paper: 0.1).")
+    momentum: within(0, 0.999) = Field(0.9, description="SGD momentum (paper: 0.9).")
+    weight_decay: within(0, 0.1) = Field(0.0, description="SGD weight decay.")
+    lr_schedule: Literal["constant", "cosine"] = Field("constant", description="Learning-rate schedule over the epochs (paper: not stated, so constant).")
+    sam: bool = Field(True, description="Sharpness-aware minimisation around SGD (paper: yes).")
+    rho: within(0, 1) = Field(0.05, description="SAM's neighbourhood size (paper: 0.05).")
+    bf16: bool = Field(False, description="bfloat16 autocast for the forward passes.")
+    device: Literal["auto", "cpu", "cuda"] = Field("auto", description="Where to train.")
+    workers: within(0, 64, int) = Field(0, description="DataLoader worker processes (0: in the main process).")
+    seed: int = Field(0, description="Seed of fold assignment, initialisation and shuffling.")
+    train_split: str = Field("train", description="The dataset split holding the training parts.")
+    max_trials: positive(int) | None = Field(None, description="Use at most this many training trials (seeded sample).")

@@ -1,0 +1,130 @@
+"""A training run: K folds over the training parts, each fold's model kept.
+
+    RUN/run.json           config, dataset and fingerprint, fold membership, preprocessing
+    RUN/fold-<k>/model.pt  the fold's best epoch (a self-describing checkpoint)
+    RUN/fold-<k>/history.json, fold.json
+    RUN/cv.json            the cross-validated error: every training trial predicted by the
+                           fold model that did not train on it
+
+The validation parts (split ``validation``) are never read here.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gripforce import __version__
+from gripforce.data.cache import PairCache, build_cache
+from gripforce.data.preprocess import PreprocessSpec
+from gripforce.data.store import Dataset
+from gripforce.errors import ConfigError, GripforceError
+from gripforce.evaluation.metrics import accuracy_precision
+from gripforce.training.checkpoint import load_checkpoint
+from gripforce.training.config import TrainConfig
+from gripforce.training.folds import kfold
+from gripforce.training.trainer import EpochReport, distributed, predict_rows, resolve_device, train_fold
+
+__all__ = ["train_run", "RunPlan", "plan_run"]
+
+
+class RunPlan:
+    """The fixed part of a run: which cache rows train and hold out each fold."""
+
+    def __init__(self, cache: PairCache, rows: np.ndarray, folds: list[np.ndarray], spec: PreprocessSpec) -> None:
+        self.cache, self.rows, self.folds, self.spec = cache, rows, folds, spec
+
+    def split(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        held = self.rows[self.folds[k]]
+        train = self.rows[np.concatenate([f for j, f in enumerate(self.folds) if j != k])]
+        return train, held
+
+
+def plan_run(ds: Dataset, cfg: TrainConfig, progress: Callable[[int, int], None] | None = None) -> RunPlan:
+    cache = build_cache(ds, tuple(cfg.input_size), progress)
+    rows = cache.rows(cfg.train_split)
+    if rows.size == 0:
+        raise ConfigError(f"{ds.root}: no labelled trials in split '{cfg.train_split}' (have: {', '.join(ds.splits()) or 'none'})")
+    if cfg.max_trials is not None and rows.size > cfg.max_trials:
+        rows = np.sort(np.random.default_rng(cfg.seed).choice(rows, cfg.max_trials, replace=False))
+    if rows.size < cfg.folds:
+        raise ConfigError(f"{ds.root}: {rows.size} training trials cannot make {cfg.folds} folds")
+    folds = kfold(rows.size, cfg.folds, cfg.seed)
+    mean, std = cache.channel_stats(rows, seed=cfg.seed)
+    return RunPlan(cache, rows, folds, PreprocessSpec(input_size=tuple(cfg.input_size), mean=mean, std=std))
+
+
+def _check_resume(out: Path, record: dict[str, Any]) -> None:
+    path = out / "run.json"
+    if not path.is_file():
+        return
+    old = json.loads(path.read_text())
+    for key in ("config", "data_fingerprint", "fold_trials"):
+        if old.get(key) != record[key]:
+            raise GripforceError(f"{out}: holds a run with another {key.replace('_', ' ')}; use another --out to start anew")
+
+
+def train_run(
+    data: Path, cfg: TrainConfig, out: Path, only_folds: list[int] | None = None,
+    on_epoch: Callable[[EpochReport], None] | None = None, on_batch: Callable[[int, int], None] | None = None,
+    on_cache: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Train (or resume) every fold of ``cfg`` on ``data`` into ``out``; returns cv.json's content."""
+    with Dataset.open(data) as ds:
+        plan = plan_run(ds, cfg, on_cache)
+        labels = ds.meta.labels
+        record = {
+            "gripforce": __version__, "dataset": str(Path(data).resolve()), "data_fingerprint": ds.fingerprint(),
+            "config": cfg.model_dump(mode="json"), "preprocess": plan.spec.model_dump(mode="json"),
+            "labels": labels.model_dump(mode="json"),
+            "fold_trials": [plan.cache.ids[plan.rows[f]].tolist() for f in plan.folds],
+        }
+    out.mkdir(parents=True, exist_ok=True)
+    _check_resume(out, record)
+    rank, _, _ = distributed()
+    if rank == 0:
+        (out / "run.json").write_text(json.dumps(record, indent=1))
+    folds = only_folds if only_folds is not None else list(range(cfg.folds))
+    bad = [k for k in folds if not 0 <= k < cfg.folds]
+    if bad:
+        raise ConfigError(f"--fold {bad}: folds are numbered 0..{cfg.folds - 1}")
+    for k in folds:
+        train_rows, held_rows = plan.split(k)
+        train_fold(plan.cache, train_rows, held_rows, cfg, plan.spec, labels, k, out / f"fold-{k}", on_epoch, on_batch)
+    return cross_validation(out, plan, cfg) if rank == 0 else {}
+
+
+def cross_validation(out: Path, plan: RunPlan, cfg: TrainConfig) -> dict[str, Any]:
+    """Predict every held-out trial with its fold's best model; the run's CV error in N."""
+    device = resolve_device(cfg.device)
+    ids, labels, preds, folds_done = [], [], [], []
+    scale = None
+    for k in range(cfg.folds):
+        path = out / f"fold-{k}" / "model.pt"
+        if not path.is_file():
+            continue
+        model, info = load_checkpoint(path)
+        model.to(device)
+        scale = info["labels"]["f_max_norm_n"] - info["labels"]["f_min_n"]
+        _, held = plan.split(k)
+        preds.append(predict_rows(model, plan.cache, held, plan.spec, device))
+        labels.append(plan.cache.labels[held])
+        ids.append(plan.cache.ids[held])
+        folds_done.append(k)
+    result: dict[str, Any] = {"folds_done": folds_done, "folds": cfg.folds}
+    if preds:
+        p, l = np.concatenate(preds), np.concatenate(labels)
+        a, prec = accuracy_precision(l, p, scale=scale)
+        const = np.full_like(l, l.mean())
+        ca, cp = accuracy_precision(l, const, scale=scale)
+        result.update({
+            "trials": int(l.size), "accuracy_n": a, "precision_n": prec,
+            "rmse_n": float(np.sqrt(np.mean((p - l) ** 2)) * scale),
+            "constant_predictor": {"accuracy_n": ca, "precision_n": cp, "rmse_n": float(np.sqrt(np.mean((const - l) ** 2)) * scale)},
+        })
+    (out / "cv.json").write_text(json.dumps(result, indent=1))
+    return result

@@ -1,0 +1,42 @@
+"""One SAM step (Foret et al., ICLR 2021) with pytorch-optimizer's implementation.
+
+The second forward pass runs at the perturbed weights; batch-norm running statistics must not
+learn from it, so their momentum is zero during that pass.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+import torch.nn as nn
+from pytorch_optimizer import SAM
+from pytorch_optimizer.optimizer.utils import disable_running_stats, enable_running_stats
+
+__all__ = ["make_optimizer", "training_step"]
+
+
+def make_optimizer(model: nn.Module, lr: float, momentum: float, weight_decay: float, sam: bool, rho: float) -> torch.optim.Optimizer:
+    """SGD with momentum, wrapped in SAM when ``sam``."""
+    if sam:
+        return SAM(model.parameters(), torch.optim.SGD, rho=rho, lr=lr, momentum=momentum, weight_decay=weight_decay)
+    return torch.optim.SGD(model.parameters(), lr=lr, momentum=momentum, weight_decay=weight_decay)
+
+
+def training_step(model: nn.Module, optimizer: torch.optim.Optimizer, loss_fn: Callable[[], torch.Tensor]) -> float:
+    """One optimisation step; ``loss_fn`` runs the forward pass and returns the loss."""
+    if isinstance(optimizer, SAM):
+        enable_running_stats(model)
+        loss = loss_fn()
+        loss.backward()
+        optimizer.first_step(zero_grad=True)
+        disable_running_stats(model)  # the perturbed pass leaves BN statistics alone
+        loss_fn().backward()
+        optimizer.second_step(zero_grad=True)
+        enable_running_stats(model)
+        return float(loss.detach())
+    optimizer.zero_grad()
+    loss = loss_fn()
+    loss.backward()
+    optimizer.step()
+    return float(loss.detach())

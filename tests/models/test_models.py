@@ -1,0 +1,54 @@
+import pytest
+import torch
+
+from gripforce.errors import ConfigError
+from gripforce.models import create_model, list_models
+
+
+@pytest.mark.parametrize("name", list_models())
+@pytest.mark.parametrize("theta", [False, True])
+def test_every_model_runs_forward_and_backward(name, theta):
+    torch.manual_seed(0)
+    model = create_model(name, input_size=(64, 48), theta=theta)
+    pair = torch.randn(4, 2, 3, 48, 64)
+    angle = torch.tensor([-45.0, 0.0, 15.0, 90.0])
+    out = model(pair, angle if theta else None)
+    assert out.shape == (4,)
+    assert torch.isfinite(out).all() and (out >= 0).all() and (out <= 1).all()
+    out.sum().backward()
+    grads = [p.grad for p in model.parameters() if p.requires_grad]
+    assert all(g is not None and torch.isfinite(g).all() for g in grads)
+    n = sum(p.numel() for p in model.parameters())
+    print(f"{name} (theta={theta}): {n:,} parameters")
+    assert n > 1_000_000  # the paper's widths: millions of weights
+
+
+def test_theta_models_demand_theta():
+    model = create_model("snn", input_size=(64, 48), theta=True)
+    with pytest.raises(ValueError, match="takes theta"):
+        model(torch.randn(2, 2, 3, 48, 64))
+
+
+def test_snn_flatten_follows_the_input_size():
+    small = create_model("snn", input_size=(64, 48))
+    native = create_model("snn", input_size=(640, 480))
+    assert small.interpreter.mlp[0].in_features == 32  # 32 filters x 1 x 1
+    assert native.interpreter.mlp[0].in_features == 32 * 8 * 10  # 60x80 after the encoder, pooled 3 times
+    assert native(torch.randn(2, 2, 3, 480, 640)).shape == (2,)
+
+
+def test_the_pair_shares_the_encoder_weights():
+    model = create_model("snn", input_size=(64, 48)).eval()
+    a, b = torch.randn(1, 3, 48, 64), torch.randn(1, 3, 48, 64)
+    # swapping left and right changes the concatenation order, so the output, but both images
+    # go through the same encoder: the encodings of a swapped pair are the swapped encodings
+    enc = model.encoder(torch.cat([a, b]))
+    enc_swapped = model.encoder(torch.cat([b, a]))
+    assert torch.allclose(enc[0], enc_swapped[1], atol=1e-6)
+
+
+def test_unknown_model_and_bad_arguments():
+    with pytest.raises(ConfigError, match="model 'vgg': not a registered model"):
+        create_model("vgg")
+    with pytest.raises(ConfigError, match="bad arguments"):
+        create_model("snn", widths=3)

@@ -1,0 +1,135 @@
+import copy
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from gripforce.cli import main
+from gripforce.data import Dataset
+from gripforce.errors import GripforceError
+from gripforce.experiment.campaign import Campaign
+from gripforce.experiment.runner import run_campaign
+from gripforce.models import create_model
+from gripforce.training.checkpoint import load_checkpoint
+from gripforce.training.config import TrainConfig
+from gripforce.training.run import train_run
+from gripforce.training.sam import make_optimizer, training_step
+
+LEARN = """
+name: learn
+rig: {kind: simulated, seed: 1, image_size: [64, 48]}
+parts:
+  - {name: gear, surfaces: [face], poses: {face: {y_mm: [-4, 4], z_mm: [26, 34], theta_deg: [0, 0], y_step_mm: 2, z_step_mm: 2}}}
+  - {name: gear_2, surfaces: [face], poses: {face: {y_mm: [0, 0], z_mm: [18, 18], theta_deg: [0, 0]}}}
+"""
+SMALL_SNN = {"stem": 16, "encoder": [32, 64, 128], "decoder": [64, 32, 16, 16]}
+
+
+@pytest.fixture(scope="module")
+def learn_data(tmp_path_factory):
+    """225 training trials (gear face) and 9 validation trials (gear_2) at 64x48."""
+    root = tmp_path_factory.mktemp("learn")
+    camp = root / "learn.yaml"
+    camp.write_text(LEARN)
+    run_campaign(Campaign.load(camp), root / "ds")
+    return root / "ds"
+
+
+def test_sam_leaves_batch_norm_statistics_to_the_first_pass():
+    torch.manual_seed(0)
+    model = create_model("snn", input_size=(64, 48), **SMALL_SNN)
+    x, y = torch.randn(4, 2, 3, 48, 64), torch.rand(4)
+    reference = copy.deepcopy(model)
+    reference.train()
+    reference(x)  # one forward: what the running statistics should become
+    opt = make_optimizer(model, 0.1, 0.9, 0.0, True, 0.05)
+    training_step(model, opt, lambda: torch.nn.functional.mse_loss(model(x), y))
+    ref_bn = [m for m in reference.modules() if isinstance(m, torch.nn.BatchNorm2d)]
+    got_bn = [m for m in model.modules() if isinstance(m, torch.nn.BatchNorm2d)]
+    for r, g in zip(ref_bn, got_bn):
+        assert torch.allclose(r.running_mean, g.running_mean, atol=1e-6)
+        assert torch.allclose(r.running_var, g.running_var, atol=1e-5)
+        assert g.momentum == r.momentum  # restored after the second pass
+
+
+def test_training_beats_the_constant_predictor(learn_data, tmp_path):
+    cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=3, epochs=10, seed=0)
+    result = train_run(learn_data, cfg, tmp_path / "run", only_folds=[0])
+    const = result["constant_predictor"]["rmse_n"]
+    print(f"held-out RMSE {result['rmse_n']:.2f} N against the constant predictor's {const:.2f} N")
+    assert result["rmse_n"] < 0.75 * const
+    run = json.loads((tmp_path / "run" / "run.json").read_text())
+    with Dataset.open(learn_data) as ds:
+        validation = set(ds.split_ids("validation"))
+    assert not validation & {i for fold in run["fold_trials"] for i in fold}  # unseen parts stay unseen
+
+
+def test_checkpoint_rebuilds_the_model_alone(learn_data, tmp_path):
+    cfg = TrainConfig(model="resnet18", theta=True, input_size=(64, 48), folds=2, epochs=1, max_trials=40)
+    train_run(learn_data, cfg, tmp_path / "run", only_folds=[1])
+    model, info = load_checkpoint(tmp_path / "run" / "fold-1" / "model.pt")
+    assert info["arch"] == "resnet18" and info["theta"] is True and info["fold"] == 1
+    assert info["preprocess"]["input_size"] == [64, 48] and len(info["preprocess"]["mean"]) == 3
+    assert info["labels"]["f_max_norm_n"] == 35.0 and len(info["data_fingerprint"]) == 64
+    x = torch.randn(2, 2, 3, 48, 64)
+    theta = torch.tensor([0.0, 30.0])
+    again, _ = load_checkpoint(tmp_path / "run" / "fold-1" / "model.pt")
+    assert torch.equal(model(x, theta), again(x, theta))
+
+
+def test_training_resumes_after_a_crash(learn_data, tmp_path):
+    cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=3, max_trials=40)
+
+    def crash(report):
+        if report.epoch == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        train_run(learn_data, cfg, tmp_path / "run", only_folds=[0], on_epoch=crash)
+    history = json.loads((tmp_path / "run" / "fold-0" / "history.json").read_text())
+    assert [h["epoch"] for h in history] == [0, 1]
+    seen = []
+    train_run(learn_data, cfg, tmp_path / "run", only_folds=[0], on_epoch=lambda r: seen.append(r.epoch))
+    assert seen == [2]  # only the epoch that had not run
+    final = json.loads((tmp_path / "run" / "fold-0" / "history.json").read_text())
+    assert [h["epoch"] for h in final] == [0, 1, 2] and final[:2] == history
+    other = cfg.model_copy(update={"lr": 0.01})
+    with pytest.raises(GripforceError, match="another config"):
+        train_run(learn_data, other, tmp_path / "run", only_folds=[0])
+
+
+def test_train_cli(learn_data, tmp_path, capsys):
+    config = tmp_path / "train.yaml"
+    config.write_text("model_args: {stem: 16, encoder: [32, 64, 128], decoder: [64, 32, 16, 16]}\nmax_trials: 30\n")
+    code = main(["train", "--data", str(learn_data), "--model", "snn", "--folds", "2", "--epochs", "1",
+                 "--input-size", "64x48", "--config", str(config), "--out", str(tmp_path / "run")])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    assert "cross-validated over 30 training trials (2 folds)" in out.out
+    assert (tmp_path / "run" / "fold-0" / "model.pt").is_file() and (tmp_path / "run" / "cv.json").is_file()
+    code = main(["train", "--data", str(learn_data), "--folds", "1", "--out", str(tmp_path / "bad")])
+    assert code == 1 and "folds = 1: must be within 2..50" in capsys.readouterr().err
+
+
+def test_bench_train_prints_both_paths(capsys):
+    assert main(["bench", "train", "--size", "64x48", "--steps", "1", "--batch", "4", "--model", "resnet18", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert rows[0]["model"] == "resnet18" and rows[0]["loader_samples_per_s"] > 0 and rows[0]["in_memory_samples_per_s"] > 0
+
+
+@pytest.mark.slow
+def test_two_processes_through_torchrun(learn_data, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    config = tmp_path / "train.yaml"
+    config.write_text("model_args: {stem: 16, encoder: [32, 64, 128], decoder: [64, 32, 16, 16]}\nmax_trials: 32\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29533", "-m", "gripforce.cli",
+           "train", "--data", str(learn_data), "--folds", "2", "--fold", "0", "--epochs", "1", "--input-size", "64x48",
+           "--device", "cpu", "--config", str(config), "--out", str(tmp_path / "run")]
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert (tmp_path / "run" / "fold-0" / "model.pt").is_file()
