@@ -57,3 +57,38 @@ def small_dataset(tmp_path: Path) -> Path:
             part = ("gear", "ball_bearing", "gear_1")[i % 3]
             add_trial(ds, i, part=part, f_slip=8.0 + 2 * i, splits=("validation",) if part == "gear_1" else ("train",))
     return root
+
+
+LEARN_CAMPAIGN = """
+name: learn
+rig: {kind: simulated, seed: 1, image_size: [64, 48]}
+parts:
+  - {name: gear, surfaces: [face], poses: {face: {y_mm: [-4, 4], z_mm: [26, 34], theta_deg: [0, 0], y_step_mm: 2, z_step_mm: 2}}}
+  - {name: gear_2, surfaces: [face], poses: {face: {y_mm: [0, 0], z_mm: [18, 18], theta_deg: [0, 0]}}}
+"""
+
+
+@pytest.fixture(scope="session")
+def learn_data(tmp_path_factory) -> Path:
+    """225 training trials (gear face) and 9 validation trials (gear_2) at 64x48, on the simulated rig."""
+    from gripforce.experiment.campaign import Campaign
+    from gripforce.experiment.runner import run_campaign
+
+    root = tmp_path_factory.mktemp("learn")
+    camp = root / "learn.yaml"
+    camp.write_text(LEARN_CAMPAIGN)
+    run_campaign(Campaign.load(camp), root / "ds")
+    return root / "ds"
+
+
+@pytest.fixture(scope="session")
+def tiny_run(learn_data, tmp_path_factory) -> Path:
+    """A two-fold SNN run (narrow widths, one epoch, 40 trials): fast, not good."""
+    from gripforce.training.config import TrainConfig
+    from gripforce.training.run import train_run
+
+    out = tmp_path_factory.mktemp("runs") / "tiny"
+    cfg = TrainConfig(model="snn", model_args={"stem": 8, "encoder": [16, 32, 64], "decoder": [32, 16, 8, 8]},
+                      input_size=(64, 48), folds=2, epochs=1, max_trials=40)
+    train_run(learn_data, cfg, out)
+    return out

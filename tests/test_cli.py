@@ -20,8 +20,6 @@ def run(capsys, *argv):
     "argv, issue",
     [
         (["tune"], 6),
-        (["evaluate"], 7),
-        (["report", "compare", "a", "b"], 7),
         (["predict", "a.png", "b.png"], 8),
         (["export"], 8),
         (["serve"], 8),

@@ -293,16 +293,51 @@ def tune() -> None:
     not_built("tune", 6)
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def evaluate() -> None:
-    """Evaluate a run on held-out folds and unseen parts."""
-    not_built("evaluate", 7)
+@app.command()
+def evaluate(
+    run: Annotated[Path, typer.Option(help="Training run folder.")],
+    data: Annotated[Path, typer.Option(help="Dataset: the run's own (held-out folds and unseen parts) or another.")],
+    out: Annotated[Path | None, typer.Option(help="Report folder (default RUN/report).")] = None,
+    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+) -> None:
+    """Evaluate each fold model on its held-out fold and the ensemble on each unseen part; write the report."""
+    from gripforce.evaluation.evaluate import evaluate_run
+    from gripforce.evaluation.report import write_report
+
+    with console.status("evaluating"):
+        ev = evaluate_run(run, data, device)
+        paths = write_report(ev, out or run / "report")
+    report = json.loads(paths["json"].read_text())
+    for name, s in report["splits"].items():
+        c = s["constant_predictor"]
+        line = (f"{name}: {s['trials']} trials, A ± P = {s['accuracy_n']:+.2f} ± {s['precision_n']:.2f} N "
+                f"(constant predictor {c['accuracy_n']:+.2f} ± {c['precision_n']:.2f} N)")
+        if "label_noise_floor" in s:
+            line += f", noise floor ± {s['label_noise_floor']['precision_n']:.2f} N"
+        console.print(line)
+    for kind, path in paths.items():
+        console.print(f"  {kind}: {path}")
 
 
-@report_app.command("compare", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def report_compare() -> None:
-    """Set runs side by side."""
-    not_built("report compare", 7)
+@report_app.command("compare")
+def report_compare(
+    runs: Annotated[list[Path], typer.Argument(help="Run folders, each evaluated (RUN/report/report.json).")],
+    out: Annotated[Path | None, typer.Option(help="Also write the table to this Markdown file.")] = None,
+) -> None:
+    """Set evaluated runs side by side (SNN against ResNet-18, with and without theta)."""
+    from gripforce.evaluation.report import compare_runs
+
+    reports = []
+    for run in runs:
+        path = run / "report" / "report.json"
+        if not path.is_file():
+            raise GripforceError(f"{run}: no evaluation ({path} is missing); run gripforce evaluate --run {run} --data DIR first")
+        reports.append((run.name, json.loads(path.read_text())))
+    table = compare_runs(reports)
+    console.print(table, markup=False, highlight=False)
+    if out is not None:
+        out.write_text(table)
+        console.print(f"wrote {out}")
 
 
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})

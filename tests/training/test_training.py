@@ -8,32 +8,13 @@ import torch
 from gripforce.cli import main
 from gripforce.data import Dataset
 from gripforce.errors import GripforceError
-from gripforce.experiment.campaign import Campaign
-from gripforce.experiment.runner import run_campaign
 from gripforce.models import create_model
 from gripforce.training.checkpoint import load_checkpoint
 from gripforce.training.config import TrainConfig
 from gripforce.training.run import train_run
 from gripforce.training.sam import make_optimizer, training_step
 
-LEARN = """
-name: learn
-rig: {kind: simulated, seed: 1, image_size: [64, 48]}
-parts:
-  - {name: gear, surfaces: [face], poses: {face: {y_mm: [-4, 4], z_mm: [26, 34], theta_deg: [0, 0], y_step_mm: 2, z_step_mm: 2}}}
-  - {name: gear_2, surfaces: [face], poses: {face: {y_mm: [0, 0], z_mm: [18, 18], theta_deg: [0, 0]}}}
-"""
 SMALL_SNN = {"stem": 16, "encoder": [32, 64, 128], "decoder": [64, 32, 16, 16]}
-
-
-@pytest.fixture(scope="module")
-def learn_data(tmp_path_factory):
-    """225 training trials (gear face) and 9 validation trials (gear_2) at 64x48."""
-    root = tmp_path_factory.mktemp("learn")
-    camp = root / "learn.yaml"
-    camp.write_text(LEARN)
-    run_campaign(Campaign.load(camp), root / "ds")
-    return root / "ds"
 
 
 def test_sam_leaves_batch_norm_statistics_to_the_first_pass():

@@ -1,0 +1,62 @@
+"""The report's figures: the paper's histogram of (l - p) with its Gaussian fit, and the
+scatter of prediction against label."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["histogram", "scatter"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def histogram(labels: np.ndarray, predictions: np.ndarray, scale: float, title: str, out: Path) -> Path:
+    """Histogram of (l - p) in N with the Gaussian of the same mean and sample std."""
+    plt = _plt()
+    d = (labels - predictions) * scale
+    mu, sd = float(d.mean()), float(d.std(ddof=1)) if d.size > 1 else 0.0
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    bins = max(10, min(60, d.size // 8))
+    ax.hist(d, bins=bins, density=True, color="tab:blue", alpha=0.6, label="l - p")
+    if sd > 0:
+        x = np.linspace(d.min(), d.max(), 200)
+        ax.plot(x, np.exp(-0.5 * ((x - mu) / sd) ** 2) / (sd * np.sqrt(2 * np.pi)), color="tab:red",
+                label=f"Gaussian: {mu:.2f} ± {sd:.2f} N")
+    ax.set_xlabel("label - prediction (N)")
+    ax.set_ylabel("density")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def scatter(labels: np.ndarray, predictions: np.ndarray, parts: list[str], scale: float, title: str, out: Path) -> Path:
+    """Prediction against label in N, one colour per part, with the identity line."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(4.6, 4.4))
+    for part in dict.fromkeys(parts):
+        m = np.array([p == part for p in parts])
+        ax.scatter(labels[m] * scale, predictions[m] * scale, s=8, alpha=0.6, label=part)
+    lo, hi = 0.0, scale
+    ax.plot([lo, hi], [lo, hi], color="gray", lw=1)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.set_xlabel("label F_max (N)")
+    ax.set_ylabel("prediction (N)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, markerscale=2)
+    fig.tight_layout()
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out

@@ -1,0 +1,154 @@
+"""The report of an evaluation: the paper's tables in Markdown and JSON, its figures, and one
+self-contained HTML page with all of it."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+from pathlib import Path
+from typing import Any
+
+from gripforce.evaluation.evaluate import Evaluation, summarize
+from gripforce.evaluation.plots import histogram, scatter
+
+__all__ = ["write_report", "markdown_tables", "compare_runs"]
+
+
+def _ap(e: dict[str, Any]) -> str:
+    return f"{e['accuracy_n']:.3g} ± {e['precision_n']:.3g}"
+
+
+def markdown_tables(summary: dict[str, Any], model_name: str) -> str:
+    """The paper's "Training results" and "Generalization" tables, plus the truth and noise floor."""
+    lines = []
+    splits = summary["splits"]
+    if "held-out folds" in splits:
+        s = splits["held-out folds"]
+        lines += ["### Training results (held-out folds, A ± P in N)", "", "| Model | Training results [N] | constant predictor [N] |",
+                  "|---|---|---|", f"| {model_name} | {_ap(s)} | {_ap(s['constant_predictor'])} |", ""]
+        if summary["folds"]:
+            lines += ["| fold | trials | A ± P [N] |", "|---|---|---|"]
+            lines += [f"| {f['fold']} | {f['trials']} | {_ap(f)} |" for f in summary["folds"]]
+            lines.append("")
+    for name in ("unseen parts (ensemble)", "unseen parts (single model)"):
+        if name not in splits:
+            continue
+        s = splits[name]
+        parts = list(s["per_part"])
+        lines += [f"### Generalization: {name} (A ± P in N)", "", "| Model | " + " | ".join(parts) + " | all |",
+                  "|---|" + "---|" * (len(parts) + 1),
+                  f"| {model_name} | " + " | ".join(_ap(s["per_part"][p]) for p in parts) + f" | {_ap(s)} |", ""]
+    lines += ["### Against the true slip force (simulated rig) and the label noise floor", "",
+              "| split | trials | model vs label [N] | model vs truth [N] | label vs truth (noise floor) [N] | constant predictor vs label [N] |",
+              "|---|---|---|---|---|---|"]
+    for name, s in splits.items():
+        truth = _ap(s["against_truth"]) if "against_truth" in s else "n/a"
+        floor = _ap(s["label_noise_floor"]) if "label_noise_floor" in s else "n/a"
+        lines.append(f"| {name} | {s['trials']} | {_ap(s)} | {truth} | {floor} | {_ap(s['constant_predictor'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in name).strip("-")
+
+
+def write_report(ev: Evaluation, out: Path) -> dict[str, Path]:
+    """Write report.json, report.md, one histogram and one scatter per split, and report.html."""
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summarize(ev)
+    model_name = ev.info["config"]["model"] + (" (theta)" if ev.info["config"].get("theta") else "")
+    figures: list[tuple[str, Path]] = []
+    for s in ev.splits:
+        slug = _slug(s.name)
+        figures.append((f"{s.name}: distribution of l - p", histogram(s.labels, s.predictions, ev.scale, f"{model_name}, {s.name}", out / f"hist-{slug}.png")))
+        figures.append((f"{s.name}: prediction against label", scatter(s.labels, s.predictions, s.parts, ev.scale, f"{model_name}, {s.name}", out / f"scatter-{slug}.png")))
+    summary["model"] = model_name
+    summary["figures"] = [p.name for _, p in figures]
+    (out / "report.json").write_text(json.dumps(summary, indent=1))
+    md = f"# Evaluation of {ev.run}\n\n" + _provenance_md(ev.info) + "\n" + markdown_tables(summary, model_name)
+    md += "\n" + "\n".join(f"![{html.escape(t)}]({p.name})" for t, p in figures) + "\n"
+    (out / "report.md").write_text(md)
+    (out / "report.html").write_text(_html(ev, summary, model_name, figures))
+    return {"json": out / "report.json", "markdown": out / "report.md", "html": out / "report.html"}
+
+
+def _provenance_md(info: dict[str, Any]) -> str:
+    cfg = info["config"]
+    return (f"- dataset: `{info['dataset']}` (fingerprint `{info['data_fingerprint'][:16]}`, {info['rig']} rig, images "
+            f"{info['image_size'][0]}x{info['image_size'][1]})\n"
+            f"- trained on fingerprint `{info['run_data_fingerprint'][:16]}`; folds {info['folds']}\n"
+            f"- model: {cfg['model']} {json.dumps(cfg.get('model_args', {}))}, theta {cfg['theta']}, input "
+            f"{cfg['input_size'][0]}x{cfg['input_size'][1]}, {cfg['epochs']} epochs, lr {cfg['lr']}, SAM {cfg['sam']} (rho {cfg['rho']})\n"
+            f"- gripforce {info['gripforce']}\n")
+
+
+def _table_html(md_table: str) -> str:
+    """A Markdown table or heading block as HTML (the report's own tables only)."""
+    out = []
+    rows = [l for l in md_table.splitlines()]
+    in_table = False
+    for line in rows:
+        if line.startswith("### "):
+            if in_table:
+                out.append("</table>")
+                in_table = False
+            out.append(f"<h3>{html.escape(line[4:])}</h3>")
+        elif line.startswith("|"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if all(set(c) <= set("-") for c in cells):
+                continue
+            if not in_table:
+                out.append("<table>")
+                in_table = True
+                out.append("<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cells) + "</tr>")
+            else:
+                out.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+        elif not line.strip() and in_table:
+            out.append("</table>")
+            in_table = False
+    if in_table:
+        out.append("</table>")
+    return "\n".join(out)
+
+
+def _html(ev: Evaluation, summary: dict[str, Any], model_name: str, figures: list[tuple[str, Path]]) -> str:
+    info = ev.info
+    imgs = "\n".join(
+        f'<figure><img alt="{html.escape(t)}" src="data:image/png;base64,{base64.b64encode(p.read_bytes()).decode()}">'
+        f"<figcaption>{html.escape(t)}</figcaption></figure>" for t, p in figures
+    )
+    prov = "".join(f"<li>{html.escape(l[2:])}</li>" for l in _provenance_md(info).splitlines())
+    return f"""<!doctype html>
+<html><head><meta charset="utf-8"><title>gripforce evaluation: {html.escape(model_name)}</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}
+td,th{{border:1px solid #bbb;padding:4px 8px;text-align:right}}th{{background:#eee}}figure{{display:inline-block;margin:6px}}
+img{{max-width:520px}}code{{background:#f3f3f3}}</style></head>
+<body><h1>Evaluation of {html.escape(model_name)}</h1>
+<p>Run <code>{html.escape(str(ev.run))}</code>. Errors as the paper gives them: accuracy A = mean(l - p) and precision
+P = sample std of (l - p), both times {ev.scale:g} N, shown as A ± P. A positive A predicts less than the label.</p>
+<ul>{prov}</ul>
+{_table_html(markdown_tables(summary, model_name))}
+<h2>Figures</h2>
+{imgs}
+</body></html>
+"""
+
+
+def compare_runs(reports: list[tuple[str, dict[str, Any]]]) -> str:
+    """A Markdown table setting several runs' evaluations side by side."""
+    parts: list[str] = []
+    for _, r in reports:
+        for name in ("unseen parts (ensemble)",):
+            for p in r["splits"].get(name, {}).get("per_part", {}):
+                if p not in parts:
+                    parts.append(p)
+    head = "| run | model | held-out folds [N] | " + " | ".join(f"{p} [N]" for p in parts) + " | unseen, all [N] |"
+    lines = [head, "|---" * (4 + len(parts)) + "|"]
+    for run, r in reports:
+        held = r["splits"].get("held-out folds")
+        unseen = r["splits"].get("unseen parts (ensemble)", {})
+        cells = [_ap(unseen["per_part"][p]) if p in unseen.get("per_part", {}) else "n/a" for p in parts]
+        lines.append(f"| {run} | {r['model']} | {_ap(held) if held else 'n/a'} | " + " | ".join(cells)
+                     + f" | {_ap(unseen) if unseen else 'n/a'} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,46 @@
+import json
+import re
+
+from gripforce.cli import main
+
+
+def test_report_holds_every_table_and_plot_and_matches_the_json(tiny_run, learn_data, tmp_path, capsys):
+    out = tmp_path / "report"
+    assert main(["evaluate", "--run", str(tiny_run), "--data", str(learn_data), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    report = json.loads((out / "report.json").read_text())
+    assert set(report["splits"]) == {"held-out folds", "unseen parts (ensemble)", "unseen parts (single model)"}
+    held = report["splits"]["held-out folds"]
+    assert held["trials"] == 40 and len(report["folds"]) == 2
+    unseen = report["splits"]["unseen parts (ensemble)"]
+    assert list(unseen["per_part"]) == ["gear_2"] and unseen["trials"] == 9
+    assert "label_noise_floor" in unseen and "against_truth" in unseen  # simulated data: the truth is known
+    md = (out / "report.md").read_text()
+    html = (out / "report.html").read_text()
+    for name in report["figures"]:
+        assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    assert len(report["figures"]) == 6  # a histogram and a scatter per split
+    assert html.count("data:image/png;base64,") == 6  # self-contained
+    for text in (md, html):
+        assert "Training results" in text and "Generalization" in text and "noise floor" in text
+        assert report["info"]["data_fingerprint"][:16] in text
+    # the numbers of the tables are those of the JSON
+    a, p = held["accuracy_n"], held["precision_n"]
+    assert f"{a:.3g} ± {p:.3g}" in md and f"{a:.3g} ± {p:.3g}" in html
+    g = unseen["per_part"]["gear_2"]
+    assert f"{g['accuracy_n']:.3g} ± {g['precision_n']:.3g}" in md
+    assert f"{held['accuracy_n']:+.2f} ± {held['precision_n']:.2f} N" in printed
+
+
+def test_report_compare(tiny_run, learn_data, capsys):
+    assert main(["evaluate", "--run", str(tiny_run), "--data", str(learn_data)]) == 0
+    capsys.readouterr()
+    assert main(["report", "compare", str(tiny_run), str(tiny_run)]) == 0
+    table = capsys.readouterr().out
+    assert table.count("| tiny | snn |") == 2 and "gear_2 [N]" in table
+
+
+def test_compare_needs_an_evaluation(tmp_path, capsys):
+    (tmp_path / "run").mkdir()
+    assert main(["report", "compare", str(tmp_path / "run")]) == 1
+    assert "no evaluation" in capsys.readouterr().err
