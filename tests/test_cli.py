@@ -20,9 +20,6 @@ def run(capsys, *argv):
     "argv, issue",
     [
         (["tune"], 6),
-        (["predict", "a.png", "b.png"], 8),
-        (["export"], 8),
-        (["serve"], 8),
         (["rig", "check", "c.yaml"], 9),
         (["demo"], 10),
     ],

@@ -340,22 +340,82 @@ def report_compare(
         console.print(f"wrote {out}")
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def predict() -> None:
-    """Predict the permitted force of one grip from two images."""
-    not_built("predict", 8)
+def _read_png(path: Path) -> "np.ndarray":
+    from gripforce.data.images import read_png
+
+    return read_png(path, str(path.parent))
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def export() -> None:
-    """Export a run's models (ONNX)."""
-    not_built("export", 8)
+@app.command()
+def predict(
+    run: Annotated[Path, typer.Option(help="Training run folder.")],
+    left: Annotated[Path, typer.Argument(help="Left jaw's frame (PNG).")],
+    right: Annotated[Path, typer.Argument(help="Right jaw's frame (PNG).")],
+    theta: Annotated[float | None, typer.Option(help="Grip rotation theta, degrees (for models that take it).")] = None,
+    required_force: Annotated[float | None, typer.Option(help="Force the next step needs, N: gives PROCEED or REGRIP.")] = None,
+    margin: Annotated[float, typer.Option(help="Safety margin below the interval's lower end, N.")] = 2.0,
+    backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Predict the permitted force of one grip from its two frames, and decide."""
+    from gripforce.deploy.decision import DecisionRule, decide
+    from gripforce.deploy.predictor import Predictor
+
+    if backend not in ("torch", "onnx", "auto"):
+        raise GripforceError(f"--backend {backend!r}: must be torch, onnx or auto")
+    pred = Predictor.load(run, backend)  # type: ignore[arg-type]
+    p = pred.predict(_read_png(left), _read_png(right), theta)
+    out = {"prediction": p.to_dict()}
+    if required_force is not None:
+        out["decision"] = decide(p, required_force, DecisionRule(margin_n=margin)).to_dict()
+    if as_json:
+        print(json.dumps(out, indent=2))
+        return
+    console.print(f"permitted force {p.force_n:.1f} N, interval {p.lower_n:.1f} .. {p.upper_n:.1f} N "
+                  f"({pred.members} members, spread {p.spread_n:.2f} N, {p.backend})")
+    if "decision" in out:
+        d = out["decision"]
+        console.print(f"{d['action']}: {d['reason']}")
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def serve() -> None:
-    """Serve grip decisions over HTTP."""
-    not_built("serve", 8)
+@app.command()
+def export(
+    run: Annotated[Path, typer.Option(help="Training run folder.")],
+    format: Annotated[str, typer.Option("--format", help="onnx")] = "onnx",
+    members: Annotated[int | None, typer.Option(help="Export only the first N fold models.")] = None,
+) -> None:
+    """Export a run's fold ensemble as one ONNX graph (checked against PyTorch within 1e-5)."""
+    from gripforce.deploy.export import export_onnx
+
+    if format != "onnx":
+        raise GripforceError(f"--format {format!r}: only onnx is supported")
+    path, diff = export_onnx(run, members)
+    console.print(f"wrote {path} (largest difference to PyTorch {diff:.1e})")
+
+
+@app.command()
+def serve(
+    run: Annotated[Path, typer.Option(help="Training run folder.")],
+    host: Annotated[str, typer.Option(help="Address to listen on (loopback by default).")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="Port.")] = 8000,
+    token: Annotated[str | None, typer.Option(envvar="GRIPFORCE_TOKEN", help="Require this bearer token (or $GRIPFORCE_TOKEN).")] = None,
+    backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
+    members: Annotated[int | None, typer.Option(help="Serve only the first N fold models (torch backend).")] = None,
+    margin: Annotated[float, typer.Option(help="Decision safety margin, N.")] = 2.0,
+    max_body_mb: Annotated[float, typer.Option(help="Largest request body, MB.")] = 8.0,
+) -> None:
+    """Serve grip decisions over HTTP (FastAPI); OpenAPI at /docs."""
+    import uvicorn
+
+    from gripforce.deploy.decision import DecisionRule
+    from gripforce.deploy.predictor import Predictor
+    from gripforce.deploy.service import create_app
+
+    if host not in ("127.0.0.1", "localhost", "::1") and token is None:
+        err_console.print(f"warning: serving on {host} without a token: anyone who reaches it can query the model")
+    pred = Predictor.load(run, backend, members=members)  # type: ignore[arg-type]
+    app = create_app(pred, token, int(max_body_mb * 1024 * 1024), DecisionRule(margin_n=margin))
+    uvicorn.run(app, host=host, port=port, log_level="info")
 
 
 @bench_app.command("sim")
@@ -414,10 +474,31 @@ def bench_train(
     console.print(table)
 
 
-@bench_app.command("predict", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def bench_predict() -> None:
-    """Decision latency, PyTorch against ONNX Runtime."""
-    not_built("bench predict", 8)
+@bench_app.command("predict")
+def bench_predict(
+    run: Annotated[Path | None, typer.Option(help="A trained run (default: untrained members of --model).")] = None,
+    model: Annotated[str, typer.Option(help="Model for the untrained default.")] = "resnet18",
+    input_size: Annotated[str, typer.Option(help="Model input WxH for the untrained default.")] = "128x96",
+    frame_size: Annotated[str, typer.Option(help="Raw frame WxH for the untrained default.")] = "640x480",
+    members: Annotated[list[int] | None, typer.Option(help="Ensemble sizes (repeatable); default 1, 3, 10.")] = None,
+    repeats: Annotated[int, typer.Option(min=5)] = 50,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Latency (p50, p99) of one decision from two raw frames: PyTorch against ONNX Runtime."""
+    from gripforce.deploy.bench import bench_predict as run_bench
+    from gripforce.sim.snapshot import parse_size
+
+    with console.status("benchmarking decisions") if not as_json else _null():
+        rows = run_bench(model, parse_size(input_size), members, parse_size(frame_size), repeats, run)
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    table = Table("model", "input", "frames", "members", "torch p50 ms", "torch p99 ms", "onnx p50 ms", "onnx p99 ms",
+                  title=f"one decision from two raw frames, {rows[0]['threads']} threads (budget: 16.7 ms, one R1.5 frame)")
+    for r in rows:
+        table.add_row(r["model"], r["input_size"], r["frame_size"], str(r["members"]), f"{r['torch']['p50_ms']:.1f}",
+                      f"{r['torch']['p99_ms']:.1f}", f"{r['onnx']['p50_ms']:.1f}", f"{r['onnx']['p99_ms']:.1f}")
+    console.print(table)
 
 
 @sim_app.command("render")

@@ -80,7 +80,7 @@ def train_run(
         record = {
             "gripforce": __version__, "dataset": str(Path(data).resolve()), "data_fingerprint": ds.fingerprint(),
             "config": cfg.model_dump(mode="json"), "preprocess": plan.spec.model_dump(mode="json"),
-            "labels": labels.model_dump(mode="json"),
+            "labels": labels.model_dump(mode="json"), "image_size": [ds.meta.image_width, ds.meta.image_height],
             "fold_trials": [plan.cache.ids[plan.rows[f]].tolist() for f in plan.folds],
         }
     out.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,49 @@
+"""The decision rule: proceed with the next process step in this grip, or regrip."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any, Literal
+
+from pydantic import Field
+
+from gripforce.config import ConfigModel, within
+from gripforce.deploy.predictor import Prediction
+
+__all__ = ["DecisionRule", "Decision", "decide"]
+
+
+class DecisionRule(ConfigModel):
+    """PROCEED only when the *lower* end of the prediction's interval, less a safety margin,
+    still covers the force the next step needs."""
+
+    margin_n: within(0, 100) = Field(2.0, description="Safety margin kept below the interval's lower end, N.")
+    max_spread_n: within(0, 100) = Field(5.0, description="Regrip whenever the fold models disagree by more (std), N.")
+
+
+@dataclass(frozen=True)
+class Decision:
+    action: Literal["PROCEED", "REGRIP"]
+    required_force_n: float
+    predicted_force_n: float
+    interval_n: tuple[float, float]
+    margin_n: float
+    reason: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def decide(pred: Prediction, required_force_n: float, rule: DecisionRule | None = None) -> Decision:
+    """PROCEED if ``lower - margin >= required`` and the members agree; REGRIP otherwise."""
+    rule = rule or DecisionRule()
+    interval = (pred.lower_n, pred.upper_n)
+    if pred.spread_n > rule.max_spread_n:
+        return Decision("REGRIP", required_force_n, pred.force_n, interval, rule.margin_n,
+                        f"the fold models disagree: spread {pred.spread_n:.1f} N > {rule.max_spread_n:g} N")
+    usable = pred.lower_n - rule.margin_n
+    if usable >= required_force_n:
+        return Decision("PROCEED", required_force_n, pred.force_n, interval, rule.margin_n,
+                        f"lower bound {pred.lower_n:.1f} N - margin {rule.margin_n:g} N = {usable:.1f} N >= {required_force_n:g} N")
+    return Decision("REGRIP", required_force_n, pred.force_n, interval, rule.margin_n,
+                    f"lower bound {pred.lower_n:.1f} N - margin {rule.margin_n:g} N = {usable:.1f} N < {required_force_n:g} N")

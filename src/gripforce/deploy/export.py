@@ -1,0 +1,53 @@
+"""``gripforce export``: the run's ensemble as one ONNX graph, checked against PyTorch."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from gripforce.deploy.predictor import ONNX_NAME, build_ensemble
+from gripforce.errors import GripforceError
+
+__all__ = ["export_onnx"]
+
+
+def export_onnx(run: Path, members: int | None = None, out: Path | None = None, tolerance: float = 1e-5) -> tuple[Path, float]:
+    """Export and verify; returns the file and the largest difference to PyTorch's outputs."""
+    import onnx
+    import onnxruntime as ort
+
+    ensemble, info = build_ensemble(run, members)
+    w, h = info["preprocess"]["input_size"]
+    out = out or run / ONNX_NAME
+    pairs = torch.randint(0, 256, (1, 2, h, w, 3), dtype=torch.uint8)
+    theta = torch.zeros(1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.onnx.export(ensemble, (pairs, theta), str(out), input_names=["pairs", "theta_deg"], output_names=["members"],
+                          dynamic_axes={"pairs": {0: "batch"}, "theta_deg": {0: "batch"}, "members": {0: "batch"}},
+                          dynamo=False, opset_version=17)
+    model = onnx.load(str(out))
+    for key, value in (("members", str(len(ensemble.members))), ("gripforce_info", json.dumps(info))):
+        entry = model.metadata_props.add()
+        entry.key, entry.value = key, value
+    onnx.save(model, str(out))
+    session = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
+    names = {i.name for i in session.get_inputs()}
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for _ in range(4):  # random frames and angles: the two backends must agree
+        p = rng.integers(0, 256, (2, 2, h, w, 3), dtype=np.uint8)
+        t = rng.uniform(-90, 90, 2).astype(np.float32)
+        feed = {k: v for k, v in (("pairs", p), ("theta_deg", t)) if k in names}
+        got = session.run(None, feed)[0]
+        with torch.inference_mode():
+            want = ensemble(torch.from_numpy(p), torch.from_numpy(t)).numpy()
+        worst = max(worst, float(np.abs(got - want).max()))
+    if worst > tolerance:
+        out.unlink(missing_ok=True)
+        raise GripforceError(f"ONNX export differs from PyTorch by {worst:.2e} > {tolerance:g}; not kept")
+    return out, worst

@@ -1,0 +1,165 @@
+"""The predictor: two raw tactile frames in, the permitted force in N with its uncertainty out.
+
+It applies exactly the training preprocessing (``data.preprocess.resize_pair``, then the
+normalisation inside the :class:`~gripforce.deploy.ensemble.Ensemble` graph) and runs the
+run's fold models as one ensemble, on PyTorch or on ONNX Runtime (``gripforce export``).
+
+Uncertainty: the spread (std) of the members' predictions says how much the fold models
+disagree; the run's cross-validated precision says how far a single good prediction still
+lies from the label. The interval is mean ± k sqrt(spread² + cv²).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+
+from gripforce.data.preprocess import PreprocessSpec, resize_pair
+from gripforce.deploy.ensemble import Ensemble
+from gripforce.errors import GripforceError
+from gripforce.evaluation.evaluate import load_run_models
+
+__all__ = ["InputError", "Prediction", "Predictor", "check_frame", "ONNX_NAME"]
+
+ONNX_NAME = "model.onnx"
+
+
+class InputError(GripforceError, ValueError):
+    """A frame or parameter a prediction cannot be made from."""
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """The permitted force of one grip."""
+
+    force_n: float
+    """Ensemble mean, N."""
+    spread_n: float
+    """Std of the members' predictions, N (0 for one member)."""
+    cv_precision_n: float
+    """The run's cross-validated precision, N (0 if the run has none)."""
+    lower_n: float
+    upper_n: float
+    k_sigma: float
+    members_n: list[float]
+    backend: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def check_frame(image: Any, name: str, size: tuple[int, int]) -> np.ndarray:
+    """A raw frame must be an H x W x 3 uint8 RGB array of the sensor's size (w, h)."""
+    if not isinstance(image, np.ndarray):
+        raise InputError(f"{name}: expected an image array, got {type(image).__name__}")
+    if image.dtype != np.uint8:
+        raise InputError(f"{name}: dtype {image.dtype}: must be uint8 (0..255)")
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise InputError(f"{name}: shape {image.shape}: must be height x width x 3 (RGB)")
+    if (image.shape[1], image.shape[0]) != tuple(size):
+        raise InputError(f"{name}: frame is {image.shape[1]}x{image.shape[0]} px: the model expects {size[0]}x{size[1]} px frames")
+    return image
+
+
+class Predictor:
+    """Load with :meth:`load`; call :meth:`predict`. Safe to call from several threads."""
+
+    def __init__(self, run: Path, spec: PreprocessSpec, frame_size: tuple[int, int], theta: bool, info: dict[str, Any],
+                 backend: str, runner: Any, members: int, cv_precision_n: float, k_sigma: float) -> None:
+        self.run, self.spec, self.frame_size, self.theta, self.info = run, spec, frame_size, theta, info
+        self.backend, self._runner, self.members = backend, runner, members
+        self.cv_precision_n, self.k_sigma = cv_precision_n, k_sigma
+        self.scale = info["labels"]["f_max_norm_n"] - info["labels"]["f_min_n"]
+        self.offset = info["labels"]["f_min_n"]
+        self._lock = threading.Lock()
+
+    @classmethod
+    def load(cls, run: str | Path, backend: Literal["torch", "onnx", "auto"] = "auto", members: int | None = None,
+             k_sigma: float = 2.0) -> "Predictor":
+        """The run's fold models (the first ``members`` of them) on ``backend``; ``auto`` takes
+        ONNX Runtime when the run has been exported."""
+        run = Path(run)
+        meta_path = run / "run.json"
+        if not meta_path.is_file():
+            raise GripforceError(f"{run}: not a training run (no run.json)")
+        meta = json.loads(meta_path.read_text())
+        cv = json.loads((run / "cv.json").read_text()) if (run / "cv.json").is_file() else {}
+        cv_precision = float(cv.get("precision_n", 0.0))
+        frame_size = tuple(meta.get("image_size", meta["config"]["input_size"]))
+        onnx_path = run / ONNX_NAME
+        if backend == "auto":
+            backend = "onnx" if onnx_path.is_file() else "torch"
+        if backend == "onnx":
+            if not onnx_path.is_file():
+                raise GripforceError(f"{run}: no {ONNX_NAME}; run 'gripforce export --run {run} --format onnx' first")
+            import onnx
+            import onnxruntime as ort
+
+            props = {p.key: p.value for p in onnx.load(str(onnx_path), load_external_data=False).metadata_props}
+            info = json.loads(props["gripforce_info"])
+            n = int(props["members"])
+            if members is not None and members != n:
+                raise GripforceError(f"{onnx_path}: exported with {n} members, not {members}; export again with --members {members}")
+            opts = ort.SessionOptions()
+            session = ort.InferenceSession(str(onnx_path), opts, providers=["CPUExecutionProvider"])
+            spec = PreprocessSpec.model_validate(info["preprocess"])
+            return cls(run, spec, frame_size, info["theta"], info, "onnx", session, n, cv_precision, k_sigma)
+        ensemble, info = build_ensemble(run, members)
+        spec = PreprocessSpec.model_validate(info["preprocess"])
+        return cls(run, spec, frame_size, info["theta"], info, "torch", ensemble, len(ensemble.members), cv_precision, k_sigma)
+
+    def _members(self, pair: np.ndarray, theta: float) -> np.ndarray:
+        pairs = pair[None]
+        th = np.array([theta], dtype=np.float32)
+        if self.backend == "onnx":
+            names = {i.name for i in self._runner.get_inputs()}
+            feed = {k: v for k, v in (("pairs", pairs), ("theta_deg", th)) if k in names}
+            return self._runner.run(None, feed)[0][0]
+        with self._lock, torch.inference_mode():
+            return self._runner(torch.from_numpy(pairs), torch.from_numpy(th))[0].numpy()
+
+    def predict(self, left: np.ndarray, right: np.ndarray, theta_deg: float | None = None) -> Prediction:
+        """The permitted force for two raw frames (and theta, for models that take it)."""
+        check_frame(left, "left", self.frame_size)
+        check_frame(right, "right", self.frame_size)
+        if self.theta and theta_deg is None:
+            raise InputError("theta_deg: this model takes the grip rotation theta as an input; give it")
+        theta = float(theta_deg or 0.0)
+        if not (math.isfinite(theta) and -180.0 <= theta <= 180.0):
+            raise InputError(f"theta_deg = {theta_deg}: must be within -180..180")
+        pair = resize_pair(left, right, tuple(self.spec.input_size))
+        out = self._members(pair, theta).astype(np.float64) * self.scale + self.offset
+        mean = float(out.mean())
+        spread = float(out.std()) if out.size > 1 else 0.0
+        half = self.k_sigma * math.sqrt(spread**2 + self.cv_precision_n**2)
+        return Prediction(mean, spread, self.cv_precision_n, mean - half, mean + half, self.k_sigma,
+                          [float(v) for v in out], self.backend)
+
+    def describe(self) -> dict[str, Any]:
+        """What the service's model-info endpoint tells."""
+        return {
+            "run": str(self.run), "model": self.info["arch"], "arch_args": self.info["arch_args"], "theta": self.theta,
+            "members": self.members, "backend": self.backend, "frame_size": list(self.frame_size),
+            "input_size": list(self.spec.input_size), "data_fingerprint": self.info["data_fingerprint"],
+            "label_scale_n": self.scale, "cv_precision_n": self.cv_precision_n, "k_sigma": self.k_sigma,
+            "gripforce": self.info["gripforce"],
+        }
+
+
+def build_ensemble(run: Path, members: int | None = None) -> tuple[Ensemble, dict[str, Any]]:
+    """The run's first ``members`` fold models as one :class:`Ensemble` (eval mode)."""
+    models, infos = load_run_models(run)
+    if members is not None:
+        if not 1 <= members <= len(models):
+            raise GripforceError(f"--members {members}: the run has {len(models)} fold models")
+        models, infos = models[:members], infos[:members]
+    info = infos[0]
+    ensemble = Ensemble(models, PreprocessSpec.model_validate(info["preprocess"]), info["theta"]).eval()
+    return ensemble, info

@@ -1,0 +1,96 @@
+import json
+
+import numpy as np
+import pytest
+
+from gripforce.cli import main
+from gripforce.data import Dataset
+from gripforce.data.images import encode_png
+from gripforce.deploy.decision import DecisionRule, decide
+from gripforce.deploy.export import export_onnx
+from gripforce.deploy.predictor import InputError, Prediction, Predictor
+
+
+@pytest.fixture(scope="module")
+def frames(learn_data):
+    with Dataset.open(learn_data) as ds:
+        row = ds.trials(split="validation")[0]
+        return ds.images(row.id)
+
+
+def test_predicts_force_with_an_interval(tiny_run, frames):
+    pred = Predictor.load(tiny_run, "torch")
+    p = pred.predict(*frames)
+    assert pred.members == 2 and len(p.members_n) == 2
+    assert 0.0 <= p.force_n <= 35.0
+    assert p.lower_n <= p.force_n <= p.upper_n
+    assert p.force_n == pytest.approx(np.mean(p.members_n))
+    half = 2.0 * np.hypot(p.spread_n, p.cv_precision_n)
+    assert p.upper_n - p.lower_n == pytest.approx(2 * half)
+
+
+def test_inputs_are_validated(tiny_run, frames):
+    pred = Predictor.load(tiny_run, "torch")
+    left, right = frames
+    with pytest.raises(InputError, match=r"left: frame is 32x24 px: the model expects 64x48 px frames"):
+        pred.predict(left[::2, ::2], right)
+    with pytest.raises(InputError, match="right: dtype float64: must be uint8"):
+        pred.predict(left, right.astype(float))
+    with pytest.raises(InputError, match=r"left: shape \(48, 64\): must be height x width x 3"):
+        pred.predict(left[..., 0], right)
+    with pytest.raises(InputError, match="expected an image array"):
+        pred.predict([[1]], right)
+    with pytest.raises(InputError, match="theta_deg = nan"):
+        pred.predict(left, right, float("nan"))
+
+
+def test_onnx_equals_pytorch(tiny_run, frames):
+    path, diff = export_onnx(tiny_run)
+    assert diff <= 1e-5 and path.is_file()
+    a = Predictor.load(tiny_run, "torch").predict(*frames)
+    b = Predictor.load(tiny_run, "onnx").predict(*frames)
+    assert b.backend == "onnx"
+    assert np.allclose(np.array(a.members_n) / 35, np.array(b.members_n) / 35, atol=1e-5)
+    assert Predictor.load(tiny_run, "auto").backend == "onnx"  # an exported run is served by ONNX Runtime
+    path.unlink()
+    with pytest.raises(Exception, match="run 'gripforce export"):
+        Predictor.load(tiny_run, "onnx")
+
+
+def _pred(force, spread, cv=1.0, k=2.0):
+    half = k * np.hypot(spread, cv)
+    return Prediction(force, spread, cv, force - half, force + half, k, [force], "torch")
+
+
+def test_decision_rule_is_conservative():
+    rule = DecisionRule(margin_n=2.0, max_spread_n=3.0)
+    ok = decide(_pred(20.0, 0.5), 10.0, rule)
+    assert ok.action == "PROCEED" and ok.margin_n == 2.0 and ok.interval_n[0] < 20.0
+    # same mean, but the interval's lower end less the margin no longer covers 16 N
+    assert decide(_pred(20.0, 0.5), 16.0, rule).action == "REGRIP"
+    # members that disagree widen the interval: the same mean that proceeds for 13 N ...
+    assert decide(_pred(20.0, 0.5), 13.0, rule).action == "PROCEED"
+    # ... regrips when the fold models spread 2.5 N; beyond max_spread it always regrips
+    assert decide(_pred(20.0, 2.5), 13.0, rule).action == "REGRIP"
+    wide = decide(_pred(30.0, 4.0), 1.0, rule)
+    assert wide.action == "REGRIP" and "disagree" in wide.reason
+
+
+def test_predict_cli(tiny_run, frames, tmp_path, capsys):
+    (tmp_path / "l.png").write_bytes(encode_png(frames[0]))
+    (tmp_path / "r.png").write_bytes(encode_png(frames[1]))
+    code = main(["predict", "--run", str(tiny_run), str(tmp_path / "l.png"), str(tmp_path / "r.png"),
+                 "--required-force", "1000", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["decision"]["action"] == "REGRIP" and out["prediction"]["force_n"] > 0
+    (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\nbroken")
+    assert main(["predict", "--run", str(tiny_run), str(tmp_path / "bad.png"), str(tmp_path / "r.png")]) == 1
+    assert "bad.png: corrupt PNG" in capsys.readouterr().err
+
+
+def test_bench_predict_runs(capsys):
+    assert main(["bench", "predict", "--model", "resnet18", "--input-size", "64x48", "--frame-size", "64x48",
+                 "--members", "1", "--repeats", "5", "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)[0]
+    assert row["members"] == 1 and row["torch"]["p50_ms"] > 0 and row["onnx"]["p99_ms"] >= row["onnx"]["p50_ms"]

@@ -1,0 +1,111 @@
+"""The real server on 127.0.0.1, used over HTTP."""
+
+import base64
+import socket
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import httpx
+import numpy as np
+import pytest
+import uvicorn
+
+from gripforce.data import Dataset
+from gripforce.data.images import encode_png
+from gripforce.deploy.predictor import Predictor
+from gripforce.deploy.service import create_app
+
+TOKEN = "s3cret"
+
+
+@pytest.fixture(scope="module")
+def server(tiny_run, learn_data):
+    predictor = Predictor.load(tiny_run, "torch")
+    app = create_app(predictor, token=TOKEN, max_body_bytes=200_000)
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    sock.close()
+    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=srv.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not srv.started and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert srv.started
+    with Dataset.open(learn_data) as ds:
+        pairs = [ds.images(r.id) for r in ds.trials()[:10]]
+    yield f"http://127.0.0.1:{port}", predictor, pairs
+    srv.should_exit = True
+    thread.join(timeout=10)
+
+
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+
+def files(left, right):
+    return {"left": ("l.png", encode_png(left), "image/png"), "right": ("r.png", encode_png(right), "image/png")}
+
+
+def test_valid_request_with_decision(server):
+    url, predictor, pairs = server
+    r = httpx.post(f"{url}/v1/predict", files=files(*pairs[0]), data={"required_force_n": "5"}, headers=AUTH, timeout=30)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    want = predictor.predict(*pairs[0])
+    assert body["prediction"]["force_n"] == pytest.approx(want.force_n, abs=1e-6)
+    assert body["decision"]["action"] in ("PROCEED", "REGRIP") and body["decision"]["required_force_n"] == 5
+    raw = {side: {"shape": list(img.shape), "data": base64.b64encode(img.tobytes()).decode()} for side, img in zip(("left", "right"), pairs[0])}
+    r = httpx.post(f"{url}/v1/predict/raw", json=raw, headers=AUTH, timeout=30)
+    assert r.status_code == 200 and r.json()["prediction"]["force_n"] == pytest.approx(want.force_n, abs=1e-6)
+
+
+def test_health_model_info_and_openapi(server):
+    url, _, _ = server
+    assert httpx.get(f"{url}/health").json()["status"] == "ok"
+    info = httpx.get(f"{url}/v1/model", headers=AUTH).json()
+    assert info["members"] == 2 and info["frame_size"] == [64, 48]
+    spec = httpx.get(f"{url}/openapi.json").json()
+    assert "/v1/predict" in spec["paths"] and "/v1/predict/raw" in spec["paths"]
+
+
+def test_wrong_or_missing_token(server):
+    url, _, pairs = server
+    assert httpx.post(f"{url}/v1/predict", files=files(*pairs[0])).status_code == 401
+    r = httpx.get(f"{url}/v1/model", headers={"Authorization": "Bearer nope"})
+    assert r.status_code == 401 and "bearer token" in r.json()["detail"]
+
+
+def test_bad_uploads_get_clear_4xx(server):
+    url, _, pairs = server
+    left, right = pairs[0]
+    bad = {"left": ("l.png", b"\x89PNG\r\n\x1a\n garbage", "image/png"), "right": ("r.png", encode_png(right), "image/png")}
+    r = httpx.post(f"{url}/v1/predict", files=bad, headers=AUTH)
+    assert r.status_code == 400 and r.json()["detail"] == "left: corrupt PNG (cannot be decoded)"
+    r = httpx.post(f"{url}/v1/predict", files=files(left[:24, :32], right), headers=AUTH)
+    assert r.status_code == 422 and "left: frame is 32x24 px: the model expects 64x48 px frames" in r.json()["detail"]
+    r = httpx.post(f"{url}/v1/predict/raw", json={"left": {"shape": [48, 64, 3], "data": "AAAA"},
+                                                  "right": {"shape": [48, 64, 3], "data": "!!"}}, headers=AUTH)
+    assert r.status_code == 400 and "bytes, but shape" in r.json()["detail"]
+    noise = np.random.default_rng(0).integers(0, 256, (400, 400, 3), dtype=np.uint8)  # ~480 kB of PNG: over the limit
+    r = httpx.post(f"{url}/v1/predict", files=files(noise, right), headers=AUTH)
+    assert r.status_code == 413 and "exceeds the limit" in r.json()["detail"]
+    # still serving after all of that
+    assert httpx.post(f"{url}/v1/predict", files=files(left, right), headers=AUTH).status_code == 200
+
+
+def test_fifty_concurrent_requests_answered_correctly(server):
+    url, predictor, pairs = server
+    expected = [predictor.predict(*p).force_n for p in pairs]
+
+    def one(i):
+        with httpx.Client(timeout=60) as c:
+            r = c.post(f"{url}/v1/predict", files=files(*pairs[i % len(pairs)]), headers=AUTH)
+            return i, r.status_code, r.json()["prediction"]["force_n"]
+
+    with ThreadPoolExecutor(max_workers=16) as pool:
+        results = list(pool.map(one, range(50)))
+    assert all(code == 200 for _, code, _ in results)
+    for i, _, force in results:
+        assert force == pytest.approx(expected[i % len(pairs)], abs=1e-6)
