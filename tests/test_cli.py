@@ -21,7 +21,6 @@ def run(capsys, *argv):
     [
         (["tune"], 6),
         (["rig", "check", "c.yaml"], 9),
-        (["demo"], 10),
     ],
 )
 def test_unbuilt_steps_say_so(capsys, argv, issue):

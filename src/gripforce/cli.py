@@ -583,10 +583,35 @@ def rig_check() -> None:
     not_built("rig check", 9)
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def demo() -> None:
-    """The main job: simulate, train, evaluate and report, in minutes on a laptop."""
-    not_built("demo", 10)
+@app.command()
+def demo(
+    out: Annotated[Path, typer.Option(help="Folder for the data, the runs and the reports (resumed if it exists).")] = Path("demo-out"),
+) -> None:
+    """The main job: simulate, train both models, evaluate on unseen parts, report, export; minutes on a laptop."""
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from gripforce.demo import run_demo, summary_lines
+
+    def progress():
+        return Progress(TextColumn("      [bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                        TextColumn("{task.fields[part]}"), TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn(),
+                        console=err_console, transient=True)
+
+    t0 = time.monotonic()
+    result = run_demo(out, lambda line: console.print(line, highlight=False), progress)
+    console.print()
+    for line in summary_lines(result):
+        console.print(line, highlight=False)
+    console.print()
+    console.print(f"dataset        {result.data}   (gripforce data info {result.data})")
+    for name, run in result.runs.items():
+        console.print(f"{name:14s} {run}   report: {run / 'report' / 'report.html'}")
+    console.print(f"comparison     {result.compare}")
+    console.print(f"served model   {result.served} ({result.onnx.name})")
+    console.print(f"               gripforce serve --run {result.served}")
+    console.print(f"done in {time.monotonic() - t0:.0f} s")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,109 @@
+"""``gripforce demo``: the whole system once, on the simulated rig, in minutes on a laptop.
+
+acquire (the demo campaign) -> train the SNN and the ResNet-18 with cross-validation ->
+evaluate both on the unseen parts -> report -> export the served model to ONNX. Every step
+resumes: rerunning the command after an interruption continues where it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from gripforce.config import load_config
+
+__all__ = ["DemoResult", "run_demo", "shipped"]
+
+
+def shipped(package: str, name: str) -> Path:
+    """A YAML file shipped with gripforce."""
+    return Path(str(resources.files(package) / name))
+
+
+@dataclass
+class DemoResult:
+    data: Path
+    runs: dict[str, Path]
+    reports: dict[str, dict[str, Any]]
+    compare: Path
+    served: Path
+    onnx: Path
+
+
+def run_demo(out: Path, say: Callable[[str], None], progress_factory: Callable[[], Any],
+             campaign_overrides: dict[str, Any] | None = None, train_overrides: dict[str, Any] | None = None) -> DemoResult:
+    """Run every step into ``out``; ``say`` prints a line, ``progress_factory`` gives a rich Progress.
+    The overrides (fields of the campaign and of both training configs) scale it down for tests."""
+    from gripforce.deploy.export import export_onnx
+    from gripforce.evaluation.evaluate import evaluate_run
+    from gripforce.evaluation.report import compare_runs, write_report
+    from gripforce.experiment.campaign import Campaign
+    from gripforce.experiment.runner import run_campaign
+    from gripforce.training.config import TrainConfig
+    from gripforce.training.run import train_run
+
+    data = out / "data"
+    campaign = Campaign.load(shipped("gripforce.campaigns", "demo.yaml"))
+    if campaign_overrides:
+        campaign = Campaign.model_validate({**campaign.model_dump(), **campaign_overrides})
+    say(f"[1/4] acquiring the '{campaign.name}' campaign on the simulated rig -> {data}")
+    with progress_factory() as bar:
+        task = bar.add_task("acquiring", total=None, part="")
+        report = run_campaign(campaign, data, progress=lambda t, s, k, n: bar.update(
+            task, completed=k, total=n, part=f"{t.grip.part} {t.grip.face} F_G={t.grip.grip_force_n:g} N"))
+    rec = report.recorded
+    say(f"      {report.planned} trials ({report.already_done} from before); new: {rec['ok']} ok, "
+        f"{rec['no-slip-before-cap']} censored, {rec['failed']} failed (grips the pad cannot make)")
+
+    runs: dict[str, Path] = {}
+    for step, name in ((2, "snn"), (3, "resnet18")):
+        cfg = load_config(TrainConfig, shipped("gripforce.configs", f"demo-{name}.yaml"))
+        if train_overrides:
+            cfg = TrainConfig.model_validate({**cfg.model_dump(), **train_overrides})
+        run = out / "runs" / name
+        say(f"[{step}/4] training {name} at {cfg.input_size[0]}x{cfg.input_size[1]}, {cfg.folds} folds x {cfg.epochs} epochs -> {run}")
+        with progress_factory() as bar:
+            task = bar.add_task(f"{name}", total=None, part="")
+
+            def on_epoch(r, name=name, bar=bar, cfg=cfg):
+                bar.console.print(f"      fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: "
+                                  f"held-out A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N")
+
+            train_run(data, cfg, run, on_epoch=on_epoch,
+                      on_batch=lambda b, n, bar=bar, task=task: bar.update(task, completed=b, total=n, part="batches"))
+        runs[name] = run
+
+    say("[4/4] evaluating both on the unseen parts, writing the reports, exporting the served model")
+    reports = {}
+    for name, run in runs.items():
+        write_report(evaluate_run(run, data), run / "report")
+        reports[name] = json.loads((run / "report" / "report.json").read_text())
+    compare = out / "compare.md"
+    compare.write_text(compare_runs([(n, r) for n, r in reports.items()]))
+    served = runs["snn"]  # its whole fold ensemble decides within one camera frame (docs/service.md)
+    onnx, _ = export_onnx(served)
+    return DemoResult(data, runs, reports, compare, served, onnx)
+
+
+def summary_lines(result: DemoResult) -> list[str]:
+    """What the demo prints at the end: per model, the unseen parts' error against the
+    constant predictor and the noise floor."""
+    lines = []
+    for name, rep in result.reports.items():
+        held = rep["splits"].get("held-out folds", {})
+        u = rep["splits"]["unseen parts (ensemble)"]
+        c = u["constant_predictor"]
+        gain = 100.0 * (1.0 - u["rmse_n"] / c["rmse_n"])
+        floor = u.get("label_noise_floor", {}).get("precision_n", float("nan"))
+        parts = ", ".join(f"{p} {v['accuracy_n']:+.1f} ± {v['precision_n']:.1f}" for p, v in u["per_part"].items())
+        lines.append(
+            f"{name:9s} held-out folds {held.get('accuracy_n', float('nan')):+.2f} ± {held.get('precision_n', float('nan')):.2f} N; "
+            f"unseen parts {u['accuracy_n']:+.2f} ± {u['precision_n']:.2f} N (RMSE {u['rmse_n']:.2f} N against the constant "
+            f"predictor's {c['rmse_n']:.2f} N: {gain:.0f} % lower; label noise floor ± {floor:.2f} N)"
+        )
+        lines.append(f"          per unseen part: {parts}")
+    return lines

@@ -1,0 +1,49 @@
+"""The main job, scaled down: every step runs and leaves what the demo promises."""
+
+import json
+from contextlib import contextmanager
+
+from gripforce.demo import run_demo, summary_lines
+from gripforce.deploy.predictor import Predictor
+
+
+class _Bar:
+    console = type("C", (), {"print": staticmethod(lambda *a, **k: None)})()
+
+    def add_task(self, *a, **k):
+        return 0
+
+    def update(self, *a, **k):
+        pass
+
+
+@contextmanager
+def _progress():
+    yield _Bar()
+
+
+def test_demo_end_to_end_scaled_down(tmp_path):
+    lines = []
+    result = run_demo(
+        tmp_path / "demo", lines.append, _progress,
+        campaign_overrides={"rig": {"kind": "simulated", "seed": 0, "image_size": [64, 48]},
+                            "sample": {"train": 40, "validation": 12}},
+        train_overrides={"epochs": 1, "folds": 2, "input_size": [64, 48]},
+    )
+    assert [l[:5] for l in lines if l.startswith("[")] == ["[1/4]", "[2/4]", "[3/4]", "[4/4]"]
+    for name in ("snn", "resnet18"):
+        report = result.reports[name]
+        assert {"held-out folds", "unseen parts (ensemble)"} <= set(report["splits"])
+        assert (result.runs[name] / "report" / "report.html").is_file()
+    assert result.onnx.is_file() and Predictor.load(result.served).backend == "onnx"
+    text = "\n".join(summary_lines(result))
+    assert "against the constant predictor's" in text and "label noise floor" in text and "per unseen part" in text
+    assert "| snn |" in result.compare.read_text()
+    # rerunning resumes: nothing is acquired or trained again
+    lines.clear()
+    run_demo(tmp_path / "demo", lines.append, _progress,
+             campaign_overrides={"rig": {"kind": "simulated", "seed": 0, "image_size": [64, 48]},
+                                 "sample": {"train": 40, "validation": 12}},
+             train_overrides={"epochs": 1, "folds": 2, "input_size": [64, 48]})
+    assert "(52 from before); new: 0 ok" in lines[1]
+    assert json.loads((result.runs["snn"] / "cv.json").read_text())["folds_done"] == [0, 1]
