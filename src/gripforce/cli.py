@@ -340,7 +340,7 @@ def report_compare(
         console.print(f"wrote {out}")
 
 
-def _read_png(path: Path) -> "np.ndarray":
+def _read_png(path: Path) -> "numpy.ndarray":  # noqa: F821 (numpy is imported lazily)
     from gripforce.data.images import read_png
 
     return read_png(path, str(path.parent))

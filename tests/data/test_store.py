@@ -1,4 +1,3 @@
-import hashlib
 import sqlite3
 
 import numpy as np

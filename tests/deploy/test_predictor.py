@@ -32,7 +32,7 @@ def test_predicts_force_with_an_interval(tiny_run, frames):
 def test_inputs_are_validated(tiny_run, frames):
     pred = Predictor.load(tiny_run, "torch")
     left, right = frames
-    with pytest.raises(InputError, match=r"left: frame is 32x24 px: the model expects 64x48 px frames"):
+    with pytest.raises(InputError, match=r"left: image is 32x24 px: must be 64x48 px \(width x height\)"):
         pred.predict(left[::2, ::2], right)
     with pytest.raises(InputError, match="right: dtype float64: must be uint8"):
         pred.predict(left, right.astype(float))

@@ -84,7 +84,7 @@ def test_bad_uploads_get_clear_4xx(server):
     r = httpx.post(f"{url}/v1/predict", files=bad, headers=AUTH)
     assert r.status_code == 400 and r.json()["detail"] == "left: corrupt PNG (cannot be decoded)"
     r = httpx.post(f"{url}/v1/predict", files=files(left[:24, :32], right), headers=AUTH)
-    assert r.status_code == 422 and "left: frame is 32x24 px: the model expects 64x48 px frames" in r.json()["detail"]
+    assert r.status_code == 422 and "left: image is 32x24 px: must be 64x48 px (width x height)" in r.json()["detail"]
     r = httpx.post(f"{url}/v1/predict/raw", json={"left": {"shape": [48, 64, 3], "data": "AAAA"},
                                                   "right": {"shape": [48, 64, 3], "data": "!!"}}, headers=AUTH)
     assert r.status_code == 400 and "bytes, but shape" in r.json()["detail"]

@@ -54,7 +54,7 @@ def test_images_differ_from_the_background_only_near_contact():
 def test_pull_finds_the_slip_force():
     world, (arm, gripper, _, _) = rig()
     errors = []
-    for k, force in enumerate((20.0, 40.0, 60.0)):
+    for force in (20.0, 40.0, 60.0):
         arm.move_to(GripPoseCommand("ball_bearing", "face", 0.0, 20.0, 0.0))
         gripper.grip(force, 30.0)
         result = run_pull(arm, StepProfile(), PullLimits())

@@ -14,18 +14,18 @@ __all__ = ["check_rgb", "encode_png", "read_png"]
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
-def check_rgb(image: np.ndarray, where: str, size: tuple[int, int] | None = None) -> np.ndarray:
-    """Check that ``image`` is an HxWx3 uint8 RGB array, of ``size`` = (width, height) if given."""
+def check_rgb(image: np.ndarray, where: str, size: tuple[int, int] | None = None,
+              error: type[Exception] = TrialDataError) -> np.ndarray:
+    """Check that ``image`` is an HxWx3 uint8 RGB array, of ``size`` = (width, height) if given;
+    raise ``error`` naming ``where`` and the rule otherwise."""
     if not isinstance(image, np.ndarray):
-        raise TrialDataError(f"{where}: expected a numpy array, got {type(image).__name__}")
+        raise error(f"{where}: expected an image array, got {type(image).__name__}")
     if image.dtype != np.uint8:
-        raise TrialDataError(f"{where}: dtype {image.dtype}: must be uint8 (0..255)")
+        raise error(f"{where}: dtype {image.dtype}: must be uint8 (0..255)")
     if image.ndim != 3 or image.shape[2] != 3:
-        raise TrialDataError(f"{where}: shape {image.shape}: must be height x width x 3 (RGB)")
+        raise error(f"{where}: shape {image.shape}: must be height x width x 3 (RGB)")
     if size is not None and (image.shape[1], image.shape[0]) != tuple(size):
-        raise TrialDataError(
-            f"{where}: image is {image.shape[1]}x{image.shape[0]} px: must be {size[0]}x{size[1]} px (width x height)"
-        )
+        raise error(f"{where}: image is {image.shape[1]}x{image.shape[0]} px: must be {size[0]}x{size[1]} px (width x height)")
     return image
 
 

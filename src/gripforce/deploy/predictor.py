@@ -21,6 +21,7 @@ from typing import Any, Literal
 import numpy as np
 import torch
 
+from gripforce.data.images import check_rgb
 from gripforce.data.preprocess import PreprocessSpec, resize_pair
 from gripforce.deploy.ensemble import Ensemble
 from gripforce.errors import GripforceError
@@ -57,15 +58,7 @@ class Prediction:
 
 def check_frame(image: Any, name: str, size: tuple[int, int]) -> np.ndarray:
     """A raw frame must be an H x W x 3 uint8 RGB array of the sensor's size (w, h)."""
-    if not isinstance(image, np.ndarray):
-        raise InputError(f"{name}: expected an image array, got {type(image).__name__}")
-    if image.dtype != np.uint8:
-        raise InputError(f"{name}: dtype {image.dtype}: must be uint8 (0..255)")
-    if image.ndim != 3 or image.shape[2] != 3:
-        raise InputError(f"{name}: shape {image.shape}: must be height x width x 3 (RGB)")
-    if (image.shape[1], image.shape[0]) != tuple(size):
-        raise InputError(f"{name}: frame is {image.shape[1]}x{image.shape[0]} px: the model expects {size[0]}x{size[1]} px frames")
-    return image
+    return check_rgb(image, name, size, error=InputError)
 
 
 class Predictor:

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from gripforce import __version__
-from gripforce.data.cache import PairCache, build_cache
+from gripforce.data.cache import build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
 from gripforce.errors import GripforceError

@@ -14,7 +14,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from gripforce.config import ConfigModel, positive, within
+from gripforce.config import ConfigModel, within
 from gripforce.data.records import PullLog
 from gripforce.rig.base import Arm, DeviceError, ForceModeLimits, SafetyState
 
