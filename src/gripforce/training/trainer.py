@@ -25,7 +25,7 @@ from gripforce.training.checkpoint import atomic_torch_save, checkpoint_info, sa
 from gripforce.training.config import TrainConfig
 from gripforce.training.sam import make_optimizer, training_step
 
-__all__ = ["PairRows", "EpochReport", "resolve_device", "distributed", "train_fold", "predict_rows"]
+__all__ = ["PairRows", "EpochReport", "FoldTrainer", "resolve_device", "distributed", "train_fold", "predict_rows"]
 
 
 class PairRows(Dataset):
@@ -94,6 +94,73 @@ def _arch_args(cfg: TrainConfig) -> dict[str, Any]:
     return {"input_size": list(cfg.input_size), "theta": cfg.theta, **cfg.model_args}
 
 
+class FoldTrainer:
+    """One fold's model, optimiser and schedule, stepped an epoch at a time (used by
+    :func:`train_fold` and by the hyperband search)."""
+
+    def __init__(self, cache: PairCache, train_rows: np.ndarray, held_rows: np.ndarray, cfg: TrainConfig,
+                 spec: PreprocessSpec, labels: LabelParams, fold: int, device: torch.device) -> None:
+        self.cache, self.held_rows, self.cfg, self.spec, self.labels, self.fold = cache, held_rows, cfg, spec, labels, fold
+        self.device = device
+        self.rank, self.world, local_rank = distributed()
+        torch.manual_seed(cfg.seed * 1000 + fold)
+        self.model = create_model(cfg.model, **_arch_args(cfg)).to(device)
+        self.optimizer = make_optimizer(self.model, cfg.lr, cfg.momentum, cfg.weight_decay, cfg.sam, cfg.rho)
+        base = self.optimizer.base_optimizer if hasattr(self.optimizer, "base_optimizer") else self.optimizer
+        self.schedule = (torch.optim.lr_scheduler.CosineAnnealingLR(base, T_max=cfg.epochs) if cfg.lr_schedule == "cosine"
+                         else torch.optim.lr_scheduler.LambdaLR(base, lambda _: 1.0))
+        self.net: nn.Module = self.model
+        if self.world > 1:
+            self.net = nn.parallel.DistributedDataParallel(self.model, device_ids=[local_rank] if device.type == "cuda" else None)
+        self.data = PairRows(cache, train_rows)
+        self.sampler = (DistributedSampler(self.data, num_replicas=self.world, rank=self.rank, shuffle=True, seed=cfg.seed)
+                        if self.world > 1 else None)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
+                "schedule": self.schedule.state_dict(), "torch_rng": torch.get_rng_state()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.schedule.load_state_dict(state["schedule"])
+        torch.set_rng_state(state["torch_rng"])
+
+    def train_epoch(self, epoch: int, on_batch: Callable[[int, int], None] | None = None) -> float:
+        """One pass over the fold's training rows; returns the mean training loss."""
+        cfg, device = self.cfg, self.device
+        gen = torch.Generator().manual_seed(cfg.seed * 100_003 + self.fold * 1009 + epoch)
+        if self.sampler is not None:
+            self.sampler.set_epoch(epoch)
+        loader = DataLoader(self.data, batch_size=cfg.batch_size, shuffle=self.sampler is None, sampler=self.sampler,
+                            generator=gen, num_workers=cfg.workers, drop_last=len(self.data) > cfg.batch_size)
+        self.net.train()
+        losses = []
+        for b, (pair, theta, y) in enumerate(loader):
+            x = normalize_batch(pair.to(device), self.spec)
+            theta, y = theta.to(device), y.to(device)
+
+            def loss_fn() -> torch.Tensor:
+                with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.bf16):
+                    p = self.net(x, theta)
+                return nn.functional.mse_loss(p.float(), y)
+
+            losses.append(training_step(self.net, self.optimizer, loss_fn))
+            if on_batch is not None:
+                on_batch(b + 1, len(loader))
+        self.schedule.step()
+        return float(np.mean(losses))
+
+    def evaluate(self) -> dict[str, float]:
+        """Held-out MSE (normalised), A and P and RMSE in N."""
+        pred = predict_rows(self.model, self.cache, self.held_rows, self.spec, self.device, bf16=self.cfg.bf16)
+        l = self.cache.labels[self.held_rows]
+        scale = self.labels.f_max_norm_n - self.labels.f_min_n
+        mse = float(np.mean((pred - l) ** 2))
+        a, p = accuracy_precision(l, pred, scale=scale)
+        return {"held_mse": mse, "accuracy_n": a, "precision_n": p, "rmse_n": math.sqrt(mse) * scale}
+
+
 def train_fold(
     cache: PairCache, train_rows: np.ndarray, held_rows: np.ndarray, cfg: TrainConfig, spec: PreprocessSpec,
     labels: LabelParams, fold: int, out: Path, on_epoch: Callable[[EpochReport], None] | None = None,
@@ -105,78 +172,41 @@ def train_fold(
     summary_path = out / "fold.json"
     if summary_path.is_file():
         return json.loads(summary_path.read_text())
-    rank, world, local_rank = distributed()
+    _, world, local_rank = distributed()
     device = resolve_device(cfg.device)
     if device.type == "cuda" and world > 1:
         device = torch.device("cuda", local_rank)
-    torch.manual_seed(cfg.seed * 1000 + fold)
-    model = create_model(cfg.model, **_arch_args(cfg)).to(device)
-    optimizer = make_optimizer(model, cfg.lr, cfg.momentum, cfg.weight_decay, cfg.sam, cfg.rho)
-    base = optimizer.base_optimizer if hasattr(optimizer, "base_optimizer") else optimizer
-    schedule = (torch.optim.lr_scheduler.CosineAnnealingLR(base, T_max=cfg.epochs) if cfg.lr_schedule == "cosine"
-                else torch.optim.lr_scheduler.LambdaLR(base, lambda _: 1.0))
+    trainer = FoldTrainer(cache, train_rows, held_rows, cfg, spec, labels, fold, device)
     history: list[dict[str, Any]] = []
     best = math.inf
     start_epoch = 0
     last = out / "last.pt"
     if last.is_file():  # resume after a crash
         state = torch.load(last, map_location=device, weights_only=False)
-        model.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
-        schedule.load_state_dict(state["schedule"])
+        trainer.load_state_dict(state)
         history, best, start_epoch = state["history"], state["best"], state["epoch"] + 1
-        torch.set_rng_state(state["torch_rng"])
-    net: nn.Module = model
-    if world > 1:
-        net = nn.parallel.DistributedDataParallel(model, device_ids=[local_rank] if device.type == "cuda" else None)
-    data = PairRows(cache, train_rows)
-    sampler = DistributedSampler(data, num_replicas=world, rank=rank, shuffle=True, seed=cfg.seed) if world > 1 else None
     info_base = dict(arch=cfg.model, arch_args=_arch_args(cfg), preprocess=spec, theta=cfg.theta, labels=labels,
                      data_fingerprint=cache.fingerprint, train_config=cfg.model_dump(mode="json"), fold=fold)
     for epoch in range(start_epoch, cfg.epochs):
-        gen = torch.Generator().manual_seed(cfg.seed * 100_003 + fold * 1009 + epoch)
-        if sampler is not None:
-            sampler.set_epoch(epoch)
-        loader = DataLoader(data, batch_size=cfg.batch_size, shuffle=sampler is None, sampler=sampler, generator=gen,
-                            num_workers=cfg.workers, drop_last=len(data) > cfg.batch_size)
-        net.train()
-        losses = []
-        for b, (pair, theta, y) in enumerate(loader):
-            x = normalize_batch(pair.to(device), spec)
-            theta, y = theta.to(device), y.to(device)
-
-            def loss_fn() -> torch.Tensor:
-                with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.bf16):
-                    p = net(x, theta)
-                return nn.functional.mse_loss(p.float(), y)
-
-            losses.append(training_step(net, optimizer, loss_fn))
-            if on_batch is not None:
-                on_batch(b + 1, len(loader))
-        schedule.step()
-        if rank == 0:
-            pred = predict_rows(model, cache, held_rows, spec, device, bf16=cfg.bf16)
-            l = cache.labels[held_rows]
-            mse = float(np.mean((pred - l) ** 2))
-            a, p = accuracy_precision(l, pred, scale=labels.f_max_norm_n - labels.f_min_n)
-            improved = mse < best
-            record = {"epoch": epoch, "train_loss": float(np.mean(losses)), "held_mse": mse, "accuracy_n": a,
-                      "precision_n": p, "lr": float(schedule.get_last_lr()[0])}
+        loss = trainer.train_epoch(epoch, on_batch)
+        if trainer.rank == 0:
+            scores = trainer.evaluate()
+            improved = scores["held_mse"] < best
+            record = {"epoch": epoch, "train_loss": loss, **scores, "lr": float(trainer.schedule.get_last_lr()[0])}
             history.append(record)
             if improved:
-                best = mse
-                save_checkpoint(out / "model.pt", model, checkpoint_info(**info_base, metrics=record))
-            atomic_torch_save({"model": model.state_dict(), "optimizer": optimizer.state_dict(),
-                               "schedule": schedule.state_dict(), "history": history, "best": best, "epoch": epoch,
-                               "torch_rng": torch.get_rng_state()}, last)
+                best = scores["held_mse"]
+                save_checkpoint(out / "model.pt", trainer.model, checkpoint_info(**info_base, metrics=record))
+            atomic_torch_save({**trainer.state_dict(), "history": history, "best": best, "epoch": epoch}, last)
             (out / "history.json").write_text(json.dumps(history, indent=1))
             if on_epoch is not None:
-                on_epoch(EpochReport(fold, epoch, cfg.epochs, record["train_loss"], mse, a, p, improved))
+                on_epoch(EpochReport(fold, epoch, cfg.epochs, loss, scores["held_mse"], scores["accuracy_n"],
+                                     scores["precision_n"], improved))
         if world > 1:
             torch.distributed.barrier()
     best_record = min(history, key=lambda r: r["held_mse"]) if history else {}
     summary = {"fold": fold, "train_trials": int(train_rows.size), "held_trials": int(held_rows.size), "best": best_record}
-    if rank == 0:
+    if trainer.rank == 0:
         summary_path.write_text(json.dumps(summary, indent=1))
         last.unlink(missing_ok=True)
     return summary
