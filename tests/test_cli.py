@@ -19,7 +19,6 @@ def run(capsys, *argv):
 @pytest.mark.parametrize(
     "argv, issue",
     [
-        (["tune"], 6),
         (["rig", "check", "c.yaml"], 9),
     ],
 )

@@ -287,10 +287,44 @@ def train(
                       f"(constant predictor: ± {c['precision_n']:.2f} N) -> {out}")
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def tune() -> None:
-    """Hyperband search over a declared space."""
-    not_built("tune", 6)
+@app.command()
+def tune(
+    data: Annotated[Path, typer.Option(help="Dataset folder.")],
+    trials: Annotated[int, typer.Option(min=1, help="Trials this worker runs.")],
+    model: Annotated[str, typer.Option(help="snn or resnet18 (ignored when --space names one).")] = "snn",
+    storage: Annotated[str, typer.Option(help="Optuna storage URL: SQLite (default) or PostgreSQL, shared by every worker.")] = "sqlite:///gripforce-tune.sqlite",
+    study: Annotated[str | None, typer.Option(help="Study name (default: model and dataset fingerprint).")] = None,
+    space: Annotated[Path | None, typer.Option(help="Search space YAML (default: the built-in space, docs/tuning.md).")] = None,
+    out: Annotated[Path | None, typer.Option(help="Best training config YAML (default best-MODEL.yaml).")] = None,
+    seed: Annotated[int | None, typer.Option(help="Sampler seed.")] = None,
+    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+) -> None:
+    """Hyperband search over a declared space; writes the best config for gripforce train --config."""
+    from gripforce.config import dump_config, load_config
+    from gripforce.data.store import Dataset
+    from gripforce.training.tune import SearchSpace, config_from_params, default_space, run_search, summarize_study
+
+    sp = load_config(SearchSpace, space) if space else default_space(model)
+    with Dataset.open(data) as ds:
+        name = study or f"{sp.model}-{ds.fingerprint()[:8]}"
+    done = run_search(data, sp, trials, storage, name, device, seed,
+                      on_epoch=lambda n, e, v: err_console.print(f"trial {n} epoch {e}/{sp.max_epochs}: CV RMSE {v:.2f} N"))
+    summary = summarize_study(done, sp)
+    best = summary["best"][0]
+    target = out or Path(f"best-{sp.model}.yaml")
+    dump_config(config_from_params(best["params"], sp), target)
+    (target.with_suffix(".summary.json")).write_text(json.dumps(summary, indent=1))
+    table = Table("trial", "CV RMSE (N)", "parameters", title=f"study {name}: {summary['trials']} trials, "
+                  f"{summary['complete']} complete, {summary['pruned']} pruned, {summary['failed']} failed, "
+                  f"{len(summary['workers'])} workers")
+    for b in summary["best"]:
+        table.add_row(str(b["number"]), f"{b['cv_rmse_n']:.2f}", ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
+                                                                       for k, v in b["params"].items()))
+    console.print(table)
+    if "importance" in summary:
+        console.print("importance: " + ", ".join(f"{k} {v:.2f}" for k, v in summary["importance"].items()))
+    console.print(f"best config -> {target} (gripforce train --data {data} --config {target} --out RUN); "
+                  f"summary -> {target.with_suffix('.summary.json')}")
 
 
 @app.command()

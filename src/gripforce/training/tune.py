@@ -1,0 +1,195 @@
+"""Hyperparameter search with Optuna's hyperband pruner (the paper found the SNN this way).
+
+A trial draws a training config from the declared space, trains ``folds`` cross-validation
+models side by side one epoch at a time, and reports their mean held-out RMSE in N after every
+epoch: hyperband's budget is epochs, and it stops unpromising trials early. The objective is
+the cross-validated RMSE after the last epoch (or the pruned trial's last value). The
+validation parts are never read.
+
+Storage is SQLite by default; give several workers on any machines the same ``--storage`` URL
+(PostgreSQL for many machines) and ``--study`` name and they share one study.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from gripforce.config import ConfigModel, within
+from gripforce.data.store import Dataset
+from gripforce.errors import ConfigError
+from gripforce.training.config import TrainConfig
+from gripforce.training.run import plan_run
+from gripforce.training.trainer import FoldTrainer, resolve_device
+
+__all__ = ["Param", "SearchSpace", "default_space", "suggest_config", "run_search", "summarize_study"]
+
+
+class Param(ConfigModel):
+    """One dimension of the space."""
+
+    type: Literal["int", "float", "categorical"]
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    step: float | None = None
+    choices: list[Any] | None = None
+
+    @model_validator(mode="after")
+    def _complete(self) -> "Param":
+        if self.type == "categorical":
+            if not self.choices:
+                raise ValueError("a categorical parameter needs choices")
+        elif self.low is None or self.high is None or self.low > self.high:
+            raise ValueError(f"an {self.type} parameter needs low <= high")
+        return self
+
+
+class SearchSpace(ConfigModel):
+    """What a study searches. Parameter names are TrainConfig fields, ``model_args.<arg>``,
+    or the SNN's shorthands ``width`` (stem filters; the encoder doubles from it),
+    ``encoder_blocks`` and ``dense_width`` (first dense layer; the rest halve)."""
+
+    model: Literal["snn", "resnet18"] = "snn"
+    params: dict[str, Param]
+    fixed: dict[str, Any] = Field(default_factory=dict, description="TrainConfig fields every trial shares.")
+    max_epochs: within(1, 1000, int) = Field(8, description="Hyperband's largest budget: epochs per trial.")
+    min_epochs: within(1, 1000, int) = Field(1, description="Hyperband's smallest budget.")
+    folds: within(2, 20, int) = Field(3, description="Cross-validation folds per trial.")
+
+
+def default_space(model: str) -> SearchSpace:
+    """The default space: the paper's values inside every range (docs/tuning.md says why)."""
+    common = {
+        "lr": Param(type="float", low=1e-3, high=0.3, log=True),
+        "rho": Param(type="float", low=0.01, high=0.2, log=True),
+        "batch_size": Param(type="categorical", choices=[8, 16, 32]),
+        "input_size": Param(type="categorical", choices=["64x48", "96x72", "128x96"]),
+        "model_args.dropout": Param(type="float", low=0.0, high=0.6),
+        "dense_width": Param(type="categorical", choices=[128, 256, 512]),
+    }
+    if model == "snn":
+        common.update({
+            "width": Param(type="categorical", choices=[8, 16, 32, 64]),
+            "encoder_blocks": Param(type="int", low=2, high=3),
+        })
+    return SearchSpace(model=model, params=common)  # type: ignore[arg-type]
+
+
+def suggest_config(trial: Any, space: SearchSpace) -> TrainConfig:
+    """Draw one training config from the space for an Optuna trial."""
+    values: dict[str, Any] = {}
+    for name, p in space.params.items():
+        if p.type == "categorical":
+            values[name] = trial.suggest_categorical(name, p.choices)
+        elif p.type == "int":
+            values[name] = trial.suggest_int(name, int(p.low), int(p.high), log=p.log, step=int(p.step or 1))
+        else:
+            values[name] = trial.suggest_float(name, p.low, p.high, log=p.log, step=p.step)
+    return config_from_params(values, space)
+
+
+def config_from_params(values: dict[str, Any], space: SearchSpace) -> TrainConfig:
+    """A TrainConfig from a point of the space (also used to write the best one)."""
+    cfg: dict[str, Any] = {"model": space.model, **space.fixed, "epochs": space.max_epochs, "folds": space.folds}
+    args: dict[str, Any] = dict(cfg.pop("model_args", {}))
+    width, blocks, dense = values.get("width"), values.get("encoder_blocks"), values.get("dense_width")
+    for name, v in values.items():
+        if name.startswith("model_args."):
+            args[name.split(".", 1)[1]] = v
+        elif name == "input_size":
+            w, h = (int(t) for t in str(v).split("x"))
+            cfg["input_size"] = (w, h)
+        elif name not in ("width", "encoder_blocks", "dense_width"):
+            cfg[name] = v
+    if space.model == "snn" and width is not None:
+        n = int(blocks or 3)
+        args["stem"] = int(width)
+        args["encoder"] = [int(width) * 2 ** (i + 1) for i in range(n)]
+        args["decoder"] = [max(8, int(width) * 2 ** (n - 1) // 2**i) for i in range(4)]  # the paper: 64 -> 256, 128, 64, 32
+    if dense is not None:
+        args["dense"] = [max(8, int(dense) // 2**i) for i in range(4)]
+    cfg["model_args"] = args
+    return TrainConfig.model_validate(cfg)
+
+
+def _objective(data: Path, space: SearchSpace, device: str, on_epoch: Callable[[int, int, float], None] | None):
+    import optuna
+
+    def objective(trial: Any) -> float:
+        cfg = suggest_config(trial, space)
+        trial.set_user_attr("worker", f"{socket.gethostname()}:{os.getpid()}")
+        trial.set_user_attr("config", cfg.model_dump(mode="json"))
+        with Dataset.open(data) as ds:
+            plan = plan_run(ds, cfg)
+            labels = ds.meta.labels
+        dev = resolve_device(device)
+        trainers = []
+        for k in range(cfg.folds):
+            train_rows, held_rows = plan.split(k)
+            trainers.append(FoldTrainer(plan.cache, train_rows, held_rows, cfg, plan.spec, labels, k, dev))
+        value = math.inf
+        for epoch in range(cfg.epochs):
+            scores = []
+            for t in trainers:
+                t.train_epoch(epoch)
+                scores.append(t.evaluate()["held_mse"])
+            scale = labels.f_max_norm_n - labels.f_min_n
+            value = float(math.sqrt(np.mean(scores)) * scale)  # cross-validated RMSE, N
+            if not math.isfinite(value):
+                raise optuna.TrialPruned("diverged")
+            trial.report(value, epoch + 1)
+            if on_epoch is not None:
+                on_epoch(trial.number, epoch + 1, value)
+            if trial.should_prune():
+                raise optuna.TrialPruned()
+        return value
+
+    return objective
+
+
+def run_search(data: Path, space: SearchSpace, trials: int, storage: str, study_name: str, device: str = "auto",
+               seed: int | None = None, on_epoch: Callable[[int, int, float], None] | None = None) -> Any:
+    """Run ``trials`` trials in this process on the shared study (created if new)."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    if storage.startswith("sqlite"):
+        store: Any = optuna.storages.RDBStorage(storage, engine_kwargs={"connect_args": {"timeout": 60}})
+    else:
+        store = storage
+    pruner = optuna.pruners.HyperbandPruner(min_resource=space.min_epochs, max_resource=space.max_epochs)
+    study = optuna.create_study(study_name=study_name, storage=store, direction="minimize", load_if_exists=True,
+                                pruner=pruner, sampler=optuna.samplers.TPESampler(seed=seed))
+    study.optimize(_objective(data, space, device, on_epoch), n_trials=trials, catch=(RuntimeError,))
+    return study
+
+
+def summarize_study(study: Any, space: SearchSpace, top: int = 5) -> dict[str, Any]:
+    """Best trials, counts per state, the importance of each parameter."""
+    import optuna
+
+    states = [t.state for t in study.trials]
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    out: dict[str, Any] = {
+        "study": study.study_name, "model": space.model, "trials": len(states),
+        "complete": states.count(optuna.trial.TrialState.COMPLETE), "pruned": states.count(optuna.trial.TrialState.PRUNED),
+        "failed": states.count(optuna.trial.TrialState.FAIL),
+        "workers": sorted({t.user_attrs.get("worker", "?") for t in study.trials}),
+        "best": [{"number": t.number, "cv_rmse_n": t.value, "params": t.params} for t in sorted(done, key=lambda t: t.value)[:top]],
+    }
+    if len(done) >= 2:
+        try:
+            out["importance"] = {k: float(v) for k, v in optuna.importance.get_param_importances(study).items()}
+        except (RuntimeError, ValueError) as exc:
+            out["importance_error"] = str(exc)
+    if not done:
+        raise ConfigError(f"study '{study.study_name}': no trial completed (all {len(states)} pruned or failed)")
+    return out
