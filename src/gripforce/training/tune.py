@@ -155,16 +155,32 @@ def _objective(data: Path, space: SearchSpace, device: str, on_epoch: Callable[[
     return objective
 
 
+def _open_storage(url: str, attempts: int = 8) -> Any:
+    """The study storage. Workers started together race to create a new database's schema
+    (optuna/alembic give the loser an IntegrityError); the loser waits and opens it again."""
+    import time
+
+    import optuna
+    import sqlalchemy.exc
+
+    kwargs = {"engine_kwargs": {"connect_args": {"timeout": 60}}} if url.startswith("sqlite") else {}
+    for attempt in range(attempts):
+        try:
+            return optuna.storages.RDBStorage(url, **kwargs)
+        except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.OperationalError):
+            if attempt == attempts - 1:
+                raise
+            time.sleep(0.2 * (attempt + 1))
+    raise AssertionError("unreachable")
+
+
 def run_search(data: Path, space: SearchSpace, trials: int, storage: str, study_name: str, device: str = "auto",
                seed: int | None = None, on_epoch: Callable[[int, int, float], None] | None = None) -> Any:
     """Run ``trials`` trials in this process on the shared study (created if new)."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    if storage.startswith("sqlite"):
-        store: Any = optuna.storages.RDBStorage(storage, engine_kwargs={"connect_args": {"timeout": 60}})
-    else:
-        store = storage
+    store = _open_storage(storage)
     pruner = optuna.pruners.HyperbandPruner(min_resource=space.min_epochs, max_resource=space.max_epochs)
     study = optuna.create_study(study_name=study_name, storage=store, direction="minimize", load_if_exists=True,
                                 pruner=pruner, sampler=optuna.samplers.TPESampler(seed=seed))
