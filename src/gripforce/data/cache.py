@@ -53,7 +53,8 @@ class PairCache:
 
 def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int], None] | None = None) -> PairCache:
     """The cache of ``ds`` at ``size`` (w, h), built if missing or stale; ok trials only."""
-    fp = ds.fingerprint()[:16]
+    fingerprint = ds.fingerprint()
+    fp = fingerprint[:16]
     folder = ds.root / "cache"
     stem = f"pairs-{size[0]}x{size[1]}-{fp}"
     npy, meta_path = folder / f"{stem}.npy", folder / f"{stem}.json"
@@ -97,6 +98,6 @@ def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int
         parts=meta["parts"],
         splits=meta["splits"],
         true_labels=np.asarray([np.nan if v is None else v for v in meta["true_labels"]], dtype=np.float32),
-        fingerprint=ds.fingerprint(),
+        fingerprint=fingerprint,
         size=size,
     )
