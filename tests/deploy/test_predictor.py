@@ -94,3 +94,12 @@ def test_bench_predict_runs(capsys):
                  "--members", "1", "--repeats", "5", "--json"]) == 0
     row = json.loads(capsys.readouterr().out)[0]
     assert row["members"] == 1 and row["torch"]["p50_ms"] > 0 and row["onnx"]["p99_ms"] >= row["onnx"]["p50_ms"]
+
+
+def test_bench_predict_leaves_the_run_alone(tiny_run, capsys):
+    export_onnx(tiny_run)
+    before = (tiny_run / "model.onnx").read_bytes()
+    assert main(["bench", "predict", "--run", str(tiny_run), "--members", "1", "--repeats", "5", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)[0]["members"] == 1
+    assert (tiny_run / "model.onnx").read_bytes() == before  # the user's export is untouched
+    (tiny_run / "model.onnx").unlink()

@@ -4,6 +4,7 @@ every member, the decision), PyTorch against ONNX Runtime, per ensemble size."""
 from __future__ import annotations
 
 import json
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -39,6 +40,19 @@ def synthetic_run(root: Path, model: str, input_size: tuple[int, int], members: 
     return root
 
 
+def _scratch_copy(run: Path, folder: Path) -> Path:
+    """A throw-away copy of a run's metadata and fold models, so the benchmark's ONNX export
+    never touches the run itself."""
+    folder.mkdir(parents=True)
+    for name in ("run.json", "cv.json"):
+        if (run / name).is_file():
+            shutil.copy2(run / name, folder / name)
+    for model in run.glob("fold-*/model.pt"):
+        (folder / model.parent.name).mkdir()
+        shutil.copy2(model, folder / model.parent.name / "model.pt")
+    return folder
+
+
 def _time(pred: Predictor, frames: tuple[np.ndarray, np.ndarray], n: int) -> dict[str, float]:
     for _ in range(3):
         pred.predict(*frames)
@@ -58,17 +72,15 @@ def bench_predict(model: str = "resnet18", input_size: tuple[int, int] = (128, 9
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for m in members or [1, 3, 10]:
-            folder = run if run is not None else synthetic_run(Path(tmp) / f"m{m}", model, input_size, m, frame_size, model_args)
+            folder = (_scratch_copy(run, Path(tmp) / f"m{m}") if run is not None
+                      else synthetic_run(Path(tmp) / f"m{m}", model, input_size, m, frame_size, model_args))
             torch_pred = Predictor.load(folder, "torch", members=m)
             frames = tuple(rng.integers(0, 256, (torch_pred.frame_size[1], torch_pred.frame_size[0], 3), dtype=np.uint8)
                            for _ in range(2))
             onnx_file = Path(tmp) / f"m{m}.onnx"
             export_onnx(folder, m, out=onnx_file)
-            (folder / "model.onnx").unlink(missing_ok=True)
-            onnx_file.rename(folder / "model.onnx")
+            onnx_file.rename(folder / "model.onnx")  # a scratch folder: the user's run is never written
             onnx_pred = Predictor.load(folder, "onnx")
-            if run is not None:
-                (folder / "model.onnx").unlink()
             t = _time(torch_pred, frames, repeats)
             o = _time(onnx_pred, frames, repeats)
             rows.append({"model": torch_pred.info["arch"], "input_size": f"{torch_pred.spec.input_size[0]}x{torch_pred.spec.input_size[1]}",

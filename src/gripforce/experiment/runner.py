@@ -73,7 +73,7 @@ def _one_trial(rig: Rig, trial: PlannedTrial, campaign: Campaign, ds: Dataset) -
             raise DeviceError(f"gripper reports {state.state} after the grip, not HOLDING")
         images = rig.left.read().image, rig.right.read().image
         result = run_pull(rig.arm, campaign.profile, campaign.limits)
-    except (DeviceError, GripforceError) as exc:
+    except GripforceError as exc:  # device faults and grips the pad cannot make
         _make_safe(rig)
         seed = getattr(rig.world, "current_seed", None)
         left, right = images if images is not None else (None, None)
