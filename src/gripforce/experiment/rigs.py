@@ -49,4 +49,5 @@ def open_rig(campaign: Campaign) -> Rig:
             "sim": cfg.model_dump(mode="json"),
         }
         return Rig(SimArm(world), SimGripper(world), SimTactile(world, "left"), SimTactile(world, "right"), description, world)
-    raise NotBuiltError("the real rig's drivers (UR5e over RTDE, WSG-50, GelSight capture) are not built yet (tracked as issue 9)")
+    raise NotBuiltError("the real rig's UR5e driver (over RTDE) is not built yet, so a real-rig campaign cannot run; "
+                        "the WSG-50 and GelSight drivers are (tracked as issue 9)")
