@@ -16,18 +16,6 @@ def run(capsys, *argv):
     return code, out.out, out.err
 
 
-@pytest.mark.parametrize(
-    "argv, issue",
-    [
-        (["rig", "check", "c.yaml"], 9),
-    ],
-)
-def test_unbuilt_steps_say_so(capsys, argv, issue):
-    code, out, err = run(capsys, *argv)
-    assert code == EXIT_NOT_BUILT
-    assert "is not built yet" in err and f"issue {issue}" in err
-
-
 def test_data_info_table_and_json(capsys, small_dataset):
     code, out, _ = run(capsys, "data", "info", str(small_dataset))
     assert code == 0

@@ -611,10 +611,20 @@ def sim_gallery(
     console.print(f"wrote {path}")
 
 
-@rig_app.command("check", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def rig_check() -> None:
+@rig_app.command("check")
+def rig_check(campaign: Annotated[str, typer.Argument(help="Campaign YAML file (or a shipped campaign).")]) -> None:
     """Connect to every device of a campaign and report what is found; moves nothing."""
-    not_built("rig check", 9)
+    from gripforce.experiment.campaign import Campaign
+    from gripforce.experiment.rigcheck import check_rig
+
+    reports = check_rig(Campaign.load(_campaign_path(campaign)))
+    for r in reports:
+        mark = {True: "ok", False: "FAULT", None: "not checked"}[r.ok]
+        console.print(f"{mark:12s} {r.device}: {r.detail}", highlight=False, markup=False)
+    if any(r.ok is False for r in reports):
+        raise GripforceError(f"{sum(r.ok is False for r in reports)} device(s) failed the check")
+    if any(r.ok is None for r in reports):
+        not_built("rig check (the UR5e)", 9)
 
 
 @app.command()

@@ -1,0 +1,48 @@
+"""``gripforce rig check``: connect to every device of a campaign, say what is there, move nothing."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gripforce.errors import GripforceError
+from gripforce.experiment.campaign import Campaign, RealRigConfig
+
+__all__ = ["DeviceReport", "check_rig"]
+
+
+@dataclass
+class DeviceReport:
+    device: str
+    ok: bool | None
+    """True: found and answering; False: a fault; None: no driver to check it with."""
+    detail: str
+
+
+def check_rig(campaign: Campaign) -> list[DeviceReport]:
+    """One report per device. Only queries: no motion, no force, no grip."""
+    rig = campaign.rig
+    if not isinstance(rig, RealRigConfig):
+        parts = campaign.resolved_parts()
+        return [DeviceReport("simulated rig", True, f"{len(parts)} parts: {', '.join(parts)}; images "
+                             f"{rig.image_size[0]}x{rig.image_size[1]}, seed {rig.seed}")]
+    from gripforce.rig.gripper import WSG50
+    from gripforce.rig.tactile import GelSightR15, SensorCalibration
+
+    reports = [DeviceReport(f"UR5e at {rig.arm_host}", None, "driver not built yet (issue 9): not checked")]
+    try:
+        with WSG50(rig.gripper_host, rig.gripper_port) as g:
+            s = g.state()
+        reports.append(DeviceReport(f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}", True,
+                                    f"state {s.state}, opening {s.width_mm:.1f} mm, force {s.force_n:.1f} N"))
+    except GripforceError as exc:
+        reports.append(DeviceReport(f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}", False, str(exc)))
+    for side, sensor in (("left", rig.left_sensor), ("right", rig.right_sensor)):
+        cal = SensorCalibration(output_size=rig.image_size)
+        try:
+            with GelSightR15(sensor.source, cal) as cam:
+                f = cam.read()
+            reports.append(DeviceReport(f"GelSight {side} ({sensor.source})", True,
+                                        f"frame {f.image.shape[1]}x{f.image.shape[0]}, mean level {f.image.mean():.0f}"))
+        except GripforceError as exc:
+            reports.append(DeviceReport(f"GelSight {side} ({sensor.source})", False, str(exc)))
+    return reports
