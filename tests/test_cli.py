@@ -4,7 +4,6 @@ import sqlite3
 import subprocess
 import sys
 
-import pytest
 
 from gripforce.cli import EXIT_NOT_BUILT, main
 from gripforce.data import Dataset
