@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from gripforce.deploy.predictor import ONNX_NAME, build_ensemble
+from gripforce.deploy.predictor import ONNX_NAME, build_ensemble, onnx_feeder
 from gripforce.errors import GripforceError
 
 __all__ = ["export_onnx"]
@@ -36,14 +36,13 @@ def export_onnx(run: Path, members: int | None = None, out: Path | None = None, 
         entry.key, entry.value = key, value
     onnx.save(model, str(out))
     session = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
-    names = {i.name for i in session.get_inputs()}
+    feed = onnx_feeder(session)
     rng = np.random.default_rng(0)
     worst = 0.0
     for _ in range(4):  # random frames and angles: the two backends must agree
         p = rng.integers(0, 256, (2, 2, h, w, 3), dtype=np.uint8)
         t = rng.uniform(-90, 90, 2).astype(np.float32)
-        feed = {k: v for k, v in (("pairs", p), ("theta_deg", t)) if k in names}
-        got = session.run(None, feed)[0]
+        got = session.run(None, feed(p, t))[0]
         with torch.inference_mode():
             want = ensemble(torch.from_numpy(p), torch.from_numpy(t)).numpy()
         worst = max(worst, float(np.abs(got - want).max()))

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import threading
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -27,7 +28,7 @@ from gripforce.deploy.ensemble import Ensemble
 from gripforce.errors import GripforceError
 from gripforce.evaluation.evaluate import load_run_models
 
-__all__ = ["InputError", "Prediction", "Predictor", "check_frame", "ONNX_NAME"]
+__all__ = ["InputError", "Prediction", "Predictor", "check_frame", "onnx_feeder", "ONNX_NAME"]
 
 ONNX_NAME = "model.onnx"
 
@@ -56,6 +57,13 @@ class Prediction:
         return asdict(self)
 
 
+def onnx_feeder(session: Any) -> Callable[[np.ndarray, np.ndarray], dict[str, np.ndarray]]:
+    """The feed for an exported ensemble: ONNX drops the unused ``theta_deg`` input of a model
+    without theta, so only the inputs the graph has are passed (names read once)."""
+    names = {i.name for i in session.get_inputs()}
+    return lambda pairs, theta: {k: v for k, v in (("pairs", pairs), ("theta_deg", theta)) if k in names}
+
+
 def check_frame(image: Any, name: str, size: tuple[int, int]) -> np.ndarray:
     """A raw frame must be an H x W x 3 uint8 RGB array of the sensor's size (w, h)."""
     return check_rgb(image, name, size, error=InputError)
@@ -69,6 +77,7 @@ class Predictor:
         self.run, self.spec, self.frame_size, self.theta, self.info = run, spec, frame_size, theta, info
         self.backend, self._runner, self.members = backend, runner, members
         self.cv_precision_n, self.k_sigma = cv_precision_n, k_sigma
+        self._feed = onnx_feeder(runner) if backend == "onnx" else None
         self.scale = info["labels"]["f_max_norm_n"] - info["labels"]["f_min_n"]
         self.offset = info["labels"]["f_min_n"]
         self._lock = threading.Lock()
@@ -111,10 +120,8 @@ class Predictor:
     def _members(self, pair: np.ndarray, theta: float) -> np.ndarray:
         pairs = pair[None]
         th = np.array([theta], dtype=np.float32)
-        if self.backend == "onnx":
-            names = {i.name for i in self._runner.get_inputs()}
-            feed = {k: v for k, v in (("pairs", pairs), ("theta_deg", th)) if k in names}
-            return self._runner.run(None, feed)[0][0]
+        if self._feed is not None:
+            return self._runner.run(None, self._feed(pairs, th))[0][0]
         with self._lock, torch.inference_mode():
             return self._runner(torch.from_numpy(pairs), torch.from_numpy(th))[0].numpy()
 

@@ -69,7 +69,7 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
     scale = labels_cfg["f_max_norm_n"] - labels_cfg["f_min_n"]
     with Dataset.open(data) as ds:
         cache = build_cache(ds, tuple(spec.input_size))
-        fingerprint = ds.fingerprint()
+        fingerprint = cache.fingerprint
         meta = ds.meta
     ev = Evaluation(run, data, scale, {
         "gripforce": __version__, "dataset": str(Path(data).resolve()), "data_fingerprint": fingerprint,

@@ -17,10 +17,10 @@ import numpy as np
 from gripforce.errors import GripforceError
 
 __all__ = [
+    "Device",
     "DeviceError",
     "DeviceTimeout",
     "NotConnectedError",
-    "ProtectiveStop",
     "SafetyState",
     "GripPoseCommand",
     "ForceModeLimits",
@@ -42,10 +42,6 @@ class DeviceTimeout(DeviceError):
 
 class NotConnectedError(DeviceError):
     """I/O on a device that is not connected."""
-
-
-class ProtectiveStop(DeviceError):
-    """The arm's safety system stopped it."""
 
 
 class SafetyState(enum.StrEnum):
@@ -89,6 +85,23 @@ class Frame:
 
     image: np.ndarray
     timestamp: float
+
+
+class Device:
+    """Base of the drivers: ``with`` connects on entry and closes on every exit."""
+
+    def connect(self) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self):
+        self.connect()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 @runtime_checkable

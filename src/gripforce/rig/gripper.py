@@ -14,7 +14,7 @@ from __future__ import annotations
 import socket
 import time
 
-from gripforce.rig.base import DeviceError, DeviceTimeout, GripperState, NotConnectedError
+from gripforce.rig.base import Device, DeviceError, DeviceTimeout, GripperState, NotConnectedError
 
 __all__ = ["WSG50", "GRIP_STATES"]
 
@@ -22,7 +22,7 @@ __all__ = ["WSG50", "GRIP_STATES"]
 GRIP_STATES = {0: "IDLE", 1: "GRIPPING", 2: "NO_PART", 3: "LOST", 4: "HOLDING", 5: "RELEASING", 6: "POSITIONING", 7: "ERROR"}
 
 
-class WSG50:
+class WSG50(Device):
     """A WSG-50 on ``host:port``; a context manager."""
 
     def __init__(self, host: str, port: int = 1000, timeout_s: float = 5.0, motion_timeout_s: float = 15.0) -> None:
@@ -50,13 +50,6 @@ class WSG50:
         finally:
             self._sock.close()
             self._sock = None
-
-    def __enter__(self) -> "WSG50":
-        self.connect()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     # -- the protocol ----------------------------------------------------------------------------
 

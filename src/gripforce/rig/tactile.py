@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import Field
 
 from gripforce.config import ConfigModel, within
-from gripforce.rig.base import DeviceError, DeviceTimeout, Frame, NotConnectedError
+from gripforce.rig.base import Device, DeviceError, DeviceTimeout, Frame, NotConnectedError
 
 __all__ = ["SensorCalibration", "GelSightR15"]
 
@@ -36,7 +36,7 @@ class SensorCalibration(ConfigModel):
 _FLIP = {"horizontal": 1, "vertical": 0, "both": -1}
 
 
-class GelSightR15:
+class GelSightR15(Device):
     """One R1.5 (a TactileSensor); a context manager."""
 
     def __init__(self, source: str, calibration: SensorCalibration | None = None, warmup_frames: int = 5,
@@ -67,13 +67,6 @@ class GelSightR15:
         if self._cap is not None:
             self._cap.release()
             self._cap = None
-
-    def __enter__(self) -> "GelSightR15":
-        self.connect()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     def read(self) -> Frame:
         """The next frame, RGB uint8 at the output size, with its arrival time (monotonic s)."""

@@ -63,10 +63,6 @@ class PadGrid:
     height: int
 
     @property
-    def mm_per_cell(self) -> float:
-        return PAD_WIDTH_PX * MM_PER_PX / self.width
-
-    @property
     def cell_area_mm2(self) -> float:
         return (PAD_WIDTH_PX * MM_PER_PX / self.width) * (PAD_HEIGHT_PX * MM_PER_PX / self.height)
 

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from gripforce.rig.base import (
+    Device,
     DeviceError,
     ForceModeLimits,
     Frame,
@@ -98,7 +99,7 @@ class SimWorld:
         return self._frames[side]
 
 
-class _Device:
+class _Device(Device):
     def __init__(self, world: SimWorld, name: str) -> None:
         self.world = world
         self.name = name
@@ -109,13 +110,6 @@ class _Device:
 
     def close(self) -> None:
         self.connected = False
-
-    def __enter__(self):
-        self.connect()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     def _check(self) -> None:
         if not self.connected:

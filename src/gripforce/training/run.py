@@ -78,7 +78,7 @@ def train_run(
         plan = plan_run(ds, cfg, on_cache)
         labels = ds.meta.labels
         record = {
-            "gripforce": __version__, "dataset": str(Path(data).resolve()), "data_fingerprint": ds.fingerprint(),
+            "gripforce": __version__, "dataset": str(Path(data).resolve()), "data_fingerprint": plan.cache.fingerprint,
             "config": cfg.model_dump(mode="json"), "preprocess": plan.spec.model_dump(mode="json"),
             "labels": labels.model_dump(mode="json"), "image_size": [ds.meta.image_width, ds.meta.image_height],
             "fold_trials": [plan.cache.ids[plan.rows[f]].tolist() for f in plan.folds],
