@@ -619,12 +619,9 @@ def rig_check(campaign: Annotated[str, typer.Argument(help="Campaign YAML file (
 
     reports = check_rig(Campaign.load(_campaign_path(campaign)))
     for r in reports:
-        mark = {True: "ok", False: "FAULT", None: "not checked"}[r.ok]
-        console.print(f"{mark:12s} {r.device}: {r.detail}", highlight=False, markup=False)
-    if any(r.ok is False for r in reports):
-        raise GripforceError(f"{sum(r.ok is False for r in reports)} device(s) failed the check")
-    if any(r.ok is None for r in reports):
-        not_built("rig check (the UR5e)", 9)
+        console.print(f"{'ok' if r.ok else 'FAULT':6s} {r.device}: {r.detail}", highlight=False, markup=False)
+    if any(not r.ok for r in reports):
+        raise GripforceError(f"{sum(not r.ok for r in reports)} device(s) failed the check")
 
 
 @app.command()

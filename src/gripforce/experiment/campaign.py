@@ -19,6 +19,8 @@ from gripforce.data.records import GripConfig
 from gripforce.errors import ConfigError
 from gripforce.experiment.pull import PullLimits, StepProfile
 from gripforce.labels import LabelParams
+from gripforce.rig.arm import UR5eConfig
+from gripforce.rig.tactile import SensorCalibration
 
 __all__ = ["SimulatedRigConfig", "RealRigConfig", "PartChoice", "GripGrid", "Campaign", "PlannedTrial", "parse_shard"]
 
@@ -34,21 +36,32 @@ class SimulatedRigConfig(ConfigModel):
 
 
 class SensorSource(ConfigModel):
-    """Where a GelSight R1.5 streams from: a device index, a /dev/v4l/by-id path or an MJPEG URL."""
+    """One GelSight R1.5: where it streams from, and its image calibration."""
 
-    source: str
+    source: str = Field(description="A device index, a /dev/v4l/by-id path or an MJPEG URL.")
+    calibration: SensorCalibration = Field(default_factory=SensorCalibration,
+                                           description="Crop, unwarp and flip (docs/rig.md, 'Sensor calibration').")
 
 
 class RealRigConfig(ConfigModel):
     """The paper's rig: UR5e over RTDE, WSG-50 over its text interface, two GelSight R1.5."""
 
     kind: Literal["real"] = "real"
-    arm_host: str = Field(description="UR5e controller address.")
+    arm: UR5eConfig
     gripper_host: str = Field(description="WSG-50 address.")
     gripper_port: within(1, 65535, int) = 1000
     left_sensor: SensorSource
     right_sensor: SensorSource
-    image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = (640, 480)
+    image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field(
+        (640, 480), description="The images recorded (w, h), px; each sensor's calibration.output_size must match.")
+
+    @model_validator(mode="after")
+    def _sizes_match(self) -> "RealRigConfig":
+        for side, sensor in (("left_sensor", self.left_sensor), ("right_sensor", self.right_sensor)):
+            if tuple(sensor.calibration.output_size) != tuple(self.image_size):
+                raise ValueError(f"{side}.calibration.output_size {list(sensor.calibration.output_size)} differs from "
+                                 f"image_size {list(self.image_size)}")
+        return self
 
 
 RigConfig = Annotated[SimulatedRigConfig | RealRigConfig, Field(discriminator="kind")]

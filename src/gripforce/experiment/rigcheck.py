@@ -14,7 +14,7 @@ __all__ = ["DeviceReport", "check_rig"]
 class DeviceReport:
     device: str
     ok: bool | None
-    """True: found and answering; False: a fault; None: no driver to check it with."""
+    """True: found and answering; False: a fault."""
     detail: str
 
 
@@ -25,10 +25,14 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
         parts = campaign.resolved_parts()
         return [DeviceReport("simulated rig", True, f"{len(parts)} parts: {', '.join(parts)}; images "
                              f"{rig.image_size[0]}x{rig.image_size[1]}, seed {rig.seed}")]
+    from gripforce.rig.arm import probe_arm
     from gripforce.rig.gripper import WSG50
-    from gripforce.rig.tactile import GelSightR15, SensorCalibration
+    from gripforce.rig.tactile import GelSightR15
 
-    reports = [DeviceReport(f"UR5e at {rig.arm_host}", None, "driver not built yet (issue 9): not checked")]
+    try:
+        reports = [DeviceReport(f"UR5e at {rig.arm.host}", True, probe_arm(rig.arm))]
+    except GripforceError as exc:
+        reports = [DeviceReport(f"UR5e at {rig.arm.host}", False, str(exc))]
     try:
         with WSG50(rig.gripper_host, rig.gripper_port) as g:
             s = g.state()
@@ -37,9 +41,8 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
     except GripforceError as exc:
         reports.append(DeviceReport(f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}", False, str(exc)))
     for side, sensor in (("left", rig.left_sensor), ("right", rig.right_sensor)):
-        cal = SensorCalibration(output_size=rig.image_size)
         try:
-            with GelSightR15(sensor.source, cal) as cam:
+            with GelSightR15(sensor.source, sensor.calibration) as cam:
                 f = cam.read()
             reports.append(DeviceReport(f"GelSight {side} ({sensor.source})", True,
                                         f"frame {f.image.shape[1]}x{f.image.shape[0]}, mean level {f.image.mean():.0f}"))

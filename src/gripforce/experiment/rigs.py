@@ -6,7 +6,7 @@ from contextlib import ExitStack
 from dataclasses import dataclass, field
 from typing import Any
 
-from gripforce.errors import NotBuiltError
+from gripforce.errors import ConfigError
 from gripforce.experiment.campaign import Campaign, SimulatedRigConfig
 from gripforce.rig.base import Arm, Gripper, TactileSensor
 
@@ -49,5 +49,32 @@ def open_rig(campaign: Campaign) -> Rig:
             "sim": cfg.model_dump(mode="json"),
         }
         return Rig(SimArm(world), SimGripper(world), SimTactile(world, "left"), SimTactile(world, "right"), description, world)
-    raise NotBuiltError("the real rig's UR5e driver (over RTDE) is not built yet, so a real-rig campaign cannot run; "
-                        "the WSG-50 and GelSight drivers are (tracked as issue 9)")
+    return _real_rig(campaign)
+
+
+def _real_rig(campaign: Campaign) -> Rig:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from gripforce.rig.arm import UR5e
+    from gripforce.rig.gripper import WSG50
+    from gripforce.rig.tactile import GelSightR15
+
+    rig = campaign.rig
+    missing = [f"{name}/{face}" for name, part in campaign.resolved_parts().items() for face in part.faces
+               if face not in rig.arm.surfaces.get(name, {})]
+    if missing:
+        raise ConfigError(f"rig.arm.surfaces: no reference pose taught for {', '.join(missing)} "
+                          "(docs/rig.md, 'Teaching the reference poses')")
+    try:
+        ur_rtde = version("ur_rtde")
+    except PackageNotFoundError:
+        ur_rtde = "not installed"
+    description = {
+        "kind": "real", "arm": f"UR5e at {rig.arm.host} (ur_rtde {ur_rtde})",
+        "gripper": f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}",
+        "left_sensor": rig.left_sensor.model_dump(mode="json"), "right_sensor": rig.right_sensor.model_dump(mode="json"),
+        "arm_config": rig.arm.model_dump(mode="json"),
+    }
+    return Rig(UR5e(rig.arm), WSG50(rig.gripper_host, rig.gripper_port),
+               GelSightR15(rig.left_sensor.source, rig.left_sensor.calibration),
+               GelSightR15(rig.right_sensor.source, rig.right_sensor.calibration), description)

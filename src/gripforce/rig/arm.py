@@ -1,0 +1,379 @@
+"""The UR5e through the unmodified ``ur_rtde`` (pinned 1.6.5, extra ``robot``).
+
+Two RTDE connections: ``RTDEReceiveInterface`` streams the TCP pose, the TCP wrench, the robot
+and safety modes at 500 Hz; ``RTDEControlInterface`` uploads ur_rtde's control script and
+sends commands through its registers. Frames (docs/rig.md, "Arm frames"):
+
+- each (part, surface) has a taught *reference TCP pose*: the TCP at the pad centre, tool z along
+  the approach (UR convention), for the grip (y, z, theta) = (0, 0, 0);
+- a grip (y, z, theta) is that pose moved by (0, -y, -z) mm in its own frame and turned by theta
+  about its x (the jaws' closing axis); the pull is along -tool z, off the part;
+- force mode's task frame is the TCP at the start of the pull turned by 180 deg about x, so its
+  +z is the pull: the wrench [0, 0, F, 0, 0, 0] pulls with F newtons.
+
+``actual_TCP_force`` is the external wrench on the tool in base coordinates: this driver reports
+the force the arm applies, in the task frame (``tcp_wrench()[2]`` = F_z, positive pulling off).
+
+ur_rtde runs in a worker process of its own (``rig/ur_worker.py`` says why). Safety: the RTDE
+watchdog is armed for every pull (the control script stops, ending force mode,
+if this process stops sending within ``1 / watchdog_hz``); once a pull ends the script is stopped
+and uploaded again before the next motion, since the watchdog cannot be disarmed. A protective
+stop is read every cycle; every exit path stops force mode.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from pydantic import Field, field_validator
+from scipy.spatial.transform import Rotation
+
+from gripforce.config import ConfigModel, within
+from gripforce.errors import NotBuiltError
+from gripforce.rig.base import (
+    Device, DeviceError, DeviceTimeout, ForceModeLimits, GripPoseCommand, NotConnectedError, SafetyState,
+)
+
+__all__ = ["UR5eConfig", "UR5e", "grip_tcp_pose", "pose_mul", "probe_arm", "dashboard_stop"]
+
+Pose = tuple[float, float, float, float, float, float]
+
+# RTDE safety_status_bits (RTDE guide).
+_BIT_PROTECTIVE = 1 << 2
+_BITS_EMERGENCY = (1 << 5) | (1 << 6) | (1 << 7)
+_BITS_FAULT = (1 << 4) | (1 << 8) | (1 << 9) | (1 << 10)  # safeguard stop, violation, fault, stopped by safety
+_ROBOT_MODE_RUNNING = 7
+_FLIP_X = Rotation.from_rotvec([math.pi, 0.0, 0.0])
+
+
+class UR5eConfig(ConfigModel):
+    """The arm of a real rig."""
+
+    host: str = Field(description="The UR5e controller's address (RTDE 30004, dashboard 29999, script 30003).")
+    surfaces: dict[str, dict[str, list[float]]] = Field(
+        default_factory=dict,
+        description="Per part and surface, the taught reference TCP pose [x, y, z, rx, ry, rz] (m, rad, base frame, "
+                    "as the pendant shows it) for the grip y = z = theta = 0.")
+    approach_mm: within(5, 200) = Field(30.0, description="The grip pose is approached from this far back along -tool z, mm.")
+    retreat_mm: within(5, 300) = Field(50.0, description="After a trial the released gripper backs off this far along -tool z, mm.")
+    move_speed_mm_s: within(1, 250) = Field(100.0, description="Tool speed of free moves, mm/s.")
+    approach_speed_mm_s: within(1, 100) = Field(10.0, description="Tool speed of the last approach to the part, mm/s.")
+    acceleration_mm_s2: within(10, 1500) = Field(500.0, description="Tool acceleration of moves, mm/s^2.")
+    deviation_mm: within(0.5, 50) = Field(5.0, description="Force mode: allowed deviation along the non-compliant axes, mm.")
+    frequency_hz: within(10, 500) = Field(500.0, description="Control and logging rate (500 Hz on the e-Series).")
+    watchdog_hz: within(2, 250) = Field(20.0, description="During a pull the script stops if no command arrives at this rate.")
+    stale_after_s: within(0.01, 5) = Field(0.1, description="No new RTDE data for this long is a fault, s.")
+    script_timeout_s: within(0.5, 60) = Field(10.0, description="Longest wait for the control script to (re)start, s.")
+
+    @field_validator("surfaces")
+    @classmethod
+    def _poses(cls, v: dict[str, dict[str, list[float]]]) -> dict[str, dict[str, list[float]]]:
+        for part, faces in v.items():
+            for face, pose in faces.items():
+                if len(pose) != 6 or not all(math.isfinite(x) for x in pose):
+                    raise ValueError(f"{part}.{face}: a pose is 6 finite numbers [x, y, z, rx, ry, rz], got {pose}")
+                if max(abs(x) for x in pose[:3]) > 1.5:
+                    raise ValueError(f"{part}.{face}: position {pose[:3]} m lies beyond a UR5e's reach (metres, not mm?)")
+        return v
+
+
+def pose_mul(a: Sequence[float], b: Sequence[float]) -> Pose:
+    """The pose a * b (b expressed in a's frame), both [x, y, z, rx, ry, rz] with rotation vectors."""
+    ra, rb = Rotation.from_rotvec(a[3:6]), Rotation.from_rotvec(b[3:6])
+    p = np.asarray(a[:3]) + ra.apply(b[:3])
+    return (*map(float, p), *map(float, (ra * rb).as_rotvec()))
+
+
+def grip_tcp_pose(reference: Sequence[float], y_mm: float, z_mm: float, theta_deg: float) -> Pose:
+    """The TCP pose of the grip (y, z, theta) on a surface whose (0, 0, 0) grip has ``reference``."""
+    offset = (0.0, -y_mm / 1000.0, -z_mm / 1000.0, math.radians(theta_deg), 0.0, 0.0)
+    return pose_mul(reference, offset)
+
+
+def _check_ur_rtde() -> None:
+    try:
+        import rtde_control  # noqa: F401 - imported by the worker; checked here for a clear error
+    except ImportError as exc:
+        raise NotBuiltError("the UR5e driver needs ur_rtde: pip install -e '.[robot]' (ur-rtde==1.6.5)") from exc
+
+
+class UR5e(Device):
+    """A UR5e (an :class:`~gripforce.rig.base.Arm`); a context manager.
+
+    ur_rtde runs in a worker process (``rig/ur_worker.py``); each control cycle is one request
+    that waits out the period and returns a fresh sample (pose, wrench, modes), which
+    :meth:`tcp_wrench`, :meth:`tcp_z_mm` and :meth:`safety` then read.
+    """
+
+    def __init__(self, config: UR5eConfig) -> None:
+        self.config = config
+        self.period_s = 1.0 / config.frequency_hz
+        self._proc = None
+        self._pipe = None
+        self._sample: dict | None = None
+        self._sample_fresh = False
+        self._task_frame: Pose | None = None
+        self._in_force_mode = False
+        self._watchdog_armed = False
+        self._lost = False  # the link broke: nothing more is sent over it; a rerun connects afresh
+        self.fault_detail = ""
+        """Why :meth:`safety` last reported something other than NORMAL."""
+
+    # -- the worker -----------------------------------------------------------------------
+    def _request(self, *req: object, timeout_s: float = 5.0):
+        if self._pipe is None:
+            raise NotConnectedError(f"UR5e at {self.config.host}: not connected")
+        if self._lost:
+            raise DeviceError(f"UR5e at {self.config.host}: the RTDE connection was lost; check the network and rerun")
+        what = str(req[2] if req[0] == "call" else req[0])
+        try:
+            self._pipe.send(req)
+            if not self._pipe.poll(timeout_s):
+                self._lost = True
+                raise DeviceTimeout(f"UR5e at {self.config.host}: no answer to {what} within {timeout_s:g} s")
+            status, value = self._pipe.recv()
+        except (EOFError, OSError):
+            self._lost = True
+            raise DeviceError(f"UR5e at {self.config.host}: the ur_rtde worker ended (the RTDE link broke)") from None
+        if status != "ok":
+            raise DeviceError(f"UR5e at {self.config.host}: {what}: {value}")
+        return value
+
+    def _call(self, method: str, *args: object, which: str = "c", timeout_s: float = 5.0):
+        return self._request("call", which, method, list(args), timeout_s=timeout_s)
+
+    def _state(self) -> dict:
+        self._sample = self._request("state")
+        if not self._sample["linked"]:
+            self._lost = True
+        return self._sample
+
+    # -- connection -----------------------------------------------------------------------
+    def connect(self) -> None:
+        _check_ur_rtde()
+        from gripforce.rig.ur_worker import start_worker
+
+        self._proc, self._pipe = start_worker()
+        try:
+            self._sample = self._request("connect", self.config.host, self.config.frequency_hz, True,
+                                         timeout_s=30.0 + self.config.script_timeout_s)
+        except DeviceError as exc:
+            self.close()
+            raise DeviceError(f"cannot connect over RTDE: {exc}") from exc
+        self._wait_for_script()
+
+    def close(self) -> None:
+        if self._pipe is None:
+            return
+        self.stop_force_mode()
+        if not self._lost:
+            try:
+                if self._state()["program_running"]:
+                    self._call("stopScript")
+                self._request("close")
+            except DeviceError:
+                pass  # closing goes on whatever happened
+        self._pipe.close()
+        self._proc.join(timeout=0.0 if self._lost else 5.0)  # a worker of a broken link may hang in ur_rtde
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join(timeout=5)
+        self._pipe = self._proc = None
+
+    def _wait_for_script(self) -> None:
+        deadline = time.monotonic() + self.config.script_timeout_s
+        if not self._state()["program_running"]:
+            self._check_safe("cannot start the control script")
+            self._call("reuploadScript", timeout_s=self.config.script_timeout_s)
+        while not self._state()["program_running"]:
+            if time.monotonic() > deadline:
+                raise DeviceTimeout(f"UR5e at {self.config.host}: the control script did not start within "
+                                    f"{self.config.script_timeout_s:g} s")
+            time.sleep(0.01)
+        self._watchdog_armed = False
+
+    def _check_safe(self, doing: str) -> None:
+        state = self.safety()
+        if state is not SafetyState.NORMAL:
+            raise DeviceError(f"UR5e at {self.config.host}: {doing}: {state.value} ({self.fault_detail})")
+
+    # -- motion ---------------------------------------------------------------------------
+    def _move(self, pose: Sequence[float], speed_mm_s: float) -> None:
+        if not self._state()["program_running"]:
+            self._wait_for_script()
+        self._check_safe("refusing to move")
+        here = np.asarray(self._sample["pose"][:3])
+        duration = float(np.linalg.norm(np.asarray(pose[:3]) - here)) * 1000.0 / speed_mm_s
+        ok = self._call("moveL", list(pose), speed_mm_s / 1000.0, self.config.acceleration_mm_s2 / 1000.0,
+                        timeout_s=2.0 * duration + 10.0)
+        if not ok:
+            self.safety()
+            raise DeviceError(f"UR5e at {self.config.host}: moveL to {_fmt(pose)} did not complete "
+                              f"({self.fault_detail or 'refused by the controller'})")
+
+    def move_to(self, pose: GripPoseCommand) -> None:
+        try:
+            reference = self.config.surfaces[pose.part][pose.face]
+        except KeyError:
+            raise DeviceError(f"UR5e: no reference pose taught for {pose.part}/{pose.face} "
+                              f"(campaign rig.arm.surfaces)") from None
+        target = grip_tcp_pose(reference, pose.y_mm, pose.z_mm, pose.theta_deg)
+        approach = pose_mul(target, (0.0, 0.0, -self.config.approach_mm / 1000.0, 0.0, 0.0, 0.0))
+        self._move(approach, self.config.move_speed_mm_s)
+        self._move(target, self.config.approach_speed_mm_s)
+
+    def retreat(self) -> None:
+        self.stop_force_mode()
+        here = self._state()["pose"]
+        self._move(pose_mul(here, (0.0, 0.0, -self.config.retreat_mm / 1000.0, 0.0, 0.0, 0.0)), self.config.move_speed_mm_s)
+
+    # -- the pull -------------------------------------------------------------------------
+    def zero_ft_sensor(self) -> None:
+        """Zero the F/T sensor and fix the pull's frame at the current TCP; arms the watchdog."""
+        if not self._state()["program_running"]:
+            self._wait_for_script()
+        self._check_safe("refusing to start a pull")
+        if not self._call("zeroFtSensor"):
+            raise DeviceError(f"UR5e at {self.config.host}: zeroing the force/torque sensor failed")
+        here = self._state()["pose"]
+        self._task_frame = pose_mul(here, (0.0, 0.0, 0.0, *_FLIP_X.as_rotvec()))
+        if not self._call("setWatchdog", self.config.watchdog_hz):
+            raise DeviceError(f"UR5e at {self.config.host}: arming the RTDE watchdog failed")
+        self._watchdog_armed = True
+
+    def force_mode(self, wrench: Sequence[float], limits: ForceModeLimits) -> None:
+        if self._task_frame is None:
+            raise DeviceError("UR5e: force mode before zero_ft_sensor() fixed the pull's frame")
+        dev = self.config.deviation_mm / 1000.0
+        # limits: the compliant axis (z) gets its speed, the others their allowed deviation (m, rad)
+        ok = self._call("forceMode", list(self._task_frame), [0, 0, 1, 0, 0, 0], [float(w) for w in wrench], 2,
+                        [dev, dev, limits.speed_mm_s / 1000.0, 0.17, 0.17, 0.17])
+        self._in_force_mode = True
+        if not ok:
+            self.safety()
+            raise DeviceError(f"UR5e at {self.config.host}: force mode refused ({self.fault_detail or 'script not running'})")
+
+    def stop_force_mode(self) -> None:
+        """Leave force mode; never raises. With the RTDE link in doubt, the dashboard server's
+        ``stop`` ends the control script (and so force mode) over its own connection."""
+        if self._pipe is None or not (self._in_force_mode or self._watchdog_armed):
+            return
+        ended = False
+        try:
+            running = self._state()["program_running"] and not self._lost
+            if running and self._in_force_mode and not self._call("forceModeStop"):
+                raise DeviceError("forceModeStop failed")
+            if running and self._watchdog_armed:
+                self._call("stopScript")  # the watchdog cannot be disarmed: the next motion uploads the script again
+            ended = True
+        except DeviceError:
+            pass
+        if not ended:
+            dashboard_stop(self.config.host)
+        self._in_force_mode = self._watchdog_armed = False
+
+    def wait_cycle(self) -> float:
+        """Wait out the control period, then for a data package newer than the last one (so that
+        every logged sample is a new measurement); returns the controller's clock."""
+        sample = self._request("cycle", self.config.stale_after_s, timeout_s=self.config.stale_after_s + 1.0)
+        self._sample, self._sample_fresh = sample, True
+        if not sample["linked"] or not sample["fresh"]:
+            self._lost = True
+            raise DeviceTimeout(f"UR5e at {self.config.host}: no new RTDE data for {self.config.stale_after_s:g} s "
+                                f"({'connection lost' if not sample['linked'] else 'stream stalled'})")
+        return sample["timestamp"]
+
+    def _task_rotation(self) -> Rotation:
+        if self._task_frame is None or self._sample is None:
+            raise DeviceError("UR5e: no pull frame: call zero_ft_sensor() first")
+        return Rotation.from_rotvec(self._task_frame[3:])
+
+    def tcp_wrench(self) -> np.ndarray:
+        rot = self._task_rotation().inv()
+        external = np.asarray(self._sample["force"], dtype=float)
+        return -np.concatenate([rot.apply(external[:3]), rot.apply(external[3:])])
+
+    def tcp_z_mm(self) -> float:
+        pull = self._task_rotation().apply([0.0, 0.0, 1.0])
+        here = np.asarray(self._sample["pose"][:3])
+        return float((here - np.asarray(self._task_frame[:3])) @ pull * 1000.0)
+
+    def safety(self) -> SafetyState:
+        if not self._sample_fresh:
+            try:
+                self._state()
+            except DeviceError:
+                self._lost = True
+        self._sample_fresh = False
+        s = self._sample
+        state, self.fault_detail = _safety_of(s, self._lost, self._in_force_mode)
+        return state
+
+
+def _safety_of(s: dict | None, lost: bool, in_force_mode: bool) -> tuple[SafetyState, str]:
+    if s is None or lost or not s["linked"]:
+        return SafetyState.FAULT, "RTDE connection lost"
+    bits, mode = s["safety_bits"], s["robot_mode"]
+    if bits & _BIT_PROTECTIVE:
+        return SafetyState.PROTECTIVE_STOP, "protective stop: clear it on the pendant (or the dashboard's 'unlock protective stop')"
+    if bits & _BITS_EMERGENCY:
+        return SafetyState.EMERGENCY_STOP, "emergency stop"
+    if bits & _BITS_FAULT:
+        return SafetyState.FAULT, f"safety status bits {bits:#x}"
+    if mode != _ROBOT_MODE_RUNNING:
+        return SafetyState.FAULT, f"robot mode {mode}, not RUNNING (7)"
+    if in_force_mode and s["program_running"] is False:
+        return SafetyState.FAULT, "the control script stopped during force mode"
+    return SafetyState.NORMAL, ""
+
+
+def dashboard_stop(host: str, timeout_s: float = 2.0) -> bool:
+    """Stop the running program over the dashboard server (port 29999, text lines): what ends
+    force mode when the RTDE link is gone. Plain sockets: it must work when ur_rtde cannot."""
+    import socket
+
+    try:
+        with socket.create_connection((host, 29999), timeout=timeout_s) as s:
+            f = s.makefile("rwb")
+            f.readline()  # "Connected: Universal Robots Dashboard Server"
+            f.write(b"stop\n")
+            f.flush()
+            return f.readline().strip().lower().startswith(b"stopped")
+    except OSError:
+        return False  # the watchdog (1 / watchdog_hz) still ends the script once commands stop arriving
+
+
+def probe_arm(config: UR5eConfig) -> str:
+    """What ``rig check`` reports of the arm: modes, TCP pose and wrench. Reads only: it opens the
+    RTDE data connection alone, uploads no script and moves nothing."""
+    _check_ur_rtde()
+    from gripforce.rig.ur_worker import start_worker
+
+    arm = UR5e(config)
+    arm._proc, arm._pipe = start_worker()
+    try:
+        try:
+            s = arm._request("connect", config.host, config.frequency_hz, False, timeout_s=30.0)
+        except DeviceError as exc:
+            raise DeviceError(f"cannot connect over RTDE: {exc}") from exc
+        state, detail = _safety_of(s, False, False)
+        detail = f" ({detail})" if detail else ""
+        return (f"safety {state.value}{detail}, robot mode {s['robot_mode']}, TCP {_fmt(s['pose'])}, "
+                f"F/T force [{', '.join(f'{v:.1f}' for v in s['force'][:3])}] N")
+    finally:
+        arm._lost = False
+        try:
+            arm._request("close")
+        except DeviceError:
+            pass
+        arm._pipe.close()
+        arm._proc.join(timeout=5)
+        if arm._proc.is_alive():
+            arm._proc.kill()
+
+
+def _fmt(pose: Sequence[float]) -> str:
+    return "[" + ", ".join(f"{v:.4f}" for v in pose) + "]"

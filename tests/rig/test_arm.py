@@ -1,0 +1,171 @@
+"""The UR5e driver through the unmodified ur_rtde, against a fake controller in its own process."""
+
+import itertools
+import math
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+from scipy.spatial.transform import Rotation
+
+from gripforce.experiment.pull import LimitExceeded, PullLimits, StepProfile, run_pull
+from gripforce.rig.arm import UR5e, UR5eConfig, grip_tcp_pose, probe_arm
+from gripforce.rig.base import DeviceError, GripPoseCommand, SafetyState
+from tests.fakes.ur_controller import FakeURController
+
+pytest.importorskip("rtde_control")
+
+REFERENCE = [0.40, -0.10, 0.20, math.pi, 0.0, 0.0]  # tool z pointing down: the pull is up
+FAST = StepProfile(f0_n=2.0, df_n=1.0, dt_s=0.04)
+_hosts = (f"127.0.{a}.{b}" for a, b in itertools.product(range(20, 250), range(2, 250)))
+
+
+@pytest.fixture
+def fake():
+    # every test its own loopback address: ur_rtde's ports are fixed, and a closing socket lingers
+    with FakeURController(next(_hosts), slip_force_n=12.0, noise_n=0.2) as f:
+        yield f
+
+
+def config(host: str, **kw) -> UR5eConfig:
+    return UR5eConfig(host=host, surfaces={"gear": {"face": REFERENCE}}, move_speed_mm_s=250, approach_mm=10, **kw)
+
+
+def test_grip_pose_moves_in_the_reference_frame_and_turns_about_the_closing_axis():
+    p = grip_tcp_pose(REFERENCE, y_mm=2.0, z_mm=3.0, theta_deg=0.0)
+    # tool y and z of the reference are base -y and -z: the pad moves +2 mm in y, +3 mm in z
+    assert np.allclose(p[:3], [0.40, -0.098, 0.203])
+    turned = Rotation.from_rotvec(grip_tcp_pose(REFERENCE, 0, 0, 30.0)[3:])
+    ref = Rotation.from_rotvec(REFERENCE[3:])
+    assert np.allclose(turned.apply([1, 0, 0]), ref.apply([1, 0, 0]))  # the closing axis stays
+    assert math.isclose(np.degrees(np.arccos(turned.apply([0, 0, 1]) @ ref.apply([0, 0, 1]))), 30.0, abs_tol=1e-6)
+
+
+def test_reference_poses_are_checked():
+    with pytest.raises(ValidationError, match="6 finite numbers"):
+        UR5eConfig(host="x", surfaces={"gear": {"face": [0.1, 0.2, 0.3]}})
+    with pytest.raises(ValidationError, match="metres, not mm"):
+        UR5eConfig(host="x", surfaces={"gear": {"face": [400, -100, 200, 3.14, 0, 0]}})
+
+
+def test_connect_grip_pose_pull_and_retreat(fake):
+    with UR5e(config(fake.host)) as arm:
+        assert arm.safety() is SafetyState.NORMAL
+        arm.move_to(GripPoseCommand("gear", "face", 2.0, 3.0, 15.0))
+        target = grip_tcp_pose(REFERENCE, 2.0, 3.0, 15.0)
+        assert np.allclose(fake.state()["pose"][:3], target[:3], atol=1e-6)
+        result = run_pull(arm, FAST, PullLimits(dz_mm=2.0, speed_limit_mm_s=20))
+        log = result.log
+        assert result.stopped_by == "displacement" and log.z[-1] > 2.0
+        assert log.rate_hz == 500.0 and len(log.t) > 100
+        # the part held until the command reached its 12 N, then slid: F_z reads the pull, positive
+        # (read once the command has held for 5 cycles: the measurement lags it by a cycle or two)
+        settled = [i for i in range(5, len(log.t)) if log.f_des[i] == log.f_des[i - 5] < 11.0]
+        assert len(settled) > 50
+        assert np.allclose([log.f_z[i] for i in settled], [log.f_des[i] for i in settled], atol=1.0)
+        assert 10.5 < max(log.f_z) < 13.5
+        assert np.all(np.diff(log.t) > 0) and math.isclose(np.median(np.diff(log.t)), 0.002, abs_tol=5e-4)
+        z_before = fake.state()["pose"][2]
+        arm.retreat()
+        assert fake.state()["pose"][2] > z_before + 0.009  # backed off along the pull, 10 mm
+    lines = fake.log()
+    pull = lines[lines.index("zero_ftsensor"):]
+    assert pull[:4] == ["zero_ftsensor", "rtde_set_watchdog 20 Hz", "force_mode", "end_force_mode"]
+    assert "script: stopped (stop script command)" in pull  # the armed watchdog leaves with the script
+    assert lines.count("script: started (register offset 0)") == 2  # uploaded again for the retreat
+    assert not fake.state()["program_running"]  # closing stopped the control script
+
+
+def test_an_untaught_surface_is_refused_before_moving(fake):
+    with UR5e(config(fake.host)) as arm:
+        with pytest.raises(DeviceError, match="no reference pose taught for gear/lateral"):
+            arm.move_to(GripPoseCommand("gear", "lateral", 0, 0, 0))
+    assert not [line for line in fake.log() if line.startswith("movel")]
+
+
+def _inject_after(fake, fault: str, seconds: float) -> threading.Thread:
+    t = threading.Thread(target=lambda: (time.sleep(seconds), fake.inject(fault)), daemon=True)
+    t.start()
+    return t
+
+
+def test_a_protective_stop_ends_the_pull_and_blocks_motion(fake):
+    fake.set(slip_force_n=1000.0)  # never slips: the pull runs until the stop
+    with UR5e(config(fake.host)) as arm:
+        arm.move_to(GripPoseCommand("gear", "face", 0, 0, 0))
+        _inject_after(fake, "protective_stop", 0.3)
+        with pytest.raises(DeviceError) as err:
+            run_pull(arm, FAST, PullLimits())
+        assert isinstance(err.value, LimitExceeded) or "force mode refused" in str(err.value)
+        assert arm.safety() is SafetyState.PROTECTIVE_STOP and "protective stop" in arm.fault_detail
+        assert not fake.state()["force_mode"]
+        with pytest.raises(DeviceError, match="protective_stop"):
+            arm.move_to(GripPoseCommand("gear", "face", 0, 0, 0))
+    assert "script: stopped (protective stop)" in fake.log()
+
+
+def test_a_dropped_connection_ends_the_pull_and_force_mode_and_stops_the_arm(fake):
+    fake.set(slip_force_n=1000.0)
+    with UR5e(config(fake.host)) as arm:
+        arm.move_to(GripPoseCommand("gear", "face", 0, 0, 0))
+        _inject_after(fake, "drop", 0.3)
+        with pytest.raises(DeviceError, match="no new RTDE data"):
+            run_pull(arm, FAST, PullLimits())
+        assert not fake.state()["force_mode"]  # ended over the dashboard: the RTDE link was gone
+        assert "dashboard: stop" in fake.log()
+        assert arm.safety() is SafetyState.FAULT and arm.fault_detail == "RTDE connection lost"
+        with pytest.raises(DeviceError, match="connection was lost"):
+            arm.move_to(GripPoseCommand("gear", "face", 0, 0, 0))
+    with UR5e(config(fake.host)) as arm:  # a rerun connects afresh
+        arm.move_to(GripPoseCommand("gear", "face", 1.0, 0, 0))
+        assert arm.safety() is SafetyState.NORMAL
+
+
+_DYING_CLIENT = """
+import sys
+from gripforce.rig.arm import UR5e, UR5eConfig
+from gripforce.rig.base import ForceModeLimits
+if __name__ == "__main__":  # the driver's worker process is spawned
+    arm = UR5e(UR5eConfig(host=sys.argv[1]))
+    arm.connect()
+    arm.zero_ft_sensor()
+    for i in range(30000):  # 60 s at most: it pulls until it is killed
+        arm.force_mode([0, 0, 5.0, 0, 0, 0], ForceModeLimits(speed_mm_s=5))
+        arm.wait_cycle()
+        if i == 100:
+            print("pulling", flush=True)
+"""
+
+
+def test_the_watchdog_ends_force_mode_when_the_client_dies(fake, tmp_path):
+    script = tmp_path / "client.py"
+    script.write_text(_DYING_CLIENT)
+    proc = subprocess.Popen([sys.executable, str(script), fake.host], stdout=subprocess.PIPE, text=True,
+                            cwd=Path(__file__).parents[2])
+    try:
+        assert proc.stdout.readline().strip() == "pulling"
+        assert fake.state()["force_mode"]
+    finally:
+        proc.kill()  # SIGKILL: no exit path of the client runs
+        proc.wait(timeout=10)
+    deadline = time.monotonic() + 5
+    while fake.state()["force_mode"] and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert not fake.state()["force_mode"]
+    assert any(line.startswith("script: stopped (RTDE watchdog") for line in fake.log())
+
+
+def test_an_unreachable_controller_is_named():
+    with pytest.raises(DeviceError, match=r"cannot connect over RTDE: UR5e at 127\.0\.19\.9: connect: .*Could not connect"):
+        UR5e(UR5eConfig(host="127.0.19.9")).connect()
+
+
+def test_probe_reads_without_uploading_a_script(fake):
+    report = probe_arm(config(fake.host))
+    assert report.startswith("safety normal, robot mode 7, TCP [")
+    assert not [line for line in fake.log() if line.startswith("script:")]
