@@ -5,7 +5,7 @@ import subprocess
 import sys
 
 
-from gripforce.cli import EXIT_NOT_BUILT, main
+from gripforce.cli import main
 from gripforce.data import Dataset
 
 
@@ -60,13 +60,14 @@ def test_data_verify(capsys, small_dataset):
     assert code == 1 and "trial 2: left.png: content differs" in err
 
 
-def test_real_rig_campaign_says_drivers_are_not_built(capsys, tmp_path):
+def test_real_rig_campaign_needs_every_surface_taught(capsys, tmp_path):
     camp = tmp_path / "real.yaml"
-    camp.write_text("rig: {kind: real, arm_host: 127.0.0.1, gripper_host: 127.0.0.1, "
-                    "left_sensor: {source: '0'}, right_sensor: {source: '1'}}\n")
+    camp.write_text("rig: {kind: real, arm: {host: 127.0.19.7, surfaces: {gear: {face: [0.4, 0, 0.2, 3.14, 0, 0]}}}, "
+                    "gripper_host: 127.0.0.1, left_sensor: {source: '0'}, right_sensor: {source: '1'}}\n"
+                    "parts: [{name: gear}, {name: gear_1, surfaces: [face]}]\n")
     code, _, err = run(capsys, "acquire", str(camp), "--out", str(tmp_path / "ds"))
-    assert code == EXIT_NOT_BUILT and "issue 9" in err
-    assert not (tmp_path / "ds").exists()
+    assert code == 1 and "no reference pose taught for gear/lateral, gear_1/face" in err
+    assert not (tmp_path / "ds").exists()  # refused before connecting to anything
 
 
 def test_usage_errors_exit_2(capsys):

@@ -1,6 +1,5 @@
 """The UR5e driver through the unmodified ur_rtde, against a fake controller in its own process."""
 
-import itertools
 import math
 import subprocess
 import sys
@@ -16,19 +15,17 @@ from scipy.spatial.transform import Rotation
 from gripforce.experiment.pull import LimitExceeded, PullLimits, StepProfile, run_pull
 from gripforce.rig.arm import UR5e, UR5eConfig, grip_tcp_pose, probe_arm
 from gripforce.rig.base import DeviceError, GripPoseCommand, SafetyState
+from tests.fakes.real_rig import REFERENCE, next_host
 from tests.fakes.ur_controller import FakeURController
 
 pytest.importorskip("rtde_control")
 
-REFERENCE = [0.40, -0.10, 0.20, math.pi, 0.0, 0.0]  # tool z pointing down: the pull is up
 FAST = StepProfile(f0_n=2.0, df_n=1.0, dt_s=0.04)
-_hosts = (f"127.0.{a}.{b}" for a, b in itertools.product(range(20, 250), range(2, 250)))
 
 
 @pytest.fixture
 def fake():
-    # every test its own loopback address: ur_rtde's ports are fixed, and a closing socket lingers
-    with FakeURController(next(_hosts), slip_force_n=12.0, noise_n=0.2) as f:
+    with FakeURController(next_host(), slip_force_n=12.0, noise_n=0.2) as f:
         yield f
 
 

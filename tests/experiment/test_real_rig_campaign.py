@@ -1,0 +1,74 @@
+"""`gripforce acquire` on the real rig's drivers, every device a fake on loopback."""
+
+import threading
+import time
+
+import numpy as np
+
+from gripforce.cli import main
+from gripforce.data.store import Dataset
+from tests.fakes.real_rig import fake_real_rig
+
+
+def test_acquire_on_the_real_rig_records_labelled_trials(tmp_path, capsys):
+    out = tmp_path / "ds"
+    with fake_real_rig(tmp_path) as (camp, fakes):
+        code = main(["acquire", str(camp), "--out", str(out), "--limit", "2"])
+        captured = capsys.readouterr()
+        gripper_log = list(fakes["gripper"].log)
+    assert code == 0, captured.err
+    assert "recorded 2 now: 2 ok, 0 censored, 0 failed" in captured.out
+    with Dataset.open(out) as ds:
+        assert ds.meta.rig == "real" and ds.meta.logging_rate_hz == 500.0
+        assert ds.meta.rig_description["arm"].startswith("UR5e at 127.0.") and "ur_rtde 1.6.5" in ds.meta.rig_description["arm"]
+        rows = ds.trials()
+        assert len(rows) == 2
+        for row in rows:
+            # the fake part holds up to 12 N, then slides at 0.8 x 12 N: the slip point lies between
+            assert 9.0 < row.outcome.f_max_n < 13.5 and row.outcome.t_slip_s > 0.3
+            log = ds.pull(row.id)
+            assert log.z[-1] > 2.0 and abs(np.median(np.diff(log.t)) - 0.002) < 1e-9
+            left, right = ds.images(row.id)
+            assert left.shape == right.shape == (480, 640, 3)
+    assert [c.split("(")[0] for c in gripper_log].count("GRIP") == 2
+
+
+def test_a_protective_stop_stops_the_campaign_and_a_rerun_resumes(tmp_path, capsys):
+    out = tmp_path / "ds"
+    with fake_real_rig(tmp_path, slip_force_n=1000.0) as (camp, fakes):  # never slips: every pull reaches the cap
+        arm = fakes["arm"]
+        threading.Thread(target=lambda: (time.sleep(4.0), arm.inject("protective_stop")), daemon=True).start()
+        code = main(["acquire", str(camp), "--out", str(out), "--limit", "3"])
+        err = capsys.readouterr().err
+        assert code == 1 and "campaign stopped early: arm in safety state protective_stop" in err
+        with Dataset.open(out) as ds:
+            statuses = [r.outcome.status.value for r in ds.trials()]
+        assert statuses[-1] == "failed" and len(statuses) < 3
+        assert not arm.state()["force_mode"]
+        with fake_dashboard(arm.host) as send:
+            assert send("unlock protective stop") == "Protective stop releasing"
+        arm.set(slip_force_n=12.0)
+        assert main(["acquire", str(camp), "--out", str(out), "--limit", "1"]) == 0
+    with Dataset.open(out) as ds:
+        assert len(ds.trials()) == len(statuses) + 1
+
+
+class fake_dashboard:
+    """A dashboard client on plain sockets (the operator clearing the stop)."""
+
+    def __init__(self, host: str) -> None:
+        import socket
+
+        self.sock = socket.create_connection((host, 29999), timeout=5)
+        self.file = self.sock.makefile("rwb")
+        self.file.readline()
+
+    def __enter__(self):
+        def send(line: str) -> str:
+            self.file.write(line.encode() + b"\n")
+            self.file.flush()
+            return self.file.readline().decode().strip()
+        return send
+
+    def __exit__(self, *exc):
+        self.sock.close()

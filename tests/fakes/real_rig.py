@@ -1,0 +1,49 @@
+"""The paper's rig as fakes on loopback: a UR controller (own process), a WSG-50, two MJPEG
+GelSight streams, and a real-rig campaign file that names them."""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import math
+from pathlib import Path
+
+import yaml
+
+from tests.fakes.mjpeg import FakeMJPEG
+from tests.fakes.ur_controller import FakeURController
+from tests.fakes.wsg50 import FakeWSG50
+
+# ur_rtde's ports are fixed: every fake controller gets a loopback address of its own
+_hosts = (f"127.0.{a}.{b}" for a, b in itertools.product(range(20, 250), range(2, 250)))
+REFERENCE = [0.40, -0.10, 0.20, math.pi, 0.0, 0.0]  # tool z pointing down: the pull is up
+
+
+def next_host() -> str:
+    return next(_hosts)
+
+
+@contextlib.contextmanager
+def fake_real_rig(folder: Path, slip_force_n: float = 12.0, **campaign: object):
+    """Yields (campaign file, {"arm", "gripper", "left", "right"}); every fake closed afterwards."""
+    with contextlib.ExitStack() as stack:
+        arm = stack.enter_context(FakeURController(next_host(), slip_force_n=slip_force_n, noise_n=0.2))
+        gripper, left, right = FakeWSG50(), FakeMJPEG(), FakeMJPEG()
+        for fake in (gripper, left, right):
+            stack.callback(fake.close)
+        doc = {
+            "name": "real-fakes",
+            "rig": {"kind": "real",
+                    "arm": {"host": arm.host, "surfaces": {"gear": {"face": REFERENCE}}, "move_speed_mm_s": 250,
+                            "approach_mm": 10, "retreat_mm": 10},
+                    "gripper_host": "127.0.0.1", "gripper_port": gripper.port,
+                    "left_sensor": {"source": left.url}, "right_sensor": {"source": right.url}},
+            "parts": [{"name": "gear", "surfaces": ["face"]}],
+            "grip": {"forces_n": [20, 40]},
+            "profile": {"f0_n": 2.0, "df_n": 1.0, "dt_s": 0.04},
+            "limits": {"force_cap_n": 30.0, "abort_force_n": 40.0, "dz_mm": 2.0, "speed_limit_mm_s": 20},
+            **campaign,
+        }
+        path = folder / "real.yaml"
+        path.write_text(yaml.safe_dump(doc))
+        yield path, {"arm": arm, "gripper": gripper, "left": left, "right": right}
