@@ -11,7 +11,7 @@ import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, NoReturn
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -53,11 +53,6 @@ for sub, name in (
 @contextmanager
 def _null() -> Iterator[None]:
     yield
-
-
-def not_built(step: str, issue: int) -> NoReturn:
-    """Refuse a workflow step that is not implemented yet, naming where it is tracked."""
-    raise NotBuiltError(f"'gripforce {step}' is not built yet in gripforce {__version__} (tracked as issue {issue})")
 
 
 def _version(value: bool) -> None:

@@ -58,7 +58,7 @@ class UR5eConfig(ConfigModel):
         description="Per part and surface, the taught reference TCP pose [x, y, z, rx, ry, rz] (m, rad, base frame, "
                     "as the pendant shows it) for the grip y = z = theta = 0.")
     approach_mm: within(5, 200) = Field(30.0, description="The grip pose is approached from this far back along -tool z, mm.")
-    retreat_mm: within(5, 300) = Field(50.0, description="After a trial the released gripper backs off this far along -tool z, mm.")
+    retreat_mm: within(5, 300) = Field(50.0, description="After a trial the open gripper backs off this far along -tool z, mm.")
     move_speed_mm_s: within(1, 250) = Field(100.0, description="Tool speed of free moves, mm/s.")
     approach_speed_mm_s: within(1, 100) = Field(10.0, description="Tool speed of the last approach to the part, mm/s.")
     acceleration_mm_s2: within(10, 1500) = Field(500.0, description="Tool acceleration of moves, mm/s^2.")
@@ -318,7 +318,7 @@ def _safety_of(s: dict | None, lost: bool, in_force_mode: bool) -> tuple[SafetyS
         return SafetyState.FAULT, "RTDE connection lost"
     bits, mode = s["safety_bits"], s["robot_mode"]
     if bits & _BIT_PROTECTIVE:
-        return SafetyState.PROTECTIVE_STOP, "protective stop: clear it on the pendant (or the dashboard's 'unlock protective stop')"
+        return SafetyState.PROTECTIVE_STOP, "protective stop: clear it on the pendant (or dashboard 'unlock protective stop')"
     if bits & _BITS_EMERGENCY:
         return SafetyState.EMERGENCY_STOP, "emergency stop"
     if bits & _BITS_FAULT:
