@@ -619,6 +619,20 @@ def rig_check(campaign: Annotated[str, typer.Argument(help="Campaign YAML file (
         raise GripforceError(f"{sum(not r.ok for r in reports)} device(s) failed the check")
 
 
+@rig_app.command("snapshot")
+def rig_snapshot(
+    campaign: Annotated[str, typer.Argument(help="Real-rig campaign YAML file.")],
+    out: Annotated[Path, typer.Option(help="Folder for left.png and right.png.")],
+    raw: Annotated[bool, typer.Option(help="As the camera delivers it: to read the calibration's crop and corners.")] = False,
+) -> None:
+    """Save one frame from each GelSight of a campaign, calibrated or raw; moves nothing."""
+    from gripforce.experiment.campaign import Campaign
+    from gripforce.experiment.rigcheck import snapshot
+
+    for path in snapshot(Campaign.load(_campaign_path(campaign)), out, raw=raw):
+        console.print(f"wrote {path}", highlight=False, markup=False)
+
+
 @app.command()
 def demo(
     out: Annotated[Path, typer.Option(help="Folder for the data, the runs and the reports (resumed if it exists).")] = Path("demo-out"),

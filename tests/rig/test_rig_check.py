@@ -1,4 +1,10 @@
+import pytest
+import yaml
+
 from gripforce.cli import main
+from gripforce.data.images import read_png
+from gripforce.errors import ConfigError
+from gripforce.experiment.campaign import Campaign
 from tests.fakes.real_rig import fake_real_rig
 
 
@@ -29,3 +35,28 @@ def test_rig_check_reports_a_missing_device(tmp_path, capsys):
 def test_rig_check_of_the_simulated_rig(capsys):
     assert main(["rig", "check", "quick"]) == 0
     assert "simulated rig: 6 parts" in capsys.readouterr().out
+
+
+def test_rig_snapshot_saves_calibrated_and_raw_frames(tmp_path, capsys):
+    with fake_real_rig(tmp_path) as (camp, _):
+        doc = yaml.safe_load(camp.read_text())
+        doc["rig"]["image_size"] = [320, 240]
+        for side in ("left_sensor", "right_sensor"):
+            doc["rig"][side]["calibration"] = {"crop": [0, 0, 320, 480], "flip": "none", "output_size": [320, 240]}
+        camp.write_text(yaml.safe_dump(doc))
+        assert main(["rig", "snapshot", str(camp), "--out", str(tmp_path / "cal")]) == 0
+        assert main(["rig", "snapshot", str(camp), "--out", str(tmp_path / "raw"), "--raw"]) == 0
+    cal = read_png(tmp_path / "cal" / "left.png", "cal")
+    raw = read_png(tmp_path / "raw" / "right.png", "raw")
+    assert cal.shape == (240, 320, 3) and raw.shape == (480, 640, 3)
+    # the crop kept the fake's bright left half only; the raw frame has both halves
+    assert cal.mean() > 60 and raw[:, 400:].mean() < 40 < raw[:, 100:300].mean()
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_output_sizes_must_match_the_recorded_size(tmp_path):
+    camp = tmp_path / "real.yaml"
+    camp.write_text("rig: {kind: real, arm: {host: 127.0.19.7}, gripper_host: 127.0.0.1, image_size: [320, 240], "
+                    "left_sensor: {source: '0'}, right_sensor: {source: '1'}}\n")
+    with pytest.raises(ConfigError, match=r"left_sensor.calibration.output_size \[640, 480\] differs from image_size \[320, 240\]"):
+        Campaign.load(camp)

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from gripforce.errors import GripforceError
+from pathlib import Path
+
+from gripforce.errors import ConfigError, GripforceError
 from gripforce.experiment.campaign import Campaign, RealRigConfig
 
-__all__ = ["DeviceReport", "check_rig"]
+__all__ = ["DeviceReport", "check_rig", "snapshot"]
 
 
 @dataclass
@@ -49,3 +51,24 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
         except GripforceError as exc:
             reports.append(DeviceReport(f"GelSight {side} ({sensor.source})", False, str(exc)))
     return reports
+
+
+def snapshot(campaign: Campaign, out: Path, raw: bool = False) -> list[Path]:
+    """One frame from each sensor of a real rig as ``left.png`` and ``right.png`` in ``out``:
+    calibrated (as the campaign records them) or, with ``raw``, as the camera delivers them
+    (RGB, uncropped, unflipped: to read the calibration's crop and corners from)."""
+    rig = campaign.rig
+    if not isinstance(rig, RealRigConfig):
+        raise ConfigError("rig snapshot: the campaign's rig is simulated; use 'gripforce sim render' for its images")
+    from gripforce.data.images import encode_png
+    from gripforce.rig.tactile import GelSightR15
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for side, sensor in (("left", rig.left_sensor), ("right", rig.right_sensor)):
+        with GelSightR15(sensor.source, sensor.calibration) as cam:
+            image = cam.read_raw().image if raw else cam.read().image
+        path = out / f"{side}.png"
+        path.write_bytes(encode_png(image))
+        written.append(path)
+    return written

@@ -70,13 +70,22 @@ class GelSightR15(Device):
 
     def read(self) -> Frame:
         """The next frame, RGB uint8 at the output size, with its arrival time (monotonic s)."""
+        raw, stamp = self._next()
+        return Frame(self.rectify(raw), stamp)
+
+    def read_raw(self) -> Frame:
+        """The next frame as the camera delivers it (RGB, not cropped, unwarped or flipped)."""
+        raw, stamp = self._next()
+        return Frame(cv2.cvtColor(raw, cv2.COLOR_BGR2RGB), stamp)
+
+    def _next(self) -> tuple[np.ndarray, float]:
         if self._cap is None:
             raise NotConnectedError(f"GelSight {self.source}: not connected")
         for attempt in range(self.reopen_attempts + 1):
             ok, raw = self._cap.read()
             stamp = time.monotonic()
             if ok and raw is not None:
-                return Frame(self.rectify(raw), stamp)
+                return raw, stamp
             if attempt < self.reopen_attempts:  # the stream dropped: open it again
                 self._cap.release()
                 try:
