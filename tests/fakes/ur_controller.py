@@ -105,6 +105,7 @@ class _Controller:
         self.executing = False
         self.move: tuple[np.ndarray, np.ndarray, float] | None = None  # start, target, speed m/s
         self.force_mode: dict[str, Any] | None = None
+        self.last_force_mode: dict[str, Any] | None = None
         self.slip_force_n, self.kinetic_ratio = slip_force_n, kinetic_ratio
         self.stiffness_n_mm, self.noise_n = stiffness_n_mm, noise_n
         self.slipping = False
@@ -165,7 +166,7 @@ class _Controller:
             self.log.append("movel " + " ".join(f"{v:.4f}" for v in target))
             return  # done once the motion ends
         if cmd == 6:
-            self.force_mode = {
+            self.force_mode = self.last_force_mode = {
                 "type": self.in_int(1), "selection": [self.in_int(2 + k) for k in range(6)],
                 "frame": self.in_vec(0), "wrench": self.in_vec(6), "limits": self.in_vec(12)}
             if not any(line.startswith("force_mode") for line in self.log[-1:]):
@@ -589,6 +590,8 @@ def _child(host: str, pipe, options: dict[str, Any]) -> None:
             with ctl.lock:
                 pipe.send(("ok", {"pose": ctl.pose.tolist(), "program_running": ctl.program_running,
                                   "force_mode": ctl.force_mode is not None, "safety_mode": ctl.safety_mode,
+                                  "last_force_mode": None if ctl.last_force_mode is None else
+                                  {k: np.asarray(v).tolist() for k, v in ctl.last_force_mode.items()},
                                   "ft_offset": ctl.ft_offset.tolist()}))
     servers.close()
 

@@ -67,6 +67,12 @@ def test_connect_grip_pose_pull_and_retreat(fake):
         assert np.allclose([log.f_z[i] for i in settled], [log.f_des[i] for i in settled], atol=1.0)
         assert 10.5 < max(log.f_z) < 13.5
         assert np.all(np.diff(log.t) > 0) and math.isclose(np.median(np.diff(log.t)), 0.002, abs_tol=5e-4)
+        fm = fake.state()["last_force_mode"]
+        assert fm["selection"] == [0, 0, 1, 0, 0, 0] and fm["type"] == 2
+        assert np.allclose(fm["limits"][:3], [0.005, 0.005, 0.020])  # 5 mm deviation, 20 mm/s along the pull
+        task_z = Rotation.from_rotvec(fm["frame"][3:]).apply([0, 0, 1])
+        tool_z = Rotation.from_rotvec(target[3:]).apply([0, 0, 1])
+        assert np.allclose(task_z, -tool_z)  # the task frame's +z is the pull: back along the approach
         z_before = fake.state()["pose"][2]
         arm.retreat()
         assert fake.state()["pose"][2] > z_before + 0.009  # backed off along the pull, 10 mm

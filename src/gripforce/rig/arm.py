@@ -62,7 +62,6 @@ class UR5eConfig(ConfigModel):
     move_speed_mm_s: within(1, 250) = Field(100.0, description="Tool speed of free moves, mm/s.")
     approach_speed_mm_s: within(1, 100) = Field(10.0, description="Tool speed of the last approach to the part, mm/s.")
     acceleration_mm_s2: within(10, 1500) = Field(500.0, description="Tool acceleration of moves, mm/s^2.")
-    deviation_mm: within(0.5, 50) = Field(5.0, description="Force mode: allowed deviation along the non-compliant axes, mm.")
     frequency_hz: within(10, 500) = Field(500.0, description="Control and logging rate (500 Hz on the e-Series).")
     watchdog_hz: within(2, 250) = Field(20.0, description="During a pull the script stops if no command arrives at this rate.")
     stale_after_s: within(0.01, 5) = Field(0.1, description="No new RTDE data for this long is a fault, s.")
@@ -247,7 +246,7 @@ class UR5e(Device):
     def force_mode(self, wrench: Sequence[float], limits: ForceModeLimits) -> None:
         if self._task_frame is None:
             raise DeviceError("UR5e: force mode before zero_ft_sensor() fixed the pull's frame")
-        dev = self.config.deviation_mm / 1000.0
+        dev = limits.deviation_mm / 1000.0
         # limits: the compliant axis (z) gets its speed, the others their allowed deviation (m, rad)
         ok = self._call("forceMode", list(self._task_frame), [0, 0, 1, 0, 0, 0], [float(w) for w in wrench], 2,
                         [dev, dev, limits.speed_mm_s / 1000.0, 0.17, 0.17, 0.17])
