@@ -7,6 +7,7 @@ import numpy as np
 
 from gripforce.cli import main
 from gripforce.data.store import Dataset
+from gripforce.rig.arm import dashboard
 from tests.fakes.real_rig import fake_real_rig
 
 
@@ -45,30 +46,8 @@ def test_a_protective_stop_stops_the_campaign_and_a_rerun_resumes(tmp_path, caps
             statuses = [r.outcome.status.value for r in ds.trials()]
         assert statuses[-1] == "failed" and len(statuses) < 3
         assert not arm.state()["force_mode"]
-        with fake_dashboard(arm.host) as send:
-            assert send("unlock protective stop") == "Protective stop releasing"
+        assert dashboard(arm.host, ["unlock protective stop"]) == ["Protective stop releasing"]  # the operator
         arm.set(slip_force_n=12.0)
         assert main(["acquire", str(camp), "--out", str(out), "--limit", "1"]) == 0
     with Dataset.open(out) as ds:
         assert len(ds.trials()) == len(statuses) + 1
-
-
-class fake_dashboard:
-    """A dashboard client on plain sockets (the operator clearing the stop)."""
-
-    def __init__(self, host: str) -> None:
-        import socket
-
-        self.sock = socket.create_connection((host, 29999), timeout=5)
-        self.file = self.sock.makefile("rwb")
-        self.file.readline()
-
-    def __enter__(self):
-        def send(line: str) -> str:
-            self.file.write(line.encode() + b"\n")
-            self.file.flush()
-            return self.file.readline().decode().strip()
-        return send
-
-    def __exit__(self, *exc):
-        self.sock.close()

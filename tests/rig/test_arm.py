@@ -171,4 +171,5 @@ def test_an_unreachable_controller_is_named():
 def test_probe_reads_without_uploading_a_script(fake):
     report = probe_arm(config(fake.host))
     assert report.startswith("safety normal, robot mode 7, TCP [")
+    assert report.endswith("URSoftware 5.11.1.108318 (Mar 22 2021), remote control true")
     assert not [line for line in fake.log() if line.startswith("script:")]

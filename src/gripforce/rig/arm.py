@@ -37,7 +37,7 @@ from gripforce.rig.base import (
     Device, DeviceError, DeviceTimeout, ForceModeLimits, GripPoseCommand, NotConnectedError, SafetyState,
 )
 
-__all__ = ["UR5eConfig", "UR5e", "grip_tcp_pose", "pose_mul", "probe_arm", "dashboard_stop"]
+__all__ = ["UR5eConfig", "UR5e", "grip_tcp_pose", "pose_mul", "probe_arm", "dashboard", "dashboard_stop"]
 
 Pose = tuple[float, float, float, float, float, float]
 
@@ -329,20 +329,33 @@ def _safety_of(s: dict | None, lost: bool, in_force_mode: bool) -> tuple[SafetyS
     return SafetyState.NORMAL, ""
 
 
-def dashboard_stop(host: str, timeout_s: float = 2.0) -> bool:
-    """Stop the running program over the dashboard server (port 29999, text lines): what ends
-    force mode when the RTDE link is gone. Plain sockets: it must work when ur_rtde cannot."""
+def dashboard(host: str, commands: Sequence[str], timeout_s: float = 2.0) -> list[str]:
+    """Send text commands to the dashboard server (port 29999) and return its one-line replies.
+    Plain sockets: it must work when ur_rtde cannot. Raises DeviceError if it cannot connect."""
     import socket
 
     try:
         with socket.create_connection((host, 29999), timeout=timeout_s) as s:
             f = s.makefile("rwb")
             f.readline()  # "Connected: Universal Robots Dashboard Server"
-            f.write(b"stop\n")
-            f.flush()
-            return f.readline().strip().lower().startswith(b"stopped")
-    except OSError:
-        return False  # the watchdog (1 / watchdog_hz) still ends the script once commands stop arriving
+            replies = []
+            for cmd in commands:
+                f.write(cmd.encode() + b"\n")
+                f.flush()
+                replies.append(f.readline().decode(errors="replace").strip())
+            return replies
+    except OSError as exc:
+        raise DeviceError(f"UR5e at {host}: dashboard server (29999): {exc}") from exc
+
+
+def dashboard_stop(host: str) -> bool:
+    """Stop the running program over the dashboard server: what ends force mode when the RTDE
+    link is gone. False if the server cannot be reached (the watchdog still ends the script
+    within 1 / watchdog_hz once commands stop arriving)."""
+    try:
+        return dashboard(host, ["stop"])[0].lower().startswith("stopped")
+    except DeviceError:
+        return False
 
 
 def probe_arm(config: UR5eConfig) -> str:
@@ -360,8 +373,9 @@ def probe_arm(config: UR5eConfig) -> str:
             raise DeviceError(f"cannot connect over RTDE: {exc}") from exc
         state, detail = _safety_of(s, False, False)
         detail = f" ({detail})" if detail else ""
+        version, remote = dashboard(config.host, ["PolyscopeVersion", "is in remote control"])
         return (f"safety {state.value}{detail}, robot mode {s['robot_mode']}, TCP {_fmt(s['pose'])}, "
-                f"F/T force [{', '.join(f'{v:.1f}' for v in s['force'][:3])}] N")
+                f"F/T force [{', '.join(f'{v:.1f}' for v in s['force'][:3])}] N; {version}, remote control {remote}")
     finally:
         arm._lost = False
         try:
