@@ -110,6 +110,7 @@ class _Controller:
         self.stiffness_n_mm, self.noise_n = stiffness_n_mm, noise_n
         self.slipping = False
         self.slide_m = 0.0
+        self.remote_control = True
         self.watchdog_hz = 0.0
         self.last_command_t = 0.0  # when a data package last updated the command register
         self.log: list[str] = []
@@ -495,7 +496,7 @@ class _Servers:
             if low == "polyscopeversion":
                 return "URSoftware 5.11.1.108318 (Mar 22 2021)"
             if low == "is in remote control":
-                return "true"
+                return "true" if ctl.remote_control else "false"
             if low == "running":
                 return f"Program running: {'true' if running else 'false'}"
             if low == "robotmode":

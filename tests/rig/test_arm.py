@@ -173,3 +173,20 @@ def test_probe_reads_without_uploading_a_script(fake):
     assert report.startswith("safety normal, robot mode 7, TCP [")
     assert report.endswith("URSoftware 5.11.1.108318 (Mar 22 2021), remote control true")
     assert not [line for line in fake.log() if line.startswith("script:")]
+
+
+def test_probe_refuses_an_arm_in_local_control_or_a_protective_stop(fake):
+    fake.set(remote_control=False)
+    with pytest.raises(DeviceError, match="not in remote control .*Remote"):
+        probe_arm(config(fake.host))
+    fake.set(remote_control=True)
+    fake.inject("protective_stop")
+    with pytest.raises(DeviceError, match="safety protective_stop"):
+        probe_arm(config(fake.host))
+
+
+def test_connecting_to_an_arm_in_local_control_says_so(fake):
+    fake.set(remote_control=False)
+    with pytest.raises(DeviceError, match="cannot connect over RTDE: .*remote control"):
+        UR5e(config(fake.host)).connect()
+    assert not [line for line in fake.log() if line.startswith("script:")]

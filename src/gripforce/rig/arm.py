@@ -374,6 +374,11 @@ def probe_arm(config: UR5eConfig) -> str:
         state, detail = _safety_of(s, False, False)
         detail = f" ({detail})" if detail else ""
         version, remote = dashboard(config.host, ["PolyscopeVersion", "is in remote control"])
+        if remote.lower() == "false":
+            raise DeviceError(f"UR5e at {config.host}: not in remote control ({version}): switch the pendant to "
+                              "Remote (Settings > System > Remote Control) so that ur_rtde may upload its script")
+        if state is not SafetyState.NORMAL:
+            raise DeviceError(f"UR5e at {config.host}: safety {state.value}{detail}")
         return (f"safety {state.value}{detail}, robot mode {s['robot_mode']}, TCP {_fmt(s['pose'])}, "
                 f"F/T force [{', '.join(f'{v:.1f}' for v in s['force'][:3])}] N; {version}, remote control {remote}")
     finally:
