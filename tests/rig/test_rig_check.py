@@ -60,3 +60,13 @@ def test_output_sizes_must_match_the_recorded_size(tmp_path):
                     "left_sensor: {source: '0'}, right_sensor: {source: '1'}}\n")
     with pytest.raises(ConfigError, match=r"left_sensor.calibration.output_size \[640, 480\] differs from image_size \[320, 240\]"):
         Campaign.load(camp)
+
+
+def test_the_documented_real_rig_campaign_loads_with_every_surface_taught():
+    from pathlib import Path
+
+    from gripforce.experiment.rigs import open_rig
+
+    camp = Campaign.load(Path(__file__).parents[2] / "docs" / "examples" / "real-rig.yaml")
+    rig = open_rig(camp)  # checks the taught surfaces; connects to nothing until entered
+    assert rig.description["kind"] == "real" and len(camp.plan()) > 100

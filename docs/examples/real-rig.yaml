@@ -1,0 +1,31 @@
+# A campaign on the paper's rig: the gear's two surfaces, the paper's grip forces and pull.
+# Replace the addresses with yours and each reference pose with the one you taught on the
+# pendant (docs/rig.md, "Teaching the reference poses"); then `gripforce rig check` this file.
+name: real-gear
+rig:
+  kind: real
+  arm:
+    host: 192.168.1.10
+    surfaces:                      # reference TCP poses [x, y, z, rx, ry, rz]: m, rad, base frame
+      gear:
+        face: [0.412, -0.135, 0.208, 3.1416, 0.0, 0.0]
+        lateral: [0.455, -0.135, 0.190, 2.2214, 2.2214, 0.0]
+    approach_mm: 30
+    retreat_mm: 50
+    move_speed_mm_s: 100
+    approach_speed_mm_s: 10
+  gripper_host: 192.168.1.20
+  gripper_port: 1000
+  left_sensor:
+    source: "http://192.168.1.31:8080/?action=stream"
+    calibration: {crop: [40, 20, 560, 440], flip: horizontal}
+  right_sensor:
+    source: /dev/v4l/by-id/usb-GelSight_R1.5_0002-video-index0
+    calibration: {crop: [40, 20, 560, 440], flip: horizontal}
+parts:
+  - name: gear
+grip:
+  forces_n: [20, 25, 30, 35, 40, 45, 50, 55, 60]
+profile: {f0_n: 2.0, df_n: 1.0, dt_s: 0.2}
+limits: {force_cap_n: 50.0, abort_force_n: 70.0, dz_mm: 2.0, abort_z_mm: 5.0, speed_limit_mm_s: 50.0}
+on_fault: stop
