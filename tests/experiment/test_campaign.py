@@ -63,7 +63,7 @@ def test_campaign_errors_name_file_field_and_rule(tmp_path):
 
 
 def test_shipped_campaigns_plan_as_documented():
-    from gripforce.cli import _campaign_path
+    from gripforce.cli._app import _campaign_path
 
     paper = Campaign.load(_campaign_path("paper")).plan()
     roles = [t.role for t in paper]

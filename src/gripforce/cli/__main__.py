@@ -1,0 +1,5 @@
+import sys
+
+from gripforce.cli import main
+
+sys.exit(main())

@@ -1,0 +1,87 @@
+"""What the ``gripforce`` commands share: the Typer apps, the consoles, exit codes, helpers."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from gripforce import __version__
+from gripforce.errors import GripforceError
+
+EXIT_ERROR = 1
+EXIT_NOT_BUILT = 3
+
+console = Console(soft_wrap=True, width=None if sys.stdout.isatty() else 160)
+err_console = Console(stderr=True, soft_wrap=True)
+
+app = typer.Typer(
+    name="gripforce",
+    help="Predict the process force a grip can take before the part slips, from GelSight images.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+data_app = typer.Typer(help="Inspect, check and merge datasets.", no_args_is_help=True)
+bench_app = typer.Typer(help="Benchmarks that print their figures.", no_args_is_help=True)
+sim_app = typer.Typer(help="The simulated rig.", no_args_is_help=True)
+rig_app = typer.Typer(help="The real rig.", no_args_is_help=True)
+report_app = typer.Typer(help="Reports over trained runs.", no_args_is_help=True)
+plot_app = typer.Typer(help="Plots of recorded data.", no_args_is_help=True)
+for sub, name in (
+    (data_app, "data"),
+    (bench_app, "bench"),
+    (sim_app, "sim"),
+    (rig_app, "rig"),
+    (report_app, "report"),
+    (plot_app, "plot"),
+):
+    app.add_typer(sub, name=name)
+
+
+@contextmanager
+def _null() -> Iterator[None]:
+    yield
+
+def _version(value: bool) -> None:
+    if value:
+        console.print(f"gripforce {__version__}")
+        raise typer.Exit()
+
+@app.callback()
+def _root(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")] = False,
+) -> None:
+    """gripforce: acquire, label, train, evaluate and deploy grip-force models."""
+
+def _campaign_path(name: str) -> Path:
+    from importlib import resources
+
+    path = Path(name)
+    if path.is_file():
+        return path
+    shipped = resources.files("gripforce.campaigns") / f"{name}.yaml"
+    if shipped.is_file():
+        return Path(str(shipped))
+    raise GripforceError(f"campaign {name!r}: no such file, and no shipped campaign of that name (shipped: quick, paper)")
+
+def _read_png(path: Path) -> "numpy.ndarray":  # noqa: F821 (numpy is imported lazily)
+    from gripforce.data.images import read_png
+
+    return read_png(path, str(path.parent))
+
+
+def progress_bar(indent: str = "", detail: bool = True, transient: bool = False) -> Progress:
+    """The bar of long commands on stderr: description, bar, counts, the task's ``part`` field
+    (with ``detail``), time elapsed and time left."""
+    columns = [TextColumn(indent + "[bold]{task.description}"), BarColumn(), MofNCompleteColumn()]
+    if detail:
+        columns.append(TextColumn("{task.fields[part]}"))
+    columns += [TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn()]
+    return Progress(*columns, console=err_console, transient=transient)

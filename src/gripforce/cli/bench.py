@@ -1,0 +1,93 @@
+"""``bench sim|train|predict``: benchmarks that print their figures."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from gripforce.cli._app import _null, bench_app, console
+
+
+@bench_app.command("sim")
+def bench_sim(
+    size: Annotated[list[str] | None, typer.Option(help="Image sizes WxH (repeatable); default 640x480 and 160x120.")] = None,
+    trials: Annotated[int, typer.Option(min=1, help="Trials per setting.")] = 4,
+    batch: Annotated[int, typer.Option(min=1, help="Trials per batched taxim call.")] = 8,
+    no_shadow_only: Annotated[bool, typer.Option("--no-shadow-only", help="Skip the (slow) shadow settings.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Simulated trials per second (two images plus the pull), per image size, with and without shadows."""
+    from gripforce.sim.bench import bench_sim as run
+    from gripforce.sim.snapshot import parse_size
+
+    sizes = [parse_size(s) for s in (size or ["640x480", "160x120"])]
+    shadows = (False,) if no_shadow_only else (False, True)
+    with console.status("benchmarking the simulated rig") if not as_json else _null():
+        rows = run(sizes, trials=trials, batch=batch, shadows=shadows)
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    table = Table("size", "shadow", "grip ms", "render pair ms", "pull ms", "trials/s",
+                  f"render pair ms (batch {batch})", "trials/s batched", title="simulated rig, one CPU process")
+    for r in rows:
+        table.add_row(r["size"], str(r["shadow"]), f"{r['grip_ms']:.1f}", f"{r['render_pair_ms']:.1f}", f"{r['pull_ms']:.1f}",
+                      f"{r['trials_per_s']:.2f}", f"{r['batched_render_pair_ms']:.1f}", f"{r['batched_trials_per_s']:.2f}")
+    console.print(table)
+
+@bench_app.command("train")
+def bench_train(
+    size: Annotated[str, typer.Option(help="Model input WxH.")] = "128x96",
+    model: Annotated[list[str] | None, typer.Option(help="Models (repeatable); default both.")] = None,
+    batch: Annotated[int, typer.Option(min=1)] = 16,
+    steps: Annotated[int, typer.Option(min=1, help="Batches timed per setting.")] = 4,
+    no_sam: Annotated[bool, typer.Option("--no-sam", help="Plain SGD instead of SAM.")] = False,
+    bf16: Annotated[bool, typer.Option("--bf16", help="bfloat16 autocast.")] = False,
+    data: Annotated[Path | None, typer.Option(help="A dataset to read (default: a small simulated one, made in a temp dir).")] = None,
+    device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Training samples/s: the real loader against in-memory tensors, side by side, per model."""
+    from gripforce.sim.snapshot import parse_size
+    from gripforce.training.bench import bench_train as run
+
+    with console.status("benchmarking training") if not as_json else _null():
+        rows = run(model or ["snn", "resnet18"], parse_size(size), batch, steps, not no_sam, bf16, data, device)
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    table = Table("model", "size", "batch", "SAM", "bf16", "device", "loader samples/s", "in-memory samples/s", "loader / in-memory",
+                  title="training throughput")
+    for r in rows:
+        table.add_row(r["model"], r["size"], str(r["batch"]), str(r["sam"]), str(r["bf16"]), r["device"],
+                      f"{r['loader_samples_per_s']:.1f}", f"{r['in_memory_samples_per_s']:.1f}", f"{r['loader_share']:.2f}")
+    console.print(table)
+
+@bench_app.command("predict")
+def bench_predict(
+    run: Annotated[Path | None, typer.Option(help="A trained run (default: untrained members of --model).")] = None,
+    model: Annotated[str, typer.Option(help="Model for the untrained default.")] = "resnet18",
+    input_size: Annotated[str, typer.Option(help="Model input WxH for the untrained default.")] = "128x96",
+    frame_size: Annotated[str, typer.Option(help="Raw frame WxH for the untrained default.")] = "640x480",
+    members: Annotated[list[int] | None, typer.Option(help="Ensemble sizes (repeatable); default 1, 3, 10.")] = None,
+    repeats: Annotated[int, typer.Option(min=5)] = 50,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Latency (p50, p99) of one decision from two raw frames: PyTorch against ONNX Runtime."""
+    from gripforce.deploy.bench import bench_predict as run_bench
+    from gripforce.sim.snapshot import parse_size
+
+    with console.status("benchmarking decisions") if not as_json else _null():
+        rows = run_bench(model, parse_size(input_size), members, parse_size(frame_size), repeats, run)
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    table = Table("model", "input", "frames", "members", "torch p50 ms", "torch p99 ms", "onnx p50 ms", "onnx p99 ms",
+                  title=f"one decision from two raw frames, {rows[0]['threads']} threads (budget: 16.7 ms, one R1.5 frame)")
+    for r in rows:
+        table.add_row(r["model"], r["input_size"], r["frame_size"], str(r["members"]), f"{r['torch']['p50_ms']:.1f}",
+                      f"{r['torch']['p99_ms']:.1f}", f"{r['onnx']['p50_ms']:.1f}", f"{r['onnx']['p99_ms']:.1f}")
+    console.print(table)

@@ -1,0 +1,37 @@
+"""``demo``: the main job on the simulated rig."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from gripforce.cli._app import app, console, progress_bar
+
+
+@app.command()
+def demo(
+    out: Annotated[Path, typer.Option(help="Folder for the data, the runs and the reports (resumed if it exists).")] = Path("demo-out"),
+) -> None:
+    """The main job: simulate, train both models, evaluate on unseen parts, report, export; minutes on a laptop."""
+    import time
+
+    from gripforce.demo import run_demo, summary_lines
+
+    def progress():
+        return progress_bar(indent="      ", transient=True)
+
+    t0 = time.monotonic()
+    result = run_demo(out, lambda line: console.print(line, highlight=False), progress)
+    console.print()
+    for line in summary_lines(result):
+        console.print(line, highlight=False)
+    console.print()
+    console.print(f"dataset        {result.data}   (gripforce data info {result.data})")
+    for name, run in result.runs.items():
+        console.print(f"{name:14s} {run}   report: {run / 'report' / 'report.html'}")
+    console.print(f"comparison     {result.compare}")
+    console.print(f"served model   {result.served} ({result.onnx.name})")
+    console.print(f"               gripforce serve --run {result.served}")
+    console.print(f"done in {time.monotonic() - t0:.0f} s")

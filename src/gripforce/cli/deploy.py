@@ -1,0 +1,82 @@
+"""Deployment: ``predict``, ``export``, ``serve``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from gripforce.cli._app import _read_png, app, console, err_console
+from gripforce.errors import GripforceError
+
+
+@app.command()
+def predict(
+    run: Annotated[Path, typer.Option(help="Training run folder.")],
+    left: Annotated[Path, typer.Argument(help="Left jaw's frame (PNG).")],
+    right: Annotated[Path, typer.Argument(help="Right jaw's frame (PNG).")],
+    theta: Annotated[float | None, typer.Option(help="Grip rotation theta, degrees (for models that take it).")] = None,
+    required_force: Annotated[float | None, typer.Option(help="Force the next step needs, N: gives PROCEED or REGRIP.")] = None,
+    margin: Annotated[float, typer.Option(help="Safety margin below the interval's lower end, N.")] = 2.0,
+    backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Predict the permitted force of one grip from its two frames, and decide."""
+    from gripforce.deploy.decision import DecisionRule, decide
+    from gripforce.deploy.predictor import Predictor
+
+    if backend not in ("torch", "onnx", "auto"):
+        raise GripforceError(f"--backend {backend!r}: must be torch, onnx or auto")
+    pred = Predictor.load(run, backend)  # type: ignore[arg-type]
+    p = pred.predict(_read_png(left), _read_png(right), theta)
+    out = {"prediction": p.to_dict()}
+    if required_force is not None:
+        out["decision"] = decide(p, required_force, DecisionRule(margin_n=margin)).to_dict()
+    if as_json:
+        print(json.dumps(out, indent=2))
+        return
+    console.print(f"permitted force {p.force_n:.1f} N, interval {p.lower_n:.1f} .. {p.upper_n:.1f} N "
+                  f"({pred.members} members, spread {p.spread_n:.2f} N, {p.backend})")
+    if "decision" in out:
+        d = out["decision"]
+        console.print(f"{d['action']}: {d['reason']}")
+
+@app.command()
+def export(
+    run: Annotated[Path, typer.Option(help="Training run folder.")],
+    format: Annotated[str, typer.Option("--format", help="onnx")] = "onnx",
+    members: Annotated[int | None, typer.Option(help="Export only the first N fold models.")] = None,
+) -> None:
+    """Export a run's fold ensemble as one ONNX graph (checked against PyTorch within 1e-5)."""
+    from gripforce.deploy.export import export_onnx
+
+    if format != "onnx":
+        raise GripforceError(f"--format {format!r}: only onnx is supported")
+    path, diff = export_onnx(run, members)
+    console.print(f"wrote {path} (largest difference to PyTorch {diff:.1e})")
+
+@app.command()
+def serve(
+    run: Annotated[Path, typer.Option(help="Training run folder.")],
+    host: Annotated[str, typer.Option(help="Address to listen on (loopback by default).")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="Port.")] = 8000,
+    token: Annotated[str | None, typer.Option(envvar="GRIPFORCE_TOKEN", help="Require this bearer token (or $GRIPFORCE_TOKEN).")] = None,
+    backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
+    members: Annotated[int | None, typer.Option(help="Serve only the first N fold models (torch backend).")] = None,
+    margin: Annotated[float, typer.Option(help="Decision safety margin, N.")] = 2.0,
+    max_body_mb: Annotated[float, typer.Option(help="Largest request body, MB.")] = 8.0,
+) -> None:
+    """Serve grip decisions over HTTP (FastAPI); OpenAPI at /docs."""
+    import uvicorn
+
+    from gripforce.deploy.decision import DecisionRule
+    from gripforce.deploy.predictor import Predictor
+    from gripforce.deploy.service import create_app
+
+    if host not in ("127.0.0.1", "localhost", "::1") and token is None:
+        err_console.print(f"warning: serving on {host} without a token: anyone who reaches it can query the model")
+    pred = Predictor.load(run, backend, members=members)  # type: ignore[arg-type]
+    app = create_app(pred, token, int(max_body_mb * 1024 * 1024), DecisionRule(margin_n=margin))
+    uvicorn.run(app, host=host, port=port, log_level="info")

@@ -1,0 +1,152 @@
+"""Learning: ``train``, ``tune``, ``evaluate``, ``report compare``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from gripforce.cli._app import app, console, err_console, progress_bar, report_app
+from gripforce.errors import GripforceError
+
+
+@app.command()
+def train(
+    data: Annotated[Path, typer.Option(help="Dataset folder.")],
+    out: Annotated[Path, typer.Option(help="Run folder (created, or resumed).")],
+    model: Annotated[str | None, typer.Option(help="snn or resnet18 (default: the config's, else snn).")] = None,
+    theta: Annotated[bool | None, typer.Option("--theta/--no-theta", help="Give the model theta as an input.")] = None,
+    folds: Annotated[int | None, typer.Option(help="K of K-fold cross-validation (default 10).")] = None,
+    config: Annotated[Path | None, typer.Option(help="Training config YAML (TrainConfig fields).")] = None,
+    epochs: Annotated[int | None, typer.Option(help="Epochs per fold.")] = None,
+    input_size: Annotated[str | None, typer.Option(help="Model input WxH.")] = None,
+    fold: Annotated[list[int] | None, typer.Option(help="Train only these folds (repeatable; to spread folds over machines).")] = None,
+    bf16: Annotated[bool | None, typer.Option("--bf16/--no-bf16", help="bfloat16 autocast.")] = None,
+    device: Annotated[str | None, typer.Option(help="auto, cpu or cuda.")] = None,
+    max_trials: Annotated[int | None, typer.Option(help="Use at most this many training trials.")] = None,
+) -> None:
+    """Train the SNN or the ResNet-18 with K-fold cross-validation on the training parts.
+
+    Several GPUs: torchrun --nproc_per_node N -m gripforce.cli train ...
+    """
+    from gripforce.config import load_config, parse_config
+    from gripforce.sim.snapshot import parse_size
+    from gripforce.training.config import TrainConfig
+    from gripforce.training.run import train_run
+
+    base = load_config(TrainConfig, config).model_dump() if config else {}
+    flags = {"model": model, "theta": theta, "folds": folds, "epochs": epochs, "bf16": bf16, "device": device,
+             "max_trials": max_trials, "input_size": parse_size(input_size) if input_size else None}
+    cfg = parse_config(TrainConfig, {**base, **{k: v for k, v in flags.items() if v is not None}}, source="gripforce train")
+    with progress_bar(detail=False, transient=True) as bar:
+        cache_task = bar.add_task(f"caching {cfg.input_size[0]}x{cfg.input_size[1]}", total=None)
+        batch_task = bar.add_task("training", total=None, visible=False)
+
+        def on_epoch(r):
+            mark = " *" if r.best else ""
+            bar.console.print(f"fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: train loss {r.train_loss:.4f}, "
+                              f"held-out MSE {r.held_mse:.4f}, A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N{mark}")
+
+        result = train_run(
+            data, cfg, out, only_folds=fold, on_epoch=on_epoch,
+            on_batch=lambda b, n: bar.update(batch_task, completed=b, total=n, visible=True),
+            on_cache=lambda k, n: bar.update(cache_task, completed=k, total=n),
+        )
+    if result.get("trials"):
+        c = result["constant_predictor"]
+        console.print(f"{cfg.model}: cross-validated over {result['trials']} training trials ({len(result['folds_done'])} folds): "
+                      f"A ± P = {result['accuracy_n']:+.2f} ± {result['precision_n']:.2f} N "
+                      f"(constant predictor: ± {c['precision_n']:.2f} N) -> {out}")
+
+@app.command()
+def tune(
+    data: Annotated[Path, typer.Option(help="Dataset folder.")],
+    trials: Annotated[int, typer.Option(min=1, help="Trials this worker runs.")],
+    model: Annotated[str, typer.Option(help="snn or resnet18 (ignored when --space names one).")] = "snn",
+    storage: Annotated[str, typer.Option(help="Optuna storage URL: SQLite (default) or PostgreSQL, shared by every worker.")] = "sqlite:///gripforce-tune.sqlite",
+    study: Annotated[str | None, typer.Option(help="Study name (default: model and dataset fingerprint).")] = None,
+    space: Annotated[Path | None, typer.Option(help="Search space YAML (default: the built-in space, docs/tuning.md).")] = None,
+    out: Annotated[Path | None, typer.Option(help="Best training config YAML (default best-MODEL.yaml).")] = None,
+    seed: Annotated[int | None, typer.Option(help="Sampler seed.")] = None,
+    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+) -> None:
+    """Hyperband search over a declared space; writes the best config for gripforce train --config."""
+    from gripforce.config import dump_config, load_config
+    from gripforce.data.store import Dataset
+    from gripforce.training.tune import (
+        SearchSpace,
+        config_from_params,
+        default_space,
+        run_search,
+        summarize_study,
+    )
+
+    sp = load_config(SearchSpace, space) if space else default_space(model)
+    with Dataset.open(data) as ds:
+        name = study or f"{sp.model}-{ds.fingerprint()[:8]}"
+    done = run_search(data, sp, trials, storage, name, device, seed,
+                      on_epoch=lambda n, e, v: err_console.print(f"trial {n} epoch {e}/{sp.max_epochs}: CV RMSE {v:.2f} N"))
+    summary = summarize_study(done, sp)
+    best = summary["best"][0]
+    target = out or Path(f"best-{sp.model}.yaml")
+    dump_config(config_from_params(best["params"], sp), target)
+    (target.with_suffix(".summary.json")).write_text(json.dumps(summary, indent=1))
+    table = Table("trial", "CV RMSE (N)", "parameters", title=f"study {name}: {summary['trials']} trials, "
+                  f"{summary['complete']} complete, {summary['pruned']} pruned, {summary['failed']} failed, "
+                  f"{len(summary['workers'])} workers")
+    for b in summary["best"]:
+        table.add_row(str(b["number"]), f"{b['cv_rmse_n']:.2f}", ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
+                                                                       for k, v in b["params"].items()))
+    console.print(table)
+    if "importance" in summary:
+        console.print("importance: " + ", ".join(f"{k} {v:.2f}" for k, v in summary["importance"].items()))
+    console.print(f"best config -> {target} (gripforce train --data {data} --config {target} --out RUN); "
+                  f"summary -> {target.with_suffix('.summary.json')}")
+
+@app.command()
+def evaluate(
+    run: Annotated[Path, typer.Option(help="Training run folder.")],
+    data: Annotated[Path, typer.Option(help="Dataset: the run's own (held-out folds and unseen parts) or another.")],
+    out: Annotated[Path | None, typer.Option(help="Report folder (default RUN/report).")] = None,
+    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+) -> None:
+    """Evaluate each fold model on its held-out fold and the ensemble on each unseen part; write the report."""
+    from gripforce.evaluation.evaluate import evaluate_run
+    from gripforce.evaluation.report import write_report
+
+    with console.status("evaluating"):
+        ev = evaluate_run(run, data, device)
+        paths = write_report(ev, out or run / "report")
+    report = json.loads(paths["json"].read_text())
+    for name, s in report["splits"].items():
+        c = s["constant_predictor"]
+        line = (f"{name}: {s['trials']} trials, A ± P = {s['accuracy_n']:+.2f} ± {s['precision_n']:.2f} N "
+                f"(constant predictor {c['accuracy_n']:+.2f} ± {c['precision_n']:.2f} N)")
+        if "label_noise_floor" in s:
+            line += f", noise floor ± {s['label_noise_floor']['precision_n']:.2f} N"
+        console.print(line)
+    for kind, path in paths.items():
+        console.print(f"  {kind}: {path}")
+
+@report_app.command("compare")
+def report_compare(
+    runs: Annotated[list[Path], typer.Argument(help="Run folders, each evaluated (RUN/report/report.json).")],
+    out: Annotated[Path | None, typer.Option(help="Also write the table to this Markdown file.")] = None,
+) -> None:
+    """Set evaluated runs side by side (SNN against ResNet-18, with and without theta)."""
+    from gripforce.evaluation.report import compare_runs
+
+    reports = []
+    for run in runs:
+        path = run / "report" / "report.json"
+        if not path.is_file():
+            raise GripforceError(f"{run}: no evaluation ({path} is missing); run gripforce evaluate --run {run} --data DIR first")
+        reports.append((run.name, json.loads(path.read_text())))
+    table = compare_runs(reports)
+    console.print(table, markup=False, highlight=False)
+    if out is not None:
+        out.write_text(table)
+        console.print(f"wrote {out}")
