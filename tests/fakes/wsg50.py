@@ -17,6 +17,7 @@ class FakeWSG50:
         self.fast_stopped = False
         self.fail_next: str | None = None  # "ERR <code>" to answer the next motion command with
         self.mute_next = False  # accept the next command and never finish it
+        self.drop_next = False  # close the connection on the next command (a pulled cable, a reboot)
         self.log: list[str] = []
         self._srv = socket.socket()
         self._srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -60,6 +61,9 @@ class FakeWSG50:
                     line, buf = buf.split(b"\n", 1)
                     text = line.decode().strip()
                     self.log.append(text)
+                    if self.drop_next:  # no BYE: the gripper fast-stops as well
+                        self.drop_next, self.fast_stopped, self.state = False, True, 7
+                        return
                     if text == "BYE()":
                         said_bye = True
                         conn.sendall(b"ACK BYE\nFIN BYE\n")

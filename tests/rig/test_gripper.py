@@ -109,3 +109,13 @@ def test_nonsense_reply_is_an_error():
         g.home()
     t.join()
     srv.close()
+
+
+def test_a_dropped_connection_mid_command_is_an_error_not_a_hang(fake):
+    with WSG50("127.0.0.1", fake.port, timeout_s=5) as g:
+        g.home()
+        fake.drop_next = True
+        t0 = time.monotonic()
+        with pytest.raises(DeviceError, match="closed the connection while GRIP"):
+            g.grip(40.0, 30.0, 50.0)
+        assert time.monotonic() - t0 < 2.0  # told at once, not after the timeout
