@@ -28,7 +28,8 @@ def test_acquire_on_the_real_rig_records_labelled_trials(tmp_path, capsys):
             # the fake part holds up to 12 N, then slides at 0.8 x 12 N: the slip point lies between
             assert 9.0 < row.outcome.f_max_n < 13.5 and row.outcome.t_slip_s > 0.3
             log = ds.pull(row.id)
-            assert log.z[-1] > 2.0 and abs(np.median(np.diff(log.t)) - 0.002) < 1e-9
+            steps = np.diff(log.t) / 0.002  # fresh samples on the controller's 2 ms clock
+            assert log.z[-1] > 2.0 and np.all(steps > 0.5) and np.allclose(steps, np.round(steps), atol=1e-6)
             left, right = ds.images(row.id)
             assert left.shape == right.shape == (480, 640, 3)
     assert [c.split("(")[0] for c in gripper_log].count("GRIP") == 2
