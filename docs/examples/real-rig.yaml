@@ -12,6 +12,7 @@ rig:
         lateral: [0.455, -0.135, 0.190, 2.2214, 2.2214, 0.0]
     approach_mm: 30
     retreat_mm: 50
+    joint_speed_deg_s: 30
     move_speed_mm_s: 100
     approach_speed_mm_s: 10
   gripper_host: 192.168.1.20

@@ -161,10 +161,11 @@ class _Controller:
             self.safety_mode, self.safety_bits = SAFETY_NORMAL, SAFETY_BIT_NORMAL
 
     def _process(self, cmd: int) -> None:
-        if cmd == 3:  # movel
+        if cmd in (2, 3):  # movej_ik, movel: the plant has no joints, so both go straight
             target = self.in_vec(0)
-            self.move = (self.pose.copy(), target, max(self.in_double(6), 1e-3))
-            self.log.append("movel " + " ".join(f"{v:.4f}" for v in target))
+            speed = max(self.in_double(6), 1e-3) * (0.5 if cmd == 2 else 1.0)  # a joint speed (rad/s) as ~m/s
+            self.move = (self.pose.copy(), target, speed)
+            self.log.append(("movej_ik " if cmd == 2 else "movel ") + " ".join(f"{v:.4f}" for v in target))
             return  # done once the motion ends
         if cmd == 6:
             self.force_mode = self.last_force_mode = {

@@ -80,6 +80,8 @@ def test_connect_grip_pose_pull_and_retreat(fake):
         arm.retreat()
         assert fake.state()["pose"][2] > z_before + 0.009  # backed off along the pull, 10 mm
     lines = fake.log()
+    moves = [line.split()[0] for line in lines if line.startswith(("movel", "movej"))]
+    assert moves[:2] == ["movej_ik", "movel"]  # free move in joint space, then straight onto the part
     pull = lines[lines.index("zero_ftsensor"):]
     assert pull[:4] == ["zero_ftsensor", "rtde_set_watchdog 20 Hz", "force_mode", "end_force_mode"]
     assert "script: stopped (stop script command)" in pull  # the armed watchdog leaves with the script
@@ -91,7 +93,7 @@ def test_an_untaught_surface_is_refused_before_moving(fake):
     with UR5e(config(fake.host)) as arm:
         with pytest.raises(DeviceError, match="no reference pose taught for gear/lateral"):
             arm.move_to(GripPoseCommand("gear", "lateral", 0, 0, 0))
-    assert not [line for line in fake.log() if line.startswith("movel")]
+    assert not [line for line in fake.log() if line.startswith(("movel", "movej"))]
 
 
 def _inject_after(fake, fault: str, seconds: float) -> threading.Thread:

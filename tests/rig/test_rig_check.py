@@ -19,7 +19,7 @@ def test_rig_check_reports_every_device_and_moves_nothing(tmp_path, capsys):
     assert "ok     WSG-50 at 127.0.0.1" in out.out and "state IDLE" in out.out
     assert out.out.count("frame 640x480") == 2
     assert not [c for c in gripper_log if c.split("(")[0] in ("HOME", "GRIP", "RELEASE")]  # nothing moved
-    assert not [line for line in arm_log if line.startswith(("script:", "movel", "force_mode"))]  # no script, no motion
+    assert not [line for line in arm_log if line.startswith(("script:", "movel", "movej", "force_mode"))]  # no script, no motion
 
 
 def test_rig_check_reports_a_missing_device(tmp_path, capsys):

@@ -59,9 +59,11 @@ class UR5eConfig(ConfigModel):
                     "as the pendant shows it) for the grip y = z = theta = 0.")
     approach_mm: within(5, 200) = Field(30.0, description="The grip pose is approached from this far back along -tool z, mm.")
     retreat_mm: within(5, 300) = Field(50.0, description="After a trial the open gripper backs off this far along -tool z, mm.")
-    move_speed_mm_s: within(1, 250) = Field(100.0, description="Tool speed of free moves, mm/s.")
-    approach_speed_mm_s: within(1, 100) = Field(10.0, description="Tool speed of the last approach to the part, mm/s.")
-    acceleration_mm_s2: within(10, 1500) = Field(500.0, description="Tool acceleration of moves, mm/s^2.")
+    joint_speed_deg_s: within(1, 180) = Field(30.0, description="Joint speed of the free move to the approach pose (moveJ), deg/s.")
+    joint_acceleration_deg_s2: within(1, 800) = Field(80.0, description="Joint acceleration of that move, deg/s^2.")
+    move_speed_mm_s: within(1, 250) = Field(100.0, description="Tool speed of the retreat (moveL), mm/s.")
+    approach_speed_mm_s: within(1, 100) = Field(10.0, description="Tool speed of the last, straight approach to the part (moveL), mm/s.")
+    acceleration_mm_s2: within(10, 1500) = Field(500.0, description="Tool acceleration of straight moves, mm/s^2.")
     frequency_hz: within(10, 500) = Field(500.0, description="Control and logging rate (500 Hz on the e-Series).")
     watchdog_hz: within(2, 250) = Field(20.0, description="During a pull the script stops if no command arrives at this rate.")
     stale_after_s: within(0.01, 5) = Field(0.1, description="No new RTDE data for this long is a fault, s.")
@@ -200,18 +202,26 @@ class UR5e(Device):
             raise DeviceError(f"UR5e at {self.config.host}: {doing}: {state.value} ({self.fault_detail})")
 
     # -- motion ---------------------------------------------------------------------------
-    def _move(self, pose: Sequence[float], speed_mm_s: float) -> None:
+    def _move(self, pose: Sequence[float], speed_mm_s: float | None = None) -> None:
+        """A straight tool move (moveL) at ``speed_mm_s``, or with None a joint-space move
+        (moveJ_IK) at the joint speed: the free move, which a straight line might take through
+        a singularity or a joint limit."""
         if not self._state()["program_running"]:
             self._wait_for_script()
         self._check_safe("refusing to move")
-        here = np.asarray(self._sample["pose"][:3])
-        duration = float(np.linalg.norm(np.asarray(pose[:3]) - here)) * 1000.0 / speed_mm_s
-        ok = self._call("moveL", list(pose), speed_mm_s / 1000.0, self.config.acceleration_mm_s2 / 1000.0,
-                        timeout_s=2.0 * duration + 10.0)
+        if speed_mm_s is None:
+            cfg = self.config
+            ok = self._call("moveJ_IK", list(pose), math.radians(cfg.joint_speed_deg_s),
+                            math.radians(cfg.joint_acceleration_deg_s2), timeout_s=120.0)
+        else:
+            here = np.asarray(self._sample["pose"][:3])
+            duration = float(np.linalg.norm(np.asarray(pose[:3]) - here)) * 1000.0 / speed_mm_s
+            ok = self._call("moveL", list(pose), speed_mm_s / 1000.0, self.config.acceleration_mm_s2 / 1000.0,
+                            timeout_s=2.0 * duration + 10.0)
         if not ok:
             self.safety()
-            raise DeviceError(f"UR5e at {self.config.host}: moveL to {_fmt(pose)} did not complete "
-                              f"({self.fault_detail or 'refused by the controller'})")
+            raise DeviceError(f"UR5e at {self.config.host}: {'moveJ' if speed_mm_s is None else 'moveL'} to {_fmt(pose)} "
+                              f"did not complete ({self.fault_detail or 'refused by the controller'})")
 
     def move_to(self, pose: GripPoseCommand) -> None:
         try:
@@ -221,7 +231,7 @@ class UR5e(Device):
                               f"(campaign rig.arm.surfaces)") from None
         target = grip_tcp_pose(reference, pose.y_mm, pose.z_mm, pose.theta_deg)
         approach = pose_mul(target, (0.0, 0.0, -self.config.approach_mm / 1000.0, 0.0, 0.0, 0.0))
-        self._move(approach, self.config.move_speed_mm_s)
+        self._move(approach)  # joint space: from wherever the last trial left the arm
         self._move(target, self.config.approach_speed_mm_s)
 
     def retreat(self) -> None:
