@@ -31,10 +31,11 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
     from gripforce.rig.gripper import WSG50
     from gripforce.rig.tactile import GelSightR15
 
+    arm = f"UR5e at {rig.arm.host}"
     try:
-        reports = [DeviceReport(f"UR5e at {rig.arm.host}", True, probe_arm(rig.arm))]
+        reports = [DeviceReport(arm, True, probe_arm(rig.arm))]
     except GripforceError as exc:
-        reports = [DeviceReport(f"UR5e at {rig.arm.host}", False, str(exc))]
+        reports = [DeviceReport(arm, False, str(exc).replace(f"{arm}: ", ""))]
     try:
         with WSG50(rig.gripper_host, rig.gripper_port) as g:
             s = g.state()
