@@ -31,26 +31,26 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
     from gripforce.rig.gripper import WSG50
     from gripforce.rig.tactile import GelSightR15
 
-    arm = f"UR5e at {rig.arm.host}"
-    try:
-        reports = [DeviceReport(arm, True, probe_arm(rig.arm))]
-    except GripforceError as exc:
-        reports = [DeviceReport(arm, False, str(exc).replace(f"{arm}: ", ""))]
-    try:
+    def gripper() -> str:
         with WSG50(rig.gripper_host, rig.gripper_port) as g:
             s = g.state()
-        reports.append(DeviceReport(f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}", True,
-                                    f"state {s.state}, opening {s.width_mm:.1f} mm, force {s.force_n:.1f} N"))
-    except GripforceError as exc:
-        reports.append(DeviceReport(f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}", False, str(exc)))
-    for side, sensor in (("left", rig.left_sensor), ("right", rig.right_sensor)):
+        return f"state {s.state}, opening {s.width_mm:.1f} mm, force {s.force_n:.1f} N"
+
+    def sensor(source) -> str:
+        with GelSightR15(source.source, source.calibration) as cam:
+            f = cam.read()
+        return f"frame {f.image.shape[1]}x{f.image.shape[0]}, mean level {f.image.mean():.0f}"
+
+    checks = [(f"UR5e at {rig.arm.host}", lambda: probe_arm(rig.arm)),
+              (f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}", gripper),
+              (f"GelSight left ({rig.left_sensor.source})", lambda: sensor(rig.left_sensor)),
+              (f"GelSight right ({rig.right_sensor.source})", lambda: sensor(rig.right_sensor))]
+    reports = []
+    for device, check in checks:
         try:
-            with GelSightR15(sensor.source, sensor.calibration) as cam:
-                f = cam.read()
-            reports.append(DeviceReport(f"GelSight {side} ({sensor.source})", True,
-                                        f"frame {f.image.shape[1]}x{f.image.shape[0]}, mean level {f.image.mean():.0f}"))
-        except GripforceError as exc:
-            reports.append(DeviceReport(f"GelSight {side} ({sensor.source})", False, str(exc)))
+            reports.append(DeviceReport(device, True, check()))
+        except GripforceError as exc:  # the driver's message, without the device it already names
+            reports.append(DeviceReport(device, False, str(exc).replace(f"{device}: ", "")))
     return reports
 
 

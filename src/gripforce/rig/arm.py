@@ -26,16 +26,19 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pydantic import Field, field_validator
-from scipy.spatial.transform import Rotation
 
 from gripforce.config import ConfigModel, within
 from gripforce.errors import NotBuiltError
 from gripforce.rig.base import (
     Device, DeviceError, DeviceTimeout, ForceModeLimits, GripPoseCommand, NotConnectedError, SafetyState,
 )
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
 
 __all__ = ["UR5eConfig", "UR5e", "grip_tcp_pose", "pose_mul", "probe_arm", "dashboard", "dashboard_stop"]
 
@@ -46,7 +49,14 @@ _BIT_PROTECTIVE = 1 << 2
 _BITS_EMERGENCY = (1 << 5) | (1 << 6) | (1 << 7)
 _BITS_FAULT = (1 << 4) | (1 << 8) | (1 << 9) | (1 << 10)  # safeguard stop, violation, fault, stopped by safety
 _ROBOT_MODE_RUNNING = 7
-_FLIP_X = Rotation.from_rotvec([math.pi, 0.0, 0.0])
+_FLIP_X = (0.0, 0.0, 0.0, math.pi, 0.0, 0.0)  # a half turn about x
+
+
+def _rotation(rotvec: Sequence[float]) -> Rotation:
+    # scipy is imported here, not at module level: campaigns load this module, and most never move an arm
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(rotvec)
 
 
 class UR5eConfig(ConfigModel):
@@ -83,7 +93,7 @@ class UR5eConfig(ConfigModel):
 
 def pose_mul(a: Sequence[float], b: Sequence[float]) -> Pose:
     """The pose a * b (b expressed in a's frame), both [x, y, z, rx, ry, rz] with rotation vectors."""
-    ra, rb = Rotation.from_rotvec(a[3:6]), Rotation.from_rotvec(b[3:6])
+    ra, rb = _rotation(a[3:6]), _rotation(b[3:6])
     p = np.asarray(a[:3]) + ra.apply(b[:3])
     return (*map(float, p), *map(float, (ra * rb).as_rotvec()))
 
@@ -117,6 +127,7 @@ class UR5e(Device):
         self._sample: dict | None = None
         self._sample_fresh = False
         self._task_frame: Pose | None = None
+        self._task_rotation: Rotation | None = None
         self._in_force_mode = False
         self._watchdog_armed = False
         self._lost = False  # the link broke: nothing more is sent over it; a rerun connects afresh
@@ -248,7 +259,8 @@ class UR5e(Device):
         if not self._call("zeroFtSensor"):
             raise DeviceError(f"UR5e at {self.config.host}: zeroing the force/torque sensor failed")
         here = self._state()["pose"]
-        self._task_frame = pose_mul(here, (0.0, 0.0, 0.0, *_FLIP_X.as_rotvec()))
+        self._task_frame = pose_mul(here, _FLIP_X)
+        self._task_rotation = _rotation(self._task_frame[3:])  # once per pull, not per cycle
         if not self._call("setWatchdog", self.config.watchdog_hz):
             raise DeviceError(f"UR5e at {self.config.host}: arming the RTDE watchdog failed")
         self._watchdog_armed = True
@@ -295,18 +307,18 @@ class UR5e(Device):
                                 f"({'connection lost' if not sample['linked'] else 'stream stalled'})")
         return sample["timestamp"]
 
-    def _task_rotation(self) -> Rotation:
+    def _task(self) -> Rotation:
         if self._task_frame is None or self._sample is None:
             raise DeviceError("UR5e: no pull frame: call zero_ft_sensor() first")
-        return Rotation.from_rotvec(self._task_frame[3:])
+        return self._task_rotation
 
     def tcp_wrench(self) -> np.ndarray:
-        rot = self._task_rotation().inv()
+        rot = self._task().inv()
         external = np.asarray(self._sample["force"], dtype=float)
         return -np.concatenate([rot.apply(external[:3]), rot.apply(external[3:])])
 
     def tcp_z_mm(self) -> float:
-        pull = self._task_rotation().apply([0.0, 0.0, 1.0])
+        pull = self._task().apply([0.0, 0.0, 1.0])
         here = np.asarray(self._sample["pose"][:3])
         return float((here - np.asarray(self._task_frame[:3])) @ pull * 1000.0)
 
