@@ -8,7 +8,9 @@ import numpy as np
 from gripforce.cli import main
 from gripforce.data.store import Dataset
 from gripforce.rig.arm import dashboard
-from tests.fakes.real_rig import fake_real_rig
+from tests.fakes.real_rig import fake_real_rig, requires_ur_rtde
+
+pytestmark = requires_ur_rtde
 
 
 def test_acquire_on_the_real_rig_records_labelled_trials(tmp_path, capsys):

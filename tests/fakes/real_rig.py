@@ -4,10 +4,12 @@ GelSight streams, and a real-rig campaign file that names them."""
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import itertools
 import math
 from pathlib import Path
 
+import pytest
 import yaml
 
 from tests.fakes.mjpeg import FakeMJPEG
@@ -16,6 +18,9 @@ from tests.fakes.wsg50 import FakeWSG50
 
 # ur_rtde's ports are fixed: every fake controller gets a loopback address of its own
 _hosts = (f"127.0.{a}.{b}" for a, b in itertools.product(range(20, 250), range(2, 250)))
+requires_ur_rtde = pytest.mark.skipif(
+    importlib.util.find_spec("rtde_control") is None,
+    reason="ur_rtde 1.6.5 has no wheel for this platform (pyproject, extra 'test'): the arm's tests skip")
 REFERENCE = [0.40, -0.10, 0.20, math.pi, 0.0, 0.0]  # tool z pointing down: the pull is up
 
 

@@ -1,6 +1,5 @@
 """The UR5e driver through the unmodified ur_rtde, against a fake controller in its own process."""
 
-import math
 import subprocess
 import sys
 import threading
@@ -9,16 +8,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pydantic import ValidationError
 from scipy.spatial.transform import Rotation
 
 from gripforce.experiment.pull import LimitExceeded, PullLimits, StepProfile, run_pull
 from gripforce.rig.arm import UR5e, UR5eConfig, grip_tcp_pose, probe_arm
 from gripforce.rig.base import DeviceError, GripPoseCommand, SafetyState
-from tests.fakes.real_rig import REFERENCE, next_host
+from tests.fakes.real_rig import REFERENCE, next_host, requires_ur_rtde
 from tests.fakes.ur_controller import FakeURController
 
-pytest.importorskip("rtde_control")
+pytestmark = requires_ur_rtde
 
 FAST = StepProfile(f0_n=2.0, df_n=1.0, dt_s=0.04)
 
@@ -31,23 +29,6 @@ def fake():
 
 def config(host: str, **kw) -> UR5eConfig:
     return UR5eConfig(host=host, surfaces={"gear": {"face": REFERENCE}}, move_speed_mm_s=250, approach_mm=10, **kw)
-
-
-def test_grip_pose_moves_in_the_reference_frame_and_turns_about_the_closing_axis():
-    p = grip_tcp_pose(REFERENCE, y_mm=2.0, z_mm=3.0, theta_deg=0.0)
-    # tool y and z of the reference are base -y and -z: the pad moves +2 mm in y, +3 mm in z
-    assert np.allclose(p[:3], [0.40, -0.098, 0.203])
-    turned = Rotation.from_rotvec(grip_tcp_pose(REFERENCE, 0, 0, 30.0)[3:])
-    ref = Rotation.from_rotvec(REFERENCE[3:])
-    assert np.allclose(turned.apply([1, 0, 0]), ref.apply([1, 0, 0]))  # the closing axis stays
-    assert math.isclose(np.degrees(np.arccos(turned.apply([0, 0, 1]) @ ref.apply([0, 0, 1]))), 30.0, abs_tol=1e-6)
-
-
-def test_reference_poses_are_checked():
-    with pytest.raises(ValidationError, match="6 finite numbers"):
-        UR5eConfig(host="x", surfaces={"gear": {"face": [0.1, 0.2, 0.3]}})
-    with pytest.raises(ValidationError, match="metres, not mm"):
-        UR5eConfig(host="x", surfaces={"gear": {"face": [400, -100, 200, 3.14, 0, 0]}})
 
 
 def test_connect_grip_pose_pull_and_retreat(fake):

@@ -5,9 +5,10 @@ from gripforce.cli import main
 from gripforce.data.images import read_png
 from gripforce.errors import ConfigError
 from gripforce.experiment.campaign import Campaign
-from tests.fakes.real_rig import fake_real_rig
+from tests.fakes.real_rig import fake_real_rig, requires_ur_rtde
 
 
+@requires_ur_rtde
 def test_rig_check_reports_every_device_and_moves_nothing(tmp_path, capsys):
     with fake_real_rig(tmp_path) as (camp, fakes):
         code = main(["rig", "check", str(camp)])
@@ -22,6 +23,7 @@ def test_rig_check_reports_every_device_and_moves_nothing(tmp_path, capsys):
     assert not [line for line in arm_log if line.startswith(("script:", "movel", "movej", "force_mode"))]  # no script, no motion
 
 
+@requires_ur_rtde
 def test_rig_check_reports_a_missing_device(tmp_path, capsys):
     camp = tmp_path / "real.yaml"
     camp.write_text("rig: {kind: real, arm: {host: 127.0.19.8}, gripper_host: 127.0.0.1, gripper_port: 9, "
