@@ -34,7 +34,13 @@ from pydantic import Field, field_validator
 from gripforce.config import ConfigModel, within
 from gripforce.errors import NotBuiltError
 from gripforce.rig.base import (
-    Device, DeviceError, DeviceTimeout, ForceModeLimits, GripPoseCommand, NotConnectedError, SafetyState,
+    Device,
+    DeviceError,
+    DeviceTimeout,
+    ForceModeLimits,
+    GripPoseCommand,
+    NotConnectedError,
+    SafetyState,
 )
 
 if TYPE_CHECKING:
@@ -105,10 +111,11 @@ def grip_tcp_pose(reference: Sequence[float], y_mm: float, z_mm: float, theta_de
 
 
 def _check_ur_rtde() -> None:
-    try:
-        import rtde_control  # noqa: F401 - imported by the worker; checked here for a clear error
-    except ImportError as exc:
-        raise NotBuiltError("the UR5e driver needs ur_rtde: pip install -e '.[robot]' (ur-rtde==1.6.5)") from exc
+    import importlib.util
+
+    # found, not imported: ur_rtde's native library loads in the worker alone
+    if importlib.util.find_spec("rtde_control") is None:
+        raise NotBuiltError("the UR5e driver needs ur_rtde: pip install -e '.[robot]' (ur-rtde==1.6.5)")
 
 
 class UR5e(Device):
@@ -165,26 +172,29 @@ class UR5e(Device):
 
     # -- connection -----------------------------------------------------------------------
     def connect(self) -> None:
+        try:
+            self._open_worker(control=True)
+        except DeviceError:
+            self.close()
+            raise
+        self._wait_for_script()
+
+    def _open_worker(self, control: bool) -> None:
+        """Start the worker and connect it: the data connection, and with ``control`` the control
+        interface (which uploads the script)."""
         _check_ur_rtde()
         from gripforce.rig.ur_worker import start_worker
 
         self._proc, self._pipe = start_worker()
         try:
-            self._sample = self._request("connect", self.config.host, self.config.frequency_hz, True,
+            self._sample = self._request("connect", self.config.host, self.config.frequency_hz, control,
                                          timeout_s=30.0 + self.config.script_timeout_s)
         except DeviceError as exc:
-            self.close()
             raise DeviceError(f"cannot connect over RTDE: {exc}") from exc
-        self._wait_for_script()
 
-    def close(self) -> None:
-        if self._pipe is None:
-            return
-        self.stop_force_mode()
+    def _end_worker(self) -> None:
         if not self._lost:
             try:
-                if self._state()["program_running"]:
-                    self._call("stopScript")
                 self._request("close")
             except DeviceError:
                 pass  # closing goes on whatever happened
@@ -194,6 +204,18 @@ class UR5e(Device):
             self._proc.kill()
             self._proc.join(timeout=5)
         self._pipe = self._proc = None
+
+    def close(self) -> None:
+        if self._pipe is None:
+            return
+        self.stop_force_mode()
+        if not self._lost:
+            try:
+                if self._state()["program_running"]:
+                    self._call("stopScript")
+            except DeviceError:
+                pass  # closing goes on whatever happened
+        self._end_worker()
 
     def _wait_for_script(self) -> None:
         deadline = time.monotonic() + self.config.script_timeout_s
@@ -383,16 +405,10 @@ def dashboard_stop(host: str) -> bool:
 def probe_arm(config: UR5eConfig) -> str:
     """What ``rig check`` reports of the arm: modes, TCP pose and wrench. Reads only: it opens the
     RTDE data connection alone, uploads no script and moves nothing."""
-    _check_ur_rtde()
-    from gripforce.rig.ur_worker import start_worker
-
     arm = UR5e(config)
-    arm._proc, arm._pipe = start_worker()
     try:
-        try:
-            s = arm._request("connect", config.host, config.frequency_hz, False, timeout_s=30.0)
-        except DeviceError as exc:
-            raise DeviceError(f"cannot connect over RTDE: {exc}") from exc
+        arm._open_worker(control=False)
+        s = arm._sample
         state, detail = _safety_of(s, False, False)
         detail = f" ({detail})" if detail else ""
         version, remote = dashboard(config.host, ["PolyscopeVersion", "is in remote control"])
@@ -404,15 +420,8 @@ def probe_arm(config: UR5eConfig) -> str:
         return (f"safety {state.value}{detail}, robot mode {s['robot_mode']}, TCP {_fmt(s['pose'])}, "
                 f"F/T force [{', '.join(f'{v:.1f}' for v in s['force'][:3])}] N; {version}, remote control {remote}")
     finally:
-        arm._lost = False
-        try:
-            arm._request("close")
-        except DeviceError:
-            pass
-        arm._pipe.close()
-        arm._proc.join(timeout=5)
-        if arm._proc.is_alive():
-            arm._proc.kill()
+        if arm._pipe is not None:
+            arm._end_worker()
 
 
 def _fmt(pose: Sequence[float]) -> str:
