@@ -17,6 +17,11 @@ rig:
     approach_speed_mm_s: 10
   gripper_host: 192.168.1.20
   gripper_port: 1000
+  grip_widths_mm:                  # each part's nominal width between the jaws (GCL GRIP takes it)
+    gear:
+      face: 16.0                   # across the face width
+      lateral: 84.0                # across the teeth: the tip diameter
+  width_tolerance_mm: 3.0          # the opening after GRIP may differ from it by this much
   left_sensor:
     source: "http://192.168.1.31:8080/?action=stream"
     calibration: {crop: [40, 20, 560, 440], flip: horizontal}
@@ -27,6 +32,7 @@ parts:
   - name: gear
 grip:
   forces_n: [20, 25, 30, 35, 40, 45, 50, 55, 60]
+  opening_mm: 110                  # the jaws open to this before every approach (wider than every part)
 profile: {f0_n: 2.0, df_n: 1.0, dt_s: 0.2}
 limits: {force_cap_n: 50.0, abort_force_n: 70.0, dz_mm: 2.0, abort_z_mm: 5.0, speed_limit_mm_s: 50.0}
 on_fault: stop

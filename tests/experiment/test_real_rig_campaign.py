@@ -44,13 +44,19 @@ def test_a_protective_stop_stops_the_campaign_and_a_rerun_resumes(tmp_path, caps
         threading.Thread(target=lambda: (time.sleep(4.0), arm.inject("protective_stop")), daemon=True).start()
         code = main(["acquire", str(camp), "--out", str(out), "--limit", "3"])
         err = capsys.readouterr().err
-        assert code == 1 and "campaign stopped early: arm in safety state protective_stop" in err
+        assert code == 1 and "campaign stopped early: the arm is in protective_stop; the gripper is open" in err
+        error = next(line for line in err.splitlines() if line.startswith("error:"))
+        assert error.count("protective_stop") == 1 and "rerun the same command" in error
         with Dataset.open(out) as ds:
             statuses = [r.outcome.status.value for r in ds.trials()]
         assert statuses[-1] == "failed" and len(statuses) < 3
         assert not arm.state()["force_mode"]
+        log = arm.log()
+        last_pull = max(i for i, line in enumerate(log) if line.startswith(("force_mode", "end_force_mode")))
+        assert not any(line.startswith(("movel", "movej_ik")) for line in log[last_pull:])  # the arm stayed
+        assert [c for c in fakes["gripper"].log if not c.endswith("?")][-2].startswith("RELEASE")  # then BYE
         assert dashboard(arm.host, ["unlock protective stop"]) == ["Protective stop releasing"]  # the operator
         arm.set(slip_force_n=12.0)
-        assert main(["acquire", str(camp), "--out", str(out), "--limit", "1"]) == 0
+        assert main(["acquire", str(camp), "--out", str(out), "--limit", "3"]) == 0  # the same command
     with Dataset.open(out) as ds:
-        assert len(ds.trials()) == len(statuses) + 1
+        assert len(ds.trials()) == 3

@@ -42,6 +42,7 @@ def fake_real_rig(folder: Path, slip_force_n: float = 12.0, **campaign: object):
                     "arm": {"host": arm.host, "surfaces": {"gear": {"face": REFERENCE}}, "move_speed_mm_s": 250,
                             "approach_mm": 10, "retreat_mm": 10},
                     "gripper_host": "127.0.0.1", "gripper_port": gripper.port,
+                    "grip_widths_mm": {"gear": {"face": 30.0}},
                     "left_sensor": {"source": left.url}, "right_sensor": {"source": right.url}},
             "parts": [{"name": "gear", "surfaces": ["face"]}],
             "grip": {"forces_n": [20, 40]},

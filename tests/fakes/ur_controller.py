@@ -115,6 +115,7 @@ class _Controller:
         self.last_command_t = 0.0  # when a data package last updated the command register
         self.log: list[str] = []
         self.rng = np.random.default_rng(0)
+        self.ft_dead = False  # the F/T channel reads exactly 0 (a dead sensor or amplifier)
 
     # -- registers, with the script's offset --------------------------------------------------
     def in_int(self, i: int) -> int:
@@ -265,7 +266,8 @@ class _Controller:
             values = dict(self.outputs)
             values.update({
                 "timestamp": self.t, "actual_TCP_pose": tuple(self.pose), "target_TCP_pose": tuple(self.pose),
-                "actual_TCP_force": tuple(self.ext_force - self.ft_offset), "ft_raw_wrench": tuple(self.ext_force),
+                "actual_TCP_force": (0.0,) * 6 if self.ft_dead else tuple(self.ext_force - self.ft_offset),
+                "ft_raw_wrench": tuple(self.ext_force),
                 "robot_mode": ROBOT_MODE_RUNNING, "safety_mode": self.safety_mode, "safety_status": self.safety_mode,
                 "safety_status_bits": self.safety_bits,
                 "robot_status_bits": STATUS_POWER_ON | (STATUS_PROGRAM_RUNNING if running else 0),

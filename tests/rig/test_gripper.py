@@ -42,11 +42,11 @@ def test_no_part_is_an_error(fake):
 
 def test_err_replies_and_fast_stop(fake):
     with WSG50("127.0.0.1", fake.port, timeout_s=2) as g:
-        fake.fail_next = "E_AXIS_BLOCKED"
-        with pytest.raises(DeviceError, match="GRIP.* refused: ERR GRIP E_AXIS_BLOCKED"):
+        fake.fail_next = "29"  # E_AXIS_BLOCKED
+        with pytest.raises(DeviceError, match=r"GRIP.* refused: ERR GRIP 29"):
             g.grip(30.0, 30.0)
         fake.fast_stopped = True
-        with pytest.raises(DeviceError, match="E_FAST_STOPPED"):
+        with pytest.raises(DeviceError, match=r"HOME\(\) refused: ERR HOME 16"):
             g.home()
         g.acknowledge_fast_stop()  # its ACK and FIN arrive in one write
         g.home()
@@ -119,3 +119,44 @@ def test_a_dropped_connection_mid_command_is_an_error_not_a_hang(fake):
         with pytest.raises(DeviceError, match="closed the connection while GRIP"):
             g.grip(40.0, 30.0, 50.0)
         assert time.monotonic() - t0 < 2.0  # told at once, not after the timeout
+
+
+def test_grip_sends_the_nominal_width_and_a_wrong_one_finds_no_part(fake):
+    fake.part_width_mm = 16.0
+    with WSG50("127.0.0.1", fake.port, timeout_s=2) as g:
+        assert g.grip(40.0, 16.0).width_mm == 16.0
+        g.release()
+        with pytest.raises(DeviceError, match="NO_PART, not HOLDING .*nominal 30.0 mm"):
+            g.grip(40.0, 30.0)  # the old campaign-wide 30 mm: a real WSG-50 finds no part there
+        with pytest.raises(DeviceError, match="needs the part's nominal width"):
+            g.grip(40.0, None)
+        g.open_to(60.0)
+        assert g.state().width_mm == 60.0
+    assert "GRIP(40.0,16.0,50.0)" in fake.log and "MOVE(60.0,50.0)" in fake.log
+
+
+@pytest.mark.parametrize("shows_error", [True, False])
+def test_recover_acknowledges_a_dead_clients_fast_stop_then_homes(fake, shows_error):
+    with WSG50("127.0.0.1", fake.port, timeout_s=2) as g:
+        g.grip(40.0, 30.0)
+        g._sock.close()  # the client vanishes without BYE, as after kill -9
+        g._sock = None
+    deadline = time.monotonic() + 3
+    while not fake.fast_stopped and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert fake.fast_stopped
+    if not shows_error:  # a gripper whose GRIPSTATE does not show the fast stop: HOME is denied instead
+        fake.state = 4
+    before = len(fake.log)
+    with WSG50("127.0.0.1", fake.port, timeout_s=2) as g:
+        found = g.recover()
+        assert g.state().state == "IDLE" and g.state().width_mm == 110.0
+    assert "fast stop" in found and not fake.fast_stopped
+    sent = [c for c in fake.log[before:] if not c.endswith("?") and c != "BYE()"]  # BYE is logged on the fake's thread
+    assert sent == (["FSACK()", "HOME()"] if shows_error else ["HOME()", "FSACK()", "HOME()"])
+
+
+def test_recover_on_a_healthy_gripper_only_homes(fake):
+    with WSG50("127.0.0.1", fake.port, timeout_s=2) as g:
+        assert g.recover() is None
+    assert "FSACK()" not in fake.log and "HOME()" in fake.log

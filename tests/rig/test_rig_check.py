@@ -24,6 +24,16 @@ def test_rig_check_reports_every_device_and_moves_nothing(tmp_path, capsys):
 
 
 @requires_ur_rtde
+def test_rig_check_reports_a_fast_stopped_gripper_and_acknowledges_nothing(tmp_path, capsys):
+    with fake_real_rig(tmp_path) as (camp, fakes):
+        fakes["gripper"].fast_stopped, fakes["gripper"].state = True, 7  # a client vanished without BYE
+        main(["rig", "check", str(camp)])
+        out = capsys.readouterr().out
+        assert fakes["gripper"].fast_stopped and "FSACK()" not in fakes["gripper"].log
+    assert "state ERROR" in out and "acquire acknowledges it and homes once the arm is still" in out
+
+
+@requires_ur_rtde
 def test_rig_check_reports_a_missing_device(tmp_path, capsys):
     camp = tmp_path / "real.yaml"
     camp.write_text("rig: {kind: real, arm: {host: 127.0.19.8}, gripper_host: 127.0.0.1, gripper_port: 9, "

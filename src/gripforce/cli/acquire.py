@@ -15,7 +15,8 @@ from gripforce.errors import GripforceError
 def acquire(
     campaign: Annotated[str, typer.Argument(help="Campaign YAML file, or a shipped campaign: quick, paper.")],
     out: Annotated[Path, typer.Option(help="Dataset folder (created, or resumed).")],
-    limit: Annotated[int | None, typer.Option(min=1, help="Record at most this many new trials.")] = None,
+    limit: Annotated[int | None, typer.Option(min=1, help="Run only the first N trials of the plan (of this shard); "
+                                              "rerunning the same command completes exactly those.")] = None,
     shard: Annotated[str | None, typer.Option(help="Run shard i of n (i/n): every n-th trial of the plan.")] = None,
 ) -> None:
     """Run a pull campaign (the paper's steps 1-5 per grip configuration); rerun to resume."""
@@ -36,6 +37,8 @@ def acquire(
         f"{cfg.name}: {report.planned} trials planned in shard {shard_i_n[0]}/{shard_i_n[1]}, {report.already_done} already recorded; "
         f"recorded {sum(rec.values())} now: {rec['ok']} ok, {rec['no-slip-before-cap']} censored, {rec['failed']} failed -> {out}"
     )
+    for line in report.notes:
+        console.print(f"  {line}", highlight=False, markup=False)
     for line in report.faults[:10]:
         err_console.print(f"  fault: {line}", highlight=False, markup=False)
     if report.stopped_early:

@@ -54,6 +54,13 @@ class RealRigConfig(ConfigModel):
     right_sensor: SensorSource
     image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field(
         (640, 480), description="The images recorded (w, h), px; each sensor's calibration.output_size must match.")
+    grip_widths_mm: dict[str, dict[str, within(0.5, 110)]] = Field(
+        default_factory=dict,
+        description="Per part and surface, the part's nominal width between the jaws, mm: what the WSG-50's GRIP "
+                    "command takes (it closes fast to just outside it, then slowly onto the part).")
+    width_tolerance_mm: within(0.1, 20) = Field(
+        3.0, description="The opening the gripper reports after GRIP may differ from the nominal width by this much, mm; "
+                         "beyond it the grip is a fault (wrong part, wrong surface, a part not seated).")
 
     @model_validator(mode="after")
     def _sizes_match(self) -> "RealRigConfig":
@@ -83,7 +90,9 @@ class GripGrid(ConfigModel):
         default_factory=lambda: [float(f) for f in range(20, 61, 5)], min_length=1,
         description="Grip forces F_G per jaw, N (the paper: 20..60 N in 5 N steps).",
     )
-    width_mm: within(1, 110) = Field(30.0, description="Gripper opening the grip closes from, mm.")
+    opening_mm: within(1, 110) = Field(
+        110.0, description="The jaws are opened to this (GCL MOVE) before every approach, mm; it must exceed every "
+                           "part's nominal width (rig.grip_widths_mm) with room to spare.")
     speed_mm_s: within(1, 420) = Field(50.0, description="Closing speed, mm/s.")
 
 
@@ -126,9 +135,20 @@ class Campaign(ConfigModel):
         return campaign
 
     def fingerprint(self) -> str:
-        """A hash of everything that decides the trials' content (not of ``on_fault``)."""
-        data = self.model_dump(mode="json", exclude={"on_fault"})
+        """A hash of everything that decides the trials' content (not ``on_fault``, nor where the
+        open jaws wait before the approach)."""
+        data = self.model_dump(mode="json", exclude={"on_fault": True, "grip": {"opening_mm": True}})
+        # Until 0.1.0 the grid held a gripper width (always 30 mm; it decided nothing): kept in
+        # the hash so that datasets recorded then still resume.
+        data["grip"]["width_mm"] = 30.0
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+    def nominal_width_mm(self, part: str, face: str) -> float | None:
+        """The part's nominal width between the jaws on this surface (real rig), or None (the
+        simulated rig, whose gripper closes on the geometry itself)."""
+        if isinstance(self.rig, RealRigConfig):
+            return self.rig.grip_widths_mm[part][face]
+        return None
 
     def resolved_parts(self):  # -> dict[str, PartSpec]; the sim layer is imported only here
         """The campaign's parts with roles, surfaces and pose overrides applied."""

@@ -3,13 +3,16 @@
 Each control cycle: command F_des(t) = F0 + i dF for t in [i dt, (i+1) dt), capped; read F_z and
 z; check the limits; log; stop once the displacement exceeds dz, or once the profile has held
 the cap for ``hold_at_cap_s`` without a slip (the trial is then censored). Force mode is left
-on every exit path.
+on every exit path. A pull whose force signal is dead, stuck, saturated or flat (see
+:func:`check_force_signal`) is a fault, never a label.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
 from typing import Literal
 
 from pydantic import Field, model_validator
@@ -18,7 +21,8 @@ from gripforce.config import ConfigModel, within
 from gripforce.data.records import PullLog
 from gripforce.rig.base import Arm, DeviceError, ForceModeLimits, SafetyState
 
-__all__ = ["StepProfile", "PullLimits", "SafetyGuard", "LimitExceeded", "PullResult", "run_pull"]
+__all__ = ["StepProfile", "PullLimits", "SafetyGuard", "LimitExceeded", "ForceSignalFault", "PullResult", "run_pull",
+           "check_force_signal"]
 
 
 class StepProfile(ConfigModel):
@@ -56,6 +60,40 @@ class LimitExceeded(DeviceError):
     """A safety limit broke during a pull."""
 
 
+class ForceSignalFault(DeviceError):
+    """The F/T signal of a pull cannot be a measurement: dead, stuck, saturated or flat."""
+
+
+def check_force_signal(f_des: np.ndarray, f_z: np.ndarray, epsilon_n: float = 3.0, min_run: int = 10) -> None:
+    """Raise :class:`ForceSignalFault` unless F_z looks like a live sensor's reading.
+
+    A real F/T reading carries noise (the UR5e's is about +-4 N peak), so it never repeats one
+    value exactly over ``min_run`` samples while the command moves by a step or more: that is a
+    stuck or dead channel, or one saturated at its rail. And while the command rises by
+    2 epsilon (with the part held, or slipping, F_z must follow or the arm passes dz first), F_z
+    spanning less than epsilon is a flat signal, such as an unplugged amplifier.
+    """
+    if f_z.size == 0:
+        raise ForceSignalFault("the pull logged no force samples")
+    change = np.flatnonzero(np.diff(f_z) != 0)
+    bounds = np.concatenate(([0], change + 1, [f_z.size]))  # runs of exactly equal samples
+    for start, end in zip(bounds[:-1], bounds[1:]):
+        if end - start >= min_run and np.ptp(f_des[start:end]) >= 1.0:
+            value = float(f_z[start])
+            if value == 0.0:
+                what = "dead (it reads 0 N)"
+            elif abs(value) >= np.nanmax(np.abs(f_z)):
+                what = f"saturated at {value:.2f} N"
+            else:
+                what = f"stuck at {value:.2f} N"
+            raise ForceSignalFault(f"force signal {what}: {end - start} samples unchanged while F_des went "
+                                   f"{f_des[start]:.1f} -> {f_des[end - 1]:.1f} N; check the F/T sensor")
+    rose, span = float(np.ptp(f_des)), float(np.ptp(f_z))
+    if rose >= 2 * epsilon_n and span < epsilon_n:
+        raise ForceSignalFault(f"force signal flat: F_z spans {span:.2f} N while F_des rose by {rose:.1f} N; "
+                               "check the F/T sensor")
+
+
 class SafetyGuard:
     """The one place force and displacement limits are enforced."""
 
@@ -89,6 +127,7 @@ def run_pull(arm: Arm, profile: StepProfile, limits: PullLimits) -> PullResult:
 
     Raises:
         LimitExceeded, DeviceError: a limit broke or a device failed; force mode is stopped first.
+        ForceSignalFault: the force signal was dead, stuck, saturated or flat.
     """
     guard = SafetyGuard(limits)
     fm = ForceModeLimits(speed_mm_s=limits.speed_limit_mm_s)
@@ -124,4 +163,5 @@ def run_pull(arm: Arm, profile: StepProfile, limits: PullLimits) -> PullResult:
             t = now
     finally:
         arm.stop_force_mode()
+    check_force_signal(np.asarray(f_des_log), np.asarray(f_z_log))
     return PullResult(PullLog(t_log, f_des_log, f_z_log, z_log, rate_hz=1.0 / arm.period_s), stopped_by)

@@ -34,7 +34,13 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
     def gripper() -> str:
         with WSG50(rig.gripper_host, rig.gripper_port) as g:
             s = g.state()
-        return f"state {s.state}, opening {s.width_mm:.1f} mm, force {s.force_n:.1f} N"
+        text = f"state {s.state}, opening {s.width_mm:.1f} mm, force {s.force_n:.1f} N"
+        if s.state == "ERROR":  # left so: acknowledging here would be a decision rig check must not take
+            text += ("; fast-stopped or faulted (a client that left without BYE?): acquire acknowledges it and homes "
+                     "once the arm is still")
+        elif s.state == "HOLDING":
+            text += "; it holds a part: acquire homes it open before the arm moves"
+        return text
 
     def sensor(source) -> str:
         with GelSightR15(source.source, source.calibration) as cam:

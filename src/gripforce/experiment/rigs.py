@@ -60,11 +60,20 @@ def _real_rig(campaign: Campaign) -> Rig:
     from gripforce.rig.tactile import GelSightR15
 
     rig = campaign.rig
-    missing = [f"{name}/{face}" for name, part in campaign.resolved_parts().items() for face in part.faces
-               if face not in rig.arm.surfaces.get(name, {})]
+    surfaces = [(name, face) for name, part in campaign.resolved_parts().items() for face in part.faces]
+    missing = [f"{name}/{face}" for name, face in surfaces if face not in rig.arm.surfaces.get(name, {})]
     if missing:
         raise ConfigError(f"rig.arm.surfaces: no reference pose taught for {', '.join(missing)} "
                           "(docs/rig.md, 'Teaching the reference poses')")
+    missing = [f"{name}/{face}" for name, face in surfaces if face not in rig.grip_widths_mm.get(name, {})]
+    if missing:
+        raise ConfigError(f"rig.grip_widths_mm: no nominal width for {', '.join(missing)} (the WSG-50's GRIP "
+                          "takes the part's width between the jaws; docs/rig.md, 'Gripping')")
+    too_wide = [f"{name}/{face} ({rig.grip_widths_mm[name][face]:g} mm)" for name, face in surfaces
+                if rig.grip_widths_mm[name][face] + 2.0 > campaign.grip.opening_mm]
+    if too_wide:
+        raise ConfigError(f"grip.opening_mm = {campaign.grip.opening_mm:g}: the jaws would not clear "
+                          f"{', '.join(too_wide)}; open at least 2 mm wider than every part")
     try:
         ur_rtde = version("ur_rtde")
     except PackageNotFoundError:

@@ -5,9 +5,16 @@ images, pull, release, retreat, label, commit the trial (atomically, see data/st
 A trial is recorded once it is complete; a configuration already in the dataset is skipped,
 so the same command resumes an interrupted campaign with no trial lost or written twice.
 
-A device fault during a trial stops force mode (``run_pull`` does so on every exit path),
-releases the gripper, records the trial as failed with the reason, and the campaign goes on or
-stops as the campaign says.
+``--limit N`` takes the first N trials of the plan, so the same command ends with exactly N
+after any number of interruptions.
+
+Safety (docs/rig.md, "Safe state"): before the first motion the arm must be still and normal,
+and the gripper is recovered (a dead client's fast stop acknowledged) and homed open. Every
+motion goes through the :class:`~gripforce.experiment.interlock.Interlock`: the arm moves only
+while the jaws read back open. After every trial, faulted or not: force mode off, RELEASE, the
+jaws confirmed open, then the retreat. A device fault during a trial is recorded as a failed
+trial and the campaign goes on or stops as ``on_fault`` says; a part that may still be clamped,
+an arm out of its normal state or an arm that cannot retreat ends the campaign at once.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ from gripforce.data.schema import DatasetMeta
 from gripforce.data.store import Dataset
 from gripforce.errors import DatasetError, GripforceError
 from gripforce.experiment.campaign import Campaign, PlannedTrial
+from gripforce.experiment.interlock import ClampedError, Interlock
 from gripforce.experiment.pull import run_pull
 from gripforce.experiment.rigs import Rig, open_rig
 from gripforce.labels import TrialStatus, label_pull
@@ -36,7 +44,10 @@ class CampaignReport:
     already_done: int = 0
     recorded: dict[str, int] = field(default_factory=lambda: {s.value: 0 for s in TrialStatus})
     faults: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    """What the start-up found and cleared (a gripper's fast stop)."""
     stopped_early: str | None = None
+    """Why the campaign ended before its plan, in words that tell the operator what to do."""
 
 
 def open_campaign_dataset(out: Path, campaign: Campaign, rig: Rig) -> Dataset:
@@ -63,46 +74,111 @@ def open_campaign_dataset(out: Path, campaign: Campaign, rig: Rig) -> Dataset:
     return Dataset.create(out, meta)
 
 
-def _one_trial(rig: Rig, trial: PlannedTrial, campaign: Campaign, ds: Dataset) -> TrialStatus:
+def _one_trial(rig: Rig, lock: Interlock, trial: PlannedTrial, campaign: Campaign, ds: Dataset) -> TrialStatus:
+    """One trial, recorded; raises _Fault (recorded failed, rig safe) or _Stop (the campaign must end)."""
     g = trial.grip
-    images = None
+    nominal = campaign.nominal_width_mm(g.part, g.face)
+    images = result = None
+    fault: GripforceError | None = None
     try:
-        rig.arm.move_to(GripPoseCommand(g.part, g.face, g.y_mm, g.z_mm, g.theta_deg))
-        state = rig.gripper.grip(g.grip_force_n, campaign.grip.width_mm, campaign.grip.speed_mm_s)
+        if nominal is not None:  # wide enough for this part before the approach
+            lock.open_to(campaign.grip.opening_mm, campaign.grip.speed_mm_s)
+        lock.move_to(GripPoseCommand(g.part, g.face, g.y_mm, g.z_mm, g.theta_deg))
+        state = lock.grip(g.grip_force_n, nominal, campaign.grip.speed_mm_s)
         if state.state != "HOLDING":
             raise DeviceError(f"gripper reports {state.state} after the grip, not HOLDING")
+        if nominal is not None and abs(state.width_mm - nominal) > campaign.rig.width_tolerance_mm:
+            raise DeviceError(f"the gripper closed at {state.width_mm:.1f} mm on a part of nominal width {nominal:.1f} mm "
+                              f"(tolerance {campaign.rig.width_tolerance_mm:g} mm): wrong part or surface, or not seated?")
         images = rig.left.read().image, rig.right.read().image
         result = run_pull(rig.arm, campaign.profile, campaign.limits)
-    except GripforceError as exc:  # device faults and grips the pad cannot make
-        _make_safe(rig)
-        seed = getattr(rig.world, "current_seed", None)
-        left, right = images if images is not None else (None, None)
-        outcome = TrialOutcome(TrialStatus.FAILED, fault=f"{type(exc).__name__}: {exc}", seed=seed)
-        ds.append(g, outcome, left, right, None, splits=(trial.role,))
-        raise _Fault(str(exc)) from exc
-    except BaseException:
-        _make_safe(rig)
+    except ClampedError as exc:  # the interlock refused a motion: nothing moved
+        raise _Stop(f"trial {g.key}: {exc}") from exc
+    except GripforceError as exc:  # device faults, grips the pad cannot make, dead force signals
+        fault = exc
+    except BaseException:  # Ctrl-C and bugs: force mode off and the jaws open, nothing moves
+        _leave_still(rig, lock, nominal)
         raise
-    true_slip = rig.world.grip.slip_force_n if rig.world is not None else None
-    seed = rig.world.current_seed if rig.world is not None else None
-    _make_safe(rig)
+    world = rig.world
+    seed = getattr(world, "current_seed", None)
+    true_slip = world.grip.slip_force_n if world is not None and world.grip is not None and fault is None else None
+    left, right = images if images is not None else (None, None)
+    try:
+        halted = _make_safe(rig, lock, nominal)
+    except ClampedError as unsafe:
+        reason = unsafe.why if fault is None else f"{type(fault).__name__}: {fault}; then {unsafe.why}"
+        ds.append(g, TrialOutcome(TrialStatus.FAILED, fault=reason, seed=seed), left, right, None, splits=(trial.role,))
+        raise _Stop(f"trial {g.key}: {unsafe}") from None
+    if fault is not None:
+        ds.append(g, TrialOutcome(TrialStatus.FAILED, fault=f"{type(fault).__name__}: {fault}", seed=seed), left, right,
+                  None, splits=(trial.role,))
+        if halted:
+            raise _Stop(halted, recorded=TrialStatus.FAILED, fault=str(fault))
+        raise _Fault(str(fault)) from fault
     lab = label_pull(result.log.t, result.log.f_des, result.log.f_z, campaign.labels)
     outcome = TrialOutcome(lab.status, lab.f_max_n, lab.t_slip_s, lab.label, lab.reason, seed=seed, true_slip_force_n=true_slip)
     ds.append(g, outcome, images[0], images[1], result.log, splits=(trial.role,))
+    if halted:
+        raise _Stop(halted, recorded=lab.status)
     return lab.status
 
 
 class _Fault(Exception):
-    pass
+    """A trial failed and was recorded; the rig is safe (force mode off, jaws open, arm away)."""
 
 
-def _make_safe(rig: Rig) -> None:
-    """Force mode off, gripper open, arm away; each step tried even if another fails."""
-    for step in (rig.arm.stop_force_mode, rig.gripper.release, rig.arm.retreat):
-        try:
-            step()
-        except Exception:  # noqa: BLE001 - making the rig safe must not stop at the first failure
-            pass
+class _Stop(Exception):
+    """The campaign must end now, whatever ``on_fault`` says; the message tells the operator what to do."""
+
+    def __init__(self, message: str, recorded: TrialStatus | None = None, fault: str | None = None) -> None:
+        super().__init__(message)
+        self.recorded, self.fault = recorded, fault
+
+
+def _make_safe(rig: Rig, lock: Interlock, part_width_mm: float | None) -> str | None:
+    """The safe-state sequence after every trial: force mode off, the jaws open and read back
+    open, then the arm away. Raises ClampedError while the part may be clamped (nothing moves
+    then); returns why the arm stayed where it is (the campaign must stop), or None."""
+    try:
+        rig.arm.stop_force_mode()
+    except GripforceError as exc:  # releasing now could let force mode drive the arm off freely
+        raise ClampedError(f"force mode could not be confirmed off ({exc}), so the jaws were not opened") from None
+    lock.release(part_width_mm)
+    try:
+        safety = rig.arm.safety()
+    except GripforceError as exc:
+        return f"the arm's safety state cannot be read ({exc}); the gripper is open. Check the arm, then rerun to resume"
+    if safety is not SafetyState.NORMAL:
+        return (f"the arm is in {safety.value}; the gripper is open. Clear the stop on the pendant, then rerun the same "
+                "command to resume")
+    try:
+        lock.retreat()
+    except GripforceError as exc:
+        return f"the arm could not retreat ({exc}); the gripper is open. Move the arm clear, then rerun to resume"
+    return None
+
+
+def _leave_still(rig: Rig, lock: Interlock, part_width_mm: float | None) -> None:
+    """On an interrupt: force mode off and the jaws open where that is safe; never a motion."""
+    try:
+        rig.arm.stop_force_mode()
+        lock.release(part_width_mm)
+    except Exception:  # noqa: BLE001 - already leaving; the next run's start-up recovers the gripper
+        pass
+
+
+def _start(rig: Rig, lock: Interlock) -> str | None:
+    """Before the first motion: the arm still and in its normal state, then the gripper's fast
+    stop (if a dead client left one) acknowledged and the jaws homed open."""
+    rig.arm.stop_force_mode()
+    safety = rig.arm.safety()
+    if safety is not SafetyState.NORMAL:
+        raise _Stop(f"the arm is in {safety.value} before the first trial: nothing moved. Clear it on the pendant, "
+                    "then rerun the same command")
+    try:
+        return lock.recover()
+    except ClampedError as exc:
+        raise _Stop(f"start-up: {exc}") from None
 
 
 def run_campaign(
@@ -113,35 +189,41 @@ def run_campaign(
     progress: Callable[[PlannedTrial, TrialStatus | None, int, int], None] | None = None,
     rig: Rig | None = None,
 ) -> CampaignReport:
-    """Run (or resume) the campaign's trials of this shard into ``out``; at most ``limit`` new ones."""
+    """Run (or resume) the first ``limit`` trials of this shard's plan (all without it) into ``out``."""
     i, n = shard
     plan = [t for k, t in enumerate(campaign.plan()) if k % n == i]
+    if limit is not None:  # the first N of the plan, so that reruns after any kill end with exactly N
+        plan = plan[:limit]
     report = CampaignReport(planned=len(plan))
     rig = rig or open_rig(campaign)
     with rig, open_campaign_dataset(out, campaign, rig) as ds:
         done = ds.keys()
         todo = [t for t in plan if t.grip.key not in done]
         report.already_done = len(plan) - len(todo)
-        if limit is not None:
-            todo = todo[:limit]
-        rig.gripper.home()
-        for k, trial in enumerate(todo):
-            status: TrialStatus | None
-            try:
-                status = _one_trial(rig, trial, campaign, ds)
-            except _Fault as fault:
-                status = TrialStatus.FAILED
-                report.faults.append(f"{trial.grip.key}: {fault}")
-                safety = rig.arm.safety()
-                if safety is not SafetyState.NORMAL:  # a person must clear it on the pendant
-                    report.recorded[status.value] += 1
-                    report.stopped_early = f"arm in safety state {safety.value} after: {fault}; clear it and rerun to resume"
-                    break
-                if campaign.on_fault == "stop":
-                    report.recorded[status.value] += 1
-                    report.stopped_early = f"device fault: {fault}"
-                    break
-            report.recorded[status.value] += 1
-            if progress is not None:
-                progress(trial, status, k + 1, len(todo))
+        if not todo:
+            return report
+        lock = Interlock(rig.arm, rig.gripper, campaign.grip.opening_mm, campaign.grip.speed_mm_s)
+        try:
+            found = _start(rig, lock)
+            if found:
+                report.notes.append(f"gripper: {found}")
+            for k, trial in enumerate(todo):
+                try:
+                    status = _one_trial(rig, lock, trial, campaign, ds)
+                except _Fault as fault:
+                    status = TrialStatus.FAILED
+                    report.faults.append(f"{trial.grip.key}: {fault}")
+                    if campaign.on_fault == "stop":
+                        report.recorded[status.value] += 1
+                        report.stopped_early = f"device fault: {fault}"
+                        break
+                report.recorded[status.value] += 1
+                if progress is not None:
+                    progress(trial, status, k + 1, len(todo))
+        except _Stop as stop:
+            if stop.recorded is not None:
+                report.recorded[stop.recorded.value] += 1
+            if stop.fault:
+                report.faults.append(stop.fault)
+            report.stopped_early = str(stop)
     return report

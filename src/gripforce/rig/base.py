@@ -143,10 +143,18 @@ class Gripper(Protocol):
     def close(self) -> None: ...
     def __enter__(self) -> "Gripper": ...
     def __exit__(self, *exc: object) -> None: ...
+    def recover(self) -> str | None:
+        """Clear what a client that vanished left behind (a WSG-50's fast stop), then home: the
+        jaws open fully. Call only while the arm is still (out of force mode, not moving).
+        Returns what was found and cleared, or None."""
     def home(self) -> None: ...
-    def grip(self, force_n: float, width_mm: float, speed_mm_s: float = 50.0) -> GripperState:
-        """Close on a part with ``force_n`` per jaw; the returned state must be HOLDING."""
-    def release(self) -> None: ...
+    def open_to(self, width_mm: float, speed_mm_s: float = 50.0) -> None:
+        """Open the jaws to ``width_mm`` (mm), e.g. before the approach to a wider part."""
+    def grip(self, force_n: float, width_mm: float | None, speed_mm_s: float = 50.0) -> GripperState:
+        """Close on a part of nominal width ``width_mm`` (None: not known, the simulated rig)
+        with ``force_n`` per jaw; the returned state must be HOLDING."""
+    def release(self) -> None:
+        """Open the jaws off the part; the state then reads IDLE."""
     def state(self) -> GripperState: ...
 
 

@@ -2,11 +2,17 @@
 
 Every command is one line, ``NAME(args)\\n`` or a query ``NAME?\\n``. The gripper answers
 ``ACK NAME`` when it accepts a command and ``FIN NAME`` when it has finished it, or
-``ERR NAME <code>`` (``ERR <code>`` for a line it could not parse); a query's answer is
+``ERR NAME <code>`` (``ERR <code>`` for a line it could not parse), the code being a number
+of Weiss's status table (16 E_ACCESS_DENIED, 18 E_CMD_FAILED, ...); a query's answer is
 ``NAME=value``. Replies are read line by line from a buffer, since an ACK and its FIN (or
-several lines) can arrive in one read. Every wait has a timeout. After a fast stop (``ERR ...
-E_FAST_STOPPED``) the gripper refuses motion until ``FSACK()``. ``BYE()`` before closing tells
-it the client leaves on purpose; a client that vanishes without it makes the WSG-50 fast-stop.
+several lines) can arrive in one read. Every wait has a timeout.
+
+``GRIP(force, width, speed)`` takes the part's *nominal* width: the jaws move fast to just
+outside it, then close slowly on the part; a part not found there is NO_PART. ``MOVE(width,
+speed)`` positions the open jaws. ``BYE()`` before closing tells the gripper the client leaves on
+purpose; a client that vanishes without it (a crash, ``kill -9``, a pulled cable) makes the
+WSG-50 fast-stop: GRIPSTATE reads ERROR and every motion command is refused with
+E_ACCESS_DENIED until ``FSACK()``. :meth:`WSG50.recover` acknowledges that, then homes.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ __all__ = ["WSG50", "GRIP_STATES"]
 
 # GRIPSTATE codes of the GCL manual.
 GRIP_STATES = {0: "IDLE", 1: "GRIPPING", 2: "NO_PART", 3: "LOST", 4: "HOLDING", 5: "RELEASING", 6: "POSITIONING", 7: "ERROR"}
+E_ACCESS_DENIED = "16"  # Weiss status code: what a fast-stopped gripper answers to motion
 
 
 class WSG50(Device):
@@ -113,23 +120,55 @@ class WSG50(Device):
 
     # -- the Gripper interface -------------------------------------------------------------------
 
+    def recover(self) -> str | None:
+        """Acknowledge a fast stop left by a client that vanished, then home (the jaws open fully).
+
+        Safe only while the arm is still: the campaign runner calls it after the arm reports its
+        normal safety state with force mode off, and moves the arm only once the gripper reads
+        open. Returns what it found, or None.
+        """
+        state = self.state()
+        found = None
+        if state.state == "ERROR":
+            self.acknowledge_fast_stop()
+            found = "fast stop (ERROR state) acknowledged"
+        try:
+            self.home()
+        except DeviceError as exc:
+            if not str(exc).endswith(f" {E_ACCESS_DENIED}") or found:
+                raise
+            self.acknowledge_fast_stop()  # fast-stopped without showing ERROR: acknowledge, home once more
+            found = "fast stop (HOME denied) acknowledged"
+            self.home()
+        return found
+
     def home(self) -> None:
         self.command("HOME()", self.motion_timeout_s)
 
-    def grip(self, force_n: float, width_mm: float, speed_mm_s: float = 50.0) -> GripperState:
-        """Close on a part of ``width_mm`` with ``force_n``; the gripper must then report HOLDING."""
+    def open_to(self, width_mm: float, speed_mm_s: float = 50.0) -> None:
+        if not 0.0 <= width_mm <= 110.0:
+            raise DeviceError(f"WSG-50: opening {width_mm} mm outside its 0..110 mm")
+        self.command(f"MOVE({width_mm:.1f},{speed_mm_s:.1f})", self.motion_timeout_s)
+
+    def grip(self, force_n: float, width_mm: float | None, speed_mm_s: float = 50.0) -> GripperState:
+        """Close with ``force_n`` on a part of nominal width ``width_mm`` (GCL's GRIP takes it);
+        the gripper must then report HOLDING."""
         if not 5.0 <= force_n <= 80.0:
             raise DeviceError(f"WSG-50: grip force {force_n} N outside its 5..80 N")
+        if width_mm is None or not 0.0 < width_mm <= 110.0:
+            raise DeviceError(f"WSG-50: GRIP needs the part's nominal width within 0..110 mm, got {width_mm}")
         self.command(f"GRIP({force_n:.1f},{width_mm:.1f},{speed_mm_s:.1f})", self.motion_timeout_s)
         state = self.state()
         if state.state != "HOLDING":
-            raise DeviceError(f"WSG-50: after GRIP the gripper is {state.state}, not HOLDING (width {state.width_mm:.1f} mm)")
+            raise DeviceError(f"WSG-50: after GRIP the gripper is {state.state}, not HOLDING (width {state.width_mm:.1f} mm, "
+                              f"nominal {width_mm:.1f} mm)")
         return state
 
     def release(self, pull_back_mm: float = 10.0, speed_mm_s: float = 50.0) -> None:
         self.command(f"RELEASE({pull_back_mm:.1f},{speed_mm_s:.1f})", self.motion_timeout_s)
 
     def acknowledge_fast_stop(self) -> None:
+        """``FSACK()``: motion is allowed again. Only with the arm still (see :meth:`recover`)."""
         self.command("FSACK()")
 
     def state(self) -> GripperState:

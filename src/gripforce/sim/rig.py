@@ -198,17 +198,27 @@ class SimGripper(_Device):
         super().__init__(world, "simulated gripper")
         self._state = GripperState("IDLE", 110.0, 0.0)
 
+    def recover(self) -> str | None:
+        self.home()
+        return None
+
     def home(self) -> None:
         self._check()
         self.world.release()
         self._state = GripperState("IDLE", 110.0, 0.0)
 
-    def grip(self, force_n: float, width_mm: float, speed_mm_s: float = 50.0) -> GripperState:
+    def open_to(self, width_mm: float, speed_mm_s: float = 50.0) -> None:
+        self._check()
+        if self.world.grip is not None:
+            raise DeviceError("simulated gripper: MOVE while holding a part (release it first)")
+        self._state = GripperState("IDLE", width_mm, 0.0)
+
+    def grip(self, force_n: float, width_mm: float | None, speed_mm_s: float = 50.0) -> GripperState:
         self._check()
         if not 5.0 <= force_n <= 80.0:
             raise DeviceError(f"simulated gripper: grip force {force_n} N outside the WSG-50's 5..80 N")
         self.world.do_grip(force_n)  # GripMissError when the pads miss the part
-        self._state = GripperState("HOLDING", width_mm, force_n)
+        self._state = GripperState("HOLDING", 30.0 if width_mm is None else width_mm, force_n)
         return self._state
 
     def release(self) -> None:
