@@ -102,7 +102,7 @@ def test_missing_and_corrupt_images_name_trial_and_file(small_dataset):
         with pytest.raises(TrialDataError, match=r"trial 7: pull.npz: not a readable force log"):
             ds.pull(7)
         problems = ds.verify()
-    assert problems == [
+    assert [p.split(" (")[0] for p in problems] == [
         "trial 4: right.png: file is missing",
         "trial 5: left.png: content differs from the recorded checksum",
         "trial 6: left.png: content differs from the recorded checksum",

@@ -154,3 +154,22 @@ def test_killed_at_random_moments_and_resumed(tmp_path):
         assert sorted(keys) == sorted(t.grip.key for t in Campaign.load(camp).plan())  # each planned trial once
         assert ds.verify() == []
     assert interrupted >= 1
+
+
+def test_limit_takes_the_first_n_of_the_plan_however_often_interrupted(tmp_path):
+    camp = Campaign.load(tiny(tmp_path))
+    out = tmp_path / "ds"
+    first = [t.grip.key for t in camp.plan()[:7]]
+
+    def interrupt_after_two(trial, status, k, total):
+        if k == 2:
+            raise KeyboardInterrupt  # as a Ctrl-C or a kill would, between trials
+
+    for _ in range(2):
+        with pytest.raises(KeyboardInterrupt):
+            run_campaign(camp, out, limit=7, progress=interrupt_after_two)
+    report = run_campaign(camp, out, limit=7)
+    assert report.planned == 7 and report.already_done == 4 and sum(report.recorded.values()) == 3
+    assert run_campaign(camp, out, limit=7).already_done == 7  # the same command again records nothing
+    with Dataset.open(out) as ds:
+        assert sorted(ds.keys()) == sorted(first)

@@ -76,17 +76,18 @@ def data_info(
 
 @data_app.command("verify")
 def data_verify(dataset: Annotated[Path, typer.Argument(help="Dataset folder.")]) -> None:
-    """Check every stored file against the checksum recorded in the index."""
+    """Check every stored file against the sha256 in the index, and every label against its log."""
+    from gripforce.data.relabel import label_problems
     from gripforce.data.store import Dataset
 
     with Dataset.open(dataset) as ds:
-        problems = ds.verify()
+        problems = ds.verify() + label_problems(ds)
         n = len(ds)
     for line in problems:
-        err_console.print(line)
+        err_console.print(line, highlight=False, markup=False)
     if problems:
         raise GripforceError(f"{dataset}: {len(problems)} problems in {n} trials")
-    console.print(f"{dataset}: all files of {n} trials match their checksums")
+    console.print(f"{dataset}: all files of {n} trials match their checksums, and every label its pull log")
 
 @data_app.command("merge")
 def data_merge(

@@ -2,7 +2,8 @@
 
 ``DATASET/cache/pairs-<W>x<H>-<fingerprint>.npy`` holds uint8 (N, 2, H, W, 3) (memory-mapped
 when read) and a JSON beside it the trial ids, labels, theta, part and splits in the same
-order. It is rebuilt when the dataset changes (another fingerprint); it is written to a
+order. It is rebuilt when the index changes (another fingerprint), and every use checks the
+trials' files against the index first; it is written to a
 temporary name and renamed, so an interrupted build leaves no half cache.
 """
 
@@ -52,7 +53,13 @@ class PairCache:
 
 
 def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int], None] | None = None) -> PairCache:
-    """The cache of ``ds`` at ``size`` (w, h), built if missing or stale; ok trials only."""
+    """The cache of ``ds`` at ``size`` (w, h), built if missing or stale; ok trials only.
+
+    The trials' files are checked against the index's sha256 first, cache or no cache
+    (:meth:`Dataset.check_files`, remembered per file), so a file changed after the cache was
+    built is still caught.
+    """
+    ds.check_files(ds.trials(status=TrialStatus.OK))
     fingerprint = ds.fingerprint()
     fp = fingerprint[:16]
     folder = ds.root / "cache"

@@ -9,6 +9,10 @@ aside the next time the dataset is opened for writing. Swept folders are moved t
 
 One process writes a dataset at a time (an exclusive lock on ``.writer.lock``); any number
 read it.
+
+Nothing read is trusted: :meth:`Dataset.check_files` compares every file's sha256 with the
+index before training or evaluation uses it, remembering in ``cache/checked.sqlite`` which
+files (by size and modification time) already matched, so a rerun reads nothing again.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ import shutil
 import sqlite3
 import uuid
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +44,8 @@ __all__ = ["Dataset", "LabelChange"]
 
 INDEX = "index.sqlite"
 TRIALS = "trials"
+CHECKED = "cache/checked.sqlite"
+_CREATE_LEFTOVERS = (".writer.lock", f".{INDEX}.creating", f".{INDEX}.creating-wal", f".{INDEX}.creating-shm")
 FILES = ("left.png", "right.png", "pull.npz")
 _HASH_COLUMNS = {"left.png": "left_sha256", "right.png": "right_sha256", "pull.npz": "pull_sha256"}
 
@@ -61,6 +67,55 @@ def _write_synced(path: Path, data: bytes) -> None:
         f.write(data)
         f.flush()
         os.fsync(f.fileno())
+
+
+def _left_by_create(path: Path) -> bool:
+    """What a create killed before its index appeared leaves: the lock, the half index, an empty trials/."""
+    if path.name == TRIALS:
+        return path.is_dir() and not any(path.iterdir())
+    return path.name in _CREATE_LEFTOVERS
+
+
+def _sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+class _CheckedFiles:
+    """The memo of files whose content matched the index: (path, size, mtime_ns, sha256)."""
+
+    def __init__(self, root: Path) -> None:
+        self.conn: sqlite3.Connection | None = None
+        try:
+            (root / CHECKED).parent.mkdir(exist_ok=True)
+            self.conn = sqlite3.connect(root / CHECKED, timeout=30.0, isolation_level=None)
+            self.conn.execute("CREATE TABLE IF NOT EXISTS checked (path TEXT PRIMARY KEY, size INTEGER, mtime_ns INTEGER, sha256 TEXT)")
+            self.known = {r[0]: r[1:] for r in self.conn.execute("SELECT path, size, mtime_ns, sha256 FROM checked")}
+        except (OSError, sqlite3.Error):  # a read-only dataset: check everything, remember nothing
+            self.conn, self.known = None, {}
+        self.new: list[tuple[str, int, int, str]] = []
+
+    def matches(self, key: str, st: os.stat_result, digest: str) -> bool:
+        return self.known.get(key) == (st.st_size, st.st_mtime_ns, digest)
+
+    def add(self, key: str, st: os.stat_result, digest: str) -> None:
+        self.new.append((key, st.st_size, st.st_mtime_ns, digest))
+
+    def save(self) -> None:
+        if self.conn is None:
+            return
+        try:
+            if self.new:
+                with self.conn:
+                    self.conn.execute("BEGIN IMMEDIATE")
+                    self.conn.executemany("INSERT OR REPLACE INTO checked VALUES (?, ?, ?, ?)", self.new)
+        except sqlite3.Error:
+            pass  # only a memo: the next run checks those files again
+        finally:
+            self.conn.close()
 
 
 @dataclass(frozen=True)
@@ -119,7 +174,7 @@ class Dataset:
         meta = meta or DatasetMeta()
         if (root / INDEX).exists():
             raise DatasetError(f"{root}: a dataset already exists here; open it instead of creating it")
-        if root.exists() and any(p for p in root.iterdir() if p.name != ".writer.lock"):
+        if root.exists() and any(not _left_by_create(p) for p in root.iterdir()):
             raise DatasetError(f"{root}: folder is not empty; a new dataset needs an empty or new folder")
         (root / TRIALS).mkdir(parents=True, exist_ok=True)
         lock = cls._take_lock(root)
@@ -471,17 +526,52 @@ class Dataset:
         """The trial's pull log."""
         return PullLog.read(self.trial_dir(trial_id) / "pull.npz", f"{self.root}: trial {trial_id}")
 
-    def verify(self) -> list[str]:
-        """Check every stored file against the sha256 in the index; returns one line per problem."""
+    def _file_problems(self, rows: Iterable[TrialRow], memo: _CheckedFiles | None,
+                       progress: Callable[[int, int], None] | None = None) -> list[str]:
+        rows = list(rows)
         problems = []
-        for row in self.trials():
+        for k, row in enumerate(rows):
             for name, digest in row.files.items():
                 path = self.trial_dir(row.id) / name
-                if not path.is_file():
-                    problems.append(f"trial {row.id}: {name}: file is missing")
-                elif hashlib.sha256(path.read_bytes()).hexdigest() != digest:
-                    problems.append(f"trial {row.id}: {name}: content differs from the recorded checksum")
+                key = f"{path.parent.name}/{name}"
+                try:
+                    st = path.stat()
+                except FileNotFoundError:
+                    problems.append(f"trial {row.id}: {name}: file is missing ({path})")
+                    continue
+                if memo is not None and memo.matches(key, st, digest):
+                    continue
+                if _sha256_file(path) != digest:
+                    problems.append(f"trial {row.id}: {name}: content differs from the recorded checksum (the sha256 "
+                                    f"in {INDEX}): changed, swapped, re-encoded or corrupt ({path})")
+                elif memo is not None:
+                    memo.add(key, st, digest)
+            if progress is not None:
+                progress(k + 1, len(rows))
         return problems
+
+    def check_files(self, rows: Iterable[TrialRow] | None = None,
+                    progress: Callable[[int, int], None] | None = None) -> None:
+        """Check the files of ``rows`` (default: every trial) against the index's sha256.
+
+        Files that matched before, unchanged since (size and modification time), are not read
+        again. Raises:
+            TrialDataError: naming each trial and file whose content differs or is missing.
+        """
+        memo = _CheckedFiles(self.root)
+        try:
+            problems = self._file_problems(self.trials() if rows is None else rows, memo, progress)
+        finally:
+            memo.save()
+        if problems:
+            more = f" (and {len(problems) - 5} more; gripforce data verify {self.root} lists them)" if len(problems) > 5 else ""
+            raise TrialDataError(f"{self.root}: {len(problems)} stored files do not match the index:\n  "
+                                 + "\n  ".join(problems[:5]) + more)
+
+    def verify(self) -> list[str]:
+        """Read every stored file again and check it against the sha256 in the index (no memo);
+        returns one line per problem."""
+        return self._file_problems(self.trials(), None)
 
     def fingerprint(self) -> str:
         """A sha256 over every trial's key, label and file checksums: equal data, equal fingerprint."""
