@@ -16,11 +16,12 @@ from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import yaml
-from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Strict, ValidationError
 
 from gripforce.errors import ConfigError
 
-__all__ = ["ConfigModel", "within", "positive", "load_config", "parse_config", "dump_config"]
+__all__ = ["ConfigModel", "within", "positive", "StrictBool", "Seed", "load_config", "parse_config", "validate_part",
+           "dump_config"]
 
 M = TypeVar("M", bound="ConfigModel")
 
@@ -41,8 +42,10 @@ def _check_within(lo: float, hi: float):
 
 
 def within(lo: float, hi: float, kind: type = float) -> Any:
-    """An annotated number type that must lie in the closed range ``lo..hi``."""
-    return Annotated[kind, AfterValidator(_check_within(lo, hi))]
+    """An annotated number type that must lie in the closed range ``lo..hi``. Strict: a
+    boolean or a string is not a number (``repeats: true`` is refused, not read as 1), and
+    an integer field takes integers only."""
+    return Annotated[kind, Strict(), AfterValidator(_check_within(lo, hi))]
 
 
 def _check_positive(value: float) -> float:
@@ -52,8 +55,34 @@ def _check_positive(value: float) -> float:
 
 
 def positive(kind: type = float) -> Any:
-    """An annotated number type that must be strictly positive."""
-    return Annotated[kind, AfterValidator(_check_positive)]
+    """An annotated number type that must be strictly positive (strict, as :func:`within`)."""
+    return Annotated[kind, Strict(), AfterValidator(_check_positive)]
+
+
+StrictBool = Annotated[bool, Strict()]
+"""A boolean that must be written true or false (not 1, "yes" or "on")."""
+
+Seed = Annotated[int, Strict(), AfterValidator(_check_within(0, 2**32 - 1))]
+"""A random seed: an integer within 0..2^32-1 (what numpy's generators take)."""
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a mapping that names a key twice (PyYAML keeps the last)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                hash(key)
+            except TypeError:
+                raise yaml.constructor.ConstructorError(None, None, f"a mapping key must be a plain value, not {key!r}",
+                                                        key_node.start_mark) from None
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} appears twice (first on line {seen[key]})", key_node.start_mark)
+            seen[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep=deep)
 
 
 def _format_loc(loc: tuple[Any, ...]) -> str:
@@ -127,17 +156,56 @@ def _short(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _error_lines(exc: ValidationError, model: type[BaseModel], source: str, root: yaml.Node | None) -> list[str]:
+def _drop_tags(loc: tuple[Any, ...], data: Any) -> tuple[Any, ...]:
+    """``loc`` without the tags pydantic inserts for tagged unions (``rig.simulated.seed`` is
+    ``rig.seed`` in the file): a step that names no key of the data there, but its ``kind``."""
+    out, node = [], data
+    for i, part in enumerate(loc):
+        if (i < len(loc) - 1 and isinstance(node, dict) and isinstance(part, str) and part not in node
+                and node.get("kind", part) == part):
+            continue
+        out.append(part)
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            node = None
+    return tuple(out)
+
+
+def _error_lines(exc: ValidationError, model: type[BaseModel], source: str, root: yaml.Node | None,
+                 prefix: tuple[Any, ...] = (), line_root: yaml.Node | None = None, data: Any = None) -> list[str]:
     lines = []
+    root = root if line_root is None else line_root
     for err in exc.errors():
-        loc = tuple(err["loc"])
-        where = _format_loc(loc)
+        loc = _drop_tags(tuple(err["loc"]), data)
+        where = _format_loc(prefix + loc)
         value = err.get("input")
         shown = "" if err["type"] == "missing" or isinstance(value, (dict, list)) else f" = {_short(value)}"
-        line = _line_of(root, loc) if root is not None else None
+        line = _line_of(root, prefix + loc) if root is not None else None
         at = f" (line {line})" if line is not None else ""
         lines.append(f"{source}: {where}{shown}: {_rule(err, model, loc)}{at}")
     return lines
+
+
+def validate_part(model: type[M], data: Any, source: str | Path | None, loc: tuple[Any, ...]) -> M:
+    """Validate ``data``, found at ``loc`` inside the config file ``source``, as ``model``:
+    for the parts of a config that are checked after loading (a campaign's pose overrides,
+    ``rig.sim``). Errors read like :func:`load_config`'s, with the full field path and line."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        path = Path(source) if source is not None else None
+        root = None
+        if path is not None and path.is_file():
+            try:
+                root = yaml.compose(path.read_text(encoding="utf-8"))
+            except (OSError, UnicodeDecodeError, yaml.YAMLError):
+                root = None
+        name = path.name if path is not None else "<config>"
+        lines = []
+        for line in _error_lines(exc, model, name, None, prefix=loc, line_root=root, data=data):
+            lines.append(line)
+        raise ConfigError("\n".join(lines)) from None
 
 
 def parse_config(model: type[M], data: Any, source: str = "<config>") -> M:
@@ -145,7 +213,7 @@ def parse_config(model: type[M], data: Any, source: str = "<config>") -> M:
     try:
         return model.model_validate(data if data is not None else {})
     except ValidationError as exc:
-        raise ConfigError("\n".join(_error_lines(exc, model, source, None))) from None
+        raise ConfigError("\n".join(_error_lines(exc, model, source, None, data=data))) from None
 
 
 def load_config(model: type[M], path: str | Path) -> M:
@@ -165,11 +233,13 @@ def load_config(model: type[M], path: str | Path) -> M:
         raise ConfigError(f"{path}: cannot read config file: {exc}") from None
     try:
         root = yaml.compose(text)
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc)
+        if isinstance(exc, yaml.constructor.ConstructorError) and "appears twice" in problem:
+            problem = f"duplicate key: {problem}"
         raise ConfigError(f"{name}: not valid YAML: {problem}{at}") from None
     if data is None:
         data = {}
@@ -178,7 +248,7 @@ def load_config(model: type[M], path: str | Path) -> M:
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError("\n".join(_error_lines(exc, model, name, root))) from None
+        raise ConfigError("\n".join(_error_lines(exc, model, name, root, data=data))) from None
 
 
 def dump_config(config: ConfigModel, path: str | Path) -> Path:

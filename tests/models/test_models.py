@@ -50,5 +50,7 @@ def test_the_pair_shares_the_encoder_weights():
 def test_unknown_model_and_bad_arguments():
     with pytest.raises(ConfigError, match="model 'vgg': not a registered model"):
         create_model("vgg")
-    with pytest.raises(ConfigError, match="bad arguments"):
+    with pytest.raises(ConfigError, match=r"model_args \{'widths': 3\}: .*unexpected keyword argument 'widths'"):
         create_model("snn", widths=3)
+    with pytest.raises(ConfigError, match=r"model 'snn': model_args \{'stem': -4\}"):
+        create_model("snn", stem=-4)

@@ -12,9 +12,9 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Discriminator, Field, Tag, model_validator
 
-from gripforce.config import ConfigModel, positive, within
+from gripforce.config import ConfigModel, Seed, positive, validate_part, within
 from gripforce.data.records import GripConfig
 from gripforce.errors import ConfigError
 from gripforce.experiment.pull import PullLimits, StepProfile
@@ -29,7 +29,7 @@ class SimulatedRigConfig(ConfigModel):
     """The simulated rig (the default)."""
 
     kind: Literal["simulated"] = "simulated"
-    seed: int = Field(0, description="Rig seed; every trial's randomness derives from it and the grip configuration.")
+    seed: Seed = Field(0, description="Rig seed; every trial's randomness derives from it and the grip configuration.")
     image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field((640, 480), description="Rendered image size (w, h), px.")
     part_files: list[Path] = Field(default_factory=list, description="Extra parts (YAML files, relative to the campaign file).")
     sim: dict[str, Any] = Field(default_factory=dict, description="Overrides of the simulator's constants (SimConfig fields).")
@@ -71,7 +71,20 @@ class RealRigConfig(ConfigModel):
         return self
 
 
-RigConfig = Annotated[SimulatedRigConfig | RealRigConfig, Field(discriminator="kind")]
+def _rig_kind(value: Any) -> str:
+    """The rig's tag: ``kind``, or the simulated rig where the campaign leaves it out."""
+    kind = value.get("kind", "simulated") if isinstance(value, dict) else getattr(value, "kind", None)
+    return kind if isinstance(kind, str) else "?"
+
+
+RigConfig = Annotated[
+    Annotated[SimulatedRigConfig, Tag("simulated")] | Annotated[RealRigConfig, Tag("real")],
+    Discriminator(_rig_kind, custom_error_type="rig_kind",
+                  custom_error_message="rig.kind must be 'simulated' (the default) or 'real'"),
+]
+
+MAX_PLAN_TRIALS = 1_000_000
+"""The largest plan a campaign may expand to (the paper's is 40,000); checked before it is built."""
 
 
 class PartChoice(ConfigModel):
@@ -113,7 +126,7 @@ class Campaign(ConfigModel):
     sample: dict[Literal["train", "validation"], positive(int)] = Field(
         default_factory=dict, description="Draw this many configurations per role from the grid (seeded); default: the whole grid."
     )
-    sample_seed: int = 0
+    sample_seed: Seed = Field(0, description="Seed of the draw that ``sample`` makes.")
     on_fault: Literal["continue", "stop"] = Field("continue", description="After a device fault: record it and go on, or stop.")
 
     source: Path | None = Field(None, exclude=True, description="The file it was loaded from (set by load).")
@@ -132,7 +145,26 @@ class Campaign(ConfigModel):
 
         campaign = load_config(cls, path)
         campaign.source = Path(path).resolve()
+        campaign.check()
         return campaign
+
+    def check(self):  # -> dict[str, PartSpec]
+        """What the loader cannot see field by field: the parts and their pose overrides,
+        ``rig.sim``, and the plan's size (before anything is built). Returns the resolved parts.
+
+        Raises:
+            ConfigError: naming the file, the field, the value and the rule.
+        """
+        parts = self.resolved_parts()
+        if isinstance(self.rig, SimulatedRigConfig):
+            from gripforce.sim.config import SimConfig
+
+            validate_part(SimConfig, self.rig.sim, self.source, ("rig", "sim"))
+        size = sum(pr.count() for part in parts.values() for pr in part.faces.values()) * len(self.grip.forces_n) * self.repeats
+        if size > MAX_PLAN_TRIALS:
+            raise ConfigError(f"{self.source.name if self.source else 'campaign'}: the grid expands to {size:,} trials, more "
+                              f"than the {MAX_PLAN_TRIALS:,} a campaign may hold (coarser *_step_* fields, fewer parts or forces)")
+        return parts
 
     def fingerprint(self) -> str:
         """A hash of everything that decides the trials' content (not ``on_fault``, nor where the
@@ -161,7 +193,7 @@ class Campaign(ConfigModel):
                 part = load_part(file if file.is_absolute() else base / file)
                 available[part.name] = part
         out = {}
-        for choice in self.parts:
+        for i, choice in enumerate(self.parts):
             if choice.name not in available:
                 raise ConfigError(f"parts: no part named '{choice.name}' (have: {', '.join(sorted(available))})")
             part = available[choice.name]
@@ -174,13 +206,14 @@ class Campaign(ConfigModel):
             for face, override in choice.poses.items():
                 if face not in faces:
                     raise ConfigError(f"parts: {choice.name}: poses for unknown surface '{face}'")
-                faces[face] = PoseRange.model_validate({**faces[face].model_dump(), **override})
+                faces[face] = validate_part(PoseRange, {**faces[face].model_dump(), **override}, self.source,
+                                            ("parts", i, "poses", face))
             out[part.name] = part.model_copy(update={"faces": faces, "role": choice.role or part.role})
         return out
 
     def plan(self) -> list["PlannedTrial"]:
         """Every trial of the campaign in a fixed order (part, surface, pose, force, repeat)."""
-        parts = self.resolved_parts()
+        parts = self.check()
         by_role: dict[str, list[PlannedTrial]] = {"train": [], "validation": []}
         for part in parts.values():
             for face, pr in part.faces.items():

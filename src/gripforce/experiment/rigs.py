@@ -6,6 +6,7 @@ from contextlib import ExitStack
 from dataclasses import dataclass, field
 from typing import Any
 
+from gripforce.config import validate_part
 from gripforce.errors import ConfigError
 from gripforce.experiment.campaign import Campaign, SimulatedRigConfig
 from gripforce.rig.base import Arm, Gripper, TactileSensor
@@ -42,7 +43,7 @@ def open_rig(campaign: Campaign) -> Rig:
         from gripforce.sim.config import SimConfig
         from gripforce.sim.rig import SimArm, SimGripper, SimTactile, SimWorld
 
-        cfg = SimConfig.model_validate(campaign.rig.sim)
+        cfg = validate_part(SimConfig, campaign.rig.sim, campaign.source, ("rig", "sim"))
         world = SimWorld(campaign.resolved_parts(), cfg, image_size=tuple(campaign.rig.image_size), seed=campaign.rig.seed)
         description = {
             "kind": "simulated", "simulator": f"gripforce {__version__}", "seed": campaign.rig.seed,

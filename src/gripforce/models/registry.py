@@ -32,8 +32,9 @@ def create_model(name: str, **args: Any) -> nn.Module:
         raise ConfigError(f"model '{name}': not a registered model (have: {', '.join(list_models())})")
     try:
         return _REGISTRY[name](**args)
-    except TypeError as exc:
-        raise ConfigError(f"model '{name}': bad arguments {sorted(args)}: {exc}") from None
+    except (TypeError, ValueError, RuntimeError, OverflowError, IndexError) as exc:  # unknown names, bad widths
+        shown = {k: v for k, v in args.items() if k not in ("input_size", "theta")}
+        raise ConfigError(f"model '{name}': model_args {shown}: {exc}") from None
 
 
 def list_models() -> list[str]:

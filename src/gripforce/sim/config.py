@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from gripforce.config import ConfigModel, positive, within
+from gripforce.config import ConfigModel, StrictBool, positive, within
 
 __all__ = ["GelConfig", "SlipConfig", "PullConfig", "OpticsConfig", "SimConfig"]
 
@@ -42,7 +42,7 @@ class PullConfig(ConfigModel):
 class OpticsConfig(ConfigModel):
     """Rendering with taxim (render.py)."""
 
-    shadow: bool = Field(False, description="Render taxim's shadows (slower; about 3x on CPU).")
+    shadow: StrictBool = Field(False, description="Render taxim's shadows (slower; about 3x on CPU).")
     jaw_offset_sigma: within(0, 0.2) = Field(0.02, description="Std of each jaw's fixed RGB offset of the background (0..1 scale).")
     frame_noise_sigma: within(0, 0.1) = Field(0.008, description="Std of per-frame pixel noise (0..1 scale).")
     backend: str = Field("jax", description="taxim backend: jax (CPU or GPU) or torch.")

@@ -8,7 +8,8 @@ surface coordinates, the input of the contact model.
 
 from __future__ import annotations
 
-from functools import cached_property
+import math
+from functools import cache, cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
@@ -59,6 +60,13 @@ class PoseRange(ConfigModel):
             if lo > hi:
                 raise ValueError(f"{name}: lower bound {lo:g} above upper bound {hi:g}")
         return self
+
+    def count(self) -> int:
+        """How many grid points :meth:`grid` gives, without building them."""
+        n = 1
+        for (lo, hi), step in ((self.y_mm, self.y_step_mm), (self.z_mm, self.z_step_mm), (self.theta_deg, self.theta_step_deg)):
+            n *= int(math.floor((hi - lo) / step + 1e-9)) + 1
+        return n
 
     def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The y, z and theta values of the grid (bounds included)."""
@@ -295,7 +303,14 @@ def part_from_mesh(mesh: str | Path, name: str | None = None, view: str = "x") -
 
 
 def builtin_parts() -> dict[str, PartSpec]:
-    """The paper's six parts: gear, ball_bearing, axle_long (training); gear_1, gear_2, pinion_shaft (validation)."""
+    """The paper's six parts: gear, ball_bearing, axle_long (training); gear_1, gear_2, pinion_shaft (validation).
+
+    The catalog is read once per process; the dict is the caller's to change."""
+    return dict(_catalog())
+
+
+@cache
+def _catalog() -> dict[str, PartSpec]:
     out = {}
     for entry in sorted(resources.files("gripforce.sim.catalog").iterdir(), key=lambda p: p.name):
         if entry.name.endswith(".yaml"):

@@ -6,7 +6,7 @@ from typing import Any, Literal
 
 from pydantic import Field
 
-from gripforce.config import ConfigModel, positive, within
+from gripforce.config import ConfigModel, Seed, StrictBool, positive, within
 
 __all__ = ["TrainConfig"]
 
@@ -16,7 +16,7 @@ class TrainConfig(ConfigModel):
 
     model: Literal["snn", "resnet18"] = Field("snn", description="Registered model name.")
     model_args: dict[str, Any] = Field(default_factory=dict, description="Extra constructor arguments (widths, dropout, ...).")
-    theta: bool = Field(False, description="Also give the model the grip rotation theta (the paper's 'also using theta').")
+    theta: StrictBool = Field(False, description="Also give the model the grip rotation theta (the paper's 'also using theta').")
     input_size: tuple[within(32, 640, int), within(24, 480, int)] = Field((160, 120), description="Model input (w, h), px.")
     folds: within(2, 50, int) = Field(10, description="K of K-fold cross-validation over the training parts (paper: 1:10).")
     epochs: within(1, 1000, int) = Field(30, description="Epochs per fold.")
@@ -25,11 +25,25 @@ class TrainConfig(ConfigModel):
     momentum: within(0, 0.999) = Field(0.9, description="SGD momentum (paper: 0.9).")
     weight_decay: within(0, 0.1) = Field(0.0, description="SGD weight decay.")
     lr_schedule: Literal["constant", "cosine"] = Field("constant", description="Learning-rate schedule over the epochs (paper: not stated, so constant).")
-    sam: bool = Field(True, description="Sharpness-aware minimisation around SGD (paper: yes).")
+    sam: StrictBool = Field(True, description="Sharpness-aware minimisation around SGD (paper: yes).")
     rho: within(0, 1) = Field(0.05, description="SAM's neighbourhood size (paper: 0.05).")
-    bf16: bool = Field(False, description="bfloat16 autocast for the forward passes.")
+    bf16: StrictBool = Field(False, description="bfloat16 autocast for the forward passes.")
     device: Literal["auto", "cpu", "cuda"] = Field("auto", description="Where to train.")
     workers: within(0, 64, int) = Field(0, description="DataLoader worker processes (0: in the main process).")
-    seed: int = Field(0, description="Seed of fold assignment, initialisation and shuffling.")
+    seed: Seed = Field(0, description="Seed of fold assignment, initialisation and shuffling.")
     train_split: str = Field("train", description="The dataset split holding the training parts.")
     max_trials: positive(int) | None = Field(None, description="Use at most this many training trials (seeded sample).")
+
+    def arch_args(self) -> dict[str, Any]:
+        """The registered model's constructor arguments."""
+        return {"input_size": list(self.input_size), "theta": self.theta, **self.model_args}
+
+    def check_model(self) -> None:
+        """Build the model on PyTorch's meta device (no memory, no compute), so that bad
+        ``model_args`` fail now, as a ConfigError, not after the cache is built."""
+        import torch
+
+        from gripforce.models import create_model
+
+        with torch.device("meta"):
+            create_model(self.model, **self.arch_args())

@@ -90,10 +90,6 @@ def predict_rows(model: nn.Module, cache: PairCache, rows: np.ndarray, spec: Pre
     return np.concatenate(out) if out else np.zeros(0, np.float32)
 
 
-def _arch_args(cfg: TrainConfig) -> dict[str, Any]:
-    return {"input_size": list(cfg.input_size), "theta": cfg.theta, **cfg.model_args}
-
-
 class FoldTrainer:
     """One fold's model, optimiser and schedule, stepped an epoch at a time (used by
     :func:`train_fold` and by the hyperband search)."""
@@ -104,7 +100,7 @@ class FoldTrainer:
         self.device = device
         self.rank, self.world, local_rank = distributed()
         torch.manual_seed(cfg.seed * 1000 + fold)
-        self.model = create_model(cfg.model, **_arch_args(cfg)).to(device)
+        self.model = create_model(cfg.model, **cfg.arch_args()).to(device)
         self.optimizer = make_optimizer(self.model, cfg.lr, cfg.momentum, cfg.weight_decay, cfg.sam, cfg.rho)
         base = self.optimizer.base_optimizer if hasattr(self.optimizer, "base_optimizer") else self.optimizer
         self.schedule = (torch.optim.lr_scheduler.CosineAnnealingLR(base, T_max=cfg.epochs) if cfg.lr_schedule == "cosine"
@@ -185,7 +181,7 @@ def train_fold(
         state = torch.load(last, map_location=device, weights_only=False)
         trainer.load_state_dict(state)
         history, best, start_epoch = state["history"], state["best"], state["epoch"] + 1
-    info_base = dict(arch=cfg.model, arch_args=_arch_args(cfg), preprocess=spec, theta=cfg.theta, labels=labels,
+    info_base = dict(arch=cfg.model, arch_args=cfg.arch_args(), preprocess=spec, theta=cfg.theta, labels=labels,
                      data_fingerprint=cache.fingerprint, train_config=cfg.model_dump(mode="json"), fold=fold)
     for epoch in range(start_epoch, cfg.epochs):
         loss = trainer.train_epoch(epoch, on_batch)

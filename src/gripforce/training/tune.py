@@ -22,7 +22,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from gripforce.config import ConfigModel, within
+from gripforce.config import ConfigModel, StrictBool, within
 from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError
 from gripforce.training.config import TrainConfig
@@ -38,7 +38,7 @@ class Param(ConfigModel):
     type: Literal["int", "float", "categorical"]
     low: float | None = None
     high: float | None = None
-    log: bool = False
+    log: StrictBool = False
     step: float | None = None
     choices: list[Any] | None = None
 
@@ -47,8 +47,18 @@ class Param(ConfigModel):
         if self.type == "categorical":
             if not self.choices:
                 raise ValueError("a categorical parameter needs choices")
-        elif self.low is None or self.high is None or self.low > self.high:
-            raise ValueError(f"an {self.type} parameter needs low <= high")
+            if not all(c is None or isinstance(c, (bool, int, float, str)) for c in self.choices):
+                raise ValueError(f"choices must be plain values (numbers, strings, booleans), got {self.choices}")
+        elif self.low is None or self.high is None or not (math.isfinite(self.low) and math.isfinite(self.high)):
+            raise ValueError(f"an {self.type} parameter needs finite low and high")
+        elif self.low > self.high:
+            raise ValueError(f"low ({self.low:g}) must not exceed high ({self.high:g})")
+        elif self.log and self.low <= 0:
+            raise ValueError(f"a log range needs low > 0, got {self.low:g}")
+        elif self.step is not None and not (math.isfinite(self.step) and self.step > 0):
+            raise ValueError(f"step must be > 0, got {self.step}")
+        elif self.log and self.step is not None:
+            raise ValueError("a log range takes no step (Optuna refuses both)")
         return self
 
 
@@ -63,6 +73,33 @@ class SearchSpace(ConfigModel):
     max_epochs: within(1, 1000, int) = Field(8, description="Hyperband's largest budget: epochs per trial.")
     min_epochs: within(1, 1000, int) = Field(1, description="Hyperband's smallest budget.")
     folds: within(2, 20, int) = Field(3, description="Cross-validation folds per trial.")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "SearchSpace":
+        if not self.params:
+            raise ValueError("params: name at least one parameter to search")
+        if self.min_epochs > self.max_epochs:
+            raise ValueError(f"min_epochs ({self.min_epochs}) must not exceed max_epochs ({self.max_epochs})")
+        fields = set(TrainConfig.model_fields) - {"model", "model_args", "epochs", "folds"}
+        shorthands = {"width", "encoder_blocks", "dense_width"}
+        for name, p in self.params.items():
+            if not (name in fields or name in shorthands or (name.startswith("model_args.") and len(name) > 11)):
+                raise ValueError(f"params.{name}: not a TrainConfig field, model_args.<arg> or one of {sorted(shorthands)}")
+            if name == "input_size":
+                for c in p.choices or []:
+                    if not (isinstance(c, str) and _size(c)):
+                        raise ValueError(f"params.input_size: choice {c!r} is not WIDTHxHEIGHT (for example 64x48)")
+        unknown = set(self.fixed) - set(TrainConfig.model_fields)
+        if unknown:
+            raise ValueError(f"fixed: {sorted(unknown)} are not TrainConfig fields")
+        return self
+
+
+def _size(text: str) -> tuple[int, int] | None:
+    parts = text.lower().split("x")
+    if len(parts) != 2 or not all(p.isdigit() for p in parts):
+        return None
+    return int(parts[0]), int(parts[1])
 
 
 def default_space(model: str) -> SearchSpace:
@@ -105,8 +142,7 @@ def config_from_params(values: dict[str, Any], space: SearchSpace) -> TrainConfi
         if name.startswith("model_args."):
             args[name.split(".", 1)[1]] = v
         elif name == "input_size":
-            w, h = (int(t) for t in str(v).split("x"))
-            cfg["input_size"] = (w, h)
+            cfg["input_size"] = _size(str(v))
         elif name not in ("width", "encoder_blocks", "dense_width"):
             cfg[name] = v
     if space.model == "snn" and width is not None:
