@@ -1,47 +1,16 @@
 """The real server on 127.0.0.1, used over HTTP."""
 
 import base64
-import socket
-import threading
-import time
 from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import numpy as np
 import pytest
-import uvicorn
 
-from gripforce.data import Dataset
 from gripforce.data.images import encode_png
-from gripforce.deploy.predictor import Predictor
-from gripforce.deploy.service import create_app
-
-TOKEN = "s3cret"
 
 
-@pytest.fixture(scope="module")
-def server(tiny_run, learn_data):
-    predictor = Predictor.load(tiny_run, "torch")
-    app = create_app(predictor, token=TOKEN, max_body_bytes=200_000)
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    sock.close()
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=srv.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not srv.started and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert srv.started
-    with Dataset.open(learn_data) as ds:
-        pairs = [ds.images(r.id) for r in ds.trials()[:10]]
-    yield f"http://127.0.0.1:{port}", predictor, pairs
-    srv.should_exit = True
-    thread.join(timeout=10)
-
-
-AUTH = {"Authorization": f"Bearer {TOKEN}"}
+from tests.deploy.conftest import AUTH
 
 
 def files(left, right):
@@ -82,12 +51,12 @@ def test_bad_uploads_get_clear_4xx(server):
     left, right = pairs[0]
     bad = {"left": ("l.png", b"\x89PNG\r\n\x1a\n garbage", "image/png"), "right": ("r.png", encode_png(right), "image/png")}
     r = httpx.post(f"{url}/v1/predict", files=bad, headers=AUTH)
-    assert r.status_code == 400 and r.json()["detail"] == "left: corrupt PNG (cannot be decoded)"
+    assert r.status_code == 422 and r.json()["detail"] == "left: corrupt PNG (no IHDR header)"
     r = httpx.post(f"{url}/v1/predict", files=files(left[:24, :32], right), headers=AUTH)
     assert r.status_code == 422 and "left: image is 32x24 px: must be 64x48 px (width x height)" in r.json()["detail"]
     r = httpx.post(f"{url}/v1/predict/raw", json={"left": {"shape": [48, 64, 3], "data": "AAAA"},
                                                   "right": {"shape": [48, 64, 3], "data": "!!"}}, headers=AUTH)
-    assert r.status_code == 400 and "bytes, but shape" in r.json()["detail"]
+    assert r.status_code == 422 and "bytes, but shape" in r.json()["detail"]
     noise = np.random.default_rng(0).integers(0, 256, (400, 400, 3), dtype=np.uint8)  # ~480 kB of PNG: over the limit
     r = httpx.post(f"{url}/v1/predict", files=files(noise, right), headers=AUTH)
     assert r.status_code == 413 and "exceeds the limit" in r.json()["detail"]

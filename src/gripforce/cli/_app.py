@@ -71,12 +71,6 @@ def _campaign_path(name: str) -> Path:
         return Path(str(shipped))
     raise GripforceError(f"campaign {name!r}: no such file, and no shipped campaign of that name (shipped: quick, paper)")
 
-def _read_png(path: Path) -> "numpy.ndarray":  # noqa: F821 (numpy is imported lazily)
-    from gripforce.data.images import read_png
-
-    return read_png(path, str(path.parent))
-
-
 def progress_bar(indent: str = "", detail: bool = True, transient: bool = False) -> Progress:
     """The bar of long commands on stderr: description, bar, counts, the task's ``part`` field
     (with ``detail``), time elapsed and time left."""

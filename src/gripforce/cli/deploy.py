@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from gripforce.cli._app import _read_png, app, console, err_console
+from gripforce.cli._app import app, console, err_console
 from gripforce.errors import GripforceError
 
 
@@ -19,18 +19,20 @@ def predict(
     right: Annotated[Path, typer.Argument(help="Right jaw's frame (PNG).")],
     theta: Annotated[float | None, typer.Option(help="Grip rotation theta, degrees (for models that take it).")] = None,
     required_force: Annotated[float | None, typer.Option(help="Force the next step needs, N: gives PROCEED or REGRIP.")] = None,
-    margin: Annotated[float, typer.Option(help="Safety margin below the interval's lower end, N.")] = 2.0,
+    margin: Annotated[float, typer.Option(min=0, max=100, help="Safety margin below the interval's lower end, N.")] = 2.0,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Predict the permitted force of one grip from its two frames, and decide."""
+    from gripforce.data.images import read_png
     from gripforce.deploy.decision import DecisionRule, decide
-    from gripforce.deploy.predictor import Predictor
+    from gripforce.deploy.predictor import InputError, Predictor
 
     if backend not in ("torch", "onnx", "auto"):
         raise GripforceError(f"--backend {backend!r}: must be torch, onnx or auto")
     pred = Predictor.load(run, backend)  # type: ignore[arg-type]
-    p = pred.predict(_read_png(left), _read_png(right), theta)
+    frames = (read_png(left, "left", pred.frame_size, InputError), read_png(right, "right", pred.frame_size, InputError))
+    p = pred.predict(*frames, theta)
     out = {"prediction": p.to_dict()}
     if required_force is not None:
         out["decision"] = decide(p, required_force, DecisionRule(margin_n=margin)).to_dict()
@@ -65,18 +67,19 @@ def serve(
     token: Annotated[str | None, typer.Option(envvar="GRIPFORCE_TOKEN", help="Require this bearer token (or $GRIPFORCE_TOKEN).")] = None,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
     members: Annotated[int | None, typer.Option(help="Serve only the first N fold models (torch backend).")] = None,
-    margin: Annotated[float, typer.Option(help="Decision safety margin, N.")] = 2.0,
-    max_body_mb: Annotated[float, typer.Option(help="Largest request body, MB.")] = 8.0,
+    margin: Annotated[float, typer.Option(min=0, max=100, help="Decision safety margin, N.")] = 2.0,
+    max_body_mb: Annotated[float, typer.Option(min=0.01, max=1024, help="Largest request body, MB.")] = 8.0,
+    timeout: Annotated[float, typer.Option(min=0.1, max=600, help="Request head and body must arrive within this, s.")] = 10.0,
 ) -> None:
     """Serve grip decisions over HTTP (FastAPI); OpenAPI at /docs."""
     import uvicorn
 
     from gripforce.deploy.decision import DecisionRule
     from gripforce.deploy.predictor import Predictor
-    from gripforce.deploy.service import create_app
+    from gripforce.deploy.service import create_app, server_config
 
     if host not in ("127.0.0.1", "localhost", "::1") and token is None:
         err_console.print(f"warning: serving on {host} without a token: anyone who reaches it can query the model")
     pred = Predictor.load(run, backend, members=members)  # type: ignore[arg-type]
-    app = create_app(pred, token, int(max_body_mb * 1024 * 1024), DecisionRule(margin_n=margin))
-    uvicorn.run(app, host=host, port=port, log_level="info")
+    app = create_app(pred, token, int(max_body_mb * 1024 * 1024), DecisionRule(margin_n=margin), body_timeout_s=timeout)
+    uvicorn.Server(server_config(app, host, port, header_timeout_s=timeout, log_level="info")).run()

@@ -9,9 +9,12 @@ import numpy as np
 
 from gripforce.errors import TrialDataError
 
-__all__ = ["check_rgb", "encode_png", "read_png"]
+__all__ = ["check_rgb", "encode_png", "decode_png", "read_png", "MAX_PIXELS"]
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+MAX_PIXELS = 4096 * 4096
+"""The largest image decoded where no size is expected (checked in the PNG header, before decoding)."""
+_COLOUR_TYPES = {0: "grayscale", 2: "RGB", 3: "palette", 4: "grayscale with alpha", 6: "RGBA"}
 
 
 def check_rgb(image: np.ndarray, where: str, size: tuple[int, int] | None = None,
@@ -37,16 +40,36 @@ def encode_png(image: np.ndarray, compression: int = 1) -> bytes:
     return buf.tobytes()
 
 
-def read_png(path: Path, where: str, size: tuple[int, int] | None = None) -> np.ndarray:
-    """Read an RGB PNG; ``where`` names the trial in errors (missing, corrupt, wrong size)."""
-    if not path.is_file():
-        raise TrialDataError(f"{where}: {path.name}: file is missing ({path})")
-    data = path.read_bytes()
+def decode_png(data: bytes, where: str, size: tuple[int, int] | None = None,
+               error: type[Exception] = TrialDataError) -> np.ndarray:
+    """An 8-bit RGB PNG's pixels as H x W x 3 uint8 RGB; nothing else is converted or accepted.
+
+    The header (IHDR) is read first: its width and height must be ``size`` = (w, h) where given
+    (at most :data:`MAX_PIXELS` otherwise), its bit depth 8 and its colour type RGB, so an
+    oversized image is refused before a byte of it is decoded. Raises ``error`` naming ``where``.
+    """
     if not data.startswith(_PNG_SIGNATURE):
-        raise TrialDataError(f"{where}: {path.name}: not a PNG file (bad signature)")
+        raise error(f"{where}: not a PNG file (bad signature)")
+    if len(data) < 33 or data[12:16] != b"IHDR":
+        raise error(f"{where}: corrupt PNG (no IHDR header)")
+    width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+    depth, colour = data[24], data[25]
+    if size is not None and (width, height) != tuple(size):
+        raise error(f"{where}: image is {width}x{height} px: must be {size[0]}x{size[1]} px (width x height)")
+    if width * height > MAX_PIXELS or width == 0 or height == 0:
+        raise error(f"{where}: image is {width}x{height} px: must be 1..{MAX_PIXELS:,} pixels")
+    if depth != 8 or colour != 2:
+        raise error(f"{where}: PNG is {depth}-bit {_COLOUR_TYPES.get(colour, f'colour type {colour}')}: must be 8-bit RGB "
+                    "(as the GelSight delivers it); it is not converted")
     image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-    if image is None:
-        raise TrialDataError(f"{where}: {path.name}: corrupt PNG (cannot be decoded)")
-    if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
-        raise TrialDataError(f"{where}: {path.name}: PNG must be 8-bit RGB, got shape {image.shape} dtype {image.dtype}")
-    return check_rgb(cv2.cvtColor(image, cv2.COLOR_BGR2RGB), f"{where}: {path.name}", size)
+    if image is None or image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+        raise error(f"{where}: corrupt PNG (cannot be decoded)")
+    return check_rgb(cv2.cvtColor(image, cv2.COLOR_BGR2RGB), where, size, error=error)
+
+
+def read_png(path: Path, where: str, size: tuple[int, int] | None = None,
+             error: type[Exception] = TrialDataError) -> np.ndarray:
+    """Read an RGB PNG file (see :func:`decode_png`); ``where`` names the trial in errors."""
+    if not path.is_file():
+        raise error(f"{where}: {path.name}: file is missing ({path})")
+    return decode_png(path.read_bytes(), f"{where}: {path.name}", size, error)

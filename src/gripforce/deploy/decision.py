@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 from pydantic import Field
 
 from gripforce.config import ConfigModel, within
-from gripforce.deploy.predictor import Prediction
+from gripforce.deploy.predictor import InputError, Prediction
 
 __all__ = ["DecisionRule", "Decision", "decide"]
 
@@ -35,8 +36,14 @@ class Decision:
 
 
 def decide(pred: Prediction, required_force_n: float, rule: DecisionRule | None = None) -> Decision:
-    """PROCEED if ``lower - margin >= required`` and the members agree; REGRIP otherwise."""
+    """PROCEED if ``lower - margin >= required`` and the members agree; REGRIP otherwise.
+
+    Raises:
+        InputError: ``required_force_n`` is not a finite number >= 0.
+    """
     rule = rule or DecisionRule()
+    if not (isinstance(required_force_n, (int, float)) and math.isfinite(required_force_n) and required_force_n >= 0):
+        raise InputError(f"required_force_n = {required_force_n}: must be a finite force >= 0 N")
     interval = (pred.lower_n, pred.upper_n)
     if pred.spread_n > rule.max_spread_n:
         return Decision("REGRIP", required_force_n, pred.force_n, interval, rule.margin_n,

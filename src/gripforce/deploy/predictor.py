@@ -104,14 +104,18 @@ class Predictor:
             import onnx
             import onnxruntime as ort
 
-            props = {p.key: p.value for p in onnx.load(str(onnx_path), load_external_data=False).metadata_props}
-            info = json.loads(props["gripforce_info"])
-            n = int(props["members"])
+            try:
+                props = {p.key: p.value for p in onnx.load(str(onnx_path), load_external_data=False).metadata_props}
+                info = json.loads(props["gripforce_info"])
+                n = int(props["members"])
+                spec = PreprocessSpec.model_validate(info["preprocess"])
+                session = ort.InferenceSession(str(onnx_path), ort.SessionOptions(), providers=["CPUExecutionProvider"])
+            except Exception as exc:  # noqa: BLE001 - onnx and onnxruntime raise many kinds for a bad file
+                raise GripforceError(f"{onnx_path}: not a readable gripforce ONNX export (truncated, corrupt or from "
+                                     f"elsewhere: {type(exc).__name__}: {str(exc)[:200]}); export it again with "
+                                     f"'gripforce export --run {run}'") from None
             if members is not None and members != n:
                 raise GripforceError(f"{onnx_path}: exported with {n} members, not {members}; export again with --members {members}")
-            opts = ort.SessionOptions()
-            session = ort.InferenceSession(str(onnx_path), opts, providers=["CPUExecutionProvider"])
-            spec = PreprocessSpec.model_validate(info["preprocess"])
             return cls(run, spec, frame_size, info["theta"], info, "onnx", session, n, cv_precision, k_sigma)
         ensemble, info = build_ensemble(run, members)
         spec = PreprocessSpec.model_validate(info["preprocess"])

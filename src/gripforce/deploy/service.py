@@ -6,12 +6,18 @@
     POST /v1/predict/raw    JSON: ``left``/``right`` = {"shape": [h, w, 3], "data": base64 of the uint8 RGB bytes}, ...
     GET  /openapi.json, /docs
 
-With a token, every /v1 request needs ``Authorization: Bearer <token>``. Bodies above the limit
-get 413; bad images or parameters 400 or 422 with a message; never a crash.
+It takes what ``gripforce predict`` takes and nothing else: 8-bit RGB PNGs (or raw RGB bytes)
+of the model's frame size, the size read from the PNG header before anything is decoded; finite
+numbers within their ranges. Every refusal is ``{"detail": "<field>: <rule>"}``: 401 without the
+token, 408 for a body slower than ``body_timeout_s``, 413 for a body over the limit however it
+is sent (Content-Length or chunked), 422 for a bad image or value. Every status is declared in
+the OpenAPI with that schema. :func:`server_config` adds a header timeout: a client that opens
+a connection and sends no complete request head within ``header_timeout_s`` is dropped.
 """
 
 from __future__ import annotations
 
+import asyncio
 import base64
 import binascii
 import hmac
@@ -19,41 +25,46 @@ import json
 import time
 from typing import Annotated, Any
 
-import cv2
 import numpy as np
+import uvicorn
 from fastapi import Depends, FastAPI, File, Form, HTTPException, Request, UploadFile
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field
+from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from gripforce import __version__
+from gripforce.data.images import decode_png
 from gripforce.deploy.decision import DecisionRule, decide
 from gripforce.deploy.predictor import InputError, Predictor
 
-__all__ = ["create_app"]
+__all__ = ["create_app", "server_config", "ErrorBody"]
+
+MAX_FORCE_N = 1000.0
+"""The largest ``required_force_n`` taken (the WSG-50 grips with at most 80 N a jaw)."""
+
+
+class ErrorBody(BaseModel):
+    """Every refusal: what was wrong, naming the field."""
+
+    detail: str
 
 
 class RawImage(BaseModel):
-    shape: list[int] = Field(description="[height, width, 3]")
+    shape: list[Annotated[int, Field(ge=1, le=4096)]] = Field(min_length=3, max_length=3, description="[height, width, 3]")
     data: str = Field(description="base64 of the uint8 RGB bytes, row-major")
 
 
 class RawRequest(BaseModel):
     left: RawImage
     right: RawImage
-    theta_deg: float | None = None
-    required_force_n: float | None = Field(None, description="Force the next process step needs, N; gives a decision.")
-
-
-def _decode_png(data: bytes, name: str) -> np.ndarray:
-    if not data.startswith(b"\x89PNG\r\n\x1a\n"):
-        raise InputError(f"{name}: not a PNG file")
-    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
-    if img is None:
-        raise InputError(f"{name}: corrupt PNG (cannot be decoded)")
-    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+    theta_deg: float | None = Field(None, ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees.")
+    required_force_n: float | None = Field(None, ge=0, le=MAX_FORCE_N, allow_inf_nan=False,
+                                           description="Force the next process step needs, N; gives a decision.")
 
 
 def _decode_raw(raw: RawImage, name: str) -> np.ndarray:
-    if len(raw.shape) != 3 or raw.shape[2] != 3 or min(raw.shape) <= 0:
+    if raw.shape[2] != 3:
         raise InputError(f"{name}.shape {raw.shape}: must be [height, width, 3]")
     try:
         data = base64.b64decode(raw.data, validate=True)
@@ -65,21 +76,20 @@ def _decode_raw(raw: RawImage, name: str) -> np.ndarray:
     return np.frombuffer(data, np.uint8).reshape(raw.shape)
 
 
-class _TooLarge(Exception):
-    pass
-
-
 class BodyLimit:
-    """ASGI middleware: refuse bodies above ``limit`` bytes with 413, by Content-Length or as
-    they stream in (chunked uploads), before any of it is parsed."""
+    """ASGI middleware: read the whole body first, refusing one above ``limit`` bytes with 413
+    (by Content-Length, or as it streams in chunked) and one that takes longer than
+    ``timeout_s`` with 408, before any of it is parsed; then hand it to the app."""
 
-    def __init__(self, app: Any, limit: int) -> None:
-        self.app, self.limit = app, limit
+    def __init__(self, app: Any, limit: int, timeout_s: float) -> None:
+        self.app, self.limit, self.timeout_s = app, limit, timeout_s
 
-    async def _refuse(self, send: Any, detail: str) -> None:
+    @staticmethod
+    async def _refuse(send: Any, status: int, detail: str) -> None:
         body = json.dumps({"detail": detail}).encode()
-        await send({"type": "http.response.start", "status": 413,
-                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
+        await send({"type": "http.response.start", "status": status,
+                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+                                (b"connection", b"close")]})
         await send({"type": "http.response.body", "body": body})
 
     async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
@@ -88,39 +98,101 @@ class BodyLimit:
             return
         length = dict(scope.get("headers", [])).get(b"content-length")
         if length is not None and length.isdigit() and int(length) > self.limit:
-            await self._refuse(send, f"request body of {int(length)} bytes exceeds the limit of {self.limit}")
+            await self._refuse(send, 413, f"body: {int(length)} bytes: exceeds the limit of {self.limit} bytes")
             return
-        received = 0
-        started = False
+        body = bytearray()
+        deadline = asyncio.get_running_loop().time() + self.timeout_s
+        while True:
+            left = deadline - asyncio.get_running_loop().time()
+            try:
+                message = await asyncio.wait_for(receive(), max(left, 0.0))
+            except TimeoutError:
+                await self._refuse(send, 408, f"body: not received within {self.timeout_s:g} s")
+                return
+            if message["type"] == "http.disconnect":
+                return
+            body += message.get("body", b"")
+            if len(body) > self.limit:
+                await self._refuse(send, 413, f"body: exceeds the limit of {self.limit} bytes")
+                return
+            if not message.get("more_body", False):
+                break
+        replayed = False
 
-        async def limited_receive() -> dict[str, Any]:
-            nonlocal received
-            message = await receive()
-            if message["type"] == "http.request":
-                received += len(message.get("body", b""))
-                if received > self.limit:
-                    raise _TooLarge
-            return message
+        async def replay() -> dict[str, Any]:
+            nonlocal replayed
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": bytes(body), "more_body": False}
+            return await receive()
 
-        async def tracking_send(message: dict[str, Any]) -> None:
-            nonlocal started
-            started = started or message["type"] == "http.response.start"
-            await send(message)
+        await self.app(scope, replay, send)
 
-        try:
-            await self.app(scope, limited_receive, tracking_send)
-        except _TooLarge:
-            if not started:
-                await self._refuse(send, f"request body exceeds the limit of {self.limit} bytes")
+
+class _HeaderDeadline(H11Protocol):
+    """uvicorn's h11 protocol, dropping a connection whose request head is not complete within
+    ``header_timeout_s`` of its opening or of the last response (uvicorn has no such timeout:
+    a client that sends its headers byte by byte would hold the connection for ever)."""
+
+    header_timeout_s = 10.0
+
+    def connection_made(self, transport: Any) -> None:  # type: ignore[override]
+        super().connection_made(transport)
+        self._arm()
+
+    def _arm(self) -> None:
+        self._head_timer = self.loop.call_later(self.header_timeout_s, self._expire)
+
+    def _expire(self) -> None:
+        if (self.cycle is None or self.cycle.response_complete) and not self.transport.is_closing():
+            self.transport.close()
+
+    def handle_events(self) -> None:
+        super().handle_events()
+        if self.cycle is not None and not self.cycle.response_complete:
+            self._head_timer.cancel()
+
+    def on_response_complete(self) -> None:
+        super().on_response_complete()
+        self._head_timer.cancel()
+        self._arm()
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self._head_timer.cancel()
+        super().connection_lost(exc)
+
+
+def server_config(app: FastAPI, host: str, port: int, header_timeout_s: float = 10.0, **kwargs: Any) -> uvicorn.Config:
+    """The uvicorn config gripforce serves with: the app behind the header timeout."""
+    protocol = type("HeaderDeadline", (_HeaderDeadline,), {"header_timeout_s": header_timeout_s})
+    return uvicorn.Config(app, host=host, port=port, http=protocol, **kwargs)
+
+
+_ERRORS = {status: {"model": ErrorBody, "description": text} for status, text in (
+    (401, "missing or wrong bearer token"), (408, "body not received in time"), (413, "body over the limit"),
+    (422, "a bad image or value, named"))}
+
+
+def _validation_detail(exc: RequestValidationError) -> str:
+    parts = []
+    for err in exc.errors():
+        loc = [str(p) for p in err.get("loc", ()) if p not in ("body", "query", "form")]
+        parts.append(f"{'.'.join(loc) or 'body'}: {err.get('msg', 'invalid')}")
+    return "; ".join(parts)
 
 
 def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: int = 8 * 1024 * 1024,
-               rule: DecisionRule | None = None) -> FastAPI:
+               rule: DecisionRule | None = None, body_timeout_s: float = 10.0) -> FastAPI:
+    """The service's app for ``predictor``; serve it with :func:`server_config`."""
     rule = rule or DecisionRule()
     app = FastAPI(title="gripforce", version=__version__,
                   description="Permitted process force of a grip from two GelSight frames, and PROCEED or REGRIP.")
 
-    app.add_middleware(BodyLimit, limit=max_body_bytes)
+    app.add_middleware(BodyLimit, limit=max_body_bytes, timeout_s=body_timeout_s)
+
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
+        return JSONResponse({"detail": _validation_detail(exc)}, status_code=422)
 
     def authorized(request: Request) -> None:
         if token is None:
@@ -133,11 +205,11 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
         t0 = time.perf_counter()
         try:
             pred = predictor.predict(left, right, theta)
+            out: dict[str, Any] = {"prediction": pred.to_dict()}
+            if required is not None:
+                out["decision"] = decide(pred, required, rule).to_dict()
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
-        out: dict[str, Any] = {"prediction": pred.to_dict()}
-        if required is not None:
-            out["decision"] = decide(pred, required, rule).to_dict()
         out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
         return out
 
@@ -145,29 +217,30 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
     def health() -> dict[str, str]:
         return {"status": "ok", "gripforce": __version__}
 
-    @app.get("/v1/model", dependencies=[Depends(authorized)])
+    @app.get("/v1/model", dependencies=[Depends(authorized)], responses={401: _ERRORS[401]})
     def model_info() -> dict[str, Any]:
         return {**predictor.describe(), "decision_rule": rule.model_dump()}
 
-    @app.post("/v1/predict", dependencies=[Depends(authorized)])
+    @app.post("/v1/predict", dependencies=[Depends(authorized)], responses=_ERRORS)
     def predict(
-        left: Annotated[UploadFile, File(description="Left jaw's frame, PNG")],
-        right: Annotated[UploadFile, File(description="Right jaw's frame, PNG")],
-        theta_deg: Annotated[float | None, Form()] = None,
-        required_force_n: Annotated[float | None, Form()] = None,
+        left: Annotated[UploadFile, File(description="Left jaw's frame: an 8-bit RGB PNG of the model's frame size")],
+        right: Annotated[UploadFile, File(description="Right jaw's frame, likewise")],
+        theta_deg: Annotated[float | None, Form(ge=-180, le=180, allow_inf_nan=False)] = None,
+        required_force_n: Annotated[float | None, Form(ge=0, le=MAX_FORCE_N, allow_inf_nan=False)] = None,
     ) -> dict[str, Any]:
         try:
-            images = _decode_png(left.file.read(), "left"), _decode_png(right.file.read(), "right")
+            images = (decode_png(left.file.read(), "left", predictor.frame_size, InputError),
+                      decode_png(right.file.read(), "right", predictor.frame_size, InputError))
         except InputError as exc:
-            raise HTTPException(400, str(exc)) from None
+            raise HTTPException(422, str(exc)) from None
         return answer(*images, theta_deg, required_force_n)
 
-    @app.post("/v1/predict/raw", dependencies=[Depends(authorized)])
+    @app.post("/v1/predict/raw", dependencies=[Depends(authorized)], responses=_ERRORS)
     def predict_raw(req: RawRequest) -> dict[str, Any]:
         try:
             images = _decode_raw(req.left, "left"), _decode_raw(req.right, "right")
         except InputError as exc:
-            raise HTTPException(400, str(exc)) from None
+            raise HTTPException(422, str(exc)) from None
         return answer(*images, req.theta_deg, req.required_force_n)
 
     return app
