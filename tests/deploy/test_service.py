@@ -56,7 +56,7 @@ def test_bad_uploads_get_clear_4xx(server):
     assert r.status_code == 422 and "left: image is 32x24 px: must be 64x48 px (width x height)" in r.json()["detail"]
     r = httpx.post(f"{url}/v1/predict/raw", json={"left": {"shape": [48, 64, 3], "data": "AAAA"},
                                                   "right": {"shape": [48, 64, 3], "data": "!!"}}, headers=AUTH)
-    assert r.status_code == 422 and "bytes, but shape" in r.json()["detail"]
+    assert r.status_code == 422 and r.json()["detail"].startswith("left.data: String should have at least 12288 characters")
     noise = np.random.default_rng(0).integers(0, 256, (400, 400, 3), dtype=np.uint8)  # ~480 kB of PNG: over the limit
     r = httpx.post(f"{url}/v1/predict", files=files(noise, right), headers=AUTH)
     assert r.status_code == 413 and "exceeds the limit" in r.json()["detail"]

@@ -157,13 +157,20 @@ def test_every_status_is_declared_with_its_schema(server):
     spec = httpx.get(f"{url}/openapi.json").json()
     for path in ("/v1/predict", "/v1/predict/raw"):
         responses = spec["paths"][path]["post"]["responses"]
-        assert set(responses) == {"200", "401", "408", "413", "422"}
-        for status in ("401", "408", "413", "422"):
+        assert set(responses) == {"200", "400", "401", "408", "413", "422"}
+        for status in ("400", "401", "408", "413", "422"):
             assert responses[status]["content"]["application/json"]["schema"] == {"$ref": "#/components/schemas/ErrorBody"}
     form = spec["components"]["schemas"]["Body_predict_v1_predict_post"]["properties"]
-    assert any(s.get("minimum") == 0 for s in form["required_force_n"]["anyOf"])
+    assert form["required_force_n"]["minimum"] == 0 and form["theta_deg"]["maximum"] == 180
+    raw = spec["components"]["schemas"]["RawImage"]["properties"]  # exactly the served frames
+    assert [item["const"] for item in raw["shape"]["prefixItems"]] == [48, 64, 3] and raw["data"]["minLength"] == 12288
     r = httpx.post(f"{url}/v1/predict/raw", headers=AUTH, json={"left": 1})  # FastAPI's own validation: our schema
     assert r.status_code == 422 and set(r.json()) == {"detail"} and isinstance(r.json()["detail"], str)
+    r = httpx.post(f"{url}/v1/predict/raw", headers={**AUTH, "Content-Type": "application/json"}, content=b"\xff\xfe")
+    assert r.status_code in (400, 422) and set(r.json()) == {"detail"}  # not even text: declared too
+    raw = {side: {"shape": [48, 64, 3], "data": "A" * 12288} for side in ("left", "right")}
+    r = httpx.post(f"{url}/v1/predict/raw", headers=AUTH, json={**raw, "required_force_n": False})
+    assert r.status_code == 422 and r.json()["detail"].startswith("required_force_n")  # strict: false is not 0 N
 
 
 def test_a_truncated_onnx_export_is_a_clear_error(tiny_run, tmp_path):

@@ -9,7 +9,7 @@
 It takes what ``gripforce predict`` takes and nothing else: 8-bit RGB PNGs (or raw RGB bytes)
 of the model's frame size, the size read from the PNG header before anything is decoded; finite
 numbers within their ranges. Every refusal is ``{"detail": "<field>: <rule>"}``: 401 without the
-token, 408 for a body slower than ``body_timeout_s``, 413 for a body over the limit however it
+token, 400 for a body that cannot be parsed at all, 408 for a body slower than ``body_timeout_s``, 413 for a body over the limit however it
 is sent (Content-Length or chunked), 422 for a bad image or value. Every status is declared in
 the OpenAPI with that schema. :func:`server_config` adds a header timeout: a client that opens
 a connection and sends no complete request head within ``header_timeout_s`` is dropped.
@@ -23,14 +23,14 @@ import binascii
 import hmac
 import json
 import time
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import uvicorn
 from fastapi import Depends, FastAPI, File, Form, HTTPException, Request, UploadFile
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, Strict, create_model
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from gripforce import __version__
@@ -50,30 +50,37 @@ class ErrorBody(BaseModel):
     detail: str
 
 
-class RawImage(BaseModel):
-    shape: list[Annotated[int, Field(ge=1, le=4096)]] = Field(min_length=3, max_length=3, description="[height, width, 3]")
-    data: str = Field(description="base64 of the uint8 RGB bytes, row-major")
+def _raw_models(width: int, height: int) -> tuple[type[BaseModel], type[BaseModel]]:
+    """The raw request's models for the served frame size, so that the OpenAPI schema states
+    exactly what is accepted: shape [height, width, 3] and base64 of that many bytes."""
+    n = width * height * 3
+    chars, pad = 4 * ((n + 2) // 3), (3 - n % 3) % 3
+    image = create_model(
+        "RawImage",
+        shape=(tuple[Literal[height], Literal[width], Literal[3]], Field(description="[height, width, 3] of the served frames")),
+        data=(str, Field(min_length=chars, max_length=chars, pattern=rf"^[A-Za-z0-9+/]{{{chars - pad}}}={{{pad}}}$",
+                         description="base64 of the uint8 RGB bytes, row-major")),
+    )
+    request = create_model(
+        "RawRequest",
+        left=(image, ...), right=(image, ...),
+        theta_deg=(Annotated[float, Strict()] | None, Field(None, ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees.")),
+        required_force_n=(Annotated[float, Strict()] | None, Field(None, ge=0, le=MAX_FORCE_N, allow_inf_nan=False,
+                                              description="Force the next process step needs, N; gives a decision.")),
+    )
+    return image, request
 
 
-class RawRequest(BaseModel):
-    left: RawImage
-    right: RawImage
-    theta_deg: float | None = Field(None, ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees.")
-    required_force_n: float | None = Field(None, ge=0, le=MAX_FORCE_N, allow_inf_nan=False,
-                                           description="Force the next process step needs, N; gives a decision.")
-
-
-def _decode_raw(raw: RawImage, name: str) -> np.ndarray:
-    if raw.shape[2] != 3:
-        raise InputError(f"{name}.shape {raw.shape}: must be [height, width, 3]")
+def _decode_raw(raw: Any, name: str) -> np.ndarray:
+    shape = list(raw.shape)
     try:
         data = base64.b64decode(raw.data, validate=True)
     except (binascii.Error, ValueError):
         raise InputError(f"{name}.data: not valid base64") from None
-    expected = raw.shape[0] * raw.shape[1] * 3
+    expected = shape[0] * shape[1] * 3
     if len(data) != expected:
-        raise InputError(f"{name}.data: {len(data)} bytes, but shape {raw.shape} needs {expected}")
-    return np.frombuffer(data, np.uint8).reshape(raw.shape)
+        raise InputError(f"{name}.data: {len(data)} bytes, but shape {shape} needs {expected}")
+    return np.frombuffer(data, np.uint8).reshape(shape)
 
 
 class BodyLimit:
@@ -169,7 +176,7 @@ def server_config(app: FastAPI, host: str, port: int, header_timeout_s: float = 
 
 
 _ERRORS = {status: {"model": ErrorBody, "description": text} for status, text in (
-    (401, "missing or wrong bearer token"), (408, "body not received in time"), (413, "body over the limit"),
+    (400, "a body that cannot be parsed at all (not JSON, not multipart)"), (401, "missing or wrong bearer token"), (408, "body not received in time"), (413, "body over the limit"),
     (422, "a bad image or value, named"))}
 
 
@@ -189,6 +196,7 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
                   description="Permitted process force of a grip from two GelSight frames, and PROCEED or REGRIP.")
 
     app.add_middleware(BodyLimit, limit=max_body_bytes, timeout_s=body_timeout_s)
+    _, raw_request = _raw_models(*predictor.frame_size)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -225,8 +233,9 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
     def predict(
         left: Annotated[UploadFile, File(description="Left jaw's frame: an 8-bit RGB PNG of the model's frame size")],
         right: Annotated[UploadFile, File(description="Right jaw's frame, likewise")],
-        theta_deg: Annotated[float | None, Form(ge=-180, le=180, allow_inf_nan=False)] = None,
-        required_force_n: Annotated[float | None, Form(ge=0, le=MAX_FORCE_N, allow_inf_nan=False)] = None,
+        theta_deg: Annotated[float, Form(ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees")] = None,
+        required_force_n: Annotated[float, Form(ge=0, le=MAX_FORCE_N, allow_inf_nan=False,
+                                                description="Force the next step needs, N; gives a decision")] = None,
     ) -> dict[str, Any]:
         try:
             images = (decode_png(left.file.read(), "left", predictor.frame_size, InputError),
@@ -235,12 +244,15 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
             raise HTTPException(422, str(exc)) from None
         return answer(*images, theta_deg, required_force_n)
 
-    @app.post("/v1/predict/raw", dependencies=[Depends(authorized)], responses=_ERRORS)
-    def predict_raw(req: RawRequest) -> dict[str, Any]:
+    def predict_raw(req: Any) -> dict[str, Any]:
         try:
             images = _decode_raw(req.left, "left"), _decode_raw(req.right, "right")
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
         return answer(*images, req.theta_deg, req.required_force_n)
 
+    # the request model is made for this predictor's frame size: annotations are strings here
+    # (postponed evaluation), so the class is set directly for FastAPI to read
+    predict_raw.__annotations__["req"] = raw_request
+    app.post("/v1/predict/raw", dependencies=[Depends(authorized)], responses=_ERRORS)(predict_raw)
     return app

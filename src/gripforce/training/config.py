@@ -41,9 +41,12 @@ class TrainConfig(ConfigModel):
     def check_model(self) -> None:
         """Build the model on PyTorch's meta device (no memory, no compute), so that bad
         ``model_args`` fail now, as a ConfigError, not after the cache is built."""
+        import warnings
+
         import torch
 
         from gripforce.models import create_model
 
-        with torch.device("meta"):
+        with torch.device("meta"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "zero-element tensors": the error that follows says more
             create_model(self.model, **self.arch_args())
