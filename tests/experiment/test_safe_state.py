@@ -60,8 +60,8 @@ def test_a_release_that_fails_ends_the_campaign_with_nothing_moving(tmp_path, ca
             gripper.drop_on = "RELEASE"
         else:
             gripper.release_keeps_hold = True
-        code, _, err = _acquire(camp, out, capsys)
-        assert code == 1
+        code, stdout, err = _acquire(camp, out, capsys)
+        assert code == 1 and "recorded 1 now: 0 ok, 0 censored, 1 failed" in stdout
         line = _error_line(err)
         assert says in line and "nothing will move" in line and "rerun the same command" in line
         assert _moves_after_last_pull(arm) == []  # no retreat, no next trial

@@ -108,12 +108,13 @@ def _one_trial(rig: Rig, lock: Interlock, trial: PlannedTrial, campaign: Campaig
     except ClampedError as unsafe:
         reason = unsafe.why if fault is None else f"{type(fault).__name__}: {fault}; then {unsafe.why}"
         ds.append(g, TrialOutcome(TrialStatus.FAILED, fault=reason, seed=seed), left, right, None, splits=(trial.role,))
-        raise _Stop(f"trial {g.key}: {unsafe}") from None
+        raise _Stop(f"trial {g.key}: {unsafe}", recorded=TrialStatus.FAILED,
+                    fault=None if fault is None else f"{g.key}: {fault}") from None
     if fault is not None:
         ds.append(g, TrialOutcome(TrialStatus.FAILED, fault=f"{type(fault).__name__}: {fault}", seed=seed), left, right,
                   None, splits=(trial.role,))
         if halted:
-            raise _Stop(halted, recorded=TrialStatus.FAILED, fault=str(fault))
+            raise _Stop(halted, recorded=TrialStatus.FAILED, fault=f"{g.key}: {fault}")
         raise _Fault(str(fault)) from fault
     lab = label_pull(result.log.t, result.log.f_des, result.log.f_z, campaign.labels)
     outcome = TrialOutcome(lab.status, lab.f_max_n, lab.t_slip_s, lab.label, lab.reason, seed=seed, true_slip_force_n=true_slip)
