@@ -49,7 +49,7 @@ def test_a_rig_without_kind_is_the_simulated_one(tmp_path):
 
 
 @pytest.mark.parametrize("text, says", [
-    ("model_args: {stem: -4}\n", "model 'snn': model_args {'stem': -4}"),
+    ("model_args: {stem: -4}\n", "t.yaml: model 'snn': model_args {'stem': -4}"),
     ("model_args: {widths: 3}\n", "unexpected keyword argument 'widths'"),
     ("theta: 1\n", "t.yaml: theta = 1: input should be a valid boolean (line 1)"),
     ("input_size: 64by48\n", "t.yaml: input_size = '64by48'"),
@@ -58,7 +58,7 @@ def test_bad_train_configs(tmp_path, text, says):
     path = tmp_path / "t.yaml"
     path.write_text(text)
     with pytest.raises(ConfigError) as err:
-        load_config(TrainConfig, path).check_model()
+        load_config(TrainConfig, path).check_model(path.name)
     assert says in str(err.value)
 
 
@@ -69,6 +69,10 @@ def test_bad_train_configs(tmp_path, text, says):
     ("params: {lr: {type: float, low: 0.1, high: 1}}\nmin_epochs: 5\nmax_epochs: 2\n", "min_epochs (5) must not exceed max_epochs (2)"),
     ("params: {}\n", "params: name at least one parameter to search"),
     ("params: {lr: {type: float, low: 0.1, high: 1}}\nfixed: {lrr: 1}\n", "fixed: ['lrr'] are not TrainConfig fields"),
+    ("params: {input_size: {type: categorical, choices: [16x12]}}\n", "params.input_size = '16x12' (with fixed {}) gives a "
+                                                                      "training config that breaks input_size.0"),
+    ("params: {lr: {type: float, low: 0.1, high: 1}}\nfixed: {batch_size: x}\n", "breaks batch_size: Input should be a valid integer"),
+    ("params: {lr: {type: float, low: 0.1, high: 1}}\nfixed: {epochs: 30}\n", "fixed.epochs: the space's own 'max_epochs' sets it"),
 ])
 def test_bad_search_spaces(tmp_path, text, says):
     path = tmp_path / "s.yaml"

@@ -68,7 +68,7 @@ def _load_train(path: Path) -> None:
     from gripforce.config import load_config
     from gripforce.training.config import TrainConfig
 
-    load_config(TrainConfig, path).check_model()
+    load_config(TrainConfig, path).check_model(path.name)
 
 
 def _load_part(path: Path) -> None:

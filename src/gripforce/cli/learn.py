@@ -41,7 +41,7 @@ def train(
     flags = {"model": model, "theta": theta, "folds": folds, "epochs": epochs, "bf16": bf16, "device": device,
              "max_trials": max_trials, "input_size": parse_size(input_size) if input_size else None}
     cfg = parse_config(TrainConfig, {**base, **{k: v for k, v in flags.items() if v is not None}}, source="gripforce train")
-    cfg.check_model()
+    cfg.check_model(config.name if config else "gripforce train")
     with progress_bar(detail=False, transient=True) as bar:
         cache_task = bar.add_task(f"caching {cfg.input_size[0]}x{cfg.input_size[1]}", total=None)
         batch_task = bar.add_task("training", total=None, visible=False)

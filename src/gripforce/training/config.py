@@ -7,6 +7,7 @@ from typing import Any, Literal
 from pydantic import Field
 
 from gripforce.config import ConfigModel, Seed, StrictBool, positive, within
+from gripforce.errors import ConfigError
 
 __all__ = ["TrainConfig"]
 
@@ -38,9 +39,9 @@ class TrainConfig(ConfigModel):
         """The registered model's constructor arguments."""
         return {"input_size": list(self.input_size), "theta": self.theta, **self.model_args}
 
-    def check_model(self) -> None:
+    def check_model(self, source: str = "training config") -> None:
         """Build the model on PyTorch's meta device (no memory, no compute), so that bad
-        ``model_args`` fail now, as a ConfigError, not after the cache is built."""
+        ``model_args`` fail now, as a ConfigError naming ``source``, not after the cache is built."""
         import warnings
 
         import torch
@@ -49,4 +50,7 @@ class TrainConfig(ConfigModel):
 
         with torch.device("meta"), warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # "zero-element tensors": the error that follows says more
-            create_model(self.model, **self.arch_args())
+            try:
+                create_model(self.model, **self.arch_args())
+            except ConfigError as exc:
+                raise ConfigError(f"{source}: {exc}") from None

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from gripforce.config import ConfigModel, StrictBool, within
 from gripforce.data.store import Dataset
@@ -92,6 +92,21 @@ class SearchSpace(ConfigModel):
         unknown = set(self.fixed) - set(TrainConfig.model_fields)
         if unknown:
             raise ValueError(f"fixed: {sorted(unknown)} are not TrainConfig fields")
+        taken = {"model": "model", "epochs": "max_epochs", "folds": "folds"}
+        for name in sorted(set(self.fixed) & set(taken)):
+            raise ValueError(f"fixed.{name}: the space's own '{taken[name]}' sets it; set that instead")
+        for name, p in self.params.items():  # every end of every range must make a valid training config
+            for value in p.choices if p.type == "categorical" else (p.low, p.high):
+                value = int(value) if p.type == "int" else value
+                try:
+                    config_from_params({name: value}, self)
+                except ValidationError as exc:
+                    err = exc.errors()[0]
+                    where = ".".join(str(x) for x in err["loc"])
+                    raise ValueError(f"params.{name} = {value!r} (with fixed {self.fixed}) gives a training config that "
+                                     f"breaks {where}: {err['msg']}") from None
+                except (TypeError, ValueError, OverflowError) as exc:  # a width of inf, a size of None, ...
+                    raise ValueError(f"params.{name} = {value!r}: not usable ({exc})") from None
         return self
 
 
