@@ -21,7 +21,7 @@ def bench_sim(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Simulated trials per second (two images plus the pull), per image size, with and without shadows."""
-    from gripforce.sim.bench import bench_sim as run
+    from gripforce.experiment.simbench import bench_sim as run
     from gripforce.sim.snapshot import parse_size
 
     sizes = [parse_size(s) for s in (size or ["640x480", "160x120"])]

@@ -57,7 +57,7 @@ def sim_census(
     """The distribution of labels per part over the paper's grid (no images rendered)."""
     from rich.progress import Progress
 
-    from gripforce.sim.census import FORCES, census
+    from gripforce.experiment.census import FORCES, census
     from gripforce.sim.parts import builtin_parts
 
     parts = builtin_parts()

@@ -16,7 +16,7 @@ from gripforce.data.cache import build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
 from gripforce.errors import GripforceError
-from gripforce.evaluation.metrics import accuracy_precision, accuracy_precision_by_group
+from gripforce.metrics import accuracy_precision, accuracy_precision_by_group
 from gripforce.training.checkpoint import load_checkpoint
 from gripforce.training.trainer import predict_rows, resolve_device
 

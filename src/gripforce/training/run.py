@@ -23,7 +23,7 @@ from gripforce.data.cache import PairCache, build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError, GripforceError
-from gripforce.evaluation.metrics import accuracy_precision
+from gripforce.metrics import accuracy_precision
 from gripforce.training.checkpoint import load_checkpoint
 from gripforce.training.config import TrainConfig
 from gripforce.training.folds import kfold

@@ -18,7 +18,7 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler
 
 from gripforce.data.cache import PairCache
 from gripforce.data.preprocess import PreprocessSpec, normalize_batch
-from gripforce.evaluation.metrics import accuracy_precision
+from gripforce.metrics import accuracy_precision
 from gripforce.labels import LabelParams
 from gripforce.models import create_model
 from gripforce.training.checkpoint import atomic_torch_save, checkpoint_info, save_checkpoint

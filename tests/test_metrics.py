@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from gripforce.evaluation.metrics import accuracy_precision, accuracy_precision_by_group
+from gripforce.metrics import accuracy_precision, accuracy_precision_by_group
 
 
 def test_hand_computed():
