@@ -52,9 +52,25 @@ def test_onnx_equals_pytorch(tiny_run, frames):
     assert b.backend == "onnx"
     assert np.allclose(np.array(a.members_n) / 35, np.array(b.members_n) / 35, atol=1e-5)
     assert Predictor.load(tiny_run, "auto").backend == "onnx"  # an exported run is served by ONNX Runtime
+    _the_onnx_predictor_loads_no_torch_and_no_training_code(tiny_run)
     path.unlink()
     with pytest.raises(Exception, match="run 'gripforce export"):
         Predictor.load(tiny_run, "onnx")
+
+
+def _the_onnx_predictor_loads_no_torch_and_no_training_code(run):
+    """What a rig PC imports for `gripforce predict --backend onnx`: no torch, optimiser or search."""
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np; from gripforce.cli import main; "
+            "from gripforce.deploy.predictor import Predictor; p = Predictor.load(sys.argv[1], 'onnx'); "
+            "h, w = p.frame_size[1], p.frame_size[0]; p.predict(np.zeros((h, w, 3), np.uint8), np.zeros((h, w, 3), np.uint8)); "
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'torchvision', 'pytorch_optimizer', 'optuna') "
+            "or m.startswith(('gripforce.training', 'gripforce.evaluation'))); print(bad)")
+    out = subprocess.run([sys.executable, "-c", code, str(run)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
 
 
 def _pred(force, spread, cv=1.0, k=2.0):

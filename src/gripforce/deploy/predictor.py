@@ -20,13 +20,13 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import torch
 
 from gripforce.data.images import check_rgb
 from gripforce.data.preprocess import PreprocessSpec, resize_pair
-from gripforce.deploy.ensemble import Ensemble
 from gripforce.errors import GripforceError
-from gripforce.evaluation.evaluate import load_run_models
+
+# PyTorch, the fold checkpoints and the Ensemble are imported only for the torch backend: the
+# ONNX Runtime predictor of a rig PC loads neither torch nor any training code.
 
 __all__ = ["InputError", "Prediction", "Predictor", "check_frame", "onnx_feeder", "ONNX_NAME"]
 
@@ -126,6 +126,8 @@ class Predictor:
         th = np.array([theta], dtype=np.float32)
         if self._feed is not None:
             return self._runner.run(None, self._feed(pairs, th))[0][0]
+        import torch
+
         with self._lock, torch.inference_mode():
             return self._runner(torch.from_numpy(pairs), torch.from_numpy(th))[0].numpy()
 
@@ -157,8 +159,11 @@ class Predictor:
         }
 
 
-def build_ensemble(run: Path, members: int | None = None) -> tuple[Ensemble, dict[str, Any]]:
-    """The run's first ``members`` fold models as one :class:`Ensemble` (eval mode)."""
+def build_ensemble(run: Path, members: int | None = None) -> tuple[Any, dict[str, Any]]:
+    """The run's first ``members`` fold models as one :class:`~gripforce.deploy.ensemble.Ensemble` (eval mode)."""
+    from gripforce.deploy.ensemble import Ensemble
+    from gripforce.evaluation.evaluate import load_run_models
+
     models, infos = load_run_models(run)
     if members is not None:
         if not 1 <= members <= len(models):
