@@ -1,11 +1,14 @@
-"""The motion interlock and the force-signal check, without devices."""
+"""The motion interlock, the runner's safe-state steps and the force-signal check, with stand-in
+devices: the rows of docs/rig.md's "Safe state" table that the fakes cannot produce (ur_rtde's
+driver never fails to end force mode; it falls back to the dashboard's stop)."""
 
 import numpy as np
 import pytest
 
 from gripforce.experiment.interlock import ClampedError, Interlock
 from gripforce.experiment.pull import ForceSignalFault, check_force_signal
-from gripforce.rig.base import GripperState, GripPoseCommand
+from gripforce.experiment.runner import _leave_still, _make_safe, _Stop, _start
+from gripforce.rig.base import DeviceError, GripperState, GripPoseCommand, SafetyState
 
 
 class _Arm:
@@ -89,3 +92,80 @@ def test_force_signal_check():
         check_force_signal(*_pull(saturated))
     with pytest.raises(ForceSignalFault, match="flat: F_z spans 0.40 N while F_des rose by 14.0 N"):
         check_force_signal(*_pull(0.2 * np.sin(np.arange(1500.0))))
+
+
+class _Rig:
+    """Just what the runner's safe-state steps touch."""
+
+    def __init__(self, arm, gripper):
+        self.arm, self.gripper = arm, gripper
+
+
+class _StuckArm(_Arm):
+    def __init__(self, stop_fails=False, retreat_fails=False, safety="normal"):
+        super().__init__()
+        self.stop_fails, self.retreat_fails, self._safety = stop_fails, retreat_fails, safety
+
+    def stop_force_mode(self):
+        if self.stop_fails:
+            raise DeviceError("forceModeStop refused")
+
+    def safety(self):
+        return SafetyState(self._safety)
+
+    def retreat(self):
+        if self.retreat_fails:
+            raise DeviceError("moveL did not complete")
+        super().retreat()
+
+
+class _CountingGripper(_Gripper):
+    def __init__(self):
+        super().__init__()
+        self.released = 0
+
+    def release(self):
+        self.released += 1
+        super().release()
+
+
+def _holding(arm):
+    gripper = _CountingGripper()
+    lock = Interlock(arm, gripper)
+    lock.recover()
+    lock.grip(30.0, None, 50.0)
+    return _Rig(arm, gripper), lock
+
+
+def test_force_mode_not_confirmed_off_keeps_the_jaws_shut_and_the_arm_still():
+    rig, lock = _holding(_StuckArm(stop_fails=True))
+    with pytest.raises(ClampedError, match="force mode could not be confirmed off .* so the jaws were not opened"):
+        _make_safe(rig, lock, None)
+    assert rig.gripper.released == 0 and rig.arm.moves == [] and not lock.open
+
+
+def test_a_retreat_that_fails_stops_the_campaign_with_the_jaws_open():
+    rig, lock = _holding(_StuckArm(retreat_fails=True))
+    halted = _make_safe(rig, lock, None)
+    assert halted.startswith("the arm could not retreat (moveL did not complete); the gripper is open")
+    assert rig.gripper.released == 1
+
+
+def test_a_stopped_arm_is_not_moved_but_the_jaws_open():
+    rig, lock = _holding(_StuckArm(safety="protective_stop"))
+    assert "the arm is in protective_stop; the gripper is open" in _make_safe(rig, lock, None)
+    assert rig.gripper.released == 1 and rig.arm.moves == []
+
+
+def test_an_interrupt_opens_the_jaws_and_moves_nothing():
+    rig, lock = _holding(_StuckArm())
+    _leave_still(rig, lock, None)
+    assert rig.gripper.released == 1 and rig.arm.moves == []
+
+
+def test_nothing_moves_at_start_up_while_the_arm_is_stopped():
+    arm = _StuckArm(safety="protective_stop")
+    gripper = _CountingGripper()
+    with pytest.raises(_Stop, match="the arm is in protective_stop before the first trial: nothing moved"):
+        _start(_Rig(arm, gripper), Interlock(arm, gripper))
+    assert gripper.now == "IDLE" and arm.moves == []
