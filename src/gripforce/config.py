@@ -173,9 +173,9 @@ def _drop_tags(loc: tuple[Any, ...], data: Any) -> tuple[Any, ...]:
 
 
 def _error_lines(exc: ValidationError, model: type[BaseModel], source: str, root: yaml.Node | None,
-                 prefix: tuple[Any, ...] = (), line_root: yaml.Node | None = None, data: Any = None) -> list[str]:
+                 prefix: tuple[Any, ...] = (), data: Any = None) -> list[str]:
+    """One line per error; ``prefix`` is where ``data`` (and the model) sit inside the file."""
     lines = []
-    root = root if line_root is None else line_root
     for err in exc.errors():
         loc = _drop_tags(tuple(err["loc"]), data)
         where = _format_loc(prefix + loc)
@@ -202,10 +202,7 @@ def validate_part(model: type[M], data: Any, source: str | Path | None, loc: tup
             except (OSError, UnicodeDecodeError, yaml.YAMLError):
                 root = None
         name = path.name if path is not None else "<config>"
-        lines = []
-        for line in _error_lines(exc, model, name, None, prefix=loc, line_root=root, data=data):
-            lines.append(line)
-        raise ConfigError("\n".join(lines)) from None
+        raise ConfigError("\n".join(_error_lines(exc, model, name, root, prefix=loc, data=data))) from None
 
 
 def parse_config(model: type[M], data: Any, source: str = "<config>") -> M:

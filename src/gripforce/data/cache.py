@@ -59,7 +59,7 @@ def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int
     (:meth:`Dataset.check_files`, remembered per file), so a file changed after the cache was
     built is still caught.
     """
-    ds.check_files(ds.trials(status=TrialStatus.OK))
+    ds.check_files(ds.trials(status=TrialStatus.OK), progress)
     fingerprint = ds.fingerprint()
     fp = fingerprint[:16]
     folder = ds.root / "cache"
