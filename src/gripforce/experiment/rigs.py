@@ -69,7 +69,7 @@ def _real_rig(campaign: Campaign) -> Rig:
     missing = [f"{name}/{face}" for name, face in surfaces if face not in rig.grip_widths_mm.get(name, {})]
     if missing:
         raise ConfigError(f"rig.grip_widths_mm: no nominal width for {', '.join(missing)} (the WSG-50's GRIP "
-                          "takes the part's width between the jaws; docs/rig.md, 'Gripping')")
+                          "takes the part's width between the jaws; docs/rig.md, 'WSG-50')")
     too_wide = [f"{name}/{face} ({rig.grip_widths_mm[name][face]:g} mm)" for name, face in surfaces
                 if rig.grip_widths_mm[name][face] + 2.0 > campaign.grip.opening_mm]
     if too_wide:
