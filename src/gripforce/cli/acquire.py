@@ -34,7 +34,9 @@ def acquire(
         report = run_campaign(cfg, out, limit=limit, shard=shard_i_n, progress=progress)
     rec = report.recorded
     console.print(
-        f"{cfg.name}: {report.planned} trials planned in shard {shard_i_n[0]}/{shard_i_n[1]}, {report.already_done} already recorded; "
+        f"{cfg.name}: {report.planned} trials planned in shard {shard_i_n[0]}/{shard_i_n[1]}"
+        f"{f' (the first of {report.shard_total})' if report.planned < report.shard_total else ''}, "
+        f"{report.already_done} already recorded; "
         f"recorded {sum(rec.values())} now: {rec['ok']} ok, {rec['no-slip-before-cap']} censored, {rec['failed']} failed -> {out}"
     )
     for line in report.notes:

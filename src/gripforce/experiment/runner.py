@@ -41,6 +41,9 @@ __all__ = ["CampaignReport", "open_campaign_dataset", "run_campaign"]
 @dataclass
 class CampaignReport:
     planned: int = 0
+    """Trials of this run's plan: the shard's, cut to ``--limit``."""
+    shard_total: int = 0
+    """Trials of the shard's whole plan."""
     already_done: int = 0
     recorded: dict[str, int] = field(default_factory=lambda: {s.value: 0 for s in TrialStatus})
     faults: list[str] = field(default_factory=list)
@@ -193,9 +196,10 @@ def run_campaign(
     """Run (or resume) the first ``limit`` trials of this shard's plan (all without it) into ``out``."""
     i, n = shard
     plan = [t for k, t in enumerate(campaign.plan()) if k % n == i]
+    shard_total = len(plan)
     if limit is not None:  # the first N of the plan, so that reruns after any kill end with exactly N
         plan = plan[:limit]
-    report = CampaignReport(planned=len(plan))
+    report = CampaignReport(planned=len(plan), shard_total=shard_total)
     rig = rig or open_rig(campaign)
     with rig, open_campaign_dataset(out, campaign, rig) as ds:
         done = ds.keys()
