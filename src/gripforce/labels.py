@@ -66,6 +66,11 @@ class LabelParams(ConfigModel):
     f_min_n: float = Field(0.0, description="Force that maps to label 0, in N.")
     f_max_norm_n: float = Field(35.0, description="Force that maps to label 1, in N.")
 
+    @property
+    def scale_n(self) -> float:
+        """F_max_norm - F_min: the force of one label unit, N (the paper's 35 N)."""
+        return self.f_max_norm_n - self.f_min_n
+
     @model_validator(mode="after")
     def _ordered(self) -> "LabelParams":
         if not self.f_max_norm_n > self.f_min_n:

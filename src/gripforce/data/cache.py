@@ -70,7 +70,7 @@ def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int
         rows = ds.trials(status=TrialStatus.OK)
         tmp = folder / f".{stem}.{os.getpid()}.npy"
         arr = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=(len(rows), 2, size[1], size[0], 3))
-        scale = ds.meta.labels.f_max_norm_n - ds.meta.labels.f_min_n
+        scale = ds.meta.labels.scale_n
         for k, row in enumerate(rows):
             arr[k] = resize_pair(*ds.images(row.id), size)
             if progress is not None:

@@ -198,6 +198,11 @@ class Dataset:
         _fsync_dir(root)
         return cls(root, cls._connect(root / INDEX), meta, True, lock)
 
+    @staticmethod
+    def exists(root: str | Path) -> bool:
+        """Whether ``root`` holds a dataset (its index)."""
+        return (Path(root) / INDEX).is_file()
+
     @classmethod
     def open(cls, root: str | Path, writable: bool = False) -> "Dataset":
         """Open an existing dataset; the schema version must be this release's."""

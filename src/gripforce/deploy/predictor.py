@@ -24,6 +24,7 @@ import numpy as np
 from gripforce.data.images import check_rgb
 from gripforce.data.preprocess import PreprocessSpec, resize_pair
 from gripforce.errors import GripforceError
+from gripforce.labels import LabelParams
 
 # PyTorch, the fold checkpoints and the Ensemble are imported only for the torch backend: the
 # ONNX Runtime predictor of a rig PC loads neither torch nor any training code.
@@ -78,8 +79,8 @@ class Predictor:
         self.backend, self._runner, self.members = backend, runner, members
         self.cv_precision_n, self.k_sigma = cv_precision_n, k_sigma
         self._feed = onnx_feeder(runner) if backend == "onnx" else None
-        self.scale = info["labels"]["f_max_norm_n"] - info["labels"]["f_min_n"]
-        self.offset = info["labels"]["f_min_n"]
+        labels = LabelParams.model_validate(info["labels"])
+        self.scale, self.offset = labels.scale_n, labels.f_min_n
         self._lock = threading.Lock()
 
     @classmethod

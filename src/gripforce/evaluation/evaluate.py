@@ -16,6 +16,7 @@ from gripforce.data.cache import build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
 from gripforce.errors import GripforceError
+from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision, accuracy_precision_by_group
 from gripforce.training.checkpoint import load_checkpoint
 from gripforce.training.trainer import predict_rows, resolve_device
@@ -66,7 +67,7 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
     dev = resolve_device(device)
     spec = PreprocessSpec.model_validate(infos[0]["preprocess"])
     labels_cfg = infos[0]["labels"]
-    scale = labels_cfg["f_max_norm_n"] - labels_cfg["f_min_n"]
+    scale = LabelParams.model_validate(labels_cfg).scale_n
     with Dataset.open(data) as ds:
         cache = build_cache(ds, tuple(spec.input_size))
         fingerprint = cache.fingerprint

@@ -56,7 +56,7 @@ class CampaignReport:
 def open_campaign_dataset(out: Path, campaign: Campaign, rig: Rig) -> Dataset:
     """Create the dataset for a campaign, or reopen it to resume; refuse one of another campaign."""
     fingerprint = campaign.fingerprint()
-    if (out / "index.sqlite").exists():
+    if Dataset.exists(out):
         ds = Dataset.open(out, writable=True)
         stored = ds.meta.campaign.get("fingerprint")
         if stored != fingerprint:

@@ -27,7 +27,7 @@ def bench_dataset(root: Path, size: tuple[int, int], trials: int = 64) -> Path:
     from gripforce.experiment.campaign import Campaign, SimulatedRigConfig
     from gripforce.experiment.runner import run_campaign
 
-    if not (root / "index.sqlite").exists():
+    if not Dataset.exists(root):
         camp = Campaign(name="bench", rig=SimulatedRigConfig(image_size=size), sample={"train": trials, "validation": 1})
         run_campaign(camp, root)
     return root

@@ -23,6 +23,7 @@ from gripforce.data.cache import PairCache, build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError, GripforceError
+from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision
 from gripforce.training.checkpoint import load_checkpoint
 from gripforce.training.config import TrainConfig
@@ -109,7 +110,7 @@ def cross_validation(out: Path, plan: RunPlan, cfg: TrainConfig) -> dict[str, An
             continue
         model, info = load_checkpoint(path)
         model.to(device)
-        scale = info["labels"]["f_max_norm_n"] - info["labels"]["f_min_n"]
+        scale = LabelParams.model_validate(info["labels"]).scale_n
         _, held = plan.split(k)
         preds.append(predict_rows(model, plan.cache, held, plan.spec, device))
         labels.append(plan.cache.labels[held])

@@ -18,8 +18,8 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler
 
 from gripforce.data.cache import PairCache
 from gripforce.data.preprocess import PreprocessSpec, normalize_batch
-from gripforce.metrics import accuracy_precision
 from gripforce.labels import LabelParams
+from gripforce.metrics import accuracy_precision
 from gripforce.models import create_model
 from gripforce.training.checkpoint import atomic_torch_save, checkpoint_info, save_checkpoint
 from gripforce.training.config import TrainConfig
@@ -151,7 +151,7 @@ class FoldTrainer:
         """Held-out MSE (normalised), A and P and RMSE in N."""
         pred = predict_rows(self.model, self.cache, self.held_rows, self.spec, self.device, bf16=self.cfg.bf16)
         l = self.cache.labels[self.held_rows]
-        scale = self.labels.f_max_norm_n - self.labels.f_min_n
+        scale = self.labels.scale_n
         mse = float(np.mean((pred - l) ** 2))
         a, p = accuracy_precision(l, pred, scale=scale)
         return {"held_mse": mse, "accuracy_n": a, "precision_n": p, "rmse_n": math.sqrt(mse) * scale}

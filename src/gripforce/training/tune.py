@@ -192,7 +192,7 @@ def _objective(data: Path, space: SearchSpace, device: str, on_epoch: Callable[[
             for t in trainers:
                 t.train_epoch(epoch)
                 scores.append(t.evaluate()["held_mse"])
-            scale = labels.f_max_norm_n - labels.f_min_n
+            scale = labels.scale_n
             value = float(math.sqrt(np.mean(scores)) * scale)  # cross-validated RMSE, N
             if not math.isfinite(value):
                 raise optuna.TrialPruned("diverged")
