@@ -45,10 +45,15 @@ class Interlock:
         """Read the gripper back; open means an open state and, where the part's width is known,
         jaws wider than it. Raises ClampedError otherwise."""
         self.open = False
+        return self._check_open(self._read(after), after, part_width_mm)
+
+    def _read(self, after: str) -> GripperState:
         try:
-            state = self.gripper.state()
+            return self.gripper.state()
         except GripforceError as exc:
             raise ClampedError(f"after {after} the gripper's state cannot be read ({exc})") from None
+
+    def _check_open(self, state: GripperState, after: str, part_width_mm: float | None) -> GripperState:
         if state.state not in OPEN_STATES:
             raise ClampedError(f"after {after} the gripper reads {state.state} (opening {state.width_mm:.1f} mm), not open")
         if part_width_mm is not None and state.width_mm <= part_width_mm:
@@ -64,12 +69,16 @@ class Interlock:
         self.open = False
         try:
             self.gripper.release()
-            state = self.gripper.state()
-            if state.state in OPEN_STATES and part_width_mm is not None and state.width_mm <= part_width_mm:
-                self.gripper.open_to(self.opening_mm, self.speed_mm_s)
         except GripforceError as exc:
             raise ClampedError(f"RELEASE failed ({exc})") from None
-        self.confirm_open("RELEASE", part_width_mm)
+        state = self._read("RELEASE")
+        if state.state in OPEN_STATES and part_width_mm is not None and state.width_mm <= part_width_mm:
+            try:
+                self.gripper.open_to(self.opening_mm, self.speed_mm_s)
+            except GripforceError as exc:
+                raise ClampedError(f"opening the jaws to {self.opening_mm:g} mm after RELEASE failed ({exc})") from None
+            state = self._read("RELEASE")
+        self._check_open(state, "RELEASE", part_width_mm)
 
     def recover(self) -> str | None:
         """Clear a fast stop left by a dead client, home, and confirm the jaws open; the arm

@@ -77,8 +77,9 @@ def check_force_signal(f_des: np.ndarray, f_z: np.ndarray, epsilon_n: float = 3.
         raise ForceSignalFault("the pull logged no force samples")
     change = np.flatnonzero(np.diff(f_z) != 0)
     bounds = np.concatenate(([0], change + 1, [f_z.size]))  # runs of exactly equal samples
-    for start, end in zip(bounds[:-1], bounds[1:]):
-        if end - start >= min_run and np.ptp(f_des[start:end]) >= 1.0:
+    long = np.flatnonzero(np.diff(bounds) >= min_run)  # a live signal has none: the loop is short
+    for start, end in zip(bounds[long], bounds[long + 1]):
+        if np.ptp(f_des[start:end]) >= 1.0:
             value = float(f_z[start])
             if value == 0.0:
                 what = "dead (it reads 0 N)"

@@ -22,11 +22,19 @@ import time
 
 from gripforce.rig.base import Device, DeviceError, DeviceTimeout, GripperState, NotConnectedError
 
-__all__ = ["WSG50", "GRIP_STATES"]
+__all__ = ["WSG50", "GripperRefused", "GRIP_STATES"]
 
 # GRIPSTATE codes of the GCL manual.
 GRIP_STATES = {0: "IDLE", 1: "GRIPPING", 2: "NO_PART", 3: "LOST", 4: "HOLDING", 5: "RELEASING", 6: "POSITIONING", 7: "ERROR"}
 E_ACCESS_DENIED = "16"  # Weiss status code: what a fast-stopped gripper answers to motion
+
+
+class GripperRefused(DeviceError):
+    """The gripper answered ``ERR``; ``code`` is its status code (``"16"``, ``"E_..."``, ...)."""
+
+    def __init__(self, message: str, code: str) -> None:
+        super().__init__(message)
+        self.code = code
 
 
 class WSG50(Device):
@@ -96,7 +104,7 @@ class WSG50(Device):
         while True:
             line = self._line(deadline, text)
             if line.startswith("ERR"):
-                raise DeviceError(f"WSG-50: {text} refused: {line}")
+                raise GripperRefused(f"WSG-50: {text} refused: {line}", line.rsplit(" ", 1)[-1])
             if line == f"ACK {name}":
                 acked = True
             elif line == f"FIN {name}":
@@ -134,8 +142,8 @@ class WSG50(Device):
             found = "fast stop (ERROR state) acknowledged"
         try:
             self.home()
-        except DeviceError as exc:
-            if not str(exc).endswith(f" {E_ACCESS_DENIED}") or found:
+        except GripperRefused as exc:
+            if exc.code != E_ACCESS_DENIED or found:
                 raise
             self.acknowledge_fast_stop()  # fast-stopped without showing ERROR: acknowledge, home once more
             found = "fast stop (HOME denied) acknowledged"
