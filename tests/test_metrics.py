@@ -46,3 +46,21 @@ def test_by_group():
     assert str(out["shaft"]) == f"{0.05 * 35:.3g} ± {out['shaft'].precision_n:.3g}"
     with pytest.raises(ValueError, match="groups"):
         accuracy_precision_by_group(labels, preds, groups[:2])
+
+
+def test_coverage_counts_inside_below_and_below_the_safe_force():
+    from gripforce.metrics import coverage_by_group, interval_half_width
+
+    labels = [10.0, 12.0, 7.0, 20.0, 5.0, 9.5]
+    lower = [9.0, 9.0, 9.0, 9.0, 8.0, 8.0]
+    upper = [11.0, 11.0, 11.0, 11.0, 12.0, 12.0]
+    got = coverage_by_group(labels, lower, upper, margin_n=1.5, groups=["a", "a", "a", "a", "b", "b"])
+    # a: 10 inside; 12 and 20 above; 7 below the lower bound and below 9 - 1.5 = 7.5
+    assert got["a"].n == 4 and got["a"].inside == 0.25 and got["a"].below == 0.25 and got["a"].below_safe == 0.25
+    # b: 5 below 8 and below 6.5; 9.5 inside
+    assert got["b"].inside == 0.5 and got["b"].below == 0.5 and got["b"].below_safe == 0.5
+    assert got["all"].n == 6 and got["all"].inside == 2 / 6
+    assert list(got) == ["a", "b", "all"]
+    assert interval_half_width([3.0, 0.0], 4.0, 2.0).tolist() == [10.0, 8.0]  # 2 sqrt(3² + 4²), 2 x 4
+    with pytest.raises(ValueError, match="one, non-zero length"):
+        coverage_by_group([1.0], [0.0, 0.0], [2.0], 0.0, ["a"])

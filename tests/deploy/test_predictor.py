@@ -100,6 +100,11 @@ def test_predict_cli(tiny_run, frames, tmp_path, capsys):
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["decision"]["action"] == "REGRIP" and out["prediction"]["force_n"] > 0
+    assert list(out)[0] == "safe_force_n"  # the safe force leads
+    assert out["safe_force_n"] == pytest.approx(max(0.0, out["prediction"]["lower_n"] - 2.0))
+    assert main(["predict", "--run", str(tiny_run), str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--margin", "0.5"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith("safe force ") and "0.5 N margin" in first
     (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\nbroken")
     assert main(["predict", "--run", str(tiny_run), str(tmp_path / "bad.png"), str(tmp_path / "r.png")]) == 1
     assert "bad.png: corrupt PNG" in capsys.readouterr().err

@@ -25,6 +25,8 @@ def test_valid_request_with_decision(server):
     want = predictor.predict(*pairs[0])
     assert body["prediction"]["force_n"] == pytest.approx(want.force_n, abs=1e-6)
     assert body["decision"]["action"] in ("PROCEED", "REGRIP") and body["decision"]["required_force_n"] == 5
+    assert list(body)[0] == "safe_force_n" and body["safe_force_n"] == pytest.approx(max(0.0, want.lower_n - body["margin_n"]), abs=1e-6)
+    assert (body["decision"]["action"] == "PROCEED") == (body["safe_force_n"] >= 5)
     raw = {side: {"shape": list(img.shape), "data": base64.b64encode(img.tobytes()).decode()} for side, img in zip(("left", "right"), pairs[0])}
     r = httpx.post(f"{url}/v1/predict/raw", json=raw, headers=AUTH, timeout=30)
     assert r.status_code == 200 and r.json()["prediction"]["force_n"] == pytest.approx(want.force_n, abs=1e-6)

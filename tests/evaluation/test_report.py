@@ -29,6 +29,12 @@ def test_report_holds_every_table_and_plot_and_matches_the_json(tiny_run, learn_
     g = unseen["per_part"]["gear_2"]
     assert f"{g['accuracy_n']:.3g} ± {g['precision_n']:.3g}" in md
     assert f"{held['accuracy_n']:+.2f} ± {held['precision_n']:.2f} N" in printed
+    cov = unseen["coverage"]  # the predictor's interval, sized by the run's CV precision
+    cv = json.loads((tiny_run / "cv.json").read_text())
+    assert cov["cv_precision_n"] == cv["precision_n"] and set(cov["per_part"]) == {"gear_2", "all"}
+    c = cov["per_part"]["gear_2"]
+    assert c["trials"] == 9 and 0 <= c["below_safe"] <= c["below"] <= 1 - c["inside"]
+    assert "Coverage of the interval" in md and f"{100 * c['inside']:.1f} %" in md
 
 
 def test_report_compare(tiny_run, learn_data, capsys):

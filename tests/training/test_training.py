@@ -179,3 +179,50 @@ def test_a_model_given_the_grip_force_uses_it_and_starts_as_the_line(learn_data,
     with torch.no_grad():
         out = model.eval()(x, torch.zeros(3), force).numpy()
     assert out[0] < out[1] < out[2]  # the same images, more grip force: more permitted force
+
+
+def test_warm_up_rises_linearly_then_follows_the_schedule():
+    from gripforce.training.trainer import lr_factor
+
+    cfg = TrainConfig(epochs=10, warmup_epochs=2, lr_schedule="cosine")
+    assert lr_factor(0.0, cfg) == pytest.approx(0.01 * 1.0)
+    assert lr_factor(1.0, cfg) == pytest.approx((0.01 + 0.99 * 0.5) * 0.5 * (1 + np.cos(np.pi * 0.1)))
+    assert lr_factor(5.0, cfg) == pytest.approx(0.5)  # warm-up over, cosine half way
+    assert lr_factor(10.0, cfg) == pytest.approx(0.0, abs=1e-12)
+    flat = TrainConfig(epochs=10)
+    assert {lr_factor(e, flat) for e in (0.0, 3.5, 10.0)} == {1.0}
+
+
+def test_clipping_bounds_the_step_a_huge_gradient_takes():
+    torch.manual_seed(0)
+    model = torch.nn.Linear(3, 1)
+    x, y = torch.randn(8, 3), torch.full((8,), 1e4)
+    before = torch.cat([p.detach().flatten() for p in model.parameters()])
+    opt = make_optimizer(model, 1.0, 0.0, 0.0, False, 0.05)
+    training_step(model, opt, lambda: torch.nn.functional.mse_loss(model(x).squeeze(1), y), clip_norm=0.5)
+    after = torch.cat([p.detach().flatten() for p in model.parameters()])
+    assert torch.linalg.vector_norm(after - before) == pytest.approx(0.5, rel=1e-4)  # plain SGD: lr x the clipped norm
+
+
+def test_the_weight_average_is_what_is_kept(learn_data, tmp_path):
+    cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=2, max_trials=40,
+                      ema_decay=0.9, warmup_epochs=1, grad_clip_norm=1.0, selection="last")
+    train_run(learn_data, cfg, tmp_path / "run", only_folds=[0])
+    kept, _ = load_checkpoint(tmp_path / "run" / "fold-0" / "model.pt")
+    # the fold's last training state holds the raw weights; the kept model is their average, not them
+    from gripforce.training.run import plan_run
+    from gripforce.training.trainer import FoldTrainer
+
+    with Dataset.open(learn_data) as ds:
+        plan = plan_run(ds, cfg)
+        labels = ds.meta.labels
+    fit, _ = plan.selection_split(0, cfg)
+    trainer = FoldTrainer(plan.cache, fit, plan.split(0)[1], cfg, plan.spec, labels, 0, torch.device("cpu"))
+    assert trainer.schedule.get_last_lr()[0] == pytest.approx(0.01 * cfg.lr)  # the warm-up's first step
+    for e in range(cfg.epochs):
+        trainer.train_epoch(e)
+    raw = trainer.model.state_dict()
+    avg = trainer.scored_model.state_dict()
+    name = next(k for k in raw if k.endswith("weight") and raw[k].ndim > 1)
+    assert not torch.allclose(raw[name], avg[name])
+    assert torch.allclose(kept.state_dict()[name], avg[name])  # same seed, same steps: the run kept the average

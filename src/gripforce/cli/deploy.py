@@ -10,6 +10,7 @@ import typer
 
 from gripforce.cli._app import app, console, err_console
 from gripforce.errors import GripforceError
+from gripforce.metrics import SAFETY_MARGIN_N
 
 
 @app.command()
@@ -20,13 +21,13 @@ def predict(
     theta: Annotated[float | None, typer.Option(help="Grip rotation theta, degrees (for models that take it).")] = None,
     grip_force: Annotated[float | None, typer.Option(help="Commanded grip force F_G per jaw, N (for models that take it).")] = None,
     required_force: Annotated[float | None, typer.Option(help="Force the next step needs, N: gives PROCEED or REGRIP.")] = None,
-    margin: Annotated[float, typer.Option(min=0, max=100, help="Safety margin below the interval's lower end, N.")] = 2.0,
+    margin: Annotated[float, typer.Option(min=0, max=100, help="Safety margin below the interval's lower end, N.")] = SAFETY_MARGIN_N,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Predict the permitted force of one grip from its two frames, and decide."""
     from gripforce.data.images import read_png
-    from gripforce.deploy.decision import DecisionRule, decide
+    from gripforce.deploy.decision import DecisionRule, answer
     from gripforce.deploy.predictor import InputError, Predictor
 
     if backend not in ("torch", "onnx", "auto"):
@@ -34,13 +35,12 @@ def predict(
     pred = Predictor.load(run, backend)  # type: ignore[arg-type]
     frames = (read_png(left, "left", pred.frame_size, InputError), read_png(right, "right", pred.frame_size, InputError))
     p = pred.predict(*frames, theta, grip_force)
-    out = {"prediction": p.to_dict()}
-    if required_force is not None:
-        out["decision"] = decide(p, required_force, DecisionRule(margin_n=margin)).to_dict()
+    out = answer(p, DecisionRule(margin_n=margin), required_force)
     if as_json:
         print(json.dumps(out, indent=2))
         return
-    console.print(f"permitted force {p.force_n:.1f} N, interval {p.lower_n:.1f} .. {p.upper_n:.1f} N "
+    console.print(f"safe force {out['safe_force_n']:.1f} N (the interval's lower end {p.lower_n:.1f} N less the {margin:g} N margin)")
+    console.print(f"point estimate {p.force_n:.1f} N, interval {p.lower_n:.1f} .. {p.upper_n:.1f} N "
                   f"({pred.members} members, spread {p.spread_n:.2f} N, {p.backend})")
     if "decision" in out:
         d = out["decision"]
@@ -68,7 +68,7 @@ def serve(
     token: Annotated[str | None, typer.Option(envvar="GRIPFORCE_TOKEN", help="Require this bearer token (or $GRIPFORCE_TOKEN).")] = None,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
     members: Annotated[int | None, typer.Option(help="Serve only the first N fold models (torch backend).")] = None,
-    margin: Annotated[float, typer.Option(min=0, max=100, help="Decision safety margin, N.")] = 2.0,
+    margin: Annotated[float, typer.Option(min=0, max=100, help="Decision safety margin, N.")] = SAFETY_MARGIN_N,
     max_body_mb: Annotated[float, typer.Option(min=0.01, max=1024, help="Largest request body, MB.")] = 8.0,
     timeout: Annotated[float, typer.Option(min=0.1, max=600, help="Request head and body must arrive within this, s.")] = 10.0,
 ) -> None:

@@ -25,6 +25,7 @@ from gripforce.data.images import check_rgb
 from gripforce.data.preprocess import PreprocessSpec, resize_pair
 from gripforce.errors import GripforceError
 from gripforce.labels import LabelParams
+from gripforce.metrics import INTERVAL_K_SIGMA, interval_half_width
 
 # PyTorch, the fold checkpoints and the Ensemble are imported only for the torch backend: the
 # ONNX Runtime predictor of a rig PC loads neither torch nor any training code.
@@ -93,7 +94,7 @@ class Predictor:
 
     @classmethod
     def load(cls, run: str | Path, backend: Literal["torch", "onnx", "auto"] = "auto", members: int | None = None,
-             k_sigma: float = 2.0) -> "Predictor":
+             k_sigma: float = INTERVAL_K_SIGMA) -> "Predictor":
         """The run's fold models (the first ``members`` of them) on ``backend``; ``auto`` takes
         ONNX Runtime when the run has been exported."""
         run = Path(run)
@@ -161,7 +162,7 @@ class Predictor:
         out = self._members(pair, theta, force).astype(np.float64) * self.scale + self.offset
         mean = float(out.mean())
         spread = float(out.std()) if out.size > 1 else 0.0
-        half = self.k_sigma * math.sqrt(spread**2 + self.cv_precision_n**2)
+        half = float(interval_half_width(spread, self.cv_precision_n, self.k_sigma))
         return Prediction(mean, spread, self.cv_precision_n, mean - half, mean + half, self.k_sigma,
                           [float(v) for v in out], self.backend)
 

@@ -35,7 +35,8 @@ from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from gripforce import __version__
 from gripforce.data.images import decode_png
-from gripforce.deploy.decision import DecisionRule, decide
+from gripforce.deploy.decision import DecisionRule
+from gripforce.deploy.decision import answer as decision_answer
 from gripforce.deploy.predictor import MAX_GRIP_FORCE_N, InputError, Predictor
 
 __all__ = ["create_app", "server_config", "ErrorBody"]
@@ -215,10 +216,7 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
                required: float | None) -> dict[str, Any]:
         t0 = time.perf_counter()
         try:
-            pred = predictor.predict(left, right, theta, grip_force)
-            out: dict[str, Any] = {"prediction": pred.to_dict()}
-            if required is not None:
-                out["decision"] = decide(pred, required, rule).to_dict()
+            out = decision_answer(predictor.predict(left, right, theta, grip_force), rule, required)
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
         out["latency_ms"] = 1e3 * (time.perf_counter() - t0)

@@ -18,11 +18,12 @@ from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
 from gripforce.errors import GripforceError
 from gripforce.labels import LabelParams
-from gripforce.metrics import accuracy_precision, accuracy_precision_by_group, rmse
+from gripforce.metrics import (INTERVAL_K_SIGMA, SAFETY_MARGIN_N, accuracy_precision, accuracy_precision_by_group,
+                               coverage_by_group, interval_half_width, rmse)
 from gripforce.training.checkpoint import load_checkpoint
 from gripforce.training.trainer import predict_rows, resolve_device
 
-__all__ = ["Evaluation", "evaluate_run", "load_run_models", "summarize", "verdict"]
+__all__ = ["Evaluation", "coverage", "evaluate_run", "load_run_models", "summarize", "verdict"]
 
 
 @dataclass
@@ -37,6 +38,9 @@ class Split:
     ids: list[int]
     baselines: dict[str, np.ndarray] = field(default_factory=dict)
     """Each baseline's predictions of the same trials, fitted on the same training trials."""
+    spread: np.ndarray | None = None
+    """The fold models' disagreement (std) per trial, normalised: with the run's CV precision it
+    sizes the interval the predictor gives; None where one model predicts."""
 
 
 @dataclass
@@ -61,10 +65,9 @@ def load_run_models(run: Path) -> tuple[list[torch.nn.Module], list[dict[str, An
     return models, infos
 
 
-def _stored_baselines(run: Path) -> dict[str, np.ndarray]:
-    """The baselines' coefficients the run stored in cv.json (fitted on all its training trials)."""
-    cv = json.loads((run / "cv.json").read_text()) if (run / "cv.json").is_file() else {}
-    return {name: np.asarray(coef, float) for name, coef in cv.get("baseline_coefficients", {}).items()}
+def _read_cv(run: Path) -> dict[str, Any]:
+    """The run's cv.json ({} before cross-validation has run)."""
+    return json.loads((run / "cv.json").read_text()) if (run / "cv.json").is_file() else {}
 
 
 def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
@@ -94,7 +97,12 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
     fold_rows = [np.array([row_of[t] for t in trials if t in row_of], dtype=np.int64)
                  for trials in run_meta["fold_trials"]] if same_data else []
     train_rows = np.concatenate(fold_rows) if fold_rows else np.zeros(0, np.int64)  # what the run trained on
-    stored = _stored_baselines(run)  # fitted at training time on the run's training trials
+    cv = _read_cv(run)
+    # the baselines' coefficients, fitted at training time on all the run's training trials
+    stored = {name: np.asarray(coef, float) for name, coef in cv.get("baseline_coefficients", {}).items()}
+    if "precision_n" in cv:  # what the predictor sizes its interval with
+        ev.info["cv_precision_n"] = float(cv["precision_n"])
+        ev.info["cv_fold_by"] = run_meta["config"].get("fold_by", "trial")
 
     def baselines(fit_rows: np.ndarray, rows: np.ndarray) -> dict[str, np.ndarray]:
         if fit_rows.size:
@@ -133,7 +141,8 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
         member = np.stack([predict_rows(m, cache, val_rows, spec, dev) for m in models])  # (folds, n)
         unseen_base = baselines(train_rows, val_rows)
         ev.splits.append(Split("unseen parts (ensemble)", cache.labels[val_rows], member.mean(0), cache.true_labels[val_rows],
-                               [cache.parts[r] for r in val_rows], cache.ids[val_rows].tolist(), unseen_base))
+                               [cache.parts[r] for r in val_rows], cache.ids[val_rows].tolist(), unseen_base,
+                               spread=member.std(0) if len(models) > 1 else np.zeros(val_rows.size)))
         ev.info["ensemble_member_std_n"] = float(member.std(0).mean() * scale)
         ev.splits.append(Split("unseen parts (single model)", cache.labels[val_rows], member[0], cache.true_labels[val_rows],
                                [cache.parts[r] for r in val_rows], cache.ids[val_rows].tolist(), unseen_base))
@@ -185,5 +194,20 @@ def summarize(ev: Evaluation) -> dict[str, Any]:
             entry["against_truth"] = {"accuracy_n": ta, "precision_n": tp}
             entry["label_noise_floor"] = {"accuracy_n": floor_a, "precision_n": floor_p,
                                           "rmse_n": rmse(s.truths, s.labels, ev.scale)}
+        if s.spread is not None and "cv_precision_n" in ev.info:
+            entry["coverage"] = coverage(s, ev.scale, ev.info["cv_precision_n"])
         out["splits"][s.name] = entry
     return out
+
+
+def coverage(s: Split, scale: float, cv_precision_n: float, margin_n: float = SAFETY_MARGIN_N,
+             k_sigma: float = INTERVAL_K_SIGMA) -> dict[str, Any]:
+    """Per part and over all: the share of labels inside the interval the predictor would give
+    (mean ± k sqrt(spread² + P_cv²)), below its lower bound, and below the safe force (lower
+    bound minus the decision rule's margin)."""
+    mean = s.predictions * scale
+    half = interval_half_width(s.spread * scale, cv_precision_n, k_sigma)
+    groups = coverage_by_group(s.labels * scale, mean - half, mean + half, margin_n, s.parts)
+    return {"k_sigma": k_sigma, "margin_n": margin_n, "cv_precision_n": cv_precision_n,
+            "per_part": {k: {"trials": c.n, "inside": c.inside, "below": c.below, "below_safe": c.below_safe}
+                         for k, c in groups.items()}}

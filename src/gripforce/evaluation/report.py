@@ -53,6 +53,8 @@ def markdown_tables(summary: dict[str, Any], model_name: str) -> str:
         lines += [f"| baseline: {b['what']} | " + " | ".join(_ap(b["per_part"][p]) for p in parts) + f" | {_ap(b)} | {_rmse(b)} |"
                   for b in s["baselines"].values()]
         lines += ["", verdict(s, model_name) + ".", ""]
+        if "coverage" in s:
+            lines += coverage_table(s["coverage"])
     lines += ["### Against the true slip force (simulated rig) and the label noise floor", "",
               "| split | trials | model vs label [N] | model vs truth [N] | label vs truth (noise floor) [N] | constant predictor vs label [N] |",
               "|---|---|---|---|---|---|"]
@@ -61,6 +63,21 @@ def markdown_tables(summary: dict[str, Any], model_name: str) -> str:
         floor = _ap(s["label_noise_floor"]) if "label_noise_floor" in s else "n/a"
         lines.append(f"| {name} | {s['trials']} | {_ap(s)} | {truth} | {floor} | {_ap(s['constant_predictor'])} |")
     return "\n".join(lines) + "\n"
+
+
+def coverage_table(cov: dict[str, Any]) -> list[str]:
+    """Markdown lines: per part, the share of labels inside the predictor's interval, below its
+    lower bound, and below the safe force (lower bound minus the margin)."""
+    k, m, p = cov["k_sigma"], cov["margin_n"], cov["cv_precision_n"]
+    lines = [f"### Coverage of the interval (mean ± {k:g} sqrt(spread² + {p:.2f}²) N; safe force = lower bound - {m:g} N)", "",
+             "| part | trials | inside the interval | below its lower bound | below the safe force |", "|---|---|---|---|---|"]
+    lines += [f"| {part} | {c['trials']} | {100 * c['inside']:.1f} % | {100 * c['below']:.1f} % | {100 * c['below_safe']:.1f} % |"
+              for part, c in cov["per_part"].items()]
+    short = [part for part, c in cov["per_part"].items() if part != "all" and c["inside"] < 0.9]
+    lines += ["", (f"Fewer than 90 % of labels lie inside the nominal 95 % interval on {', '.join(short)}: the interval is too "
+                   "narrow for these parts." if short else "At least 90 % of labels lie inside the nominal 95 % interval on "
+                   "every part."), ""]
+    return lines
 
 
 def _slug(name: str) -> str:

@@ -25,6 +25,15 @@ from gripforce.rig.tactile import SensorCalibration
 __all__ = ["SimulatedRigConfig", "RealRigConfig", "PartChoice", "GripGrid", "Campaign", "PlannedTrial", "parse_shard"]
 
 
+class GeneratedParts(ConfigModel):
+    """Seeded generated training parts (gripforce.sim.families), added to a simulated campaign."""
+
+    count: within(1, 200, int) = Field(description="How many parts; the kinds take turns (gear, bearing, shaft, gear, ...).")
+    seed: Seed = Field(0, description="Seed of the draw; another seed gives other parts.")
+    kinds: list[Literal["gear", "bearing", "shaft"]] = Field(
+        default_factory=lambda: ["gear", "bearing", "shaft"], min_length=1, description="Which kinds take turns.")
+
+
 class SimulatedRigConfig(ConfigModel):
     """The simulated rig (the default)."""
 
@@ -33,6 +42,8 @@ class SimulatedRigConfig(ConfigModel):
     image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field((640, 480), description="Rendered image size (w, h), px.")
     part_files: list[Path] = Field(default_factory=list, description="Extra parts (YAML files, relative to the campaign file).")
     sim: dict[str, Any] = Field(default_factory=dict, description="Overrides of the simulator's constants (SimConfig fields).")
+    generated_parts: GeneratedParts | None = Field(
+        None, description="Also pull on this many generated training parts (docs/simulator.md, 'Generated parts').")
 
 
 class SensorSource(ConfigModel):
@@ -209,6 +220,14 @@ class Campaign(ConfigModel):
                 faces[face] = validate_part(PoseRange, {**faces[face].model_dump(), **override}, self.source,
                                             ("parts", i, "poses", face))
             out[part.name] = part.model_copy(update={"faces": faces, "role": choice.role or part.role})
+        if isinstance(self.rig, SimulatedRigConfig) and self.rig.generated_parts is not None:
+            from gripforce.sim.families import generate_parts
+
+            gen = self.rig.generated_parts
+            for name, part in generate_parts(gen.count, gen.seed, tuple(gen.kinds)).items():
+                if name in out:
+                    raise ConfigError(f"parts: '{name}' is listed and also a generated part (rig.generated_parts); rename it")
+                out[name] = part
         return out
 
     def plan(self) -> list["PlannedTrial"]:

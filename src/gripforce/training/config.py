@@ -24,6 +24,9 @@ class TrainConfig(ConfigModel):
         "that line and needs F_G at prediction time).")
     input_size: tuple[within(32, 640, int), within(24, 480, int)] = Field((160, 120), description="Model input (w, h), px.")
     folds: within(2, 50, int) = Field(10, description="K of K-fold cross-validation over the training parts (paper: 1:10).")
+    fold_by: Literal["trial", "part"] = Field(
+        "trial", description="Folds of random trials (the paper's), or of whole parts, so that each fold's held-out error, and "
+        "the interval sized on it, is an error on parts its model never saw (needs at least `folds` training parts).")
     epochs: within(1, 1000, int) = Field(30, description="Epochs per fold.")
     batch_size: within(1, 4096, int) = Field(16, description="Batch size (paper: 16).")
     optimizer: Literal["sgd", "adamw"] = Field("sgd", description="SGD with momentum (paper) or AdamW, inside SAM when sam is on.")
@@ -31,6 +34,12 @@ class TrainConfig(ConfigModel):
     momentum: within(0, 0.999) = Field(0.9, description="SGD momentum (paper: 0.9).")
     weight_decay: within(0, 0.1) = Field(0.0, description="SGD weight decay.")
     lr_schedule: Literal["constant", "cosine"] = Field("constant", description="Learning-rate schedule over the epochs (paper: not stated, so constant).")
+    warmup_epochs: within(0, 100) = Field(
+        0.0, description="Linear learning-rate warm-up from lr/100 over this many epochs (stepped every batch), then the schedule.")
+    grad_clip_norm: within(1e-6, 1e6) | None = Field(None, description="Clip each step's gradient to this global L2 norm (None: no clipping).")
+    ema_decay: within(0.5, 0.99999) | None = Field(
+        None, description="Keep an exponential moving average of the weights (and batch-norm statistics) with this decay per "
+        "step; it is what is scored, kept and exported (None: the weights as trained).")
     sam: StrictBool = Field(True, description="Sharpness-aware minimisation around SGD (paper: yes).")
     rho: within(0, 1) = Field(0.05, description="SAM's neighbourhood size (paper: 0.05).")
     bf16: StrictBool = Field(False, description="bfloat16 autocast for the forward passes.")

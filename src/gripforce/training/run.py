@@ -28,7 +28,7 @@ from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision, rmse
 from gripforce.training.checkpoint import load_checkpoint
 from gripforce.training.config import TrainConfig
-from gripforce.training.folds import kfold
+from gripforce.training.folds import kfold, part_kfold
 from gripforce.training.trainer import EpochReport, distributed, predict_rows, resolve_device, train_fold
 
 __all__ = ["train_run", "RunPlan", "plan_run"]
@@ -53,11 +53,25 @@ class RunPlan:
         train, _ = self.split(k)
         if cfg.selection == "last":
             return train, None
+        rng = np.random.default_rng([cfg.seed, k, 17])
+        if cfg.fold_by == "part":  # whole parts, as the folds: the epoch kept is the one that generalises to new parts
+            parts = np.asarray([self.cache.parts[r] for r in train])
+            names = np.unique(parts)
+            if names.size < 3:
+                raise ConfigError(f"fold {k}: fold_by part with 'inner' selection needs at least 3 training parts in the "
+                                  f"fold (has {names.size}: {', '.join(names)}); use more parts, fold_by trial or selection last")
+            held: list[str] = []
+            for name in rng.permutation(names):
+                if np.isin(parts, held).sum() >= cfg.select_share * train.size or len(held) == names.size - 2:
+                    break
+                held.append(str(name))
+            select = np.isin(parts, held)
+            return np.sort(train[~select]), np.sort(train[select])
         n_select = max(1, int(round(cfg.select_share * train.size)))
         if train.size - n_select < 1:
             raise ConfigError(f"fold {k}: {train.size} training trials leave none to fit on after holding back "
                               f"{n_select} for epoch selection (select_share {cfg.select_share:g})")
-        pick = np.random.default_rng([cfg.seed, k, 17]).permutation(train.size)
+        pick = rng.permutation(train.size)
         return np.sort(train[pick[n_select:]]), np.sort(train[pick[:n_select]])
 
 
@@ -70,7 +84,13 @@ def plan_run(ds: Dataset, cfg: TrainConfig, progress: Callable[[int, int], None]
         rows = np.sort(np.random.default_rng(cfg.seed).choice(rows, cfg.max_trials, replace=False))
     if rows.size < cfg.folds:
         raise ConfigError(f"{ds.root}: {rows.size} training trials cannot make {cfg.folds} folds")
-    folds = kfold(rows.size, cfg.folds, cfg.seed)
+    if cfg.fold_by == "part":
+        try:
+            folds = part_kfold([cache.parts[r] for r in rows], cfg.folds, cfg.seed)
+        except ValueError as exc:
+            raise ConfigError(f"{ds.root}: fold_by part: {exc}") from None
+    else:
+        folds = kfold(rows.size, cfg.folds, cfg.seed)
     mean, std = cache.channel_stats(rows, seed=cfg.seed)
     return RunPlan(cache, rows, folds, PreprocessSpec(input_size=tuple(cfg.input_size), mean=mean, std=std))
 

@@ -32,8 +32,11 @@ def make_optimizer(model: nn.Module, lr: float, momentum: float, weight_decay: f
     return base(model.parameters(), **args)
 
 
-def training_step(model: nn.Module, optimizer: torch.optim.Optimizer, loss_fn: Callable[[], torch.Tensor]) -> float:
-    """One optimisation step; ``loss_fn`` runs the forward pass and returns the loss."""
+def training_step(model: nn.Module, optimizer: torch.optim.Optimizer, loss_fn: Callable[[], torch.Tensor],
+                  clip_norm: float | None = None) -> float:
+    """One optimisation step; ``loss_fn`` runs the forward pass and returns the loss. With
+    ``clip_norm`` the gradient that updates the weights is clipped to that global L2 norm
+    (under SAM: the one at the perturbed weights; SAM normalises its ascent step anyway)."""
     if isinstance(optimizer, SAM):
         enable_running_stats(model)
         loss = loss_fn()
@@ -41,11 +44,18 @@ def training_step(model: nn.Module, optimizer: torch.optim.Optimizer, loss_fn: C
         optimizer.first_step(zero_grad=True)
         disable_running_stats(model)  # the perturbed pass leaves BN statistics alone
         loss_fn().backward()
+        _clip(model, clip_norm)
         optimizer.second_step(zero_grad=True)
         enable_running_stats(model)
         return float(loss.detach())
     optimizer.zero_grad()
     loss = loss_fn()
     loss.backward()
+    _clip(model, clip_norm)
     optimizer.step()
     return float(loss.detach())
+
+
+def _clip(model: nn.Module, clip_norm: float | None) -> None:
+    if clip_norm is not None:
+        torch.nn.utils.clip_grad_norm_(model.parameters(), clip_norm)

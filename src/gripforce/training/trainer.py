@@ -26,7 +26,7 @@ from gripforce.training.checkpoint import atomic_torch_save, checkpoint_info, sa
 from gripforce.training.config import TrainConfig
 from gripforce.training.sam import make_optimizer, training_step
 
-__all__ = ["PairRows", "EpochReport", "FoldTrainer", "resolve_device", "distributed", "train_fold", "predict_rows"]
+__all__ = ["PairRows", "EpochReport", "FoldTrainer", "lr_factor", "resolve_device", "distributed", "train_fold", "predict_rows"]
 
 
 class PairRows(Dataset):
@@ -110,24 +110,36 @@ class FoldTrainer:
             coef = fit_coefficients("fg_line", cache.features(train_rows), cache.labels[train_rows])
             self.model.interpreter.prior.copy_(torch.as_tensor(coef, dtype=torch.float32))
         self.optimizer = make_optimizer(self.model, cfg.lr, cfg.momentum, cfg.weight_decay, cfg.sam, cfg.rho, cfg.optimizer)
-        base = self.optimizer.base_optimizer if hasattr(self.optimizer, "base_optimizer") else self.optimizer
-        self.schedule = (torch.optim.lr_scheduler.CosineAnnealingLR(base, T_max=cfg.epochs) if cfg.lr_schedule == "cosine"
-                         else torch.optim.lr_scheduler.LambdaLR(base, lambda _: 1.0))
         self.net: nn.Module = self.model
         if self.world > 1:
             self.net = nn.parallel.DistributedDataParallel(self.model, device_ids=[local_rank] if device.type == "cuda" else None)
         self.data = PairRows(cache, train_rows)
         self.sampler = (DistributedSampler(self.data, num_replicas=self.world, rank=self.rank, shuffle=True, seed=cfg.seed)
                         if self.world > 1 else None)
+        n = len(self.sampler) if self.sampler is not None else len(self.data)
+        self.drop_last = len(self.data) > cfg.batch_size
+        self.steps_per_epoch = max(1, n // cfg.batch_size if self.drop_last else math.ceil(n / cfg.batch_size))
+        base = self.optimizer.base_optimizer if hasattr(self.optimizer, "base_optimizer") else self.optimizer
+        self.schedule = torch.optim.lr_scheduler.LambdaLR(base, lambda step: lr_factor(step / self.steps_per_epoch, cfg))
+        self.ema = (torch.optim.swa_utils.AveragedModel(self.model, multi_avg_fn=torch.optim.swa_utils.get_ema_multi_avg_fn(cfg.ema_decay),
+                                                        use_buffers=True) if cfg.ema_decay is not None else None)
+
+    @property
+    def scored_model(self) -> nn.Module:
+        """The model that is scored, kept and exported: the weight average when there is one."""
+        return self.ema.module if self.ema is not None else self.model
 
     def state_dict(self) -> dict[str, Any]:
         return {"model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
-                "schedule": self.schedule.state_dict(), "torch_rng": torch.get_rng_state()}
+                "schedule": self.schedule.state_dict(), "torch_rng": torch.get_rng_state(),
+                "ema": self.ema.state_dict() if self.ema is not None else None}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.model.load_state_dict(state["model"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.schedule.load_state_dict(state["schedule"])
+        if self.ema is not None:
+            self.ema.load_state_dict(state["ema"])
         torch.set_rng_state(state["torch_rng"])
 
     def train_epoch(self, epoch: int, on_batch: Callable[[int, int], None] | None = None) -> float:
@@ -137,7 +149,7 @@ class FoldTrainer:
         if self.sampler is not None:
             self.sampler.set_epoch(epoch)
         loader = DataLoader(self.data, batch_size=cfg.batch_size, shuffle=self.sampler is None, sampler=self.sampler,
-                            generator=gen, num_workers=cfg.workers, drop_last=len(self.data) > cfg.batch_size)
+                            generator=gen, num_workers=cfg.workers, drop_last=self.drop_last)
         self.net.train()
         losses = []
         for b, (pair, theta, force, y) in enumerate(loader):
@@ -149,21 +161,31 @@ class FoldTrainer:
                     p = self.net(x, theta, force)
                 return nn.functional.mse_loss(p.float(), y)
 
-            losses.append(training_step(self.net, self.optimizer, loss_fn))
+            losses.append(training_step(self.net, self.optimizer, loss_fn, cfg.grad_clip_norm))
+            self.schedule.step()
+            if self.ema is not None:
+                self.ema.update_parameters(self.model)
             if on_batch is not None:
                 on_batch(b + 1, len(loader))
-        self.schedule.step()
         return float(np.mean(losses))
 
     def evaluate(self, rows: np.ndarray | None = None) -> dict[str, float]:
         """MSE (normalised), A and P and RMSE in N on ``rows`` (default: the held-out rows)."""
         rows = self.held_rows if rows is None else rows
-        pred = predict_rows(self.model, self.cache, rows, self.spec, self.device, bf16=self.cfg.bf16)
+        pred = predict_rows(self.scored_model, self.cache, rows, self.spec, self.device, bf16=self.cfg.bf16)
         lab = self.cache.labels[rows]
         scale = self.labels.scale_n
         mse = float(np.mean((pred - lab) ** 2))
         a, p = accuracy_precision(lab, pred, scale=scale)
         return {"held_mse": mse, "accuracy_n": a, "precision_n": p, "rmse_n": math.sqrt(mse) * scale}
+
+
+def lr_factor(epoch: float, cfg: TrainConfig) -> float:
+    """The learning rate over ``cfg.lr`` at (fractional) ``epoch``: a linear warm-up from 1 %
+    over ``warmup_epochs``, times the schedule (constant, or cosine to zero over ``epochs``)."""
+    warm = 1.0 if cfg.warmup_epochs <= 0 else min(1.0, 0.01 + 0.99 * epoch / cfg.warmup_epochs)
+    main = 0.5 * (1.0 + math.cos(math.pi * min(epoch, cfg.epochs) / cfg.epochs)) if cfg.lr_schedule == "cosine" else 1.0
+    return warm * main
 
 
 def train_fold(
@@ -209,7 +231,7 @@ def train_fold(
             history.append(record)
             if improved:
                 best = select_mse
-                save_checkpoint(out / "model.pt", trainer.model, checkpoint_info(**info_base, metrics=record))
+                save_checkpoint(out / "model.pt", trainer.scored_model, checkpoint_info(**info_base, metrics=record))
             atomic_torch_save({**trainer.state_dict(), "history": history, "best": best, "epoch": epoch}, last)
             (out / "history.json").write_text(json.dumps(history, indent=1))
             if on_epoch is not None:
