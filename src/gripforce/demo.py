@@ -49,7 +49,9 @@ def run_demo(out: Path, say: Callable[[str], None], progress_factory: Callable[[
     data = out / "data"
     campaign = Campaign.load(shipped("gripforce.campaigns", "demo.yaml"))
     if campaign_overrides:
+        source = campaign.source  # the shipped part files are found beside it
         campaign = Campaign.model_validate({**campaign.model_dump(), **campaign_overrides})
+        campaign.source = source
     say(f"[1/4] acquiring the '{campaign.name}' campaign on the simulated rig -> {data}")
     with progress_factory() as bar:
         task = bar.add_task("acquiring", total=None, part="")
@@ -105,4 +107,9 @@ def summary_lines(result: DemoResult) -> list[str]:
         out.append(f"{'':9s} unseen parts {unseen['accuracy_n']:+.2f} ± {unseen['precision_n']:.2f} N "
                    f"(label noise floor ± {floor:.2f} N); {verdict(unseen, name)}")
         out.append(f"{'':9s} per unseen part: {per_part}")
+        cov = unseen.get("coverage")
+        if cov:
+            inside = ", ".join(f"{part} {100 * c['inside']:.0f} % (below the safe force {100 * c['below_safe']:.0f} %)"
+                               for part, c in cov["per_part"].items() if part != "all")
+            out.append(f"{'':9s} inside the nominal 95 % interval: {inside}")
     return out

@@ -49,3 +49,22 @@ def test_compare_needs_an_evaluation(tmp_path, capsys):
     (tmp_path / "run").mkdir()
     assert main(["report", "compare", str(tmp_path / "run")]) == 1
     assert "no evaluation" in capsys.readouterr().err
+
+
+def test_bench_learn_draws_the_curve_beside_the_baselines(learn_data, tmp_path, capsys):
+    config = tmp_path / "small.yaml"
+    config.write_text("model: snn\nmodel_args: {stem: 8, encoder: [16, 32, 64], decoder: [32, 16, 8, 8]}\n"
+                      "input_size: [64, 48]\nfolds: 2\nepochs: 1\nselection: last\n")
+    out = tmp_path / "learn"
+    assert main(["bench", "learn", "--data", str(learn_data), "--config", str(config), "--size", "40", "--size", "20",
+                 "--out", str(out), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["trials"] for r in rows] == [20, 40]  # sorted, each a run of its own
+    for r in rows:
+        assert set(r["baselines"]) == {"constant", "fg_line", "configuration"} and r["unseen_trials"] == 9
+        assert r["noise_floor_rmse_n"] > 0 and r["rmse_n"] > 0
+        run = json.loads((out / f"trials-{r['trials']}" / "run.json").read_text())
+        assert sum(len(f) for f in run["fold_trials"]) == r["trials"]
+    assert json.loads((out / "learning.json").read_text()) == rows
+    assert (out / "learning.png").read_bytes()[:4] == b"\x89PNG"
+    assert main(["bench", "learn", "--data", str(learn_data), "--config", str(config), "--size", "1", "--out", str(out)]) != 0

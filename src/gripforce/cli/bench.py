@@ -91,3 +91,43 @@ def bench_predict(
         table.add_row(r["model"], r["input_size"], r["frame_size"], str(r["members"]), f"{r['torch']['p50_ms']:.1f}",
                       f"{r['torch']['p99_ms']:.1f}", f"{r['onnx']['p50_ms']:.1f}", f"{r['onnx']['p99_ms']:.1f}")
     console.print(table)
+
+@bench_app.command("learn")
+def bench_learn(
+    data: Annotated[Path, typer.Option(help="Dataset with training parts and unseen parts (split 'validation').")],
+    out: Annotated[Path, typer.Option(help="Folder for the runs, learning.json and learning.png.")],
+    model: Annotated[str, typer.Option(help="snn or resnet18: the demo's config for it, unless --config.")] = "snn",
+    config: Annotated[Path | None, typer.Option(help="A training config YAML instead of the demo's.")] = None,
+    sizes: Annotated[list[int] | None, typer.Option("--size", min=2, help="Training-set sizes (repeatable); default 300, 600, 1200, 2400.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """A learning curve: RMSE on the unseen parts at several training-set sizes, beside the baselines and the noise floor."""
+    from gripforce.config import load_config
+    from gripforce.demo import shipped
+    from gripforce.errors import ConfigError
+    from gripforce.evaluation.learning import learning_curve
+    from gripforce.training.config import TrainConfig
+
+    if model not in ("snn", "resnet18"):
+        raise ConfigError(f"--model {model!r}: must be snn or resnet18")
+    cfg = load_config(TrainConfig, config or shipped("gripforce.configs", f"demo-{model}.yaml"))
+    try:
+        rows = learning_curve(data, cfg, sizes or [300, 600, 1200, 2400], out, say=_null_say if as_json else console.print)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    names = rows[0]["baseline_names"]
+    table = Table("training trials", f"{cfg.model} RMSE [N]", *(f"{w} [N]" for w in names.values()), "label noise floor [N]",
+                  f"{cfg.model} / line in F_G", title=f"learning curve on {rows[0]['unseen_trials']} unseen-part trials")
+    for r in rows:
+        floor = r["noise_floor_rmse_n"]
+        table.add_row(str(r["trials"]), f"{r['rmse_n']:.2f}", *(f"{r['baselines'][b]:.2f}" for b in names),
+                      f"{floor:.2f}" if floor is not None else "n/a", f"{r['rmse_n'] / r['baselines']['fg_line']:.2f}")
+    console.print(table)
+    console.print(f"plot: {out / 'learning.png'}")
+
+
+def _null_say(_: str) -> None:
+    pass

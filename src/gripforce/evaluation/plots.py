@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["histogram", "scatter"]
+__all__ = ["histogram", "learning_plot", "scatter"]
 
 
 def _plt():
@@ -58,5 +58,29 @@ def scatter(labels: np.ndarray, predictions: np.ndarray, parts: list[str], scale
     ax.legend(fontsize=7, markerscale=2)
     fig.tight_layout()
     fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def learning_plot(rows: list[dict], title: str, out: Path) -> Path:
+    """RMSE on the unseen parts against the number of training trials (log axis): the model,
+    each baseline fitted on the same trials, and the label noise floor."""
+    plt = _plt()
+    n = [r["trials"] for r in rows]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(n, [r["rmse_n"] for r in rows], "o-", color="tab:blue", lw=2, label=rows[0]["model"])
+    for (b, what), style in zip(rows[0]["baseline_names"].items(), ("s--", "^--", "v--")):
+        ax.plot(n, [r["baselines"][b] for r in rows], style, color="0.4", label=what)
+    floors = [r["noise_floor_rmse_n"] for r in rows]
+    if all(f is not None for f in floors):
+        ax.plot(n, floors, ":", color="tab:red", label="label noise floor")
+    ax.set_xscale("log")
+    ax.set_xlabel("training trials")
+    ax.set_ylabel("RMSE on the unseen parts [N]")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
     plt.close(fig)
     return out

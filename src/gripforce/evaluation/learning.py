@@ -1,0 +1,47 @@
+"""``gripforce bench learn``: a learning curve. One training config at several training-set
+sizes (a seeded sample of the training trials each), every run scored on the same unseen
+parts beside the baselines fitted on the same trials and the label noise floor: would more
+trials close the gap?"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from gripforce.evaluation.evaluate import evaluate_run, summarize
+from gripforce.evaluation.plots import learning_plot
+from gripforce.training.config import TrainConfig
+from gripforce.training.run import train_run
+
+__all__ = ["learning_curve"]
+
+UNSEEN = "unseen parts (ensemble)"
+
+
+def learning_curve(data: Path, cfg: TrainConfig, sizes: list[int], out: Path,
+                   say: Callable[[str], None] = lambda _: None) -> list[dict[str, Any]]:
+    """Train ``cfg`` with ``max_trials`` = each of ``sizes`` into ``out/trials-<n>`` (resumable),
+    evaluate each on the unseen parts; writes ``learning.json`` and ``learning.png``."""
+    if not sizes or any(n < cfg.folds for n in sizes):
+        raise ValueError(f"sizes {sizes}: give at least one size, each at least the {cfg.folds} folds")
+    rows = []
+    for i, n in enumerate(sorted(set(sizes))):
+        run = out / f"trials-{n}"
+        say(f"[{i + 1}/{len(set(sizes))}] {cfg.model}: {n} training trials -> {run}")
+        cv = train_run(data, cfg.model_copy(update={"max_trials": n}), run)
+        unseen = summarize(evaluate_run(run, data))["splits"].get(UNSEEN)
+        if unseen is None:
+            raise ValueError(f"{data}: no trials of split 'validation' to draw a learning curve on")
+        rows.append({
+            "trials": int(cv.get("trials", n)), "model": cfg.model, "rmse_n": unseen["rmse_n"],
+            "baselines": {b: v["rmse_n"] for b, v in unseen["baselines"].items()},
+            "baseline_names": {b: v["what"] for b, v in unseen["baselines"].items()},
+            "noise_floor_rmse_n": unseen.get("label_noise_floor", {}).get("rmse_n"),
+            "unseen_trials": unseen["trials"], "run": str(run),
+        })
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "learning.json").write_text(json.dumps(rows, indent=1))
+    learning_plot(rows, f"{cfg.model}: RMSE on the unseen parts against training trials", out / "learning.png")
+    return rows
