@@ -68,3 +68,12 @@ def test_bench_learn_draws_the_curve_beside_the_baselines(learn_data, tmp_path, 
     assert json.loads((out / "learning.json").read_text()) == rows
     assert (out / "learning.png").read_bytes()[:4] == b"\x89PNG"
     assert main(["bench", "learn", "--data", str(learn_data), "--config", str(config), "--size", "1", "--out", str(out)]) != 0
+
+
+def test_last_epochs_spread_reads_the_fold_history(tmp_path):
+    from gripforce.evaluation.evaluate import last_epochs_spread
+
+    history = tmp_path / "history.json"
+    history.write_text(json.dumps([{"accuracy_n": a, "rmse_n": r} for a, r in ((5.0, 9.0), (0.5, 2.0), (-0.25, 1.5), (0.25, 1.75))]))
+    assert last_epochs_spread(history) == {"last_epochs": 3, "last_accuracy_range_n": 0.75, "last_rmse_range_n": 0.5}
+    assert last_epochs_spread(history, epochs=5) == {} and last_epochs_spread(tmp_path / "none.json") == {}

@@ -10,7 +10,8 @@ epochs: 5
 # line in F_G fitted on each fold's training trials (docs/training.md); it needs F_G to predict.
 grip_force: true
 fg_prior: true
-# AdamW: that correction's residuals are a few hundredths of a label unit, too small for SGD's
-# steps to move the model off the line in a few epochs (docs/training.md, "Optimiser").
+# AdamW at 3e-4 without SAM: the ResNet-18 sat on the line at 1e-3 and above, and SAM's second
+# pass buys less than the epochs its time buys (docs/training.md, "The sweep behind the demo's defaults").
 optimizer: adamw
-lr: 0.001
+lr: 0.0003
+sam: false

@@ -128,7 +128,8 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
                 base[b].append(v)
             p = predict_rows(model, cache, rows, spec, dev)
             a, prec = accuracy_precision(cache.labels[rows], p, scale)
-            ev.folds.append({"fold": k, "trials": int(rows.size), "accuracy_n": a, "precision_n": prec})
+            ev.folds.append({"fold": k, "trials": int(rows.size), "accuracy_n": a, "precision_n": prec,
+                             **last_epochs_spread(run / f"fold-{k}" / "history.json")})
             preds.append(p)
             labs.append(cache.labels[rows])
             truths.append(cache.true_labels[rows])
@@ -149,6 +150,17 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
     if not ev.splits:
         raise GripforceError(f"{data}: neither the run's training data nor any trial of split 'validation' to evaluate")
     return ev
+
+
+def last_epochs_spread(history: Path, epochs: int = 3) -> dict[str, float]:
+    """How much the held-out accuracy A and RMSE moved over a fold's last ``epochs`` epochs
+    (max - min, N): whether training had settled. Empty without a history that long."""
+    rows = json.loads(history.read_text()) if history.is_file() else []
+    if len(rows) < epochs:
+        return {}
+    last = rows[-epochs:]
+    acc, err = [r["accuracy_n"] for r in last], [r.get("rmse_n", float("nan")) for r in last]
+    return {"last_epochs": epochs, "last_accuracy_range_n": max(acc) - min(acc), "last_rmse_range_n": max(err) - min(err)}
 
 
 def verdict(entry: dict[str, Any], who: str = "the model") -> str:

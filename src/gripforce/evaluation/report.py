@@ -20,6 +20,10 @@ def _ap(e: dict[str, Any]) -> str:
     return f"{e['accuracy_n']:.3g} ± {e['precision_n']:.3g}"
 
 
+def _moved(fold: dict[str, Any], key: str) -> str:
+    return f"{fold[key]:.2f}" if key in fold else "n/a (under 3 epochs)"
+
+
 def _rmse(e: dict[str, Any]) -> str:
     return f"{e['rmse_n']:.2f}"
 
@@ -38,8 +42,10 @@ def markdown_tables(summary: dict[str, Any], model_name: str) -> str:
         lines += [f"| baseline: {b['what']} | {_ap(b)} | {_rmse(b)} |" for b in base.values()]
         lines += ["", verdict(s, model_name) + ".", ""]
         if summary["folds"]:
-            lines += ["| fold | trials | A ± P [N] |", "|---|---|---|"]
-            lines += [f"| {f['fold']} | {f['trials']} | {_ap(f)} |" for f in summary["folds"]]
+            lines += ["| fold | trials | A ± P [N] | A over the last 3 epochs moved [N] | RMSE over the last 3 epochs moved [N] |",
+                      "|---|---|---|---|---|"]
+            lines += [f"| {f['fold']} | {f['trials']} | {_ap(f)} | {_moved(f, 'last_accuracy_range_n')} | "
+                      f"{_moved(f, 'last_rmse_range_n')} |" for f in summary["folds"]]
             lines.append("")
     for name in ("unseen parts (ensemble)", "unseen parts (single model)"):
         if name not in splits:
