@@ -5,7 +5,7 @@ folds: 3
 # Folds of whole parts: the cross-validated error, and the interval sized on it, is an error on
 # parts the fold's model never saw; the epoch is chosen on held-back whole training parts.
 fold_by: part
-epochs: 5
+epochs: 4
 # What the robot knows without the sensor, as input: the model predicts a correction over a
 # line in F_G fitted on each fold's training trials (docs/training.md); it needs F_G to predict.
 grip_force: true
