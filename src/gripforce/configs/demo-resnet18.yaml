@@ -1,11 +1,12 @@
-# The demo's ResNet-18 baseline (torchvision's, from scratch) at 64 x 48, 3 folds.
+# The demo's ResNet-18 baseline (torchvision's, from scratch) at 64 x 48, 2 folds: an epoch costs
+# four SNN epochs on a CPU, and two folds train on half as many trials in all as three.
 model: resnet18
 input_size: [64, 48]
-folds: 3
+folds: 2
 # Folds of whole parts: the cross-validated error, and the interval sized on it, is an error on
 # parts the fold's model never saw; the epoch is chosen on held-back whole training parts.
 fold_by: part
-epochs: 4
+epochs: 5
 # What the robot knows without the sensor, as input: the model predicts a correction over a
 # line in F_G fitted on each fold's training trials (docs/training.md); it needs F_G to predict.
 grip_force: true
