@@ -111,8 +111,15 @@ def bench_learn(
     if model not in ("snn", "resnet18"):
         raise ConfigError(f"--model {model!r}: must be snn or resnet18")
     cfg = load_config(TrainConfig, config or shipped("gripforce.configs", f"demo-{model}.yaml"))
+
+    def on_epoch(r) -> None:
+        if not as_json:
+            console.print(f"      fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: "
+                          f"held-out A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N")
+
     try:
-        rows = learning_curve(data, cfg, sizes or [300, 600, 1200, 2400], out, say=_null_say if as_json else console.print)
+        rows = learning_curve(data, cfg, sizes or [300, 600, 1200, 2400], out, say=_null_say if as_json else console.print,
+                              on_epoch=on_epoch)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     if as_json:

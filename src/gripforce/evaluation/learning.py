@@ -14,6 +14,7 @@ from gripforce.evaluation.evaluate import evaluate_run, summarize
 from gripforce.evaluation.plots import learning_plot
 from gripforce.training.config import TrainConfig
 from gripforce.training.run import train_run
+from gripforce.training.trainer import EpochReport
 
 __all__ = ["learning_curve"]
 
@@ -21,16 +22,18 @@ UNSEEN = "unseen parts (ensemble)"
 
 
 def learning_curve(data: Path, cfg: TrainConfig, sizes: list[int], out: Path,
-                   say: Callable[[str], None] = lambda _: None) -> list[dict[str, Any]]:
+                   say: Callable[[str], None] = lambda _: None,
+                   on_epoch: Callable[[EpochReport], None] | None = None) -> list[dict[str, Any]]:
     """Train ``cfg`` with ``max_trials`` = each of ``sizes`` into ``out/trials-<n>`` (resumable),
-    evaluate each on the unseen parts; writes ``learning.json`` and ``learning.png``."""
+    evaluate each on the unseen parts; writes ``learning.json`` and ``learning.png``.
+    ``on_epoch`` is called after every epoch of every run (progress)."""
     if not sizes or any(n < cfg.folds for n in sizes):
         raise ValueError(f"sizes {sizes}: give at least one size, each at least the {cfg.folds} folds")
     rows = []
     for i, n in enumerate(sorted(set(sizes))):
         run = out / f"trials-{n}"
         say(f"[{i + 1}/{len(set(sizes))}] {cfg.model}: {n} training trials -> {run}")
-        cv = train_run(data, cfg.model_copy(update={"max_trials": n}), run)
+        cv = train_run(data, cfg.model_copy(update={"max_trials": n}), run, on_epoch=on_epoch)
         unseen = summarize(evaluate_run(run, data))["splits"].get(UNSEEN)
         if unseen is None:
             raise ValueError(f"{data}: no trials of split 'validation' to draw a learning curve on")

@@ -68,12 +68,18 @@ def learning_plot(rows: list[dict], title: str, out: Path) -> Path:
     plt = _plt()
     n = [r["trials"] for r in rows]
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot(n, [r["rmse_n"] for r in rows], "o-", color="tab:blue", lw=2, label=rows[0]["model"])
+    model = [r["rmse_n"] for r in rows]
+    ax.plot(n, model, "o-", color="tab:blue", lw=2, label=rows[0]["model"])
+    top = 1.25 * max(model + [r["baselines"].get("fg_line", 0.0) for r in rows])
     for (b, what), style in zip(rows[0]["baseline_names"].items(), ("s--", "^--", "v--")):
-        ax.plot(n, [r["baselines"][b] for r in rows], style, color="0.4", label=what)
+        values = [r["baselines"][b] for r in rows]
+        if max(values) > top:  # the training mean is far above the rest: named, not drawn
+            what = f"{what}: {min(values):.2f}-{max(values):.2f} N, above the plot"
+        ax.plot(n, values, style, color="0.4", label=what)
     floors = [r["noise_floor_rmse_n"] for r in rows]
     if all(f is not None for f in floors):
         ax.plot(n, floors, ":", color="tab:red", label="label noise floor")
+    ax.set_ylim(0, top)
     ax.set_xscale("log")
     ax.set_xlabel("training trials")
     ax.set_ylabel("RMSE on the unseen parts [N]")
