@@ -118,7 +118,7 @@ def bench_learn(
                           f"held-out A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N")
 
     try:
-        rows = learning_curve(data, cfg, sizes or [300, 600, 1200, 2400], out, say=_null_say if as_json else console.print,
+        rows = learning_curve(data, cfg, sizes or [300, 600, 1200, 2400], out, say=(lambda _: None) if as_json else console.print,
                               on_epoch=on_epoch)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
@@ -135,6 +135,3 @@ def bench_learn(
     console.print(table)
     console.print(f"plot: {out / 'learning.png'}")
 
-
-def _null_say(_: str) -> None:
-    pass

@@ -29,10 +29,10 @@ def learning_curve(data: Path, cfg: TrainConfig, sizes: list[int], out: Path,
     ``on_epoch`` is called after every epoch of every run (progress)."""
     if not sizes or any(n < cfg.folds for n in sizes):
         raise ValueError(f"sizes {sizes}: give at least one size, each at least the {cfg.folds} folds")
-    rows = []
-    for i, n in enumerate(sorted(set(sizes))):
+    rows, todo = [], sorted(set(sizes))
+    for i, n in enumerate(todo):
         run = out / f"trials-{n}"
-        say(f"[{i + 1}/{len(set(sizes))}] {cfg.model}: {n} training trials -> {run}")
+        say(f"[{i + 1}/{len(todo)}] {cfg.model}: {n} training trials -> {run}")
         cv = train_run(data, cfg.model_copy(update={"max_trials": n}), run, on_epoch=on_epoch)
         unseen = summarize(evaluate_run(run, data))["splits"].get(UNSEEN)
         if unseen is None:

@@ -2,7 +2,7 @@
 
 Three training parts teach a model three geometries; a model that must read *any* part's grip
 from its contact needs to have seen many. A family draws the dimensions of a part type from
-ranges of general catalog practice (DIN 867 modules, ISO 15 bearing proportions, shafts with
+ranges of general catalog practice (DIN 780 modules, ISO 15 bearing proportions, shafts with
 shoulders and keyways), never from the validation parts, and gives each part grip ranges
 that keep the pad on it. Names are ``gen_<kind>_<k>``; every generated part has the default
 material (on the ``shared`` track every part draws its material from one prior anyway) and
