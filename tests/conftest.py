@@ -92,3 +92,16 @@ def tiny_run(learn_data, tmp_path_factory) -> Path:
                       input_size=(64, 48), folds=2, epochs=1, max_trials=40)
     train_run(learn_data, cfg, out)
     return out
+
+
+@pytest.fixture(scope="session")
+def prior_run(learn_data, tmp_path_factory) -> Path:
+    """Like ``tiny_run``, correcting the configuration-only regressor: it takes theta, F_G and the surface."""
+    from gripforce.training.config import TrainConfig
+    from gripforce.training.run import train_run
+
+    out = tmp_path_factory.mktemp("runs") / "prior"
+    cfg = TrainConfig(model="snn", model_args={"stem": 8, "encoder": [16, 32, 64], "decoder": [32, 16, 8, 8]},
+                      input_size=(64, 48), folds=2, epochs=1, max_trials=40, prior="configuration")
+    train_run(learn_data, cfg, out)
+    return out

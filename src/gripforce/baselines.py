@@ -13,10 +13,11 @@ that does not beat them has learned nothing from the images that the robot did n
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-__all__ = ["BASELINES", "GripFeatures", "describe", "design_matrix", "fit_coefficients", "fit_predict"]
+__all__ = ["BASELINES", "GripFeatures", "describe", "design_columns", "design_matrix", "fit_coefficients", "fit_predict"]
 
 BASELINES: tuple[str, ...] = ("constant", "fg_line", "configuration")
 """Their names, in the order reports show them."""
@@ -48,19 +49,30 @@ def describe(name: str) -> str:
     return _DESCRIPTIONS[name]
 
 
+def design_columns(name: str, grip_force_n: Any, lateral: Any, theta_deg: Any) -> list[Any]:
+    """The columns baseline ``name`` is a linear fit on, one per coefficient.
+
+    Arithmetic only, so that it serves NumPy arrays (:func:`design_matrix`) and torch tensors
+    alike (a model's prior in :class:`gripforce.models.layers.Interpreter`): the one home of
+    the baselines' features."""
+    f = grip_force_n / 60.0  # O(1) columns for a well-conditioned fit
+    one = f * 0.0 + 1.0
+    if name == "constant":
+        return [one]
+    if name == "fg_line":
+        return [one, f]
+    if name == "configuration":
+        lat = lateral * 1.0
+        t = abs(theta_deg) / 90.0
+        return [one, f, f * f, lat, lat * f, t, t * t, lat * t, f * t]
+    raise ValueError(f"baseline '{name}': unknown (have: {', '.join(BASELINES)})")
+
+
 def design_matrix(name: str, x: GripFeatures) -> np.ndarray:
     """The columns a baseline is a linear fit on, shape (n, k)."""
-    f = np.asarray(x.grip_force_n, float) / 60.0  # O(1) columns for a well-conditioned fit
-    one = np.ones_like(f)
-    if name == "constant":
-        return one[:, None]
-    if name == "fg_line":
-        return np.stack([one, f], axis=1)
-    if name == "configuration":
-        lat = np.asarray(x.lateral, float)
-        t = np.abs(np.asarray(x.theta_deg, float)) / 90.0
-        return np.stack([one, f, f * f, lat, lat * f, t, t * t, lat * t, f * t], axis=1)
-    raise ValueError(f"baseline '{name}': unknown (have: {', '.join(BASELINES)})")
+    cols = design_columns(name, np.asarray(x.grip_force_n, float), np.asarray(x.lateral, float),
+                          np.asarray(x.theta_deg, float))
+    return np.stack(cols, axis=1)
 
 
 def fit_coefficients(name: str, train: GripFeatures, y_train: np.ndarray) -> np.ndarray:

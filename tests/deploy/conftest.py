@@ -1,6 +1,7 @@
 """The service's real server on 127.0.0.1, shared by the service tests of a module."""
 
 import socket
+from contextlib import contextmanager
 import threading
 import time
 
@@ -15,9 +16,9 @@ TOKEN = "s3cret"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 
 
-@pytest.fixture(scope="module")
-def server(tiny_run, learn_data):
-    predictor = Predictor.load(tiny_run, "torch")
+@contextmanager
+def serving(predictor: Predictor):
+    """``predictor``'s app on a free port of 127.0.0.1, in a thread, until the block ends."""
     app = create_app(predictor, token=TOKEN, max_body_bytes=200_000, body_timeout_s=2.0)
     sock = socket.socket()
     sock.bind(("127.0.0.1", 0))
@@ -30,10 +31,17 @@ def server(tiny_run, learn_data):
     while not srv.started and time.monotonic() < deadline:
         time.sleep(0.05)
     assert srv.started
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        srv.should_exit = True
+        thread.join(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def server(tiny_run, learn_data):
+    predictor = Predictor.load(tiny_run, "torch")
     with Dataset.open(learn_data) as ds:
         pairs = [ds.images(r.id) for r in ds.trials()[:10]]
-    yield f"http://127.0.0.1:{port}", predictor, pairs
-    srv.should_exit = True
-    thread.join(timeout=10)
-
-
+    with serving(predictor) as url:
+        yield url, predictor, pairs

@@ -124,3 +124,32 @@ def test_bench_predict_leaves_the_run_alone(tiny_run, capsys):
     assert json.loads(capsys.readouterr().out)[0]["members"] == 1
     assert (tiny_run / "model.onnx").read_bytes() == before  # the user's export is untouched
     (tiny_run / "model.onnx").unlink()
+
+
+def test_a_model_with_the_configuration_prior_asks_for_the_surface_on_both_backends(prior_run, frames):
+    export_onnx(prior_run)
+    for backend in ("torch", "onnx"):
+        pred = Predictor.load(prior_run, backend)
+        assert (pred.theta, pred.grip_force, pred.surface) == (True, True, True)
+        assert pred.describe()["surface"] is True
+        with pytest.raises(InputError, match=r"surface: this model takes the gripped surface \(face or lateral\)"):
+            pred.predict(*frames, 0.0, 40.0)
+        with pytest.raises(InputError, match="surface = 'top': must be one of face, lateral"):
+            pred.predict(*frames, 0.0, 40.0, "top")
+        with pytest.raises(InputError, match="grip_force_n: this model takes"):
+            pred.predict(*frames, 0.0, None, "face")
+    a = Predictor.load(prior_run, "torch").predict(*frames, 10.0, 40.0, "lateral")
+    b = Predictor.load(prior_run, "onnx").predict(*frames, 10.0, 40.0, "lateral")
+    assert np.allclose(a.members_n, b.members_n, atol=35e-5)
+
+
+def test_predict_cli_passes_the_surface(prior_run, frames, tmp_path, capsys):
+    for side, img in zip("lr", frames):
+        (tmp_path / f"{side}.png").write_bytes(encode_png(img))
+    base = ["predict", "--run", str(prior_run), str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--theta", "0", "--grip-force", "40"]
+    assert main([*base, "--surface", "face", "--json", "--backend", "torch"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    want = Predictor.load(prior_run, "torch").predict(*frames, 0.0, 40.0, "face")
+    assert out["prediction"]["force_n"] == pytest.approx(want.force_n, abs=1e-6)
+    assert main(base) == 1
+    assert "surface: this model takes the gripped surface" in capsys.readouterr().err

@@ -10,7 +10,7 @@ import pytest
 from gripforce.data.images import encode_png
 
 
-from tests.deploy.conftest import AUTH
+from tests.deploy.conftest import AUTH, serving
 
 
 def files(left, right):
@@ -80,3 +80,25 @@ def test_fifty_concurrent_requests_answered_correctly(server):
     assert all(code == 200 for _, code, _ in results)
     for i, _, force in results:
         assert force == pytest.approx(expected[i % len(pairs)], abs=1e-6)
+
+
+def test_the_surface_field_reaches_a_model_that_takes_it(prior_run, learn_data):
+    from gripforce.data import Dataset
+    from gripforce.deploy.predictor import Predictor
+
+    predictor = Predictor.load(prior_run, "torch")
+    with Dataset.open(learn_data) as ds:
+        pair = ds.images(ds.trials()[0].id)
+    with serving(predictor) as url:
+        form = {"theta_deg": "5", "grip_force_n": "40"}
+        r = httpx.post(f"{url}/v1/predict", files=files(*pair), data={**form, "surface": "lateral"}, headers=AUTH, timeout=30)
+        assert r.status_code == 200, r.text
+        assert r.json()["prediction"]["force_n"] == pytest.approx(predictor.predict(*pair, 5.0, 40.0, "lateral").force_n, abs=1e-6)
+        r = httpx.post(f"{url}/v1/predict", files=files(*pair), data=form, headers=AUTH, timeout=30)
+        assert r.status_code == 422 and r.json()["detail"].startswith("surface: this model takes the gripped surface")
+        r = httpx.post(f"{url}/v1/predict", files=files(*pair), data={**form, "surface": "top"}, headers=AUTH, timeout=30)
+        assert r.status_code == 422 and "surface" in r.json()["detail"]
+        raw = {side: {"shape": list(img.shape), "data": base64.b64encode(img.tobytes()).decode()} for side, img in zip(("left", "right"), pair)}
+        r = httpx.post(f"{url}/v1/predict/raw", json={**raw, "theta_deg": 5.0, "grip_force_n": 40.0, "surface": "face"}, headers=AUTH, timeout=30)
+        assert r.status_code == 200, r.text
+        assert r.json()["prediction"]["force_n"] == pytest.approx(predictor.predict(*pair, 5.0, 40.0, "face").force_n, abs=1e-6)

@@ -142,7 +142,7 @@ def test_the_kept_epoch_is_chosen_without_the_held_out_fold(learn_data, tmp_path
 
 
 def test_a_model_given_the_grip_force_uses_it_and_starts_as_the_line(learn_data, tmp_path):
-    """fg_prior: the untrained model is close to the F_G line fitted on its training trials
+    """prior fg_line: the untrained model is close to the F_G line fitted on its training trials
     (exactly that line with no correction); after training its prediction still moves with F_G
     on one fixed image pair."""
     from gripforce.baselines import fit_predict
@@ -151,7 +151,7 @@ def test_a_model_given_the_grip_force_uses_it_and_starts_as_the_line(learn_data,
     from gripforce.training.checkpoint import load_checkpoint
 
     cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=1, max_trials=40,
-                      fg_prior=True, grip_force=True, selection="last", optimizer="adamw", lr=1e-3)
+                      prior="fg_line", grip_force=True, selection="last", optimizer="adamw", lr=1e-3)
     fresh = create_model("snn", **cfg.arch_args()).eval()
     pair, theta = torch.zeros(3, 2, 3, 48, 64), torch.zeros(3)
     force = torch.tensor([20.0, 40.0, 60.0])
@@ -161,7 +161,7 @@ def test_a_model_given_the_grip_force_uses_it_and_starts_as_the_line(learn_data,
         assert fresh(pair, theta, force).numpy() == pytest.approx(line, abs=0.01)  # the head starts tenfold small
         fresh.interpreter.mlp[-1].weight.zero_()
         assert fresh(pair, theta, force).numpy() == pytest.approx(line, abs=1e-6)  # no correction: exactly the line
-    with pytest.raises(ValueError, match="takes the grip force"):
+    with pytest.raises(ValueError, match="takes grip_force_n"):
         fresh(pair, theta)
     train_run(learn_data, cfg, tmp_path / "fg", only_folds=[0])
     model, info = load_checkpoint(tmp_path / "fg" / "fold-0" / "model.pt")
@@ -179,6 +179,43 @@ def test_a_model_given_the_grip_force_uses_it_and_starts_as_the_line(learn_data,
     with torch.no_grad():
         out = model.eval()(x, torch.zeros(3), force).numpy()
     assert out[0] < out[1] < out[2]  # the same images, more grip force: more permitted force
+
+
+def test_a_model_correcting_the_configuration_regressor_starts_as_it_and_needs_the_surface(learn_data, tmp_path):
+    """prior configuration: with no correction the model is exactly the configuration-only
+    regressor fitted on its training trials (F_G, surface, theta), so its output moves with
+    the surface on one fixed image pair; the trained checkpoint says it takes all three."""
+    from gripforce.baselines import GripFeatures, fit_coefficients, fit_predict
+    from gripforce.data.cache import build_cache
+    from gripforce.models import create_model
+
+    cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=1, max_trials=40,
+                      prior="configuration", selection="last", optimizer="adamw", lr=1e-3)
+    assert cfg.inputs == {"theta": True, "grip_force": True, "surface": True}
+    with Dataset.open(learn_data) as ds:
+        cache = build_cache(ds, (64, 48))
+    rows = np.arange(len(cache.ids))
+    rng = np.random.default_rng(0)
+    # a known configuration regressor, one that favours lateral grips and falls with theta
+    feats = GripFeatures(rng.uniform(20, 60, 200), rng.random(200) < 0.5, rng.uniform(-30, 30, 200))
+    y = 0.2 + 0.5 * feats.grip_force_n / 60 + 0.15 * feats.lateral - 0.1 * np.abs(feats.theta_deg) / 90
+    fresh = create_model("snn", **cfg.arch_args()).eval()
+    fresh.interpreter.prior.copy_(torch.as_tensor(fit_coefficients("configuration", feats, y), dtype=torch.float32))
+    with torch.no_grad():
+        fresh.interpreter.mlp[-1].weight.zero_()
+        test = GripFeatures(np.array([30.0, 30.0, 50.0]), np.array([False, True, True]), np.array([0.0, 0.0, 20.0]))
+        pair = torch.from_numpy(np.array(cache.pairs[rows[:1]])).float().permute(0, 1, 4, 2, 3).repeat(3, 1, 1, 1, 1) / 255
+        out = fresh(pair, torch.tensor(test.theta_deg, dtype=torch.float32), torch.tensor(test.grip_force_n, dtype=torch.float32),
+                    torch.tensor(test.lateral, dtype=torch.float32)).numpy()
+    assert out == pytest.approx(fit_predict("configuration", feats, y, test), abs=1e-5)
+    assert out[1] - out[0] == pytest.approx(0.15, abs=1e-4)  # the same images, another surface
+    with pytest.raises(ValueError, match="takes lateral"):
+        fresh(pair, torch.zeros(3), torch.full((3,), 40.0))
+    train_run(learn_data, cfg, tmp_path / "cfg", only_folds=[0])
+    from gripforce.training.checkpoint import load_checkpoint
+
+    _, info = load_checkpoint(tmp_path / "cfg" / "fold-0" / "model.pt")
+    assert (info["theta"], info["grip_force"], info["surface"]) == (True, True, True)
 
 
 def test_warm_up_rises_linearly_then_follows_the_schedule():

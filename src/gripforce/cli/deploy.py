@@ -20,6 +20,7 @@ def predict(
     right: Annotated[Path, typer.Argument(help="Right jaw's frame (PNG).")],
     theta: Annotated[float | None, typer.Option(help="Grip rotation theta, degrees (for models that take it).")] = None,
     grip_force: Annotated[float | None, typer.Option(help="Commanded grip force F_G per jaw, N (for models that take it).")] = None,
+    surface: Annotated[str | None, typer.Option(help="The gripped surface, face or lateral (for models that take it).")] = None,
     required_force: Annotated[float | None, typer.Option(help="Force the next step needs, N: gives PROCEED or REGRIP.")] = None,
     margin: Annotated[float, typer.Option(min=0, max=100, help="Safety margin below the interval's lower end, N.")] = SAFETY_MARGIN_N,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
@@ -34,7 +35,7 @@ def predict(
         raise GripforceError(f"--backend {backend!r}: must be torch, onnx or auto")
     pred = Predictor.load(run, backend)  # type: ignore[arg-type]
     frames = (read_png(left, "left", pred.frame_size, InputError), read_png(right, "right", pred.frame_size, InputError))
-    p = pred.predict(*frames, theta, grip_force)
+    p = pred.predict(*frames, theta, grip_force, surface)
     out = answer(p, DecisionRule(margin_n=margin), required_force)
     if as_json:
         print(json.dumps(out, indent=2))

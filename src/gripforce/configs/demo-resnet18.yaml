@@ -10,7 +10,7 @@ epochs: 5
 # What the robot knows without the sensor, as input: the model predicts a correction over a
 # line in F_G fitted on each fold's training trials (docs/training.md); it needs F_G to predict.
 grip_force: true
-fg_prior: true
+prior: fg_line
 # AdamW at 3e-4 without SAM: the ResNet-18 sat on the line at 1e-3 and above, and SAM's second
 # pass buys less than the epochs its time buys (docs/training.md, "The sweep behind the demo's defaults").
 optimizer: adamw

@@ -12,7 +12,7 @@ epochs: 8
 # What the robot knows without the sensor, as input: the model predicts a correction over a
 # line in F_G fitted on each fold's training trials (docs/training.md); it needs F_G to predict.
 grip_force: true
-fg_prior: true
+prior: fg_line
 # AdamW: that correction's residuals are a few hundredths of a label unit, too small for SGD's
 # steps to move the model off the line in a few epochs (docs/training.md, "Optimiser").
 optimizer: adamw

@@ -55,11 +55,11 @@ def _scratch_copy(run: Path, folder: Path) -> Path:
 
 def _time(pred: Predictor, frames: tuple[np.ndarray, np.ndarray], n: int) -> dict[str, float]:
     for _ in range(3):
-        pred.predict(*frames, 0.0, 40.0)
+        pred.predict(*frames, 0.0, 40.0, "face")
     times = []
     for _ in range(n):
         t0 = time.perf_counter()
-        decide(pred.predict(*frames, 0.0, 40.0), 10.0)
+        decide(pred.predict(*frames, 0.0, 40.0, "face"), 10.0)
         times.append(time.perf_counter() - t0)
     ms = np.array(times) * 1e3
     return {"p50_ms": float(np.percentile(ms, 50)), "p99_ms": float(np.percentile(ms, 99)), "mean_ms": float(ms.mean())}

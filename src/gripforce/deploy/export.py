@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from gripforce.deploy.predictor import ONNX_NAME, build_ensemble, onnx_feeder
+from gripforce.deploy.predictor import ONNX_INPUTS, ONNX_NAME, build_ensemble, onnx_feeder
 from gripforce.errors import GripforceError
 
 __all__ = ["export_onnx"]
@@ -24,13 +24,12 @@ def export_onnx(run: Path, members: int | None = None, out: Path | None = None, 
     w, h = info["preprocess"]["input_size"]
     out = out or run / ONNX_NAME
     pairs = torch.randint(0, 256, (1, 2, h, w, 3), dtype=torch.uint8)
-    theta, force = torch.zeros(1), torch.full((1,), 40.0)
+    theta, force, lateral = torch.zeros(1), torch.full((1,), 40.0), torch.ones(1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        torch.onnx.export(ensemble, (pairs, theta, force), str(out), input_names=["pairs", "theta_deg", "grip_force_n"],
+        torch.onnx.export(ensemble, (pairs, theta, force, lateral), str(out), input_names=list(ONNX_INPUTS),
                           output_names=["members"],
-                          dynamic_axes={"pairs": {0: "batch"}, "theta_deg": {0: "batch"}, "grip_force_n": {0: "batch"},
-                                        "members": {0: "batch"}},
+                          dynamic_axes={**{name: {0: "batch"} for name in ONNX_INPUTS}, "members": {0: "batch"}},
                           dynamo=False, opset_version=17)
     model = onnx.load(str(out))
     for key, value in (("members", str(len(ensemble.members))), ("gripforce_info", json.dumps(info))):
@@ -45,9 +44,10 @@ def export_onnx(run: Path, members: int | None = None, out: Path | None = None, 
         p = rng.integers(0, 256, (2, 2, h, w, 3), dtype=np.uint8)
         t = rng.uniform(-90, 90, 2).astype(np.float32)
         f = rng.uniform(20, 60, 2).astype(np.float32)
-        got = session.run(None, feed(p, t, f))[0]
+        s = np.array([0.0, 1.0], np.float32)
+        got = session.run(None, feed(p, t, f, s))[0]
         with torch.inference_mode():
-            want = ensemble(torch.from_numpy(p), torch.from_numpy(t), torch.from_numpy(f)).numpy()
+            want = ensemble(*(torch.from_numpy(v) for v in (p, t, f, s))).numpy()
         worst = max(worst, float(np.abs(got - want).max()))
     if worst > tolerance:
         out.unlink(missing_ok=True)

@@ -30,9 +30,15 @@ from gripforce.metrics import INTERVAL_K_SIGMA, interval_half_width
 # PyTorch, the fold checkpoints and the Ensemble are imported only for the torch backend: the
 # ONNX Runtime predictor of a rig PC loads neither torch nor any training code.
 
-__all__ = ["InputError", "Prediction", "Predictor", "check_frame", "onnx_feeder", "ONNX_NAME"]
+__all__ = ["InputError", "Prediction", "Predictor", "check_frame", "onnx_feeder", "ONNX_INPUTS", "ONNX_NAME", "SURFACES"]
 
 ONNX_NAME = "model.onnx"
+
+ONNX_INPUTS: tuple[str, ...] = ("pairs", "theta_deg", "grip_force_n", "lateral")
+"""The exported ensemble's inputs, in the order of :class:`~gripforce.deploy.ensemble.Ensemble`'s forward."""
+
+SURFACES: tuple[str, ...] = ("face", "lateral")
+"""The surfaces a grip can be on (a model with the configuration prior needs to know which)."""
 
 
 MAX_GRIP_FORCE_N = 80.0
@@ -63,13 +69,12 @@ class Prediction:
         return asdict(self)
 
 
-def onnx_feeder(session: Any) -> Callable[[np.ndarray, np.ndarray, np.ndarray], dict[str, np.ndarray]]:
-    """The feed for an exported ensemble: ONNX drops the unused ``theta_deg`` and
-    ``grip_force_n`` inputs of a model without them, so only the inputs the graph has are
+def onnx_feeder(session: Any) -> Callable[..., dict[str, np.ndarray]]:
+    """The feed for an exported ensemble, called with the :data:`ONNX_INPUTS` in order: ONNX
+    drops the grip parameters a model does not take, so only the inputs the graph has are
     passed (names read once)."""
     names = {i.name for i in session.get_inputs()}
-    return lambda pairs, theta, force: {k: v for k, v in (("pairs", pairs), ("theta_deg", theta), ("grip_force_n", force))
-                                        if k in names}
+    return lambda *arrays: {k: v for k, v in zip(ONNX_INPUTS, arrays, strict=True) if k in names}
 
 
 def check_frame(image: Any, name: str, size: tuple[int, int]) -> np.ndarray:
@@ -85,6 +90,8 @@ class Predictor:
         self.run, self.spec, self.frame_size, self.theta, self.info = run, spec, frame_size, theta, info
         self.grip_force = bool(info.get("grip_force", False))
         """The model takes the commanded grip force F_G as an input."""
+        self.surface = bool(info.get("surface", False))
+        """The model takes the gripped surface (face or lateral) as an input."""
         self.backend, self._runner, self.members = backend, runner, members
         self.cv_precision_n, self.k_sigma = cv_precision_n, k_sigma
         self._feed = onnx_feeder(runner) if backend == "onnx" else None
@@ -131,21 +138,19 @@ class Predictor:
         spec = PreprocessSpec.model_validate(info["preprocess"])
         return cls(run, spec, frame_size, info["theta"], info, "torch", ensemble, len(ensemble.members), cv_precision, k_sigma)
 
-    def _members(self, pair: np.ndarray, theta: float, force: float) -> np.ndarray:
-        pairs = pair[None]
-        th = np.array([theta], dtype=np.float32)
-        fg = np.array([force], dtype=np.float32)
+    def _members(self, pair: np.ndarray, theta: float, force: float, lateral: bool) -> np.ndarray:
+        inputs = (pair[None], *(np.array([v], dtype=np.float32) for v in (theta, force, float(lateral))))
         if self._feed is not None:
-            return self._runner.run(None, self._feed(pairs, th, fg))[0][0]
+            return self._runner.run(None, self._feed(*inputs))[0][0]
         import torch
 
         with self._lock, torch.inference_mode():
-            return self._runner(torch.from_numpy(pairs), torch.from_numpy(th), torch.from_numpy(fg))[0].numpy()
+            return self._runner(*(torch.from_numpy(v) for v in inputs))[0].numpy()
 
     def predict(self, left: np.ndarray, right: np.ndarray, theta_deg: float | None = None,
-                grip_force_n: float | None = None) -> Prediction:
-        """The permitted force for two raw frames (and theta and the commanded grip force F_G,
-        for models that take them)."""
+                grip_force_n: float | None = None, surface: str | None = None) -> Prediction:
+        """The permitted force for two raw frames (and theta, the commanded grip force F_G and
+        the gripped surface, for models that take them)."""
         check_frame(left, "left", self.frame_size)
         check_frame(right, "right", self.frame_size)
         if self.theta and theta_deg is None:
@@ -158,8 +163,12 @@ class Predictor:
         force = float(grip_force_n if grip_force_n is not None else 0.0)
         if not (math.isfinite(force) and 0.0 <= force <= MAX_GRIP_FORCE_N):
             raise InputError(f"grip_force_n = {grip_force_n}: must be within 0..{MAX_GRIP_FORCE_N:g} N (the WSG-50's range)")
+        if self.surface and surface is None:
+            raise InputError(f"surface: this model takes the gripped surface ({' or '.join(SURFACES)}) as an input; give it")
+        if surface is not None and surface not in SURFACES:
+            raise InputError(f"surface = {surface!r}: must be one of {', '.join(SURFACES)}")
         pair = resize_pair(left, right, tuple(self.spec.input_size))
-        out = self._members(pair, theta, force).astype(np.float64) * self.scale + self.offset
+        out = self._members(pair, theta, force, surface == "lateral").astype(np.float64) * self.scale + self.offset
         mean = float(out.mean())
         spread = float(out.std()) if out.size > 1 else 0.0
         half = float(interval_half_width(spread, self.cv_precision_n, self.k_sigma))
@@ -170,7 +179,7 @@ class Predictor:
         """What the service's model-info endpoint tells."""
         return {
             "run": str(self.run), "model": self.info["arch"], "arch_args": self.info["arch_args"], "theta": self.theta,
-            "grip_force": self.grip_force,
+            "grip_force": self.grip_force, "surface": self.surface,
             "members": self.members, "backend": self.backend, "frame_size": list(self.frame_size),
             "input_size": list(self.spec.input_size), "data_fingerprint": self.info["data_fingerprint"],
             "label_scale_n": self.scale, "cv_precision_n": self.cv_precision_n, "k_sigma": self.k_sigma,
@@ -189,6 +198,5 @@ def build_ensemble(run: Path, members: int | None = None) -> tuple[Any, dict[str
             raise GripforceError(f"--members {members}: the run has {len(models)} fold models")
         models, infos = models[:members], infos[:members]
     info = infos[0]
-    ensemble = Ensemble(models, PreprocessSpec.model_validate(info["preprocess"]), info["theta"],
-                        bool(info.get("grip_force", False))).eval()
+    ensemble = Ensemble(models, PreprocessSpec.model_validate(info["preprocess"])).eval()
     return ensemble, info

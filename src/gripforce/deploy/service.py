@@ -2,7 +2,7 @@
 
     GET  /health            liveness, no token needed
     GET  /v1/model          what is being served
-    POST /v1/predict        multipart: files ``left``, ``right`` (PNG); form ``theta_deg``, ``grip_force_n``, ``required_force_n``
+    POST /v1/predict        multipart: files ``left``, ``right`` (PNG); form ``theta_deg``, ``grip_force_n``, ``surface``, ``required_force_n``
     POST /v1/predict/raw    JSON: ``left``/``right`` = {"shape": [h, w, 3], "data": base64 of the uint8 RGB bytes}, ...
     GET  /openapi.json, /docs
 
@@ -37,7 +37,7 @@ from gripforce import __version__
 from gripforce.data.images import decode_png
 from gripforce.deploy.decision import DecisionRule
 from gripforce.deploy.decision import answer as decision_answer
-from gripforce.deploy.predictor import MAX_GRIP_FORCE_N, InputError, Predictor
+from gripforce.deploy.predictor import MAX_GRIP_FORCE_N, SURFACES, InputError, Predictor
 
 __all__ = ["create_app", "server_config", "ErrorBody"]
 
@@ -68,6 +68,7 @@ def _raw_models(width: int, height: int) -> tuple[type[BaseModel], type[BaseMode
         theta_deg=(Annotated[float, Strict()] | None, Field(None, ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees.")),
         grip_force_n=(Annotated[float, Strict()] | None, Field(None, ge=0, le=MAX_GRIP_FORCE_N, allow_inf_nan=False,
                                           description="Commanded grip force F_G per jaw, N (for models that take it).")),
+        surface=(Literal[SURFACES] | None, Field(None, description="The gripped surface, face or lateral (for models that take it).")),
         required_force_n=(Annotated[float, Strict()] | None, Field(None, ge=0, le=MAX_FORCE_N, allow_inf_nan=False,
                                               description="Force the next process step needs, N; gives a decision.")),
     )
@@ -212,11 +213,11 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
         if not hmac.compare_digest(given.encode(), f"Bearer {token}".encode()):
             raise HTTPException(401, "missing or wrong bearer token", headers={"WWW-Authenticate": "Bearer"})
 
-    def answer(left: np.ndarray, right: np.ndarray, theta: float | None, grip_force: float | None,
+    def answer(left: np.ndarray, right: np.ndarray, theta: float | None, grip_force: float | None, surface: str | None,
                required: float | None) -> dict[str, Any]:
         t0 = time.perf_counter()
         try:
-            out = decision_answer(predictor.predict(left, right, theta, grip_force), rule, required)
+            out = decision_answer(predictor.predict(left, right, theta, grip_force, surface), rule, required)
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
         out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
@@ -237,6 +238,7 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
         theta_deg: Annotated[float, Form(ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees")] = None,
         grip_force_n: Annotated[float, Form(ge=0, le=MAX_GRIP_FORCE_N, allow_inf_nan=False,
                                             description="Commanded grip force F_G per jaw, N (for models that take it)")] = None,
+        surface: Annotated[Literal[SURFACES], Form(description="The gripped surface (for models that take it)")] = None,
         required_force_n: Annotated[float, Form(ge=0, le=MAX_FORCE_N, allow_inf_nan=False,
                                                 description="Force the next step needs, N; gives a decision")] = None,
     ) -> dict[str, Any]:
@@ -245,14 +247,14 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
                       decode_png(right.file.read(), "right", predictor.frame_size, InputError))
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
-        return answer(*images, theta_deg, grip_force_n, required_force_n)
+        return answer(*images, theta_deg, grip_force_n, surface, required_force_n)
 
     def predict_raw(req: Any) -> dict[str, Any]:
         try:
             images = _decode_raw(req.left, "left"), _decode_raw(req.right, "right")
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
-        return answer(*images, req.theta_deg, req.grip_force_n, req.required_force_n)
+        return answer(*images, req.theta_deg, req.grip_force_n, req.surface, req.required_force_n)
 
     # the request model is made for this predictor's frame size: annotations are strings here
     # (postponed evaluation), so the class is set directly for FastAPI to read

@@ -116,7 +116,7 @@ def _provenance_md(info: dict[str, Any]) -> str:
             f"{info['image_size'][0]}x{info['image_size'][1]})\n"
             f"- trained on fingerprint `{info['run_data_fingerprint'][:16]}`; folds {info['folds']}\n"
             f"- model: {cfg['model']} {json.dumps(cfg.get('model_args', {}))}, theta {cfg['theta']}, grip force input "
-            f"{cfg.get('grip_force', False)}, F_G-line correction {cfg.get('fg_prior', False)}, input "
+            f"{cfg.get('grip_force', False)}, correction over {cfg.get('prior', 'fg_line' if cfg.get('fg_prior') else 'none')}, input "
             f"{cfg['input_size'][0]}x{cfg['input_size'][1]}, {cfg['epochs']} epochs, {cfg.get('optimizer', 'sgd')} lr {cfg['lr']}, "
             f"SAM {cfg['sam']} (rho {cfg['rho']}), epoch chosen by {cfg.get('selection', 'the held-out fold (a run from before inner selection)')}\n"
             f"- gripforce {info['gripforce']}\n")

@@ -6,7 +6,9 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-__all__ = ["ResNetBlock", "Interpreter"]
+from gripforce.baselines import design_columns
+
+__all__ = ["PRIORS", "ResNetBlock", "Interpreter"]
 
 
 class ResNetBlock(nn.Module):
@@ -38,22 +40,31 @@ class ResNetBlock(nn.Module):
         return self.bn2(F.relu(y + skip))
 
 
+PRIORS: tuple[str, ...] = ("none", "fg_line", "configuration")
+"""What a model's output may correct: nothing, or one of the baselines the robot knows
+without a sensor (:mod:`gripforce.baselines`)."""
+
+
 class Interpreter(nn.Module):
     """The decoder-interpreter (section "Decoder - Interpreter"): dense layers of 512, 256,
     128 and 64 units with ReLU, dropout 0.5 after the 2nd and 4th, one sigmoid output.
 
     With ``theta`` the grip rotation (degrees / 90) joins the features before the first layer;
-    with ``grip_force`` the commanded grip force F_G (N / 60) does. With ``fg_prior`` the output
-    is a correction over a line in F_G fitted on the training trials (``prior``, set by the
-    trainer, kept in the state dict): sigmoid(mlp + logit(a + b F_G / 60)), the last layer
-    scaled down tenfold at the start, so an untrained model predicts close to that line and
-    training has to earn its keep against it.
+    with ``grip_force`` the commanded grip force F_G (N / 60) does. With a ``prior`` (a
+    baseline's name, not "none") the output is a correction over that baseline fitted on the
+    training trials (its coefficients in the ``prior`` buffer, set by the trainer, kept in the
+    state dict): sigmoid(mlp + logit(baseline)), the last layer scaled down tenfold at the
+    start, so an untrained model predicts close to the baseline and training has to earn its
+    keep against it. The "configuration" prior needs theta and the surface (``lateral``) at
+    prediction time, "fg_line" needs F_G.
     """
 
     def __init__(self, in_features: int, units: tuple[int, ...] = (512, 256, 128, 64), dropout: float = 0.5,
-                 theta: bool = False, grip_force: bool = False, fg_prior: bool = False) -> None:
+                 theta: bool = False, grip_force: bool = False, prior: str = "none") -> None:
         super().__init__()
-        self.theta, self.grip_force, self.fg_prior = theta, grip_force, fg_prior
+        if prior not in PRIORS:
+            raise ValueError(f"prior '{prior}': must be one of {', '.join(PRIORS)}")
+        self.theta, self.grip_force, self.prior_name = theta, grip_force, prior
         layers: list[nn.Module] = []
         width = in_features + (1 if theta else 0) + (1 if grip_force else 0)
         for i, n in enumerate(units):
@@ -62,32 +73,44 @@ class Interpreter(nn.Module):
                 layers.append(nn.Dropout(dropout))
             width = n
         head = nn.Linear(width, 1)
-        if fg_prior:  # start near the line, with gradients flowing (an all-zero head would block them)
+        if prior != "none":  # start near the baseline, with gradients flowing (an all-zero head would block them)
             with torch.no_grad():
                 head.weight.mul_(0.1)
                 head.bias.zero_()
         layers.append(head)
         self.mlp = nn.Sequential(*layers)
-        if fg_prior:  # only then: checkpoints of models without it load as they were saved
-            self.register_buffer("prior", torch.tensor([0.5, 0.0]))  # (a, b) of a + b F_G / 60, normalised labels
+        if prior != "none":  # only then: checkpoints of models without it load as they were saved
+            k = len(design_columns(prior, torch.zeros(1), torch.zeros(1), torch.zeros(1)))
+            self.register_buffer("prior", torch.cat([torch.tensor([0.5]), torch.zeros(k - 1)]))  # normalised labels
+
+    @property
+    def needs_theta(self) -> bool:
+        return self.theta or self.prior_name == "configuration"
 
     @property
     def needs_grip_force(self) -> bool:
-        return self.grip_force or self.fg_prior
+        return self.grip_force or self.prior_name != "none"
+
+    @property
+    def needs_surface(self) -> bool:
+        return self.prior_name == "configuration"
 
     def forward(self, features: torch.Tensor, theta_deg: torch.Tensor | None = None,
-                grip_force_n: torch.Tensor | None = None) -> torch.Tensor:
-        # features (B, F), theta_deg (B,), grip_force_n (B,) -> (B,) in [0, 1]
+                grip_force_n: torch.Tensor | None = None, lateral: torch.Tensor | None = None) -> torch.Tensor:
+        # features (B, F), theta_deg (B,), grip_force_n (B,), lateral (B,) 1 for a lateral grip -> (B,) in [0, 1]
+        for needed, given, name in ((self.needs_theta, theta_deg, "theta_deg"), (self.needs_grip_force, grip_force_n, "grip_force_n"),
+                                    (self.needs_surface, lateral, "lateral")):
+            if needed and given is None:
+                raise ValueError(f"this model takes {name} as an input; pass it")
         if self.theta:
-            if theta_deg is None:
-                raise ValueError("this model takes theta as an input; pass theta_deg")
             features = torch.cat([features, (theta_deg.to(features.dtype) / 90.0)[:, None]], dim=1)
-        if self.needs_grip_force and grip_force_n is None:
-            raise ValueError("this model takes the grip force F_G as an input; pass grip_force_n")
         if self.grip_force:
             features = torch.cat([features, (grip_force_n.to(features.dtype) / 60.0)[:, None]], dim=1)
         z = self.mlp(features).squeeze(1)
-        if self.fg_prior:
-            line = (self.prior[0] + self.prior[1] * grip_force_n.to(z.dtype) / 60.0).clamp(0.01, 0.99)
-            z = z + torch.log(line / (1.0 - line))
+        if self.prior_name != "none":
+            cols = design_columns(self.prior_name, grip_force_n.to(z.dtype),
+                                  lateral.to(z.dtype) if lateral is not None else None,
+                                  theta_deg.to(z.dtype) if theta_deg is not None else None)
+            base = (torch.stack(cols, dim=1) @ self.prior.to(z.dtype)).clamp(0.01, 0.99)
+            z = z + torch.log(base / (1.0 - base))
         return torch.sigmoid(z)

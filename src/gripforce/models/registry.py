@@ -30,10 +30,13 @@ def create_model(name: str, **args: Any) -> nn.Module:
     """Build the registered model ``name`` with its keyword arguments."""
     if name not in _REGISTRY:
         raise ConfigError(f"model '{name}': not a registered model (have: {', '.join(list_models())})")
+    if "fg_prior" in args:  # runs recorded before the prior had a choice: a bool for the F_G line
+        legacy = args.pop("fg_prior")
+        args = {**args, "prior": "fg_line" if legacy else "none"}
     try:
         return _REGISTRY[name](**args)
     except (TypeError, ValueError, RuntimeError, OverflowError, IndexError) as exc:  # unknown names, bad widths
-        shown = {k: v for k, v in args.items() if k not in ("input_size", "theta", "grip_force", "fg_prior")}
+        shown = {k: v for k, v in args.items() if k not in ("input_size", "theta", "grip_force", "prior")}
         raise ConfigError(f"model '{name}': model_args {shown}: {exc}") from None
 
 

@@ -24,7 +24,7 @@ class ResNet18Pair(nn.Module):
         input_size: tuple[int, int] = (160, 120),
         theta: bool = False,
         grip_force: bool = False,
-        fg_prior: bool = False,
+        prior: str = "none",
         dense: tuple[int, ...] = (512, 256, 128, 64),
         dropout: float = 0.5,
     ) -> None:
@@ -33,10 +33,10 @@ class ResNet18Pair(nn.Module):
         trunk = resnet18(weights=None)
         trunk.fc = nn.Identity()  # keep the global-average-pooled 512 features
         self.trunk = trunk
-        self.interpreter = Interpreter(2 * 512, tuple(dense), dropout, theta, grip_force, fg_prior)
+        self.interpreter = Interpreter(2 * 512, tuple(dense), dropout, theta, grip_force, prior)
 
     def forward(self, pair: torch.Tensor, theta_deg: torch.Tensor | None = None,
-                grip_force_n: torch.Tensor | None = None) -> torch.Tensor:
+                grip_force_n: torch.Tensor | None = None, lateral: torch.Tensor | None = None) -> torch.Tensor:
         b = pair.shape[0]
         feats = self.trunk(pair.flatten(0, 1)).view(b, 2 * 512)
-        return self.interpreter(feats, theta_deg, grip_force_n)
+        return self.interpreter(feats, theta_deg, grip_force_n, lateral)

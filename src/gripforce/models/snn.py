@@ -43,7 +43,7 @@ class StabilityNet(nn.Module):
         input_size: tuple[int, int] = (160, 120),
         theta: bool = False,
         grip_force: bool = False,
-        fg_prior: bool = False,
+        prior: str = "none",
         stem: int = 64,
         encoder: tuple[int, ...] = (128, 256, 512),
         decoder: tuple[int, ...] = (256, 128, 64, 32),
@@ -74,7 +74,7 @@ class StabilityNet(nn.Module):
             self.eval()
             flat = self._features(torch.zeros(1, 2, 3, h, w)).shape[1]
             self.train()
-        self.interpreter = Interpreter(flat, tuple(dense), dropout, theta, grip_force, fg_prior)
+        self.interpreter = Interpreter(flat, tuple(dense), dropout, theta, grip_force, prior)
 
     def _features(self, pair: torch.Tensor) -> torch.Tensor:
         b = pair.shape[0]
@@ -83,5 +83,5 @@ class StabilityNet(nn.Module):
         return self.decoder(torch.cat([left, right], dim=1)).flatten(1)
 
     def forward(self, pair: torch.Tensor, theta_deg: torch.Tensor | None = None,
-                grip_force_n: torch.Tensor | None = None) -> torch.Tensor:
-        return self.interpreter(self._features(pair), theta_deg, grip_force_n)
+                grip_force_n: torch.Tensor | None = None, lateral: torch.Tensor | None = None) -> torch.Tensor:
+        return self.interpreter(self._features(pair), theta_deg, grip_force_n, lateral)

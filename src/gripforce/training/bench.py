@@ -66,8 +66,8 @@ def bench_train(models: list[str], size: tuple[int, int], batch: int = 16, steps
             opt = make_optimizer(model, 0.1, 0.9, 0.0, sam, 0.05)
             loader = DataLoader(PairRows(cache, rows), batch_size=batch, shuffle=True)
             warm = next(iter(loader))
-            _steps(model, opt, [(lambda: normalize_batch(warm[0].to(dev), spec), warm[2])], dev, bf16)  # warm-up
-            real = _steps(model, opt, ((lambda p=p: normalize_batch(p.to(dev), spec), y) for p, _, _, y in loader), dev, bf16)
+            _steps(model, opt, [(lambda: normalize_batch(warm[0].to(dev), spec), warm[-1])], dev, bf16)  # warm-up
+            real = _steps(model, opt, ((lambda p=p: normalize_batch(p.to(dev), spec), y) for p, *_, y in loader), dev, bf16)
             x = torch.randn(batch, 2, 3, size[1], size[0], device=dev)
             y = torch.rand(batch)
             mem = _steps(model, opt, [(lambda: x, y)] * max(1, len(loader)), dev, bf16)

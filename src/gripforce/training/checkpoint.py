@@ -27,13 +27,13 @@ CHECKPOINT_FORMAT = 1
 
 def checkpoint_info(arch: str, arch_args: dict[str, Any], preprocess: PreprocessSpec, theta: bool, labels: LabelParams,
                     data_fingerprint: str, train_config: dict[str, Any], fold: int | None, metrics: dict[str, Any],
-                    grip_force: bool = False) -> dict[str, Any]:
-    """The self-description of a checkpoint; ``theta`` and ``grip_force`` say which inputs
-    beside the image pair the model takes."""
+                    grip_force: bool = False, surface: bool = False) -> dict[str, Any]:
+    """The self-description of a checkpoint; ``theta``, ``grip_force`` and ``surface`` say
+    which inputs beside the image pair the model takes."""
     return {
         "format": CHECKPOINT_FORMAT, "gripforce": __version__, "arch": arch, "arch_args": arch_args,
         "preprocess": preprocess.model_dump(mode="json"), "theta": theta, "grip_force": grip_force,
-        "labels": labels.model_dump(mode="json"),
+        "surface": surface,        "labels": labels.model_dump(mode="json"),
         "data_fingerprint": data_fingerprint, "train_config": train_config, "fold": fold, "metrics": metrics,
     }
 

@@ -19,9 +19,10 @@ class TrainConfig(ConfigModel):
     model_args: dict[str, Any] = Field(default_factory=dict, description="Extra constructor arguments (widths, dropout, ...).")
     theta: StrictBool = Field(False, description="Also give the model the grip rotation theta (the paper's 'also using theta').")
     grip_force: StrictBool = Field(False, description="Also give the model the commanded grip force F_G as an input.")
-    fg_prior: StrictBool = Field(
-        False, description="Predict a correction over a line in F_G fitted on the fold's training trials (the model starts as "
-        "that line and needs F_G at prediction time).")
+    prior: Literal["none", "fg_line", "configuration"] = Field(
+        "none", description="Predict a correction over a baseline fitted on the fold's training trials, so the model starts as "
+        "that baseline: 'fg_line', a line in F_G (needs F_G at prediction time); 'configuration', F_G, the surface and theta "
+        "(needs all three); 'none', the paper's plain output.")
     input_size: tuple[within(32, 640, int), within(24, 480, int)] = Field((160, 120), description="Model input (w, h), px.")
     folds: within(2, 50, int) = Field(10, description="K of K-fold cross-validation over the training parts (paper: 1:10).")
     fold_by: Literal["trial", "part"] = Field(
@@ -56,7 +57,14 @@ class TrainConfig(ConfigModel):
     def arch_args(self) -> dict[str, Any]:
         """The registered model's constructor arguments."""
         return {"input_size": list(self.input_size), "theta": self.theta, "grip_force": self.grip_force,
-                "fg_prior": self.fg_prior, **self.model_args}
+                "prior": self.prior, **self.model_args}
+
+    @property
+    def inputs(self) -> dict[str, bool]:
+        """Which of the robot's grip parameters the model needs at prediction time (recorded in
+        each checkpoint, asked for by the predictor and the service)."""
+        return {"theta": self.theta or self.prior == "configuration", "grip_force": self.grip_force or self.prior != "none",
+                "surface": self.prior == "configuration"}
 
     def check_model(self, source: str = "training config") -> None:
         """Build the model on PyTorch's meta device (no memory, no compute), so that bad

@@ -30,7 +30,7 @@ __all__ = ["PairRows", "EpochReport", "FoldTrainer", "lr_factor", "resolve_devic
 
 
 class PairRows(Dataset):
-    """Rows of a :class:`PairCache` as (uint8 pair (2, h, w, 3), theta, grip force, label) samples."""
+    """Rows of a :class:`PairCache` as (uint8 pair (2, h, w, 3), theta, grip force, lateral, label) samples."""
 
     def __init__(self, cache: PairCache, rows: np.ndarray) -> None:
         self.cache, self.rows = cache, rows
@@ -38,10 +38,11 @@ class PairRows(Dataset):
     def __len__(self) -> int:
         return int(self.rows.size)
 
-    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         r = self.rows[i]
         return (torch.from_numpy(np.array(self.cache.pairs[r])), torch.tensor(self.cache.theta[r]),
-                torch.tensor(self.cache.grip_force_n[r]), torch.tensor(self.cache.labels[r]))
+                torch.tensor(self.cache.grip_force_n[r]), torch.tensor(float(self.cache.lateral[r])),
+                torch.tensor(self.cache.labels[r]))
 
 
 @dataclass
@@ -90,8 +91,9 @@ def predict_rows(model: nn.Module, cache: PairCache, rows: np.ndarray, spec: Pre
         x = normalize_batch(torch.from_numpy(np.array(cache.pairs[r])).to(device), spec)
         theta = torch.from_numpy(cache.theta[r]).to(device)
         force = torch.from_numpy(cache.grip_force_n[r]).to(device)
+        lateral = torch.from_numpy(cache.lateral[r].astype(np.float32)).to(device)
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-            out.append(model(x, theta, force).float().cpu().numpy())
+            out.append(model(x, theta, force, lateral).float().cpu().numpy())
     return np.concatenate(out) if out else np.zeros(0, np.float32)
 
 
@@ -106,8 +108,8 @@ class FoldTrainer:
         self.rank, self.world, local_rank = distributed()
         torch.manual_seed(cfg.seed * 1000 + fold)
         self.model = create_model(cfg.model, **cfg.arch_args()).to(device)
-        if cfg.fg_prior:  # the line in F_G the model corrects, fitted on the trials it trains on
-            coef = fit_coefficients("fg_line", cache.features(train_rows), cache.labels[train_rows])
+        if cfg.prior != "none":  # the baseline the model corrects, fitted on the trials it trains on
+            coef = fit_coefficients(cfg.prior, cache.features(train_rows), cache.labels[train_rows])
             self.model.interpreter.prior.copy_(torch.as_tensor(coef, dtype=torch.float32))
         self.optimizer = make_optimizer(self.model, cfg.lr, cfg.momentum, cfg.weight_decay, cfg.sam, cfg.rho, cfg.optimizer)
         self.net: nn.Module = self.model
@@ -152,13 +154,13 @@ class FoldTrainer:
                             generator=gen, num_workers=cfg.workers, drop_last=self.drop_last)
         self.net.train()
         losses = []
-        for b, (pair, theta, force, y) in enumerate(loader):
+        for b, (pair, theta, force, lateral, y) in enumerate(loader):
             x = normalize_batch(pair.to(device), self.spec)
-            theta, force, y = theta.to(device), force.to(device), y.to(device)
+            theta, force, lateral, y = theta.to(device), force.to(device), lateral.to(device), y.to(device)
 
             def loss_fn() -> torch.Tensor:
                 with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.bf16):
-                    p = self.net(x, theta, force)
+                    p = self.net(x, theta, force, lateral)
                 return nn.functional.mse_loss(p.float(), y)
 
             losses.append(training_step(self.net, self.optimizer, loss_fn, cfg.grad_clip_norm))
@@ -217,8 +219,7 @@ def train_fold(
         state = torch.load(last, map_location=device, weights_only=False)
         trainer.load_state_dict(state)
         history, best, start_epoch = state["history"], state["best"], state["epoch"] + 1
-    info_base = dict(arch=cfg.model, arch_args=cfg.arch_args(), preprocess=spec, theta=cfg.theta,
-                     grip_force=cfg.grip_force or cfg.fg_prior, labels=labels,
+    info_base = dict(arch=cfg.model, arch_args=cfg.arch_args(), preprocess=spec, **cfg.inputs, labels=labels,
                      data_fingerprint=cache.fingerprint, train_config=cfg.model_dump(mode="json"), fold=fold)
     for epoch in range(start_epoch, cfg.epochs):
         loss = trainer.train_epoch(epoch, on_batch)
