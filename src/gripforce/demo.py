@@ -7,7 +7,6 @@ resumes: rerunning the command after an interruption continues where it stopped.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
@@ -41,6 +40,7 @@ def run_demo(out: Path, say: Callable[[str], None], progress_factory: Callable[[
     from gripforce.deploy.export import export_onnx
     from gripforce.evaluation.evaluate import evaluate_run
     from gripforce.evaluation.report import compare_runs, write_report
+    from gripforce.runs import Run
     from gripforce.experiment.campaign import Campaign
     from gripforce.experiment.runner import run_campaign
     from gripforce.training.config import TrainConfig
@@ -82,8 +82,7 @@ def run_demo(out: Path, say: Callable[[str], None], progress_factory: Callable[[
     say("[4/4] evaluating both on the unseen parts, writing the reports, exporting the served model")
     reports = {}
     for name, run in runs.items():
-        write_report(evaluate_run(run, data), run / "report")
-        reports[name] = json.loads((run / "report" / "report.json").read_text())
+        reports[name] = write_report(evaluate_run(run, data), Run(run).report_dir).summary
     compare = out / "compare.md"
     compare.write_text(compare_runs([(n, r) for n, r in reports.items()]))
     served = runs["snn"]  # its whole fold ensemble decides within one camera frame (docs/service.md)

@@ -115,6 +115,7 @@ def test_bench_predict_runs(capsys):
                  "--members", "1", "--repeats", "5", "--json"]) == 0
     row = json.loads(capsys.readouterr().out)[0]
     assert row["members"] == 1 and row["torch"]["p50_ms"] > 0 and row["onnx"]["p99_ms"] >= row["onnx"]["p50_ms"]
+    assert row["torch"]["start_s"] > 0 and row["onnx"]["start_s"] > 0  # a fresh process each
 
 
 def test_bench_predict_leaves_the_run_alone(tiny_run, capsys):

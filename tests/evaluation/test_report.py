@@ -45,10 +45,13 @@ def test_report_compare(tiny_run, learn_data, capsys):
     assert table.count("| tiny | snn |") == 2 and "gear_2 [N]" in table
 
 
-def test_compare_needs_an_evaluation(tmp_path, capsys):
+def test_compare_needs_a_run_with_an_evaluation(tmp_path, capsys):
     (tmp_path / "run").mkdir()
     assert main(["report", "compare", str(tmp_path / "run")]) == 1
-    assert "no evaluation" in capsys.readouterr().err
+    assert "not a training run (no run.json)" in capsys.readouterr().err
+    (tmp_path / "run" / "run.json").write_text(json.dumps({"config": {"model": "snn", "input_size": [64, 48]}}))
+    assert main(["report", "compare", str(tmp_path / "run")]) == 1
+    assert "no report yet; run 'gripforce evaluate --run" in capsys.readouterr().err
 
 
 def test_bench_learn_draws_the_curve_beside_the_baselines(learn_data, tmp_path, capsys):
@@ -73,7 +76,12 @@ def test_bench_learn_draws_the_curve_beside_the_baselines(learn_data, tmp_path, 
 def test_last_epochs_spread_reads_the_fold_history(tmp_path):
     from gripforce.evaluation.evaluate import last_epochs_spread
 
-    history = tmp_path / "history.json"
-    history.write_text(json.dumps([{"accuracy_n": a, "rmse_n": r} for a, r in ((5.0, 9.0), (0.5, 2.0), (-0.25, 1.5), (0.25, 1.75))]))
+    from gripforce.runs import Run
+
+    files = Run(tmp_path).fold(0)
+    assert files.read_history() == [] and last_epochs_spread(files.read_history()) == {}
+    files.folder.mkdir()
+    files.history.write_text(json.dumps([{"accuracy_n": a, "rmse_n": r} for a, r in ((5.0, 9.0), (0.5, 2.0), (-0.25, 1.5), (0.25, 1.75))]))
+    history = files.read_history()
     assert last_epochs_spread(history) == {"last_epochs": 3, "last_accuracy_range_n": 0.75, "last_rmse_range_n": 0.5}
-    assert last_epochs_spread(history, epochs=5) == {} and last_epochs_spread(tmp_path / "none.json") == {}
+    assert last_epochs_spread(history, epochs=5) == {}

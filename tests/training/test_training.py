@@ -9,7 +9,7 @@ from gripforce.cli import main
 from gripforce.data import Dataset
 from gripforce.errors import GripforceError
 from gripforce.models import create_model
-from gripforce.training.checkpoint import load_checkpoint
+from gripforce.runs.checkpoint import load_checkpoint
 from gripforce.training.config import TrainConfig
 from gripforce.training.run import train_run
 from gripforce.training.sam import make_optimizer, training_step
@@ -37,9 +37,9 @@ def test_sam_leaves_batch_norm_statistics_to_the_first_pass():
 def test_training_beats_the_constant_predictor(learn_data, tmp_path):
     cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=3, epochs=10, seed=0)
     result = train_run(learn_data, cfg, tmp_path / "run", only_folds=[0])
-    const = result["constant_predictor"]["rmse_n"]
-    print(f"held-out RMSE {result['rmse_n']:.2f} N against the constant predictor's {const:.2f} N")
-    assert result["rmse_n"] < 0.75 * const
+    const = result.baselines["constant"]["rmse_n"]
+    print(f"held-out RMSE {result.rmse_n:.2f} N against the constant predictor's {const:.2f} N")
+    assert result.rmse_n < 0.75 * const
     run = json.loads((tmp_path / "run" / "run.json").read_text())
     with Dataset.open(learn_data) as ds:
         validation = set(ds.split_ids("validation"))
@@ -120,7 +120,7 @@ def test_two_processes_through_torchrun(learn_data, tmp_path):
 def test_the_kept_epoch_is_chosen_without_the_held_out_fold(learn_data, tmp_path):
     """The inner validation split that picks the epoch is carved from the fold's training trials;
     no held-out trial is in it, and the kept checkpoint is its minimum (or the last epoch)."""
-    from gripforce.training.checkpoint import load_checkpoint
+    from gripforce.runs.checkpoint import load_checkpoint
 
     cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=3, max_trials=40, seed=1)
     train_run(learn_data, cfg, tmp_path / "inner", only_folds=[0])
@@ -148,7 +148,7 @@ def test_a_model_given_the_grip_force_uses_it_and_starts_as_the_line(learn_data,
     from gripforce.baselines import fit_predict
     from gripforce.data.cache import build_cache
     from gripforce.models import create_model
-    from gripforce.training.checkpoint import load_checkpoint
+    from gripforce.runs.checkpoint import load_checkpoint
 
     cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=1, max_trials=40,
                       prior="fg_line", grip_force=True, selection="last", optimizer="adamw", lr=1e-3)
@@ -212,7 +212,7 @@ def test_a_model_correcting_the_configuration_regressor_starts_as_it_and_needs_t
     with pytest.raises(ValueError, match="takes lateral"):
         fresh(pair, torch.zeros(3), torch.full((3,), 40.0))
     train_run(learn_data, cfg, tmp_path / "cfg", only_folds=[0])
-    from gripforce.training.checkpoint import load_checkpoint
+    from gripforce.runs.checkpoint import load_checkpoint
 
     _, info = load_checkpoint(tmp_path / "cfg" / "fold-0" / "model.pt")
     assert (info["theta"], info["grip_force"], info["surface"]) == (True, True, True)

@@ -86,10 +86,13 @@ def bench_predict(
         print(json.dumps(rows, indent=2))
         return
     table = Table("model", "input", "frames", "members", "torch p50 ms", "torch p99 ms", "onnx p50 ms", "onnx p99 ms",
-                  title=f"one decision from two raw frames, {rows[0]['threads']} threads (budget: 16.7 ms, one R1.5 frame)")
+                  "torch start s", "onnx start s",
+                  title=f"one decision from two raw frames, {rows[0]['threads']} threads (budget: 16.7 ms, one R1.5 frame); "
+                        f"start: a fresh process's imports, load and first decision")
     for r in rows:
         table.add_row(r["model"], r["input_size"], r["frame_size"], str(r["members"]), f"{r['torch']['p50_ms']:.1f}",
-                      f"{r['torch']['p99_ms']:.1f}", f"{r['onnx']['p50_ms']:.1f}", f"{r['onnx']['p99_ms']:.1f}")
+                      f"{r['torch']['p99_ms']:.1f}", f"{r['onnx']['p50_ms']:.1f}", f"{r['onnx']['p99_ms']:.1f}",
+                      f"{r['torch']['start_s']:.2f}", f"{r['onnx']['start_s']:.2f}")
     console.print(table)
 
 @bench_app.command("learn")

@@ -18,6 +18,7 @@ def demo(
     import time
 
     from gripforce.demo import run_demo, summary_lines
+    from gripforce.runs import Run
 
     def progress():
         return progress_bar(indent="      ", transient=True)
@@ -30,7 +31,7 @@ def demo(
     console.print()
     console.print(f"dataset        {result.data}   (gripforce data info {result.data})")
     for name, run in result.runs.items():
-        console.print(f"{name:14s} {run}   report: {run / 'report' / 'report.html'}")
+        console.print(f"{name:14s} {run}   report: {Run(run).report_dir / 'report.html'}")
     console.print(f"comparison     {result.compare}")
     console.print(f"served model   {result.served} ({result.onnx.name})")
     console.print(f"               gripforce serve --run {result.served}")

@@ -10,7 +10,6 @@ import typer
 from rich.table import Table
 
 from gripforce.cli._app import app, console, err_console, progress_bar, report_app
-from gripforce.errors import GripforceError
 
 
 @app.command()
@@ -58,10 +57,10 @@ def train(
             on_batch=lambda b, n: bar.update(batch_task, completed=b, total=n, visible=True),
             on_cache=lambda k, n: bar.update(cache_task, completed=k, total=n),
         )
-    if result.get("trials"):
-        base = ", ".join(f"{b['what']} {b['rmse_n']:.2f} N" for b in result["baselines"].values())
-        console.print(f"{cfg.model}: cross-validated over {result['trials']} training trials ({len(result['folds_done'])} folds): "
-                      f"A ± P = {result['accuracy_n']:+.2f} ± {result['precision_n']:.2f} N, RMSE {result['rmse_n']:.2f} N "
+    if result is not None and result.trials:
+        base = ", ".join(f"{b['what']} {b['rmse_n']:.2f} N" for b in result.baselines.values())
+        console.print(f"{cfg.model}: cross-validated over {result.trials} training trials ({len(result.folds_done)} folds): "
+                      f"A ± P = {result.accuracy_n:+.2f} ± {result.precision_n:.2f} N, RMSE {result.rmse_n:.2f} N "
                       f"(baselines on the same trials: {base}) -> {out}", highlight=False)
 
 @app.command()
@@ -119,18 +118,19 @@ def evaluate(
     """Evaluate each fold model on its held-out fold and the ensemble on each unseen part; write the report."""
     from gripforce.evaluation.evaluate import evaluate_run, verdict
     from gripforce.evaluation.report import write_report
+    from gripforce.runs import Run
 
     with console.status("evaluating"):
         ev = evaluate_run(run, data, device)
-        paths = write_report(ev, out or run / "report")
-    report = json.loads(paths["json"].read_text())
+        written = write_report(ev, out or Run.open(run).report_dir)
+    report = written.summary
     for name, s in report["splits"].items():
         line = f"{name}: {s['trials']} trials, A ± P = {s['accuracy_n']:+.2f} ± {s['precision_n']:.2f} N"
         if "label_noise_floor" in s:
             line += f", label noise floor ± {s['label_noise_floor']['precision_n']:.2f} N"
         console.print(line, highlight=False)
         console.print(f"  {verdict(s)}", highlight=False)
-    for kind, path in paths.items():
+    for kind, path in written.paths.items():
         console.print(f"  {kind}: {path}")
 
 @report_app.command("compare")
@@ -140,13 +140,9 @@ def report_compare(
 ) -> None:
     """Set evaluated runs side by side (SNN against ResNet-18, with and without theta)."""
     from gripforce.evaluation.report import compare_runs
+    from gripforce.runs import Run
 
-    reports = []
-    for run in runs:
-        path = run / "report" / "report.json"
-        if not path.is_file():
-            raise GripforceError(f"{run}: no evaluation ({path} is missing); run gripforce evaluate --run {run} --data DIR first")
-        reports.append((run.name, json.loads(path.read_text())))
+    reports = [(run.name, Run.open(run).report()) for run in runs]
     table = compare_runs(reports)
     console.print(table, markup=False, highlight=False)
     if out is not None:

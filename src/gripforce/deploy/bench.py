@@ -3,8 +3,9 @@ every member, the decision), PyTorch against ONNX Runtime, per ensemble size."""
 
 from __future__ import annotations
 
-import json
 import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -19,7 +20,8 @@ from gripforce.deploy.export import export_onnx
 from gripforce.deploy.predictor import Predictor
 from gripforce.labels import LabelParams
 from gripforce.models import create_model
-from gripforce.training.checkpoint import checkpoint_info, save_checkpoint
+from gripforce.runs import Run, RunRecord
+from gripforce.runs.checkpoint import checkpoint_info, save_checkpoint
 
 __all__ = ["bench_predict", "synthetic_run"]
 
@@ -27,29 +29,32 @@ __all__ = ["bench_predict", "synthetic_run"]
 def synthetic_run(root: Path, model: str, input_size: tuple[int, int], members: int, frame_size: tuple[int, int],
                   model_args: dict[str, Any] | None = None) -> Path:
     """A run folder of untrained members (latency does not depend on the weights)."""
-    root.mkdir(parents=True, exist_ok=True)
+    run = Run(root)
     spec = PreprocessSpec(input_size=input_size)
     args = {"input_size": list(input_size), "theta": False, **(model_args or {})}
+    run.write_record(RunRecord(config={"model": model, "input_size": list(input_size)}, image_size=frame_size,
+                               preprocess=spec.model_dump(mode="json")))
     for k in range(members):
         torch.manual_seed(k)
         net = create_model(model, **args)
-        (root / f"fold-{k}").mkdir(exist_ok=True)
+        files = run.fold(k)
+        files.folder.mkdir(exist_ok=True)
         info = checkpoint_info(model, args, spec, False, LabelParams(), "0" * 64, {"model": model}, k, {})
-        save_checkpoint(root / f"fold-{k}" / "model.pt", net, info)
-    (root / "run.json").write_text(json.dumps({"image_size": list(frame_size), "config": {"input_size": list(input_size)}}))
+        save_checkpoint(files.checkpoint, net, info)
     return root
 
 
 def _scratch_copy(run: Path, folder: Path) -> Path:
     """A throw-away copy of a run's metadata and fold models, so the benchmark's ONNX export
     never touches the run itself."""
-    folder.mkdir(parents=True)
-    for name in ("run.json", "cv.json"):
-        if (run / name).is_file():
-            shutil.copy2(run / name, folder / name)
-    for model in run.glob("fold-*/model.pt"):
-        (folder / model.parent.name).mkdir()
-        shutil.copy2(model, folder / model.parent.name / "model.pt")
+    source, copy = Run.open(run), Run(folder)
+    copy.write_record(source.record)
+    cv = source.cv()
+    if cv is not None:
+        copy.write_cv(cv)
+    for k in source.trained_folds():
+        copy.fold(k).folder.mkdir()
+        shutil.copy2(source.fold(k).checkpoint, copy.fold(k).checkpoint)
     return folder
 
 
@@ -79,11 +84,23 @@ def bench_predict(model: str = "resnet18", input_size: tuple[int, int] = (128, 9
                            for _ in range(2))
             onnx_file = Path(tmp) / f"m{m}.onnx"
             export_onnx(folder, m, out=onnx_file)
-            onnx_file.rename(folder / "model.onnx")  # a scratch folder: the user's run is never written
+            onnx_file.rename(Run(folder).onnx_path)  # a scratch folder: the user's run is never written
             onnx_pred = Predictor.load(folder, "onnx")
             t = _time(torch_pred, frames, repeats)
             o = _time(onnx_pred, frames, repeats)
             rows.append({"model": torch_pred.info["arch"], "input_size": f"{torch_pred.spec.input_size[0]}x{torch_pred.spec.input_size[1]}",
                          "frame_size": f"{torch_pred.frame_size[0]}x{torch_pred.frame_size[1]}", "members": m,
-                         "torch": t, "onnx": o, "threads": torch.get_num_threads()})
+                         "torch": {**t, "start_s": start_up_s(folder, "torch")}, "onnx": {**o, "start_s": start_up_s(folder, "onnx")},
+                         "threads": torch.get_num_threads()})
     return rows
+
+
+def start_up_s(run: Path, backend: str) -> float:
+    """Seconds a fresh Python process takes to import the predictor, load ``run`` on
+    ``backend`` and make its first decision: what a rig PC waits for after a restart."""
+    code = ("import sys, numpy as np; from gripforce.deploy.predictor import Predictor; "
+            "p = Predictor.load(sys.argv[1], sys.argv[2]); w, h = p.frame_size; "
+            "f = np.zeros((h, w, 3), np.uint8); p.predict(f, f, 0.0, 40.0, 'face')")
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code, str(run), backend], check=True, timeout=300, capture_output=True)
+    return time.perf_counter() - t0

@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from gripforce.deploy.predictor import ONNX_INPUTS, ONNX_NAME, build_ensemble, onnx_feeder
+from gripforce.deploy.predictor import ONNX_INPUTS, build_ensemble, onnx_feeder
 from gripforce.errors import GripforceError
+from gripforce.runs import Run
 
 __all__ = ["export_onnx"]
 
@@ -22,7 +23,7 @@ def export_onnx(run: Path, members: int | None = None, out: Path | None = None, 
 
     ensemble, info = build_ensemble(run, members)
     w, h = info["preprocess"]["input_size"]
-    out = out or run / ONNX_NAME
+    out = out or Run.open(run).onnx_path
     pairs = torch.randint(0, 256, (1, 2, h, w, 3), dtype=torch.uint8)
     theta, force, lateral = torch.zeros(1), torch.full((1,), 40.0), torch.ones(1)
     with warnings.catch_warnings():

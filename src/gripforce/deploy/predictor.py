@@ -26,13 +26,12 @@ from gripforce.data.preprocess import PreprocessSpec, resize_pair
 from gripforce.errors import GripforceError
 from gripforce.labels import LabelParams
 from gripforce.metrics import INTERVAL_K_SIGMA, interval_half_width
+from gripforce.runs import Run
 
 # PyTorch, the fold checkpoints and the Ensemble are imported only for the torch backend: the
 # ONNX Runtime predictor of a rig PC loads neither torch nor any training code.
 
-__all__ = ["InputError", "Prediction", "Predictor", "check_frame", "onnx_feeder", "ONNX_INPUTS", "ONNX_NAME", "SURFACES"]
-
-ONNX_NAME = "model.onnx"
+__all__ = ["InputError", "Prediction", "Predictor", "check_frame", "onnx_feeder", "ONNX_INPUTS", "SURFACES"]
 
 ONNX_INPUTS: tuple[str, ...] = ("pairs", "theta_deg", "grip_force_n", "lateral")
 """The exported ensemble's inputs, in the order of :class:`~gripforce.deploy.ensemble.Ensemble`'s forward."""
@@ -104,20 +103,17 @@ class Predictor:
              k_sigma: float = INTERVAL_K_SIGMA) -> "Predictor":
         """The run's fold models (the first ``members`` of them) on ``backend``; ``auto`` takes
         ONNX Runtime when the run has been exported."""
-        run = Path(run)
-        meta_path = run / "run.json"
-        if not meta_path.is_file():
-            raise GripforceError(f"{run}: not a training run (no run.json)")
-        meta = json.loads(meta_path.read_text())
-        cv = json.loads((run / "cv.json").read_text()) if (run / "cv.json").is_file() else {}
-        cv_precision = float(cv.get("precision_n", 0.0))
-        frame_size = tuple(meta.get("image_size", meta["config"]["input_size"]))
-        onnx_path = run / ONNX_NAME
+        folder = Run.open(run)
+        run = folder.root
+        cv = folder.cv()
+        cv_precision = float(cv.precision_n) if cv is not None and cv.precision_n is not None else 0.0
+        frame_size = folder.record.frame_size
+        onnx_path = folder.onnx_path
         if backend == "auto":
             backend = "onnx" if onnx_path.is_file() else "torch"
         if backend == "onnx":
             if not onnx_path.is_file():
-                raise GripforceError(f"{run}: no {ONNX_NAME}; run 'gripforce export --run {run} --format onnx' first")
+                raise GripforceError(f"{run}: no {onnx_path.name}; run 'gripforce export --run {run} --format onnx' first")
             import onnx
             import onnxruntime as ort
 
@@ -190,9 +186,8 @@ class Predictor:
 def build_ensemble(run: Path, members: int | None = None) -> tuple[Any, dict[str, Any]]:
     """The run's first ``members`` fold models as one :class:`~gripforce.deploy.ensemble.Ensemble` (eval mode)."""
     from gripforce.deploy.ensemble import Ensemble
-    from gripforce.evaluation.evaluate import load_run_models
 
-    models, infos = load_run_models(run)
+    models, infos = Run.open(run).load_models()
     if members is not None:
         if not 1 <= members <= len(models):
             raise GripforceError(f"--members {members}: the run has {len(models)} fold models")

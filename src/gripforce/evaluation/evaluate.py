@@ -3,13 +3,11 @@ unseen part; errors against the labels and, on simulated data, against the true 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from gripforce import __version__
 from gripforce.baselines import BASELINES, describe, design_matrix, fit_predict
@@ -20,10 +18,10 @@ from gripforce.errors import GripforceError
 from gripforce.labels import LabelParams
 from gripforce.metrics import (INTERVAL_K_SIGMA, SAFETY_MARGIN_N, accuracy_precision, accuracy_precision_by_group,
                                coverage_by_group, interval_half_width, rmse)
-from gripforce.training.checkpoint import load_checkpoint
+from gripforce.runs import Run
 from gripforce.training.trainer import predict_rows, resolve_device
 
-__all__ = ["Evaluation", "coverage", "evaluate_run", "load_run_models", "summarize", "verdict"]
+__all__ = ["Evaluation", "coverage", "evaluate_run", "summarize", "verdict"]
 
 
 @dataclass
@@ -53,29 +51,11 @@ class Evaluation:
     folds: list[dict[str, Any]] = field(default_factory=list)
 
 
-def load_run_models(run: Path) -> tuple[list[torch.nn.Module], list[dict[str, Any]]]:
-    """Every fold's best model of a run, in fold order."""
-    models, infos = [], []
-    for path in sorted(run.glob("fold-*/model.pt"), key=lambda p: int(p.parent.name.split("-")[1])):
-        m, i = load_checkpoint(path)
-        models.append(m)
-        infos.append(i)
-    if not models:
-        raise GripforceError(f"{run}: no trained fold models (fold-*/model.pt); train first")
-    return models, infos
-
-
-def _read_cv(run: Path) -> dict[str, Any]:
-    """The run's cv.json ({} before cross-validation has run)."""
-    return json.loads((run / "cv.json").read_text()) if (run / "cv.json").is_file() else {}
-
-
 def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
     """Predict the held-out folds (when ``data`` is the run's dataset) and every unseen part."""
-    run_meta = json.loads((run / "run.json").read_text()) if (run / "run.json").is_file() else None
-    if run_meta is None:
-        raise GripforceError(f"{run}: not a training run (no run.json)")
-    models, infos = load_run_models(run)
+    folder = Run.open(run)
+    record = folder.record
+    models, infos = folder.load_models()
     dev = resolve_device(device)
     spec = PreprocessSpec.model_validate(infos[0]["preprocess"])
     labels_cfg = infos[0]["labels"]
@@ -86,23 +66,23 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
         meta = ds.meta
     ev = Evaluation(run, data, scale, {
         "gripforce": __version__, "dataset": str(Path(data).resolve()), "data_fingerprint": fingerprint,
-        "run_data_fingerprint": run_meta["data_fingerprint"], "config": run_meta["config"], "preprocess": spec.model_dump(mode="json"),
+        "run_data_fingerprint": record.data_fingerprint, "config": record.config, "preprocess": spec.model_dump(mode="json"),
         "rig": meta.rig, "image_size": [meta.image_width, meta.image_height], "folds": [i["fold"] for i in infos],
     })
     for m in models:
         m.to(dev)
     row_of = {int(t): r for r, t in enumerate(cache.ids)}
-    same_data = fingerprint == run_meta["data_fingerprint"]
+    same_data = fingerprint == record.data_fingerprint
     # trial ids are the run's dataset's: they name rows of this cache only when it is that dataset
     fold_rows = [np.array([row_of[t] for t in trials if t in row_of], dtype=np.int64)
-                 for trials in run_meta["fold_trials"]] if same_data else []
+                 for trials in record.fold_trials] if same_data else []
     train_rows = np.concatenate(fold_rows) if fold_rows else np.zeros(0, np.int64)  # what the run trained on
-    cv = _read_cv(run)
+    cv = folder.cv()
     # the baselines' coefficients, fitted at training time on all the run's training trials
-    stored = {name: np.asarray(coef, float) for name, coef in cv.get("baseline_coefficients", {}).items()}
-    if "precision_n" in cv:  # what the predictor sizes its interval with
-        ev.info["cv_precision_n"] = float(cv["precision_n"])
-        ev.info["cv_fold_by"] = run_meta["config"].get("fold_by", "trial")
+    stored = {name: np.asarray(coef, float) for name, coef in (cv.baseline_coefficients if cv else {}).items()}
+    if cv is not None and cv.precision_n is not None:  # what the predictor sizes its interval with
+        ev.info["cv_precision_n"] = cv.precision_n
+        ev.info["cv_fold_by"] = record.fold_by
 
     def baselines(fit_rows: np.ndarray, rows: np.ndarray) -> dict[str, np.ndarray]:
         if fit_rows.size:
@@ -114,7 +94,7 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
     elif "constant" in stored:
         ev.info["train_label_mean"] = float(stored["constant"][0])
     else:  # a run from before the baselines were stored, on another dataset: its training split's mean
-        rows = cache.rows(run_meta["config"].get("train_split", "train"))
+        rows = cache.rows(record.config.get("train_split", "train"))
         ev.info["train_label_mean"] = float(cache.labels[rows].mean() if rows.size else cache.labels.mean())
 
     if same_data:
@@ -129,7 +109,7 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
             p = predict_rows(model, cache, rows, spec, dev)
             a, prec = accuracy_precision(cache.labels[rows], p, scale)
             ev.folds.append({"fold": k, "trials": int(rows.size), "accuracy_n": a, "precision_n": prec,
-                             **last_epochs_spread(run / f"fold-{k}" / "history.json")})
+                             **last_epochs_spread(folder.fold(k).read_history())})
             preds.append(p)
             labs.append(cache.labels[rows])
             truths.append(cache.true_labels[rows])
@@ -152,10 +132,9 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
     return ev
 
 
-def last_epochs_spread(history: Path, epochs: int = 3) -> dict[str, float]:
-    """How much the held-out accuracy A and RMSE moved over a fold's last ``epochs`` epochs
-    (max - min, N): whether training had settled. Empty without a history that long."""
-    rows = json.loads(history.read_text()) if history.is_file() else []
+def last_epochs_spread(rows: list[dict[str, Any]], epochs: int = 3) -> dict[str, float]:
+    """How much the held-out accuracy A and RMSE moved over a fold's last ``epochs`` epochs of
+    its history (max - min, N): whether training had settled. Empty without a history that long."""
     if len(rows) < epochs:
         return {}
     last = rows[-epochs:]
@@ -194,7 +173,6 @@ def summarize(ev: Evaluation) -> dict[str, Any]:
         entry: dict[str, Any] = {
             "trials": int(s.labels.size), "accuracy_n": a, "precision_n": p, "rmse_n": model_rmse,
             "baselines": scored,
-            "constant_predictor": scored["constant"],
             "loses_to": [name for name, b in scored.items() if b["rmse_n"] <= model_rmse],
             "per_part": {k: {"accuracy_n": v.accuracy_n, "precision_n": v.precision_n, "rmse_n": v.rmse_n, "trials": v.n}
                          for k, v in accuracy_precision_by_group(s.labels, s.predictions, s.parts, ev.scale).items()},

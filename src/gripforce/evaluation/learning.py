@@ -38,7 +38,7 @@ def learning_curve(data: Path, cfg: TrainConfig, sizes: list[int], out: Path,
         if unseen is None:
             raise ValueError(f"{data}: no trials of split 'validation' to draw a learning curve on")
         rows.append({
-            "trials": int(cv.get("trials", n)), "model": cfg.model, "rmse_n": unseen["rmse_n"],
+            "trials": int(cv.trials if cv is not None and cv.trials is not None else n), "model": cfg.model, "rmse_n": unseen["rmse_n"],
             "baselines": {b: v["rmse_n"] for b, v in unseen["baselines"].items()},
             "baseline_names": {b: v["what"] for b, v in unseen["baselines"].items()},
             "noise_floor_rmse_n": unseen.get("label_noise_floor", {}).get("rmse_n"),

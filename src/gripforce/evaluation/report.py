@@ -7,11 +7,13 @@ import base64
 import html
 import json
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from gripforce.evaluation.evaluate import Evaluation, summarize, verdict
 from gripforce.evaluation.plots import histogram, scatter
+from gripforce.runs import Run
 
 __all__ = ["write_report", "markdown_tables", "compare_runs"]
 
@@ -67,7 +69,7 @@ def markdown_tables(summary: dict[str, Any], model_name: str) -> str:
     for name, s in splits.items():
         truth = _ap(s["against_truth"]) if "against_truth" in s else "n/a"
         floor = _ap(s["label_noise_floor"]) if "label_noise_floor" in s else "n/a"
-        lines.append(f"| {name} | {s['trials']} | {_ap(s)} | {truth} | {floor} | {_ap(s['constant_predictor'])} |")
+        lines.append(f"| {name} | {s['trials']} | {_ap(s)} | {truth} | {floor} | {_ap(s['baselines']['constant'])} |")
     return "\n".join(lines) + "\n"
 
 
@@ -90,7 +92,16 @@ def _slug(name: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-")
 
 
-def write_report(ev: Evaluation, out: Path) -> dict[str, Path]:
+@dataclass(frozen=True)
+class WrittenReport:
+    """What :func:`write_report` wrote: the summary (report.json's content) and the files."""
+
+    summary: dict[str, Any]
+    paths: dict[str, Path]
+    """"json", "markdown" and "html"."""
+
+
+def write_report(ev: Evaluation, out: Path) -> WrittenReport:
     """Write report.json, report.md, one histogram and one scatter per split, and report.html."""
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(ev)
@@ -102,12 +113,12 @@ def write_report(ev: Evaluation, out: Path) -> dict[str, Path]:
         figures.append((f"{s.name}: prediction against label", scatter(s.labels, s.predictions, s.parts, ev.scale, f"{model_name}, {s.name}", out / f"scatter-{slug}.png")))
     summary["model"] = model_name
     summary["figures"] = [p.name for _, p in figures]
-    (out / "report.json").write_text(json.dumps(summary, indent=1))
+    (out / Run.REPORT_JSON).write_text(json.dumps(summary, indent=1))
     md = f"# Evaluation of {ev.run}\n\n" + _provenance_md(ev.info) + "\n" + markdown_tables(summary, model_name)
     md += "\n" + "\n".join(f"![{html.escape(t)}]({p.name})" for t, p in figures) + "\n"
     (out / "report.md").write_text(md)
     (out / "report.html").write_text(_html(ev, summary, model_name, figures))
-    return {"json": out / "report.json", "markdown": out / "report.md", "html": out / "report.html"}
+    return WrittenReport(summary, {"json": out / Run.REPORT_JSON, "markdown": out / "report.md", "html": out / "report.html"})
 
 
 def _provenance_md(info: dict[str, Any]) -> str:

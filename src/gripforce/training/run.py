@@ -1,20 +1,13 @@
-"""A training run: K folds over the training parts, each fold's model kept.
-
-    RUN/run.json           config, dataset and fingerprint, fold membership, preprocessing
-    RUN/fold-<k>/model.pt  the fold's best epoch (a self-describing checkpoint)
-    RUN/fold-<k>/history.json, fold.json
-    RUN/cv.json            the cross-validated error: every training trial predicted by the
-                           fold model that did not train on it
+"""A training run: K folds over the training parts, each fold's model kept, and the
+cross-validated error (the folder's layout and records: :mod:`gripforce.runs`).
 
 The validation parts (split ``validation``) are never read here.
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -23,10 +16,11 @@ from gripforce.baselines import BASELINES, describe, fit_coefficients, fit_predi
 from gripforce.data.cache import PairCache, build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
-from gripforce.errors import ConfigError, GripforceError
+from gripforce.errors import ConfigError
 from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision, rmse
-from gripforce.training.checkpoint import load_checkpoint
+from gripforce.runs import CVSummary, Run, RunRecord
+from gripforce.runs.checkpoint import load_checkpoint
 from gripforce.training.config import TrainConfig
 from gripforce.training.folds import kfold, part_kfold
 from gripforce.training.trainer import EpochReport, distributed, predict_rows, resolve_device, train_fold
@@ -95,36 +89,26 @@ def plan_run(ds: Dataset, cfg: TrainConfig, progress: Callable[[int, int], None]
     return RunPlan(cache, rows, folds, PreprocessSpec(input_size=tuple(cfg.input_size), mean=mean, std=std))
 
 
-def _check_resume(out: Path, record: dict[str, Any]) -> None:
-    path = out / "run.json"
-    if not path.is_file():
-        return
-    old = json.loads(path.read_text())
-    for key in ("config", "data_fingerprint", "fold_trials"):
-        if old.get(key) != record[key]:
-            raise GripforceError(f"{out}: holds a run with another {key.replace('_', ' ')}; use another --out to start anew")
-
-
 def train_run(
     data: Path, cfg: TrainConfig, out: Path, only_folds: list[int] | None = None,
     on_epoch: Callable[[EpochReport], None] | None = None, on_batch: Callable[[int, int], None] | None = None,
     on_cache: Callable[[int, int], None] | None = None,
-) -> dict[str, Any]:
-    """Train (or resume) every fold of ``cfg`` on ``data`` into ``out``; returns cv.json's content."""
+) -> CVSummary | None:
+    """Train (or resume) every fold of ``cfg`` on ``data`` into ``out``; returns the
+    cross-validated error (None on ranks other than 0 under torchrun)."""
     with Dataset.open(data) as ds:
         plan = plan_run(ds, cfg, on_cache)
         labels = ds.meta.labels
-        record = {
-            "gripforce": __version__, "dataset": str(Path(data).resolve()), "data_fingerprint": plan.cache.fingerprint,
-            "config": cfg.model_dump(mode="json"), "preprocess": plan.spec.model_dump(mode="json"),
-            "labels": labels.model_dump(mode="json"), "image_size": [ds.meta.image_width, ds.meta.image_height],
-            "fold_trials": [plan.cache.ids[plan.rows[f]].tolist() for f in plan.folds],
-        }
-    out.mkdir(parents=True, exist_ok=True)
-    _check_resume(out, record)
+        record = RunRecord(
+            gripforce=__version__, dataset=str(Path(data).resolve()), data_fingerprint=plan.cache.fingerprint,
+            config=cfg.model_dump(mode="json"), preprocess=plan.spec.model_dump(mode="json"),
+            labels=labels.model_dump(mode="json"), image_size=(ds.meta.image_width, ds.meta.image_height),
+            fold_trials=[plan.cache.ids[plan.rows[f]].tolist() for f in plan.folds],
+        )
+    run = Run(out)
     rank, _, _ = distributed()
     if rank == 0:
-        (out / "run.json").write_text(json.dumps(record, indent=1))
+        run.write_record(record)
     folds = only_folds if only_folds is not None else list(range(cfg.folds))
     bad = [k for k in folds if not 0 <= k < cfg.folds]
     if bad:
@@ -132,19 +116,19 @@ def train_run(
     for k in folds:
         _, held_rows = plan.split(k)
         fit_rows, select_rows = plan.selection_split(k, cfg)
-        train_fold(plan.cache, fit_rows, held_rows, cfg, plan.spec, labels, k, out / f"fold-{k}", on_epoch, on_batch,
+        train_fold(plan.cache, fit_rows, held_rows, cfg, plan.spec, labels, k, run.fold(k), on_epoch, on_batch,
                    select_rows=select_rows)
-    return cross_validation(out, plan, cfg) if rank == 0 else {}
+    return cross_validation(run, plan, cfg) if rank == 0 else None
 
 
-def cross_validation(out: Path, plan: RunPlan, cfg: TrainConfig) -> dict[str, Any]:
+def cross_validation(run: Run, plan: RunPlan, cfg: TrainConfig) -> CVSummary:
     """Predict every held-out trial with its fold's best model; the run's CV error in N."""
     device = resolve_device(cfg.device)
     ids, labels, preds, folds_done = [], [], [], []
     base: dict[str, list[np.ndarray]] = {b: [] for b in BASELINES}
     scale = None
     for k in range(cfg.folds):
-        path = out / f"fold-{k}" / "model.pt"
+        path = run.fold(k).checkpoint
         if not path.is_file():
             continue
         model, info = load_checkpoint(path)
@@ -157,11 +141,10 @@ def cross_validation(out: Path, plan: RunPlan, cfg: TrainConfig) -> dict[str, An
         labels.append(plan.cache.labels[held])
         ids.append(plan.cache.ids[held])
         folds_done.append(k)
-    result: dict[str, Any] = {"folds_done": folds_done, "folds": cfg.folds,
-                              # on every training trial of the run: what `evaluate` scores other datasets with
-                              "baseline_coefficients": {b: fit_coefficients(b, plan.cache.features(plan.rows),
-                                                                            plan.cache.labels[plan.rows]).tolist()
-                                                        for b in BASELINES}}
+    result = CVSummary(folds_done=folds_done, folds=cfg.folds,
+                       # on every training trial of the run: what `evaluate` scores other datasets with
+                       baseline_coefficients={b: fit_coefficients(b, plan.cache.features(plan.rows),
+                                                                  plan.cache.labels[plan.rows]).tolist() for b in BASELINES})
     if preds:
         pred, lab = np.concatenate(preds), np.concatenate(labels)
 
@@ -170,7 +153,6 @@ def cross_validation(out: Path, plan: RunPlan, cfg: TrainConfig) -> dict[str, An
             return {"accuracy_n": a, "precision_n": prec, "rmse_n": rmse(lab, p, scale)}
 
         baselines = {b: {**scored(np.concatenate(v)), "what": describe(b)} for b, v in base.items()}
-        result.update({"trials": int(lab.size), **scored(pred), "baselines": baselines,
-                       "constant_predictor": baselines["constant"]})
-    (out / "cv.json").write_text(json.dumps(result, indent=1))
+        result = result.model_copy(update={"trials": int(lab.size), **scored(pred), "baselines": baselines})
+    run.write_cv(result)
     return result

@@ -8,7 +8,6 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,7 +21,8 @@ from gripforce.data.preprocess import PreprocessSpec, normalize_batch
 from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision
 from gripforce.models import create_model
-from gripforce.training.checkpoint import atomic_torch_save, checkpoint_info, save_checkpoint
+from gripforce.runs import FoldFiles
+from gripforce.runs.checkpoint import atomic_torch_save, checkpoint_info, save_checkpoint
 from gripforce.training.config import TrainConfig
 from gripforce.training.sam import make_optimizer, training_step
 
@@ -192,18 +192,18 @@ def lr_factor(epoch: float, cfg: TrainConfig) -> float:
 
 def train_fold(
     cache: PairCache, train_rows: np.ndarray, held_rows: np.ndarray, cfg: TrainConfig, spec: PreprocessSpec,
-    labels: LabelParams, fold: int, out: Path, on_epoch: Callable[[EpochReport], None] | None = None,
+    labels: LabelParams, fold: int, files: FoldFiles, on_epoch: Callable[[EpochReport], None] | None = None,
     on_batch: Callable[[int, int], None] | None = None, select_rows: np.ndarray | None = None,
 ) -> dict[str, Any]:
-    """Train one fold on ``train_rows`` into ``out`` (``model.pt`` the kept epoch, ``last.pt``
-    for resume, ``history.json``); returns the fold's summary. A finished fold is not trained
+    """Train one fold on ``train_rows`` into ``files`` (the kept epoch's checkpoint, the last
+    epoch's state for resume, the history); returns the fold's summary. A finished fold is not trained
     again.
 
     The kept epoch is the one with the lowest MSE on ``select_rows`` (an inner validation split
     of the fold's training trials), or the last epoch when ``select_rows`` is None. The held-out
     rows are scored every epoch for the history, and never decide anything."""
-    out.mkdir(parents=True, exist_ok=True)
-    summary_path = out / "fold.json"
+    files.folder.mkdir(parents=True, exist_ok=True)
+    summary_path = files.summary
     if summary_path.is_file():
         return json.loads(summary_path.read_text())
     _, world, local_rank = distributed()
@@ -214,7 +214,7 @@ def train_fold(
     history: list[dict[str, Any]] = []
     best = math.inf
     start_epoch = 0
-    last = out / "last.pt"
+    last = files.last
     if last.is_file():  # resume after a crash
         state = torch.load(last, map_location=device, weights_only=False)
         trainer.load_state_dict(state)
@@ -232,9 +232,9 @@ def train_fold(
             history.append(record)
             if improved:
                 best = select_mse
-                save_checkpoint(out / "model.pt", trainer.scored_model, checkpoint_info(**info_base, metrics=record))
+                save_checkpoint(files.checkpoint, trainer.scored_model, checkpoint_info(**info_base, metrics=record))
             atomic_torch_save({**trainer.state_dict(), "history": history, "best": best, "epoch": epoch}, last)
-            (out / "history.json").write_text(json.dumps(history, indent=1))
+            files.history.write_text(json.dumps(history, indent=1))
             if on_epoch is not None:
                 on_epoch(EpochReport(fold, epoch, cfg.epochs, loss, scores["held_mse"], scores["accuracy_n"],
                                      scores["precision_n"], improved, record["select_mse"]))

@@ -1,0 +1,189 @@
+"""A training run's folder: the one place that knows its layout and its records.
+
+    RUN/run.json            :class:`RunRecord`: config, dataset and fingerprint, fold membership,
+                            preprocessing, label normalisation, image size
+    RUN/fold-<k>/model.pt   the fold's kept epoch (a self-describing checkpoint)
+    RUN/fold-<k>/last.pt    the latest epoch with optimiser and schedule, for resume
+    RUN/fold-<k>/history.json, fold.json   per-epoch scores; the finished fold's summary
+    RUN/cv.json             :class:`CVSummary`: the cross-validated error and the baselines
+    RUN/report/             what ``gripforce evaluate`` writes (report.json, .md, .html, figures)
+    RUN/model.onnx          the exported ensemble (``gripforce export``)
+
+Training writes a run through :class:`Run`; evaluation, the predictor, export, the benchmarks,
+the demo and the CLI read it through it. Nothing here imports torch until fold models are
+loaded, so the ONNX Runtime predictor of a rig PC stays free of it.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from gripforce.errors import GripforceError
+
+__all__ = ["CVSummary", "FoldFiles", "Run", "RunRecord"]
+
+
+class RunRecord(BaseModel):
+    """``run.json``: what a run was trained on and how; written once, checked on resume."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    gripforce: str = Field("", description="Package version that trained the run.")
+    dataset: str = Field("", description="The dataset folder, resolved.")
+    data_fingerprint: str = Field("", description="The training cache's fingerprint (images, labels, rows).")
+    config: dict[str, Any] = Field(description="The TrainConfig, as JSON.")
+    preprocess: dict[str, Any] = Field(default_factory=dict, description="The PreprocessSpec (input size, normalisation).")
+    labels: dict[str, Any] = Field(default_factory=dict, description="The label normalisation (LabelParams).")
+    image_size: tuple[int, int] | None = Field(None, description="The raw frames' (width, height), px.")
+    fold_trials: list[list[int]] = Field(default_factory=list, description="Trial ids of each fold's held-out part.")
+
+    @property
+    def frame_size(self) -> tuple[int, int]:
+        """The raw frames a predictor of this run takes: the dataset's, else the model input's."""
+        return tuple(self.image_size or self.config["input_size"])  # type: ignore[return-value]
+
+    @property
+    def fold_by(self) -> str:
+        return str(self.config.get("fold_by", "trial"))
+
+
+class CVSummary(BaseModel):
+    """``cv.json``: every training trial predicted by the fold model that did not train on it."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    folds: int = Field(description="K of the run.")
+    folds_done: list[int] = Field(default_factory=list, description="The folds that had a kept model.")
+    baseline_coefficients: dict[str, list[float]] = Field(
+        default_factory=dict, description="Each baseline fitted on all the run's training trials (what evaluate scores "
+        "another dataset with).")
+    trials: int | None = Field(None, description="Trials predicted; None before any fold finished.")
+    accuracy_n: float | None = None
+    precision_n: float | None = Field(None, description="The CV precision, N: what the predictor sizes its interval with.")
+    rmse_n: float | None = None
+    baselines: dict[str, dict[str, Any]] = Field(default_factory=dict, description="Each baseline's A, P and RMSE on the same trials.")
+
+
+@dataclass(frozen=True)
+class FoldFiles:
+    """The files of one fold, as the trainer writes them."""
+
+    folder: Path
+
+    @property
+    def checkpoint(self) -> Path:
+        return self.folder / "model.pt"
+
+    @property
+    def last(self) -> Path:
+        return self.folder / "last.pt"
+
+    @property
+    def history(self) -> Path:
+        return self.folder / "history.json"
+
+    @property
+    def summary(self) -> Path:
+        return self.folder / "fold.json"
+
+    def read_history(self) -> list[dict[str, Any]]:
+        """The per-epoch records ([] before the first epoch)."""
+        return json.loads(self.history.read_text()) if self.history.is_file() else []
+
+
+class Run:
+    """A run folder. :meth:`open` one that exists; construct one to train into."""
+
+    RECORD, CV, ONNX, REPORT, REPORT_JSON = "run.json", "cv.json", "model.onnx", "report", "report.json"
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+
+    @classmethod
+    def open(cls, root: str | Path) -> "Run":
+        """An existing run; a clear error when ``root`` is not one."""
+        run = cls(root)
+        if not (run.root / cls.RECORD).is_file():
+            raise GripforceError(f"{run.root}: not a training run (no {cls.RECORD})")
+        return run
+
+    def __repr__(self) -> str:
+        return f"Run({str(self.root)!r})"
+
+    # records
+    @property
+    def record(self) -> RunRecord:
+        path = self.root / self.RECORD
+        try:
+            return RunRecord.model_validate_json(path.read_bytes())
+        except FileNotFoundError:
+            raise GripforceError(f"{self.root}: not a training run (no {self.RECORD})") from None
+        except ValueError as exc:
+            raise GripforceError(f"{path}: not a readable run record: {str(exc)[:300]}") from None
+
+    def write_record(self, record: RunRecord) -> None:
+        """Write ``run.json``, refusing to replace one of another config, dataset or folds."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        path = self.root / self.RECORD
+        if path.is_file():
+            old = self.record
+            for key in ("config", "data_fingerprint", "fold_trials"):
+                if getattr(old, key) != getattr(record, key):
+                    raise GripforceError(f"{self.root}: holds a run with another {key.replace('_', ' ')}; "
+                                         f"use another output folder to start anew")
+        _write_json(path, record.model_dump(mode="json"))
+
+    def cv(self) -> CVSummary | None:
+        """The cross-validated error, None before cross-validation has run."""
+        path = self.root / self.CV
+        return CVSummary.model_validate_json(path.read_bytes()) if path.is_file() else None
+
+    def write_cv(self, cv: CVSummary) -> None:
+        _write_json(self.root / self.CV, cv.model_dump(mode="json"))
+
+    # folds
+    def fold(self, k: int) -> FoldFiles:
+        return FoldFiles(self.root / f"fold-{k}")
+
+    def trained_folds(self) -> list[int]:
+        """The folds with a kept model, in order."""
+        found = (p.parent.name.removeprefix("fold-") for p in self.root.glob("fold-*/model.pt"))
+        return sorted(int(k) for k in found if k.isdigit())
+
+    def load_models(self, folds: list[int] | None = None) -> tuple[list[Any], list[dict[str, Any]]]:
+        """The kept models (eval mode) and their checkpoint infos, in fold order (imports torch)."""
+        from gripforce.runs.checkpoint import load_checkpoint
+
+        folds = self.trained_folds() if folds is None else folds
+        if not folds:
+            raise GripforceError(f"{self.root}: no trained fold models (fold-*/model.pt); train first")
+        loaded = [load_checkpoint(self.fold(k).checkpoint) for k in folds]
+        return [m for m, _ in loaded], [i for _, i in loaded]
+
+    # what evaluation and export add
+    @property
+    def onnx_path(self) -> Path:
+        return self.root / self.ONNX
+
+    @property
+    def report_dir(self) -> Path:
+        return self.root / self.REPORT
+
+    def report(self) -> dict[str, Any]:
+        """``report/report.json``, as ``gripforce evaluate`` wrote it."""
+        path = self.report_dir / self.REPORT_JSON
+        if not path.is_file():
+            raise GripforceError(f"{self.root}: no report yet; run 'gripforce evaluate --run {self.root}' first")
+        return json.loads(path.read_text())
+
+
+def _write_json(path: Path, content: dict[str, Any]) -> None:
+    """Write and rename: a crash never leaves half a record."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(content, indent=1))
+    tmp.replace(path)

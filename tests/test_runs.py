@@ -1,0 +1,60 @@
+"""The run folder's one owner: layout, typed records, refusals."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from gripforce.errors import GripforceError
+from gripforce.runs import CVSummary, Run, RunRecord
+
+
+def record(**over) -> RunRecord:
+    base = dict(gripforce="0", dataset="/d", data_fingerprint="f" * 64, config={"model": "snn", "input_size": [64, 48]},
+                image_size=(128, 96), fold_trials=[[1, 2], [3]])
+    return RunRecord(**{**base, **over})
+
+
+def test_records_round_trip_and_a_run_of_another_config_is_refused(tmp_path):
+    run = Run(tmp_path / "r")
+    run.write_record(record())
+    again = Run.open(tmp_path / "r")
+    assert again.record == record() and again.record.frame_size == (128, 96) and again.record.fold_by == "trial"
+    again.write_record(record())  # the same run, resumed
+    with pytest.raises(GripforceError, match="holds a run with another config"):
+        again.write_record(record(config={"model": "resnet18", "input_size": [64, 48]}))
+    with pytest.raises(GripforceError, match="another fold trials"):
+        again.write_record(record(fold_trials=[[1], [2, 3]]))
+    assert json.loads((tmp_path / "r" / "run.json").read_text())["config"]["model"] == "snn"  # nothing rewritten
+    assert again.cv() is None
+    again.write_cv(CVSummary(folds=2, folds_done=[0], precision_n=1.25))
+    assert again.cv().precision_n == 1.25 and again.cv().trials is None
+
+
+def test_folds_are_found_in_numeric_order_and_missing_things_are_named(tmp_path):
+    run = Run(tmp_path)
+    with pytest.raises(GripforceError, match=r"not a training run \(no run.json\)"):
+        Run.open(tmp_path)
+    run.write_record(record())
+    for k in (10, 2, 0):
+        run.fold(k).folder.mkdir()
+        run.fold(k).checkpoint.write_bytes(b"")
+    (tmp_path / "fold-x").mkdir()
+    assert run.trained_folds() == [0, 2, 10]
+    with pytest.raises(GripforceError, match="no report yet"):
+        run.report()
+    empty = Run(tmp_path / "empty")
+    empty.write_record(record())
+    with pytest.raises(GripforceError, match="no trained fold models"):
+        empty.load_models()
+    (tmp_path / "run.json").write_text("{not json")
+    with pytest.raises(GripforceError, match="run.json: not a readable run record"):
+        Run.open(tmp_path).record
+
+
+def test_reading_a_run_imports_no_torch(tmp_path):
+    Run(tmp_path).write_record(record())
+    code = ("import sys; from gripforce.runs import Run; r = Run.open(sys.argv[1]); r.record; r.cv(); r.trained_folds(); "
+            "assert 'torch' not in sys.modules, 'torch imported'")
+    subprocess.run([sys.executable, "-c", code, str(tmp_path)], check=True)
