@@ -102,6 +102,7 @@ def test_bench_train_prints_both_paths(capsys):
 
 @pytest.mark.slow
 def test_two_processes_through_torchrun(learn_data, tmp_path):
+    """The CLI under torchrun, end to end (the DDP arithmetic itself: tests/training/test_ddp.py, default run)."""
     import os
     import subprocess
     import sys
@@ -109,7 +110,9 @@ def test_two_processes_through_torchrun(learn_data, tmp_path):
     config = tmp_path / "train.yaml"
     config.write_text("model_args: {stem: 16, encoder: [32, 64, 128], decoder: [64, 32, 16, 16]}\nmax_trials: 32\n")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29533", "-m", "gripforce.cli",
+    from tests.training.test_ddp import _free_port
+
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", str(_free_port()), "-m", "gripforce.cli",
            "train", "--data", str(learn_data), "--folds", "2", "--fold", "0", "--epochs", "1", "--input-size", "64x48",
            "--device", "cpu", "--config", str(config), "--out", str(tmp_path / "run")]
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)

@@ -4,9 +4,13 @@ model: resnet18
 input_size: [64, 48]
 folds: 2
 # Folds of whole parts: the cross-validated error, and the interval sized on it, is an error on
-# parts the fold's model never saw; the epoch is chosen on held-back whole training parts.
+# parts the fold's model never saw.
 fold_by: part
+# A fixed schedule, as the SNN's: the learning rate falls along a cosine, the last epoch is kept
+# (docs/training.md, "A fixed schedule").
 epochs: 5
+lr_schedule: cosine
+selection: last
 # What the robot knows without the sensor, as input: the model predicts a correction over a
 # line in F_G fitted on each fold's training trials (docs/training.md); it needs F_G to predict.
 grip_force: true

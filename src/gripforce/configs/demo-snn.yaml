@@ -6,9 +6,14 @@ model_args: {stem: 16, encoder: [32, 64, 128], decoder: [64, 32, 16, 16]}
 input_size: [64, 48]
 folds: 2
 # Folds of whole parts: the cross-validated error, and the interval sized on it, is an error on
-# parts the fold's model never saw; the epoch is chosen on held-back whole training parts.
+# parts the fold's model never saw.
 fold_by: part
-epochs: 8
+# A fixed schedule: 10 epochs, the learning rate falling along a cosine, the last epoch kept;
+# every training trial of a fold is fitted on (no inner split) and the last epochs settle
+# (docs/training.md, "A fixed schedule").
+epochs: 10
+lr_schedule: cosine
+selection: last
 # What the robot knows without the sensor, as input: the model predicts a correction over a
 # line in F_G fitted on each fold's training trials (docs/training.md); it needs F_G to predict.
 grip_force: true
