@@ -117,6 +117,26 @@ def test_shards_merge_into_the_single_run(tmp_path):
     assert not (tmp_path / "bad").exists()  # nothing written when the check fails
 
 
+def test_shards_acquired_at_once_by_two_processes_merge_into_the_single_run(tmp_path):
+    """Two `gripforce acquire --shard` processes at the same time, as on two machines."""
+    import os
+    import subprocess
+    import sys
+
+    camp = tiny(tmp_path)
+    run_campaign(Campaign.load(camp), tmp_path / "single")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "OMP_NUM_THREADS": "1"}
+    shards = [subprocess.Popen([sys.executable, "-m", "gripforce.cli", "acquire", str(camp), "--out", str(tmp_path / f"s{i}"),
+                                "--shard", f"{i}/2"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+              for i in range(2)]
+    for p in shards:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err[-2000:]
+    assert main(["data", "merge", str(tmp_path / "merged"), str(tmp_path / "s0"), str(tmp_path / "s1")]) == 0
+    with Dataset.open(tmp_path / "single") as a, Dataset.open(tmp_path / "merged") as b:
+        assert len(b) == 15 and a.fingerprint() == b.fingerprint()
+
+
 def _faulty_rig(camp: Campaign, kind: str) -> tuple[Rig, FaultyArm]:
     sim = open_rig(camp)
     arm = FaultyArm(sim.world, trial=1, kind=kind)

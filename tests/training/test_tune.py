@@ -56,3 +56,12 @@ def test_two_workers_share_one_sqlite_study(learn_data, tmp_path):
         by_worker.setdefault(t.user_attrs["worker"], []).append(t.number)
     assert len(by_worker) == 2 and all(len(v) == 2 for v in by_worker.values())
     assert len({t.number for t in study.trials}) == 4  # no trial run twice
+
+
+def test_a_postgresql_url_gets_psycopg_3_whatever_sqlalchemy_defaults_to():
+    from gripforce.training.tune import storage_url
+
+    assert storage_url("postgresql://u:p@db/g") == "postgresql+psycopg://u:p@db/g"
+    assert storage_url("postgres://u@db:5433/g") == "postgresql+psycopg://u@db:5433/g"
+    assert storage_url("postgresql+psycopg2://u@db/g") == "postgresql+psycopg2://u@db/g"  # a named driver is kept
+    assert storage_url("sqlite:///x.sqlite") == "sqlite:///x.sqlite"

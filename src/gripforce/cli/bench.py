@@ -74,6 +74,7 @@ def bench_predict(
     frame_size: Annotated[str, typer.Option(help="Raw frame WxH for the untrained default.")] = "640x480",
     members: Annotated[list[int] | None, typer.Option(help="Ensemble sizes (repeatable); default 1, 3, 10.")] = None,
     repeats: Annotated[int, typer.Option(min=5)] = 50,
+    device: Annotated[str, typer.Option(help="Where PyTorch runs: cpu or cuda (ONNX Runtime: the CPU).")] = "cpu",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Latency (p50, p99) of one decision from two raw frames: PyTorch against ONNX Runtime."""
@@ -81,11 +82,11 @@ def bench_predict(
     from gripforce.sim.snapshot import parse_size
 
     with console.status("benchmarking decisions") if not as_json else _null():
-        rows = run_bench(model, parse_size(input_size), members, parse_size(frame_size), repeats, run)
+        rows = run_bench(model, parse_size(input_size), members, parse_size(frame_size), repeats, run, device=device)
     if as_json:
         print(json.dumps(rows, indent=2))
         return
-    table = Table("model", "input", "frames", "members", "torch p50 ms", "torch p99 ms", "onnx p50 ms", "onnx p99 ms",
+    table = Table("model", "input", "frames", "members", f"torch ({device}) p50 ms", "torch p99 ms", "onnx p50 ms", "onnx p99 ms",
                   "torch start s", "onnx start s",
                   title=f"one decision from two raw frames, {rows[0]['threads']} threads (budget: 16.7 ms, one R1.5 frame); "
                         f"start: a fresh process's imports, load and first decision")

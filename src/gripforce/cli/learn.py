@@ -74,6 +74,8 @@ def tune(
     out: Annotated[Path | None, typer.Option(help="Best training config YAML (default best-MODEL.yaml).")] = None,
     seed: Annotated[int | None, typer.Option(help="Sampler seed.")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+    heartbeat: Annotated[float, typer.Option(min=1, max=3600, help="Seconds between a running trial's heartbeats; a trial "
+                                             "silent for twice as long (its worker killed) is failed and retried once.")] = 60.0,
 ) -> None:
     """Hyperband search over a declared space; writes the best config for gripforce train --config."""
     from gripforce.config import dump_config, load_config
@@ -90,7 +92,8 @@ def tune(
     with Dataset.open(data) as ds:
         name = study or f"{sp.model}-{ds.fingerprint()[:8]}"
     done = run_search(data, sp, trials, storage, name, device, seed,
-                      on_epoch=lambda n, e, v: err_console.print(f"trial {n} epoch {e}/{sp.max_epochs}: CV RMSE {v:.2f} N"))
+                      on_epoch=lambda n, e, v: err_console.print(f"trial {n} epoch {e}/{sp.max_epochs}: CV RMSE {v:.2f} N"),
+                      heartbeat_s=heartbeat)
     summary = summarize_study(done, sp)
     best = summary["best"][0]
     target = out or Path(f"best-{sp.model}.yaml")

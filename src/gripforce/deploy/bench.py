@@ -72,14 +72,16 @@ def _time(pred: Predictor, frames: tuple[np.ndarray, np.ndarray], n: int) -> dic
 
 def bench_predict(model: str = "resnet18", input_size: tuple[int, int] = (128, 96), members: list[int] | None = None,
                   frame_size: tuple[int, int] = (640, 480), repeats: int = 50, run: Path | None = None,
-                  model_args: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+                  model_args: dict[str, Any] | None = None, device: str = "cpu") -> list[dict[str, Any]]:
+    """Per ensemble size: one decision's latency on PyTorch (on ``device``) and on ONNX Runtime
+    (CPU), and a fresh process's start-up on each."""
     rng = np.random.default_rng(0)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for m in members or [1, 3, 10]:
             folder = (_scratch_copy(run, Path(tmp) / f"m{m}") if run is not None
                       else synthetic_run(Path(tmp) / f"m{m}", model, input_size, m, frame_size, model_args))
-            torch_pred = Predictor.load(folder, "torch", members=m)
+            torch_pred = Predictor.load(folder, "torch", members=m, device=device)
             frames = tuple(rng.integers(0, 256, (torch_pred.frame_size[1], torch_pred.frame_size[0], 3), dtype=np.uint8)
                            for _ in range(2))
             onnx_file = Path(tmp) / f"m{m}.onnx"
@@ -90,7 +92,7 @@ def bench_predict(model: str = "resnet18", input_size: tuple[int, int] = (128, 9
             o = _time(onnx_pred, frames, repeats)
             rows.append({"model": torch_pred.info["arch"], "input_size": f"{torch_pred.spec.input_size[0]}x{torch_pred.spec.input_size[1]}",
                          "frame_size": f"{torch_pred.frame_size[0]}x{torch_pred.frame_size[1]}", "members": m,
-                         "torch": {**t, "start_s": start_up_s(folder, "torch")}, "onnx": {**o, "start_s": start_up_s(folder, "onnx")},
+                         "device": device, "torch": {**t, "start_s": start_up_s(folder, "torch")}, "onnx": {**o, "start_s": start_up_s(folder, "onnx")},
                          "threads": torch.get_num_threads()})
     return rows
 

@@ -100,9 +100,10 @@ class Predictor:
 
     @classmethod
     def load(cls, run: str | Path, backend: Literal["torch", "onnx", "auto"] = "auto", members: int | None = None,
-             k_sigma: float = INTERVAL_K_SIGMA) -> "Predictor":
+             k_sigma: float = INTERVAL_K_SIGMA, device: str = "cpu") -> "Predictor":
         """The run's fold models (the first ``members`` of them) on ``backend``; ``auto`` takes
-        ONNX Runtime when the run has been exported."""
+        ONNX Runtime when the run has been exported. ``device`` (torch backend only): ``cpu``
+        or ``cuda``."""
         folder = Run.open(run)
         run = folder.root
         cv = folder.cv()
@@ -130,9 +131,18 @@ class Predictor:
             if members is not None and members != n:
                 raise GripforceError(f"{onnx_path}: exported with {n} members, not {members}; export again with --members {members}")
             return cls(run, spec, frame_size, info["theta"], info, "onnx", session, n, cv_precision, k_sigma)
+        if device not in ("cpu", "cuda"):
+            raise GripforceError(f"device {device!r}: must be cpu or cuda")
         ensemble, info = build_ensemble(run, members)
+        if device == "cuda":
+            import torch
+
+            if not torch.cuda.is_available():
+                raise GripforceError("device 'cuda': no CUDA GPU is visible to PyTorch")
+            ensemble = ensemble.to("cuda")
         spec = PreprocessSpec.model_validate(info["preprocess"])
-        return cls(run, spec, frame_size, info["theta"], info, "torch", ensemble, len(ensemble.members), cv_precision, k_sigma)
+        backend_name = "torch" if device == "cpu" else "torch-cuda"
+        return cls(run, spec, frame_size, info["theta"], info, backend_name, ensemble, len(ensemble.members), cv_precision, k_sigma)
 
     def _members(self, pair: np.ndarray, theta: float, force: float, lateral: bool) -> np.ndarray:
         inputs = (pair[None], *(np.array([v], dtype=np.float32) for v in (theta, force, float(lateral))))
@@ -140,8 +150,9 @@ class Predictor:
             return self._runner.run(None, self._feed(*inputs))[0][0]
         import torch
 
+        device = self._runner.mean.device  # the Ensemble's normalisation buffer says where it lives
         with self._lock, torch.inference_mode():
-            return self._runner(*(torch.from_numpy(v) for v in inputs))[0].numpy()
+            return self._runner(*(torch.from_numpy(v).to(device) for v in inputs))[0].cpu().numpy()
 
     def predict(self, left: np.ndarray, right: np.ndarray, theta_deg: float | None = None,
                 grip_force_n: float | None = None, surface: str | None = None) -> Prediction:

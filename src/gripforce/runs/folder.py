@@ -8,6 +8,7 @@
     RUN/cv.json             :class:`CVSummary`: the cross-validated error and the baselines
     RUN/report/             what ``gripforce evaluate`` writes (report.json, .md, .html, figures)
     RUN/model.onnx          the exported ensemble (``gripforce export``)
+    RUN/calibrations.json   :class:`PartCalibration` per part (``gripforce calibrate``)
 
 Training writes a run through :class:`Run`; evaluation, the predictor, export, the benchmarks,
 the demo and the CLI read it through it. Nothing here imports torch until fold models are
@@ -25,7 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gripforce.errors import GripforceError
 
-__all__ = ["CVSummary", "FoldFiles", "Run", "RunRecord"]
+__all__ = ["CVSummary", "FoldFiles", "PartCalibration", "Run", "RunRecord"]
 
 
 class RunRecord(BaseModel):
@@ -69,6 +70,21 @@ class CVSummary(BaseModel):
     baselines: dict[str, dict[str, Any]] = Field(default_factory=dict, description="Each baseline's A, P and RMSE on the same trials.")
 
 
+class PartCalibration(BaseModel):
+    """One part's calibration (``gripforce calibrate``): a scale on the run's predicted force."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    part: str = Field(description="The part's name, as the dataset and `predict --part` spell it.")
+    scale: float = Field(description="Posterior mean of the scale on the predicted force (gripforce.calibration).")
+    scale_sd: float = Field(description="Its posterior standard deviation: it widens the calibrated interval.")
+    pulls: int = Field(description="Labelled pulls it was fitted on.")
+    trial_ids: list[int] = Field(default_factory=list, description="Those pulls' trial ids in `dataset`.")
+    dataset: str = Field("", description="The dataset the pulls came from.")
+    data_fingerprint: str = Field("", description="That dataset's fingerprint when the calibration was fitted.")
+    created: str = Field("", description="When it was fitted (UTC, ISO 8601).")
+
+
 @dataclass(frozen=True)
 class FoldFiles:
     """The files of one fold, as the trainer writes them."""
@@ -100,6 +116,7 @@ class Run:
     """A run folder. :meth:`open` one that exists; construct one to train into."""
 
     RECORD, CV, ONNX, REPORT, REPORT_JSON = "run.json", "cv.json", "model.onnx", "report", "report.json"
+    CALIBRATIONS = "calibrations.json"
 
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
@@ -145,6 +162,35 @@ class Run:
 
     def write_cv(self, cv: CVSummary) -> None:
         _write_json(self.root / self.CV, cv.model_dump(mode="json"))
+
+    # per-part calibrations
+    def calibrations(self) -> dict[str, PartCalibration]:
+        """The run's part calibrations by part name ({} when none)."""
+        path = self.root / self.CALIBRATIONS
+        if not path.is_file():
+            return {}
+        try:
+            return {name: PartCalibration.model_validate(c) for name, c in json.loads(path.read_text()).items()}
+        except ValueError as exc:
+            raise GripforceError(f"{path}: not a readable calibrations file: {str(exc)[:300]}") from None
+
+    def add_calibration(self, calibration: PartCalibration) -> None:
+        """Store a part's calibration; one already there is never replaced silently."""
+        have = self.calibrations()
+        if calibration.part in have:
+            raise GripforceError(f"{self.root}: part '{calibration.part}' is calibrated already (on {have[calibration.part].pulls} "
+                                 f"pulls); remove that calibration first to fit a new one")
+        have[calibration.part] = calibration
+        _write_json(self.root / self.CALIBRATIONS, {k: v.model_dump(mode="json") for k, v in sorted(have.items())})
+
+    def remove_calibration(self, part: str) -> PartCalibration:
+        """Remove a part's calibration and return it."""
+        have = self.calibrations()
+        if part not in have:
+            raise GripforceError(f"{self.root}: part '{part}' has no calibration (calibrated: {', '.join(have) or 'none'})")
+        gone = have.pop(part)
+        _write_json(self.root / self.CALIBRATIONS, {k: v.model_dump(mode="json") for k, v in sorted(have.items())})
+        return gone
 
     # folds
     def fold(self, k: int) -> FoldFiles:

@@ -12,6 +12,7 @@ Storage is SQLite by default; give several workers on any machines the same ``--
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 import socket
@@ -29,7 +30,7 @@ from gripforce.training.config import TrainConfig
 from gripforce.training.run import plan_run
 from gripforce.training.trainer import FoldTrainer, resolve_device
 
-__all__ = ["Param", "SearchSpace", "default_space", "suggest_config", "run_search", "summarize_study"]
+__all__ = ["Param", "SearchSpace", "default_space", "suggest_config", "run_search", "storage_url", "summarize_study"]
 
 
 class Param(ConfigModel):
@@ -206,32 +207,58 @@ def _objective(data: Path, space: SearchSpace, device: str, on_epoch: Callable[[
     return objective
 
 
-def _open_storage(url: str, attempts: int = 8) -> Any:
+def storage_url(url: str) -> str:
+    """``url`` with PostgreSQL's driver named: ``postgresql://`` (and ``postgres://``) means
+    psycopg 3 (the ``postgres`` extra) whichever SQLAlchemy is installed (2.0 would take
+    psycopg2, 2.1 psycopg); a URL that names its driver is kept as given."""
+    for scheme in ("postgresql://", "postgres://"):
+        if url.startswith(scheme):
+            if importlib.util.find_spec("psycopg") is None:
+                raise ConfigError(f"storage {scheme}...@{url.split('@')[-1]}: PostgreSQL needs psycopg 3; "
+                                  "pip install 'gripforce[postgres]'")
+            return "postgresql+psycopg://" + url[len(scheme):]
+    return url
+
+
+def _open_storage(url: str, heartbeat_s: float | None = None, attempts: int = 8) -> Any:
     """The study storage. Workers started together race to create a new database's schema
-    (optuna/alembic give the loser an IntegrityError); the loser waits and opens it again."""
+    (optuna/alembic give the loser an IntegrityError); the loser waits and opens it again.
+
+    With ``heartbeat_s`` every running trial beats that often; a trial whose worker stopped
+    beating for twice as long (killed, its machine gone) is marked failed by the next worker
+    that starts a trial, and retried once with the same parameters."""
     import time
+    import warnings
 
     import optuna
     import sqlalchemy.exc
 
-    kwargs = {"engine_kwargs": {"connect_args": {"timeout": 60}}} if url.startswith("sqlite") else {}
-    for attempt in range(attempts):
-        try:
-            return optuna.storages.RDBStorage(url, **kwargs)
-        except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.OperationalError):
-            if attempt == attempts - 1:
-                raise
-            time.sleep(0.2 * (attempt + 1))
+    url = storage_url(url)
+    kwargs: dict[str, Any] = {"engine_kwargs": {"connect_args": {"timeout": 60}}} if url.startswith("sqlite") else {}
+    with warnings.catch_warnings():  # heartbeats and retries are stable in use; Optuna still labels them experimental
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        if heartbeat_s is not None:
+            kwargs.update(heartbeat_interval=max(1, round(heartbeat_s)), grace_period=max(2, round(2 * heartbeat_s)),
+                          failed_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=1))
+        for attempt in range(attempts):
+            try:
+                return optuna.storages.RDBStorage(url, **kwargs)
+            except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.OperationalError):
+                if attempt == attempts - 1:
+                    raise
+                time.sleep(0.2 * (attempt + 1))
     raise AssertionError("unreachable")
 
 
 def run_search(data: Path, space: SearchSpace, trials: int, storage: str, study_name: str, device: str = "auto",
-               seed: int | None = None, on_epoch: Callable[[int, int, float], None] | None = None) -> Any:
-    """Run ``trials`` trials in this process on the shared study (created if new)."""
+               seed: int | None = None, on_epoch: Callable[[int, int, float], None] | None = None,
+               heartbeat_s: float | None = 60.0) -> Any:
+    """Run ``trials`` trials in this process on the shared study (created if new); a trial
+    of a worker that died is failed and retried once (``heartbeat_s``, see :func:`_open_storage`)."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    store = _open_storage(storage)
+    store = _open_storage(storage, heartbeat_s)
     pruner = optuna.pruners.HyperbandPruner(min_resource=space.min_epochs, max_resource=space.max_epochs)
     study = optuna.create_study(study_name=study_name, storage=store, direction="minimize", load_if_exists=True,
                                 pruner=pruner, sampler=optuna.samplers.TPESampler(seed=seed))
