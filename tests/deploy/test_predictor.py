@@ -118,6 +118,11 @@ def test_bench_predict_runs(capsys):
     assert row["torch"]["start_s"] > 0 and row["onnx"]["start_s"] > 0  # a fresh process each
 
 
+def test_bench_predict_clamps_the_ensemble_sizes_to_the_run(tiny_run, capsys):
+    assert main(["bench", "predict", "--run", str(tiny_run), "--repeats", "5", "--json"]) == 0  # default 1, 3, 10
+    assert [r["members"] for r in json.loads(capsys.readouterr().out)] == [1, 2]  # the run has two fold models
+
+
 def test_bench_predict_leaves_the_run_alone(tiny_run, capsys):
     export_onnx(tiny_run)
     before = (tiny_run / "model.onnx").read_bytes()

@@ -7,7 +7,7 @@ import torch
 
 from gripforce.cli import main
 from gripforce.data import Dataset
-from gripforce.errors import GripforceError
+from gripforce.errors import ConfigError, GripforceError
 from gripforce.models import create_model
 from gripforce.runs.checkpoint import load_checkpoint
 from gripforce.training.config import TrainConfig
@@ -266,3 +266,36 @@ def test_the_weight_average_is_what_is_kept(learn_data, tmp_path):
     name = next(k for k in raw if k.endswith("weight") and raw[k].ndim > 1)
     assert not torch.allclose(raw[name], avg[name])
     assert torch.allclose(kept.state_dict()[name], avg[name])  # same seed, same steps: the run kept the average
+
+
+def test_fine_tuning_starts_from_a_run_and_refuses_another_architecture(tiny_run, learn_data, tmp_path, capsys):
+    from gripforce.runs import Run
+
+    tiny = {"stem": 8, "encoder": [16, 32, 64], "decoder": [32, 16, 8, 8]}
+    cfg = TrainConfig(model="snn", model_args=tiny, input_size=(64, 48), folds=2, epochs=1, max_trials=40, selection="last",
+                      init_run=str(tiny_run), freeze_encoder=True, optimizer="adamw", lr=1e-3)
+    train_run(learn_data, cfg, tmp_path / "ft", only_folds=[1])
+    start, _ = load_checkpoint(tiny_run / "fold-1" / "model.pt")
+    tuned, info = load_checkpoint(tmp_path / "ft" / "fold-1" / "model.pt")
+    assert info["train_config"]["init_run"] == str(tiny_run)  # the new run records where it started
+    assert Run.open(tmp_path / "ft").record.config["init_run"] == str(tiny_run)
+    for (name, a), b in zip(start.state_dict().items(), tuned.state_dict().values()):
+        if name.startswith("interpreter.mlp") and a.dtype.is_floating_point:
+            continue
+        if ("running_" in name) or name.endswith("num_batches_tracked"):
+            continue  # batch-norm statistics follow the new images
+        assert torch.equal(a, b), f"{name} moved although the encoder is frozen"
+    assert not all(torch.equal(a, b) for a, b in zip(start.interpreter.parameters(), tuned.interpreter.parameters()))
+    train_run(learn_data, cfg, tmp_path / "ft", only_folds=[1])  # resumed: the finished fold stands
+    again, _ = load_checkpoint(tmp_path / "ft" / "fold-1" / "model.pt")
+    assert all(torch.equal(a, b) for a, b in zip(tuned.state_dict().values(), again.state_dict().values()))
+    for bad, why in ((cfg.model_copy(update={"model": "resnet18", "model_args": {}}), "a snn run; this config trains resnet18"),
+                     (cfg.model_copy(update={"input_size": (96, 72)}), r"input_size \[64, 48\] there, \[96, 72\] here"),
+                     (cfg.model_copy(update={"prior": "fg_line"}), "prior 'none' there, 'fg_line' here")):
+        with pytest.raises(ConfigError, match=why):
+            train_run(learn_data, bad, tmp_path / "bad", only_folds=[0])
+    with pytest.raises(ConfigError, match="freeze_encoder: needs init_run"):
+        train_run(learn_data, cfg.model_copy(update={"init_run": None}), tmp_path / "bad2", only_folds=[0])
+    capsys.readouterr()
+    assert main(["train", "--data", str(learn_data), "--init", str(tmp_path / "nowhere"), "--out", str(tmp_path / "y")]) == 1
+    assert "not a training run" in capsys.readouterr().err

@@ -135,6 +135,7 @@ def test_a_worker_killed_mid_trial_leaves_the_study_usable(postgres, learn_data,
     assert dead.state == optuna.trial.TrialState.FAIL
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        retried = [t for t in study.trials if optuna.storages.RetryFailedTrialCallback.retried_trial_number(t) == dead.number]
+        retry = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", optuna.storages.RetryFailedTrialCallback)
+        retried = [t for t in study.trials if retry.retried_trial_number(t) == dead.number]
     assert len(retried) == 1 and retried[0].params == dead.params
     assert retried[0].state in (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)

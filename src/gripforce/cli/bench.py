@@ -139,3 +139,26 @@ def bench_learn(
     console.print(table)
     console.print(f"plot: {out / 'learning.png'}")
 
+
+
+@bench_app.command("calibrate")
+def bench_calibrate(
+    run: Annotated[Path, typer.Option(help="Training run folder.")],
+    data: Annotated[Path, typer.Option(help="Dataset whose unseen parts (split 'validation') are calibrated.")],
+    pulls: Annotated[list[int] | None, typer.Option("--pulls", min=0, help="Calibration pulls K (repeatable); default 0, 3, 10, 30.")] = None,
+    draws: Annotated[int, typer.Option(min=1, help="Random sets of K pulls averaged per K.")] = 20,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Per unseen part: |A| and P on its other pulls after K calibration pulls (gripforce calibrate)."""
+    from gripforce.evaluation.calibrate import calibration_curve
+
+    with console.status("predicting the unseen parts' pulls") if not as_json else _null():
+        rows = calibration_curve(run, data, tuple(sorted(set(pulls or [0, 3, 10, 30]))), draws)
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    table = Table("part", "K pulls", "scored pulls", "|A| N", "P N", "scale", title=f"calibration, mean of {draws} draws of K pulls")
+    for r in rows:
+        table.add_row(r["part"], str(r["pulls"]), str(r["scored_pulls"]), f"{r['abs_accuracy_n']:.2f}", f"{r['precision_n']:.2f}",
+                      f"{r['scale']:.3f}")
+    console.print(table)

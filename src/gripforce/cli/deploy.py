@@ -21,6 +21,7 @@ def predict(
     theta: Annotated[float | None, typer.Option(help="Grip rotation theta, degrees (for models that take it).")] = None,
     grip_force: Annotated[float | None, typer.Option(help="Commanded grip force F_G per jaw, N (for models that take it).")] = None,
     surface: Annotated[str | None, typer.Option(help="The gripped surface, face or lateral (for models that take it).")] = None,
+    part: Annotated[str | None, typer.Option(help="The part gripped: its calibration (gripforce calibrate) is applied when the run has one.")] = None,
     required_force: Annotated[float | None, typer.Option(help="Force the next step needs, N: gives PROCEED or REGRIP.")] = None,
     margin: Annotated[float, typer.Option(min=0, max=100, help="Safety margin below the interval's lower end, N.")] = SAFETY_MARGIN_N,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
@@ -35,7 +36,7 @@ def predict(
         raise GripforceError(f"--backend {backend!r}: must be torch, onnx or auto")
     pred = Predictor.load(run, backend)  # type: ignore[arg-type]
     frames = (read_png(left, "left", pred.frame_size, InputError), read_png(right, "right", pred.frame_size, InputError))
-    p = pred.predict(*frames, theta, grip_force, surface)
+    p = pred.predict(*frames, theta, grip_force, surface, part)
     out = answer(p, DecisionRule(margin_n=margin), required_force)
     if as_json:
         print(json.dumps(out, indent=2))
@@ -43,6 +44,10 @@ def predict(
     console.print(f"safe force {out['safe_force_n']:.1f} N (the interval's lower end {p.lower_n:.1f} N less the {margin:g} N margin)")
     console.print(f"point estimate {p.force_n:.1f} N, interval {p.lower_n:.1f} .. {p.upper_n:.1f} N "
                   f"({pred.members} members, spread {p.spread_n:.2f} N, {p.backend})")
+    if part is not None:
+        c = p.calibration
+        console.print(f"part {part}: " + (f"calibrated on {c['pulls']} pulls, scale {c['scale']:.3f} ± {c['scale_sd']:.3f}" if c else
+                                          "uncalibrated (gripforce calibrate --run RUN --data DIR --part NAME)"), highlight=False)
     if "decision" in out:
         d = out["decision"]
         console.print(f"{d['action']}: {d['reason']}")

@@ -26,6 +26,9 @@ def train(
     bf16: Annotated[bool | None, typer.Option("--bf16/--no-bf16", help="bfloat16 autocast.")] = None,
     device: Annotated[str | None, typer.Option(help="auto, cpu or cuda.")] = None,
     max_trials: Annotated[int | None, typer.Option(help="Use at most this many training trials.")] = None,
+    init: Annotated[Path | None, typer.Option(help="Fine-tune: start each fold from this trained run (same architecture).")] = None,
+    freeze_encoder: Annotated[bool | None, typer.Option("--freeze-encoder/--no-freeze-encoder",
+                                                        help="With --init: train only the dense head.")] = None,
 ) -> None:
     """Train the SNN or the ResNet-18 with K-fold cross-validation on the training parts.
 
@@ -38,7 +41,8 @@ def train(
 
     base = load_config(TrainConfig, config).model_dump() if config else {}
     flags = {"model": model, "theta": theta, "folds": folds, "epochs": epochs, "bf16": bf16, "device": device,
-             "max_trials": max_trials, "input_size": parse_size(input_size) if input_size else None}
+             "max_trials": max_trials, "input_size": parse_size(input_size) if input_size else None,
+             "init_run": str(init.resolve()) if init else None, "freeze_encoder": freeze_encoder}
     cfg = parse_config(TrainConfig, {**base, **{k: v for k, v in flags.items() if v is not None}}, source="gripforce train")
     cfg.check_model(config.name if config else "gripforce train")
     with progress_bar(detail=False, transient=True) as bar:
@@ -151,3 +155,39 @@ def report_compare(
     if out is not None:
         out.write_text(table)
         console.print(f"wrote {out}")
+
+
+@app.command()
+def calibrate(
+    run: Annotated[Path, typer.Option(help="Training run folder: the calibration is stored in it.")],
+    data: Annotated[Path | None, typer.Option(help="Dataset with the part's labelled pulls.")] = None,
+    part: Annotated[str | None, typer.Option(help="The part to calibrate, as the dataset names it.")] = None,
+    pulls: Annotated[int | None, typer.Option(min=1, help="Use the first K pulls of the part (by trial id; default all).")] = None,
+    list_: Annotated[bool, typer.Option("--list", help="List the run's calibrations and stop.")] = False,
+    remove: Annotated[str | None, typer.Option(help="Remove this part's calibration and stop.")] = None,
+    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+) -> None:
+    """Fit a part's scale on the run's predicted force from K labelled pulls, with its uncertainty; predict --part applies it."""
+    from gripforce.runs import Run
+
+    folder = Run.open(run)
+    if list_:
+        have = folder.calibrations()
+        for c in have.values():
+            console.print(f"{c.part}: scale {c.scale:.3f} ± {c.scale_sd:.3f} from {c.pulls} pulls of {c.dataset} ({c.created})",
+                          highlight=False)
+        if not have:
+            console.print(f"{run}: no part is calibrated")
+        return
+    if remove is not None:
+        gone = folder.remove_calibration(remove)
+        console.print(f"removed the calibration of {gone.part} (scale {gone.scale:.3f} from {gone.pulls} pulls)", highlight=False)
+        return
+    if data is None or part is None:
+        raise typer.BadParameter("give --data and --part (or --list, or --remove PART)")
+    from gripforce.evaluation.calibrate import calibrate_part
+
+    with console.status(f"predicting the pulls of {part}"):
+        cal = calibrate_part(run, data, part, pulls, device)
+    console.print(f"{part}: scale {cal.scale:.3f} ± {cal.scale_sd:.3f} from {cal.pulls} pulls, stored in {run} "
+                  f"(gripforce predict --run {run} --part {part} ...)", highlight=False)

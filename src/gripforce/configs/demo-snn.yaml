@@ -8,10 +8,10 @@ folds: 2
 # Folds of whole parts: the cross-validated error, and the interval sized on it, is an error on
 # parts the fold's model never saw.
 fold_by: part
-# A fixed schedule: 10 epochs, the learning rate falling along a cosine, the last epoch kept;
+# A fixed schedule: 12 epochs, the learning rate falling along a cosine, the last epoch kept;
 # every training trial of a fold is fitted on (no inner split) and the last epochs settle
 # (docs/training.md, "A fixed schedule").
-epochs: 10
+epochs: 12
 lr_schedule: cosine
 selection: last
 # What the robot knows without the sensor, as input: the model predicts a correction over a

@@ -77,8 +77,12 @@ def bench_predict(model: str = "resnet18", input_size: tuple[int, int] = (128, 9
     (CPU), and a fresh process's start-up on each."""
     rng = np.random.default_rng(0)
     rows = []
+    sizes = members or [1, 3, 10]
+    if run is not None:  # a run has as many members as it has fold models: larger sizes are clamped to that
+        have = len(Run.open(run).trained_folds())
+        sizes = sorted({min(m, have) for m in sizes})
     with tempfile.TemporaryDirectory() as tmp:
-        for m in members or [1, 3, 10]:
+        for m in sizes:
             folder = (_scratch_copy(run, Path(tmp) / f"m{m}") if run is not None
                       else synthetic_run(Path(tmp) / f"m{m}", model, input_size, m, frame_size, model_args))
             torch_pred = Predictor.load(folder, "torch", members=m, device=device)

@@ -21,6 +21,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from gripforce.calibration import calibrated_half_width
 from gripforce.data.images import check_rgb
 from gripforce.data.preprocess import PreprocessSpec, resize_pair
 from gripforce.errors import GripforceError
@@ -63,6 +64,15 @@ class Prediction:
     k_sigma: float
     members_n: list[float]
     backend: str
+    part: str | None = None
+    """The part named with the request, if any."""
+    calibration: dict[str, Any] | None = None
+    """That part's calibration as applied (scale, scale_sd, pulls); None: uncalibrated, the
+    members' force as it is (``force_n`` and the interval are then the uncalibrated ones)."""
+
+    @property
+    def calibrated(self) -> bool:
+        return self.calibration is not None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -93,6 +103,8 @@ class Predictor:
         """The model takes the gripped surface (face or lateral) as an input."""
         self.backend, self._runner, self.members = backend, runner, members
         self.cv_precision_n, self.k_sigma = cv_precision_n, k_sigma
+        self.calibrations = Run.open(run).calibrations()
+        """The run's part calibrations, read once at load."""
         self._feed = onnx_feeder(runner) if backend == "onnx" else None
         labels = LabelParams.model_validate(info["labels"])
         self.scale, self.offset = labels.scale_n, labels.f_min_n
@@ -155,9 +167,10 @@ class Predictor:
             return self._runner(*(torch.from_numpy(v).to(device) for v in inputs))[0].cpu().numpy()
 
     def predict(self, left: np.ndarray, right: np.ndarray, theta_deg: float | None = None,
-                grip_force_n: float | None = None, surface: str | None = None) -> Prediction:
+                grip_force_n: float | None = None, surface: str | None = None, part: str | None = None) -> Prediction:
         """The permitted force for two raw frames (and theta, the commanded grip force F_G and
-        the gripped surface, for models that take them)."""
+        the gripped surface, for models that take them). With ``part``, that part's calibration
+        (``gripforce calibrate``) is applied when the run has one; the prediction says whether."""
         check_frame(left, "left", self.frame_size)
         check_frame(right, "right", self.frame_size)
         if self.theta and theta_deg is None:
@@ -178,9 +191,16 @@ class Predictor:
         out = self._members(pair, theta, force, surface == "lateral").astype(np.float64) * self.scale + self.offset
         mean = float(out.mean())
         spread = float(out.std()) if out.size > 1 else 0.0
-        half = float(interval_half_width(spread, self.cv_precision_n, self.k_sigma))
-        return Prediction(mean, spread, self.cv_precision_n, mean - half, mean + half, self.k_sigma,
-                          [float(v) for v in out], self.backend)
+        cal = self.calibrations.get(part) if part is not None else None
+        if cal is None:
+            half = float(interval_half_width(spread, self.cv_precision_n, self.k_sigma))
+            return Prediction(mean, spread, self.cv_precision_n, mean - half, mean + half, self.k_sigma,
+                              [float(v) for v in out], self.backend, part)
+        half = calibrated_half_width(mean, spread, self.cv_precision_n, cal.scale, cal.scale_sd, self.k_sigma)
+        mean, out = cal.scale * mean, cal.scale * out
+        return Prediction(mean, cal.scale * spread, self.cv_precision_n, mean - half, mean + half, self.k_sigma,
+                          [float(v) for v in out], self.backend, part,
+                          {"scale": cal.scale, "scale_sd": cal.scale_sd, "pulls": cal.pulls})
 
     def describe(self) -> dict[str, Any]:
         """What the service's model-info endpoint tells."""
@@ -190,6 +210,7 @@ class Predictor:
             "members": self.members, "backend": self.backend, "frame_size": list(self.frame_size),
             "input_size": list(self.spec.input_size), "data_fingerprint": self.info["data_fingerprint"],
             "label_scale_n": self.scale, "cv_precision_n": self.cv_precision_n, "k_sigma": self.k_sigma,
+            "calibrated_parts": sorted(self.calibrations),
             "gripforce": self.info["gripforce"],
         }
 
@@ -201,7 +222,7 @@ def build_ensemble(run: Path, members: int | None = None) -> tuple[Any, dict[str
     models, infos = Run.open(run).load_models()
     if members is not None:
         if not 1 <= members <= len(models):
-            raise GripforceError(f"--members {members}: the run has {len(models)} fold models")
+            raise GripforceError(f"members = {members}: the run has {len(models)} fold models (1..{len(models)})")
         models, infos = models[:members], infos[:members]
     info = infos[0]
     ensemble = Ensemble(models, PreprocessSpec.model_validate(info["preprocess"])).eval()

@@ -2,7 +2,7 @@
 
     GET  /health            liveness, no token needed
     GET  /v1/model          what is being served
-    POST /v1/predict        multipart: files ``left``, ``right`` (PNG); form ``theta_deg``, ``grip_force_n``, ``surface``, ``required_force_n``
+    POST /v1/predict        multipart: files ``left``, ``right`` (PNG); form ``theta_deg``, ``grip_force_n``, ``surface``, ``part``, ``required_force_n``
     POST /v1/predict/raw    JSON: ``left``/``right`` = {"shape": [h, w, 3], "data": base64 of the uint8 RGB bytes}, ...
     GET  /openapi.json, /docs
 
@@ -69,6 +69,7 @@ def _raw_models(width: int, height: int) -> tuple[type[BaseModel], type[BaseMode
         grip_force_n=(Annotated[float, Strict()] | None, Field(None, ge=0, le=MAX_GRIP_FORCE_N, allow_inf_nan=False,
                                           description="Commanded grip force F_G per jaw, N (for models that take it).")),
         surface=(Literal[SURFACES] | None, Field(None, description="The gripped surface, face or lateral (for models that take it).")),
+        part=(str | None, Field(None, min_length=1, max_length=200, description="The part gripped: its calibration is applied when the run has one.")),
         required_force_n=(Annotated[float, Strict()] | None, Field(None, ge=0, le=MAX_FORCE_N, allow_inf_nan=False,
                                               description="Force the next process step needs, N; gives a decision.")),
     )
@@ -214,10 +215,10 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
             raise HTTPException(401, "missing or wrong bearer token", headers={"WWW-Authenticate": "Bearer"})
 
     def answer(left: np.ndarray, right: np.ndarray, theta: float | None, grip_force: float | None, surface: str | None,
-               required: float | None) -> dict[str, Any]:
+               part: str | None, required: float | None) -> dict[str, Any]:
         t0 = time.perf_counter()
         try:
-            out = decision_answer(predictor.predict(left, right, theta, grip_force, surface), rule, required)
+            out = decision_answer(predictor.predict(left, right, theta, grip_force, surface, part), rule, required)
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
         out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
@@ -239,6 +240,7 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
         grip_force_n: Annotated[float, Form(ge=0, le=MAX_GRIP_FORCE_N, allow_inf_nan=False,
                                             description="Commanded grip force F_G per jaw, N (for models that take it)")] = None,
         surface: Annotated[Literal[SURFACES], Form(description="The gripped surface (for models that take it)")] = None,
+        part: Annotated[str, Form(min_length=1, max_length=200, description="The part gripped: its calibration is applied when the run has one")] = None,
         required_force_n: Annotated[float, Form(ge=0, le=MAX_FORCE_N, allow_inf_nan=False,
                                                 description="Force the next step needs, N; gives a decision")] = None,
     ) -> dict[str, Any]:
@@ -247,14 +249,14 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
                       decode_png(right.file.read(), "right", predictor.frame_size, InputError))
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
-        return answer(*images, theta_deg, grip_force_n, surface, required_force_n)
+        return answer(*images, theta_deg, grip_force_n, surface, part, required_force_n)
 
     def predict_raw(req: Any) -> dict[str, Any]:
         try:
             images = _decode_raw(req.left, "left"), _decode_raw(req.right, "right")
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
-        return answer(*images, req.theta_deg, req.grip_force_n, req.surface, req.required_force_n)
+        return answer(*images, req.theta_deg, req.grip_force_n, req.surface, req.part, req.required_force_n)
 
     # the request model is made for this predictor's frame size: annotations are strings here
     # (postponed evaluation), so the class is set directly for FastAPI to read

@@ -53,6 +53,13 @@ class TrainConfig(ConfigModel):
         "inner", description="How a fold's kept epoch is chosen: 'inner', the lowest error on an inner validation split carved "
         "from the fold's training trials; 'last', the last epoch (a fixed schedule). Never on the held-out fold.")
     select_share: within(0.05, 0.5) = Field(0.15, description="Share of each fold's training trials held back for 'inner' selection.")
+    init_run: str | None = Field(
+        None, description="Start each fold from this trained run's fold model (fold k from its fold k, modulo its folds): "
+        "fine-tuning. Same model, model arguments, inputs and input size, checked; the baseline a prior corrects is refitted "
+        "on the new training trials. Recorded in the new run.")
+    freeze_encoder: StrictBool = Field(
+        False, description="With init_run: train only the dense head (the interpreter); the image encoder's weights stay "
+        "as the init run left them (its batch-norm statistics still follow the new images).")
 
     def arch_args(self) -> dict[str, Any]:
         """The registered model's constructor arguments."""

@@ -23,7 +23,7 @@ from gripforce.runs import CVSummary, Run, RunRecord
 from gripforce.runs.checkpoint import load_checkpoint
 from gripforce.training.config import TrainConfig
 from gripforce.training.folds import kfold, part_kfold
-from gripforce.training.trainer import EpochReport, distributed, predict_rows, resolve_device, train_fold
+from gripforce.training.trainer import EpochReport, distributed, initial_model, predict_rows, resolve_device, train_fold
 
 __all__ = ["train_run", "RunPlan", "plan_run"]
 
@@ -96,8 +96,14 @@ def train_run(
 ) -> CVSummary | None:
     """Train (or resume) every fold of ``cfg`` on ``data`` into ``out``; returns the
     cross-validated error (None on ranks other than 0 under torchrun)."""
+    if cfg.freeze_encoder and cfg.init_run is None:
+        raise ConfigError("freeze_encoder: needs init_run (a trained encoder to keep)")
+    if cfg.init_run is not None:
+        initial_model(cfg, 0)  # a clear error now, not after the cache is built
     with Dataset.open(data) as ds:
         plan = plan_run(ds, cfg, on_cache)
+        if cfg.init_run is not None:  # the encoder learnt on the init run's input normalisation: keep it
+            plan.spec = PreprocessSpec.model_validate(Run.open(cfg.init_run).record.preprocess)
         labels = ds.meta.labels
         record = RunRecord(
             gripforce=__version__, dataset=str(Path(data).resolve()), data_fingerprint=plan.cache.fingerprint,

@@ -27,9 +27,10 @@ def make_optimizer(model: nn.Module, lr: float, momentum: float, weight_decay: f
         base, args = torch.optim.SGD, {"lr": lr, "momentum": momentum, "weight_decay": weight_decay}
     else:
         raise ValueError(f"optimizer '{kind}': must be sgd or adamw")
+    params = [p for p in model.parameters() if p.requires_grad]  # a frozen encoder stays as it is
     if sam:
-        return SAM(model.parameters(), base, rho=rho, **args)
-    return base(model.parameters(), **args)
+        return SAM(params, base, rho=rho, **args)
+    return base(params, **args)
 
 
 def training_step(model: nn.Module, optimizer: torch.optim.Optimizer, loss_fn: Callable[[], torch.Tensor],

@@ -18,11 +18,12 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler
 from gripforce.baselines import fit_coefficients
 from gripforce.data.cache import PairCache
 from gripforce.data.preprocess import PreprocessSpec, normalize_batch
+from gripforce.errors import ConfigError
 from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision
 from gripforce.models import create_model
-from gripforce.runs import FoldFiles
-from gripforce.runs.checkpoint import atomic_torch_save, checkpoint_info, save_checkpoint
+from gripforce.runs import FoldFiles, Run
+from gripforce.runs.checkpoint import atomic_torch_save, checkpoint_info, load_checkpoint, save_checkpoint
 from gripforce.training.config import TrainConfig
 from gripforce.training.sam import make_optimizer, training_step
 
@@ -108,6 +109,11 @@ class FoldTrainer:
         self.rank, self.world, local_rank = distributed()
         torch.manual_seed(cfg.seed * 1000 + fold)
         self.model = create_model(cfg.model, **cfg.arch_args()).to(device)
+        if cfg.init_run is not None:  # fine-tuning: the init run's fold model, checked to be this architecture
+            self.model.load_state_dict(initial_model(cfg, fold).state_dict())
+            if cfg.freeze_encoder:
+                for name, p in self.model.named_parameters():
+                    p.requires_grad_(name.startswith("interpreter."))
         if cfg.prior != "none":  # the baseline the model corrects, fitted on the trials it trains on
             coef = fit_coefficients(cfg.prior, cache.features(train_rows), cache.labels[train_rows])
             self.model.interpreter.prior.copy_(torch.as_tensor(coef, dtype=torch.float32))
@@ -188,6 +194,26 @@ def lr_factor(epoch: float, cfg: TrainConfig) -> float:
     warm = 1.0 if cfg.warmup_epochs <= 0 else min(1.0, 0.01 + 0.99 * epoch / cfg.warmup_epochs)
     main = 0.5 * (1.0 + math.cos(math.pi * min(epoch, cfg.epochs) / cfg.epochs)) if cfg.lr_schedule == "cosine" else 1.0
     return warm * main
+
+
+def initial_model(cfg: TrainConfig, fold: int) -> nn.Module:
+    """The model fold ``fold`` of a fine-tuning run starts from: the init run's fold
+    ``fold`` (modulo its folds), refused with a clear error when it is another architecture."""
+    source = Run.open(cfg.init_run)
+    folds = source.trained_folds()
+    if not folds:
+        raise ConfigError(f"init_run {cfg.init_run}: no trained fold models to start from")
+    model, info = load_checkpoint(source.fold(folds[fold % len(folds)]).checkpoint)
+    if info["arch"] != cfg.model:
+        raise ConfigError(f"init_run {cfg.init_run}: a {info['arch']} run; this config trains {cfg.model}")
+    have, want = dict(info["arch_args"]), cfg.arch_args()
+    if "fg_prior" in have:  # a run recorded before the prior had a choice
+        have["prior"] = "fg_line" if have.pop("fg_prior") else "none"
+    differ = sorted(k for k in set(want) | set(have) if want.get(k) != have.get(k))
+    if differ:
+        shown = "; ".join(f"{k} {have.get(k)!r} there, {want.get(k)!r} here" for k in differ)
+        raise ConfigError(f"init_run {cfg.init_run}: another architecture ({shown})")
+    return model
 
 
 def train_fold(

@@ -238,8 +238,11 @@ def _open_storage(url: str, heartbeat_s: float | None = None, attempts: int = 8)
     with warnings.catch_warnings():  # heartbeats and retries are stable in use; Optuna still labels them experimental
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         if heartbeat_s is not None:
-            kwargs.update(heartbeat_interval=max(1, round(heartbeat_s)), grace_period=max(2, round(2 * heartbeat_s)),
-                          failed_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=1))
+            kwargs.update(heartbeat_interval=max(1, round(heartbeat_s)), grace_period=max(2, round(2 * heartbeat_s)))
+            if hasattr(optuna.storages, "RetryHeartbeatStaleTrialCallback"):  # Optuna >= 4.9 names it so
+                kwargs["heartbeat_stale_trial_callback"] = optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1)
+            else:
+                kwargs["failed_trial_callback"] = optuna.storages.RetryFailedTrialCallback(max_retry=1)
         for attempt in range(attempts):
             try:
                 return optuna.storages.RDBStorage(url, **kwargs)
