@@ -7,7 +7,6 @@ import os
 import pwd
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -20,29 +19,15 @@ import pytest
 
 from gripforce.config import load_config
 from gripforce.training.tune import SearchSpace, storage_url, summarize_study
+from tests.training.test_ddp import _free_port
+from tests.training.test_tune import SPACE
 
-SPACE = """
-model: snn
-max_epochs: 2
-folds: 2
-fixed: {input_size: [64, 48], max_trials: 24}
-params:
-  lr: {type: float, low: 0.01, high: 0.2, log: true}
-  width: {type: categorical, choices: [8]}
-  model_args.dropout: {type: float, low: 0.0, high: 0.5}
-"""
 SLOW_SPACE = SPACE.replace("max_epochs: 2", "max_epochs: 6\nmin_epochs: 6").replace("max_trials: 24", "max_trials: 200")
 
 
 def _pg_bin() -> Path | None:
     found = sorted(glob.glob("/usr/lib/postgresql/*/bin/initdb")) or ([shutil.which("initdb")] if shutil.which("initdb") else [])
     return Path(found[-1]).parent if found else None
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
