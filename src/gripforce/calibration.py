@@ -20,6 +20,8 @@ import math
 
 import numpy as np
 
+from gripforce.metrics import interval_half_width
+
 __all__ = ["SCALE_PRIOR_SD", "calibrated_half_width", "fit_scale"]
 
 SCALE_PRIOR_SD = 0.25
@@ -42,5 +44,6 @@ def fit_scale(predicted_n: np.ndarray, labels_n: np.ndarray, noise_sd_n: float,
 
 def calibrated_half_width(force_n: float, spread_n: float, cv_precision_n: float, scale: float, scale_sd: float,
                           k_sigma: float) -> float:
-    """The half-width of a calibrated prediction's interval around ``scale * force_n``."""
-    return k_sigma * math.sqrt(scale**2 * (spread_n**2 + cv_precision_n**2) + (force_n * scale_sd) ** 2)
+    """The half-width of a calibrated prediction's interval around ``scale * force_n``: the
+    uncalibrated interval's terms scaled, and the scale's own doubt, in quadrature."""
+    return float(interval_half_width(scale * math.hypot(spread_n, cv_precision_n), force_n * scale_sd, k_sigma))
