@@ -54,3 +54,18 @@ def test_unknown_model_and_bad_arguments():
         create_model("snn", widths=3)
     with pytest.raises(ConfigError, match=r"model 'snn': model_args \{'stem': -4\}"):
         create_model("snn", stem=-4)
+
+
+def test_configs_take_their_model_names_from_the_registry():
+    """The registry is the only list of model names: a config naming another is refused with the list."""
+    from gripforce.config import parse_config
+    from gripforce.models import list_models
+    from gripforce.training.config import TrainConfig
+    from gripforce.training.tune import SearchSpace
+
+    assert set(list_models()) >= {"snn", "resnet18"}
+    with pytest.raises(ConfigError, match=r"x.yaml: model = 'vgg': not a registered model \(have: resnet18, snn\)"):
+        parse_config(TrainConfig, {"model": "vgg"}, source="x.yaml")
+    with pytest.raises(ConfigError, match="not a registered model"):
+        parse_config(SearchSpace, {"model": "vgg", "params": {"lr": {"type": "float", "low": 0.01, "high": 0.1}}}, source="s.yaml")
+    assert parse_config(TrainConfig, {"model": "resnet18"}).model == "resnet18"

@@ -51,11 +51,12 @@ def bench_train(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Training samples/s: the real loader against in-memory tensors, side by side, per model."""
+    from gripforce.models import list_models
     from gripforce.sim.snapshot import parse_size
     from gripforce.training.bench import bench_train as run
 
     with console.status("benchmarking training") if not as_json else _null():
-        rows = run(model or ["snn", "resnet18"], parse_size(size), batch, steps, not no_sam, bf16, data, device)
+        rows = run(model or list_models(), parse_size(size), batch, steps, not no_sam, bf16, data, device)
     if as_json:
         print(json.dumps(rows, indent=2))
         return
@@ -110,10 +111,11 @@ def bench_learn(
     from gripforce.demo import shipped
     from gripforce.errors import ConfigError
     from gripforce.evaluation.learning import learning_curve
+    from gripforce.models import list_models
     from gripforce.training.config import TrainConfig
 
-    if model not in ("snn", "resnet18"):
-        raise ConfigError(f"--model {model!r}: must be snn or resnet18")
+    if config is None and model not in list_models():
+        raise ConfigError(f"--model {model!r}: not a registered model (have: {', '.join(list_models())})")
     cfg = load_config(TrainConfig, config or shipped("gripforce.configs", f"demo-{model}.yaml"))
 
     def on_epoch(r) -> None:

@@ -2,6 +2,6 @@
 
 from gripforce.models import resnet18 as _resnet18  # noqa: F401  (registers "resnet18")
 from gripforce.models import snn as _snn  # noqa: F401  (registers "snn")
-from gripforce.models.registry import create_model, list_models, register_model
+from gripforce.models.registry import create_model, list_models, register_model, registered_name
 
-__all__ = ["create_model", "list_models", "register_model"]
+__all__ = ["create_model", "list_models", "register_model", "registered_name"]

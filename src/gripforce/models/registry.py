@@ -9,7 +9,7 @@ import torch.nn as nn
 
 from gripforce.errors import ConfigError
 
-__all__ = ["register_model", "create_model", "list_models"]
+__all__ = ["register_model", "create_model", "list_models", "registered_name"]
 
 _REGISTRY: dict[str, Callable[..., nn.Module]] = {}
 
@@ -43,3 +43,11 @@ def create_model(name: str, **args: Any) -> nn.Module:
 def list_models() -> list[str]:
     """Names of the registered models."""
     return sorted(_REGISTRY)
+
+
+def registered_name(name: str) -> str:
+    """``name`` if a model is registered under it, else a ValueError naming the registered
+    ones: the check configs use, so the registry stays the only list of model names."""
+    if name not in _REGISTRY:
+        raise ValueError(f"not a registered model (have: {', '.join(list_models())})")
+    return name

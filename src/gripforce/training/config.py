@@ -2,20 +2,24 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import AfterValidator, Field
 
 from gripforce.config import ConfigModel, Seed, StrictBool, positive, within
 from gripforce.errors import ConfigError
+from gripforce.models import registered_name
 
-__all__ = ["TrainConfig"]
+__all__ = ["ModelName", "TrainConfig"]
+
+ModelName = Annotated[str, AfterValidator(registered_name)]
+"""A model name, checked against the registry (the one list of them)."""
 
 
 class TrainConfig(ConfigModel):
     """How to train one model with K-fold cross-validation (defaults: the paper's)."""
 
-    model: Literal["snn", "resnet18"] = Field("snn", description="Registered model name.")
+    model: ModelName = Field("snn", description="A registered model's name (gripforce.models.list_models()).")
     model_args: dict[str, Any] = Field(default_factory=dict, description="Extra constructor arguments (widths, dropout, ...).")
     theta: StrictBool = Field(False, description="Also give the model the grip rotation theta (the paper's 'also using theta').")
     grip_force: StrictBool = Field(False, description="Also give the model the commanded grip force F_G as an input.")

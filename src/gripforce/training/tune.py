@@ -26,7 +26,7 @@ from pydantic import Field, ValidationError, model_validator
 from gripforce.config import ConfigModel, StrictBool, within
 from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError
-from gripforce.training.config import TrainConfig
+from gripforce.training.config import ModelName, TrainConfig
 from gripforce.training.run import plan_run
 from gripforce.training.trainer import FoldTrainer, resolve_device
 
@@ -68,7 +68,7 @@ class SearchSpace(ConfigModel):
     or the SNN's shorthands ``width`` (stem filters; the encoder doubles from it),
     ``encoder_blocks`` and ``dense_width`` (first dense layer; the rest halve)."""
 
-    model: Literal["snn", "resnet18"] = "snn"
+    model: ModelName = "snn"
     params: dict[str, Param]
     fixed: dict[str, Any] = Field(default_factory=dict, description="TrainConfig fields every trial shares.")
     max_epochs: within(1, 1000, int) = Field(8, description="Hyperband's largest budget: epochs per trial.")
