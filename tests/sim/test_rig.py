@@ -128,3 +128,13 @@ def test_sim_render_cli(tmp_path, capsys):
     assert (out / "left.png").stat().st_size > 0
     assert main(["sim", "render", "--part", "gear", "--face", "face", "--force", "35", "--size", "64", "--out", str(out)]) == 1
     assert "must be WIDTHxHEIGHT" in capsys.readouterr().err
+
+
+def test_a_pose_on_an_unknown_part_or_surface_names_the_valid_ones():
+    from gripforce.rig.base import DeviceError
+
+    arm = rig()[1][0]
+    with pytest.raises(DeviceError, match=r"part gear has no surface 'top' \(it has: face, lateral\)"):
+        arm.move_to(GripPoseCommand("gear", "top", 0.0, 30.0, 0.0))
+    with pytest.raises(DeviceError, match=r"no part 'sprocket' on the board \(have: .*gear.*\)"):
+        arm.move_to(GripPoseCommand("sprocket", "face", 0.0, 30.0, 0.0))

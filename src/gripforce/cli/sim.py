@@ -115,7 +115,7 @@ def sim_census(
 
 @sim_app.command("gallery")
 def sim_gallery(
-    out: Annotated[Path, typer.Option(help="PNG file to write.")] = Path("docs/images/gallery.png"),
+    out: Annotated[Path, typer.Option(help="PNG file to write (default: gallery.png in the working folder).")] = Path("gallery.png"),
     force: Annotated[float, typer.Option(help="Grip force F_G, N.")] = 40.0,
     size: Annotated[str, typer.Option(help="Image size WxH.")] = "640x480",
 ) -> None:

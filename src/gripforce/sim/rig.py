@@ -65,7 +65,7 @@ class SimWorld:
             raise DeviceError(f"simulated rig: no part '{pose.part}' on the board (have: {', '.join(sorted(self.parts))})")
         part = self.parts[pose.part]
         if pose.face not in part.faces:
-            raise DeviceError(f"simulated rig: part {pose.part} has no surface '{pose.face}'")
+            raise DeviceError(f"simulated rig: part {pose.part} has no surface '{pose.face}' (it has: {', '.join(part.faces)})")
         self.release()
         self.pose = pose
         self.clock = 0.0  # each trial on its own clock: its log does not depend on what ran before
