@@ -94,7 +94,7 @@ def test_three_workers_share_one_study_and_prune_on_each_others_reports(postgres
 
 def test_a_worker_killed_mid_trial_leaves_the_study_usable(postgres, learn_data, tmp_path):
     """Its trial stops beating; the next worker to start a trial marks it failed, and the
-    trial is retried once with the same parameters (docs/tuning.md)."""
+    trial is retried once with the parameters it had drawn (docs/tuning.md)."""
     space = tmp_path / "slow.yaml"
     space.write_text(SLOW_SPACE)
     url = storage_url(postgres)
@@ -107,8 +107,9 @@ def test_a_worker_killed_mid_trial_leaves_the_study_usable(postgres, learn_data,
             study = optuna.load_study(study_name="killed", storage=url)
         except KeyError:  # not created yet
             continue
-        running = [t for t in study.trials if t.state == optuna.trial.TrialState.RUNNING]
-    assert running, "the worker never started its trial"
+        # mid-trial: running, its parameters drawn and at least one epoch reported
+        running = [t for t in study.trials if t.state == optuna.trial.TrialState.RUNNING and t.intermediate_values]
+    assert running, "the worker never got into its trial"
     victim.send_signal(signal.SIGKILL)
     victim.communicate(timeout=30)
     time.sleep(3)  # past the grace period of twice the heartbeat

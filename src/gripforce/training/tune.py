@@ -226,7 +226,7 @@ def _open_storage(url: str, heartbeat_s: float | None = None, attempts: int = 8)
 
     With ``heartbeat_s`` every running trial beats that often; a trial whose worker stopped
     beating for twice as long (killed, its machine gone) is marked failed by the next worker
-    that starts a trial, and retried once with the same parameters."""
+    that starts a trial, and retried once with the parameters it had drawn."""
     import time
     import warnings
 
