@@ -103,7 +103,7 @@ class Predictor:
         """The model takes the gripped surface (face or lateral) as an input."""
         self.backend, self._runner, self.members = backend, runner, members
         self.cv_precision_n, self.k_sigma = cv_precision_n, k_sigma
-        self.calibrations = Run.open(run).calibrations()
+        self.calibrations = Run(run).calibrations()  # load() has checked it is a run
         """The run's part calibrations, read once at load."""
         self._feed = onnx_feeder(runner) if backend == "onnx" else None
         labels = LabelParams.model_validate(info["labels"])

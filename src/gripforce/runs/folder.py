@@ -181,7 +181,7 @@ class Run:
             raise GripforceError(f"{self.root}: part '{calibration.part}' is calibrated already (on {have[calibration.part].pulls} "
                                  f"pulls); remove that calibration first to fit a new one")
         have[calibration.part] = calibration
-        _write_json(self.root / self.CALIBRATIONS, {k: v.model_dump(mode="json") for k, v in sorted(have.items())})
+        self._write_calibrations(have)
 
     def remove_calibration(self, part: str) -> PartCalibration:
         """Remove a part's calibration and return it."""
@@ -189,8 +189,11 @@ class Run:
         if part not in have:
             raise GripforceError(f"{self.root}: part '{part}' has no calibration (calibrated: {', '.join(have) or 'none'})")
         gone = have.pop(part)
-        _write_json(self.root / self.CALIBRATIONS, {k: v.model_dump(mode="json") for k, v in sorted(have.items())})
+        self._write_calibrations(have)
         return gone
+
+    def _write_calibrations(self, have: dict[str, PartCalibration]) -> None:
+        _write_json(self.root / self.CALIBRATIONS, {k: v.model_dump(mode="json") for k, v in sorted(have.items())})
 
     # folds
     def fold(self, k: int) -> FoldFiles:
