@@ -94,7 +94,7 @@ def _space_file(tmp: Path) -> Path:
 
 CASES = [(p, _load_campaign) for p in _shipped("gripforce.campaigns")] + [(ROOT / "docs/examples/real-rig.yaml", _load_campaign)]
 CASES += [(p, _load_train) for p in _shipped("gripforce.configs")]
-CASES += [(p, _load_part) for p in _shipped("gripforce.sim.catalog")]
+CASES += [(p, _load_part) for p in sorted((ROOT / "src/gripforce/parts/builtin").glob("*.yaml"))]
 
 
 def _fuzz(source: Path, load, tmp_path: Path, n: int, seed: int, counts: dict[str, int] | None = None) -> list[str]:

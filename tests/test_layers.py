@@ -8,7 +8,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "gripforce"
 LAYERS = {  # bottom to top; modules of one layer may import each other, except as FORBIDDEN says
     "errors": 0, "config": 0, "__init__": 0,
     "labels": 1, "metrics": 1, "baselines": 1, "calibration": 1, "models": 1,
-    "data": 2, "runs": 2,
+    "data": 2, "runs": 2, "parts": 2,
     "rig": 3, "sim": 3,
     "experiment": 4,
     "training": 5,

@@ -63,13 +63,65 @@ def test_campaign_errors_name_file_field_and_rule(tmp_path):
 
 
 def test_shipped_campaigns_plan_as_documented():
-    from gripforce.cli._app import _campaign_path
+    from gripforce.cli.options import campaign_path
 
-    paper = Campaign.load(_campaign_path("paper")).plan()
+    paper = Campaign.load(campaign_path("paper")).plan()
     roles = [t.role for t in paper]
     assert len(paper) == 40_000 and roles.count("train") == 20_000
-    assert len(Campaign.load(_campaign_path("quick")).plan()) == 450
+    assert len(Campaign.load(campaign_path("quick")).plan()) == 450
     assert len({t.grip.key for t in paper}) == 40_000
+
+
+REAL_RIG = Path(__file__).resolve().parents[2] / "docs" / "examples" / "real-rig.yaml"
+BRACKET = """
+name: bracket_7
+role: validation
+faces:
+  face: {y_mm: [-4, 4], z_mm: [0, 0], theta_deg: [0, 0], y_step_mm: 4}
+"""
+
+
+def test_a_real_rig_campaign_loads_a_shapeless_part_without_the_simulator_or_the_drivers(tmp_path):
+    """Loading and planning a real-rig campaign imports neither gripforce.sim, nor a driver,
+    nor ur_rtde or scipy; a part only the real rig grips needs no shape."""
+    import yaml
+
+    doc = yaml.safe_load(REAL_RIG.read_text())
+    doc["rig"]["part_files"] = ["bracket.yaml"]
+    doc["rig"]["arm"]["surfaces"]["bracket_7"] = {"face": [0.4, -0.1, 0.2, 3.1416, 0, 0]}
+    doc["rig"]["grip_widths_mm"]["bracket_7"] = {"face": 12.0}
+    doc["parts"].append({"name": "bracket_7"})
+    (tmp_path / "bracket.yaml").write_text(BRACKET)
+    (tmp_path / "cell.yaml").write_text(yaml.safe_dump(doc))
+    script = (
+        "import sys\n"
+        "from gripforce.experiment.campaign import Campaign\n"
+        f"plan = Campaign.load({str(tmp_path / 'cell.yaml')!r}).plan()\n"
+        "print(sorted({t.grip.part for t in plan}), len(plan))\n"
+        "print(sorted(m for m in sys.modules if m.startswith(('gripforce.sim', 'gripforce.rig.arm', "
+        "'gripforce.rig.gripper', 'gripforce.rig.tactile', 'rtde', 'scipy', 'trimesh'))))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=True).stdout
+    parts, modules = out.splitlines()
+    assert parts.startswith("['bracket_7', 'gear']")
+    assert modules == "[]"
+
+
+def test_a_shapeless_part_on_the_simulated_rig_is_refused_by_name(tmp_path):
+    (tmp_path / "bracket.yaml").write_text(BRACKET)
+    path = tiny(tmp_path)
+    text = path.read_text().replace("rig: {kind: simulated, seed: 3, image_size: [64, 48]}",
+                                    "rig: {kind: simulated, seed: 3, image_size: [64, 48], part_files: [bracket.yaml]}")
+    text = text.replace("grip: {forces_n", "  - {name: bracket_7}\ngrip: {forces_n")
+    path.write_text(text)
+    with pytest.raises(ConfigError, match="bracket.yaml: part bracket_7 has no shape; the simulated rig needs one"):
+        Campaign.load(path)
+
+
+def test_real_rig_fingerprints_did_not_move_with_part_files():
+    """Datasets recorded on the real rig before ``rig.part_files`` existed still resume: the
+    example campaign's fingerprint is the one it had then."""
+    assert Campaign.load(REAL_RIG).fingerprint() == "ca608e6a6b51f7722f04c29d6a5170f5365dacad4a47846fb88cf6fba9b98704"
 
 
 def test_another_campaign_cannot_resume_a_dataset(tmp_path):

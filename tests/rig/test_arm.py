@@ -11,7 +11,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from gripforce.experiment.pull import LimitExceeded, PullLimits, StepProfile, run_pull
-from gripforce.rig.arm import UR5e, UR5eConfig, grip_tcp_pose, probe_arm
+from gripforce.rig.arm import UR5e, grip_tcp_pose, probe_arm
+from gripforce.rig.config_arm import UR5eConfig
 from gripforce.rig.base import DeviceError, GripPoseCommand, SafetyState
 from tests.fakes.real_rig import REFERENCE, next_host, requires_ur_rtde
 from tests.fakes.ur_controller import FakeURController
@@ -117,7 +118,8 @@ def test_a_dropped_connection_ends_the_pull_and_force_mode_and_stops_the_arm(fak
 
 _DYING_CLIENT = """
 import sys
-from gripforce.rig.arm import UR5e, UR5eConfig
+from gripforce.rig.arm import UR5e
+from gripforce.rig.config_arm import UR5eConfig
 from gripforce.rig.base import ForceModeLimits
 if __name__ == "__main__":  # the driver's worker process is spawned
     arm = UR5e(UR5eConfig(host=sys.argv[1]))

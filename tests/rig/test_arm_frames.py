@@ -7,7 +7,8 @@ import pytest
 from pydantic import ValidationError
 from scipy.spatial.transform import Rotation
 
-from gripforce.rig.arm import UR5eConfig, grip_tcp_pose
+from gripforce.rig.arm import grip_tcp_pose
+from gripforce.rig.config_arm import UR5eConfig
 from tests.fakes.real_rig import REFERENCE
 
 

@@ -31,7 +31,8 @@ def _env(name: str) -> str:
 
 
 def test_ur5e_answers_and_is_in_normal_mode():
-    from gripforce.rig.arm import UR5eConfig, probe_arm
+    from gripforce.rig.arm import probe_arm
+    from gripforce.rig.config_arm import UR5eConfig
 
     report = probe_arm(UR5eConfig(host=_env("GRIPFORCE_UR5E_HOST")))
     assert report.startswith("safety normal, robot mode 7"), report
@@ -39,7 +40,8 @@ def test_ur5e_answers_and_is_in_normal_mode():
 
 @pytest.mark.skipif(not MOTION, reason="GRIPFORCE_HIL_MOTION=1 not set")
 def test_ur5e_force_mode_holds_and_stops():
-    from gripforce.rig.arm import UR5e, UR5eConfig
+    from gripforce.rig.arm import UR5e
+    from gripforce.rig.config_arm import UR5eConfig
 
     with UR5e(UR5eConfig(host=_env("GRIPFORCE_UR5E_HOST"))) as arm:
         arm.zero_ft_sensor()

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from gripforce.rig.base import DeviceError, NotConnectedError, TactileSensor
-from gripforce.rig.tactile import GelSightR15, SensorCalibration
+from gripforce.rig.config_tactile import SensorCalibration
+from gripforce.rig.tactile import GelSightR15
 from tests.fakes.mjpeg import FakeMJPEG
 
 

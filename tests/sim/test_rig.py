@@ -119,15 +119,37 @@ def test_parts_from_yaml_and_from_a_mesh(tmp_path):
 
 def test_sim_render_cli(tmp_path, capsys):
     out = tmp_path / "snap"
-    code = main(["sim", "render", "--part", "gear_2", "--face", "face", "--z", "18", "--force", "35",
+    code = main(["sim", "render", "--part", "gear_2", "--surface", "face", "--z", "18", "--grip-force", "35",
                  "--size", "64x48", "--out", str(out)])
     assert code == 0
     info = json.loads((out / "grip.json").read_text())
     assert info["image_size"] == [64, 48] and info["slip_force_n"] > 0
     assert info["left"]["indentation_mm"] > 0 and info["right"]["contact_area_mm2"] > 0
     assert (out / "left.png").stat().st_size > 0
-    assert main(["sim", "render", "--part", "gear", "--face", "face", "--force", "35", "--size", "64", "--out", str(out)]) == 1
-    assert "must be WIDTHxHEIGHT" in capsys.readouterr().err
+    assert main(["sim", "render", "--part", "gear", "--surface", "face", "--grip-force", "35", "--size", "64", "--out", str(out)]) == 1
+    assert "--size '64': must be WIDTHxHEIGHT" in capsys.readouterr().err
+
+
+def test_sim_render_defaults_to_a_pose_that_touches_and_names_the_ranges_outside_it(tmp_path, capsys):
+    out = tmp_path / "snap"
+    assert main(["sim", "render", "--part", "gear", "--surface", "face", "--grip-force", "30", "--size", "64x48",
+                 "--out", str(out)]) == 0
+    info = json.loads((out / "grip.json").read_text())
+    assert (info["y_mm"], info["z_mm"]) == (0.0, 29.0) and info["slip_force_n"] > 0
+    assert main(["sim", "render", "--part", "gear", "--surface", "face", "--grip-force", "30", "--z", "5",
+                 "--size", "64x48", "--out", str(out)]) == 1
+    assert "z = 5 mm: outside the pose range (gear face grips at y -8..8 mm, z 22..36 mm" in capsys.readouterr().err
+
+
+def test_sim_render_takes_the_frame_size_of_a_dataset(tmp_path):
+    from gripforce.data import Dataset
+    from gripforce.data.schema import DatasetMeta
+
+    Dataset.create(tmp_path / "ds", DatasetMeta(image_width=80, image_height=60)).close()
+    out = tmp_path / "snap"
+    assert main(["sim", "render", "--part", "gear", "--surface", "lateral", "--grip-force", "30",
+                 "--data", str(tmp_path / "ds"), "--out", str(out)]) == 0
+    assert json.loads((out / "grip.json").read_text())["image_size"] == [80, 60]
 
 
 def test_a_pose_on_an_unknown_part_or_surface_names_the_valid_ones():

@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterator
-from contextlib import contextmanager
-from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -13,7 +10,6 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from gripforce import __version__
-from gripforce.errors import GripforceError
 
 EXIT_ERROR = 1
 EXIT_NOT_BUILT = 3
@@ -45,10 +41,6 @@ for sub, name in (
     app.add_typer(sub, name=name)
 
 
-@contextmanager
-def _null() -> Iterator[None]:
-    yield
-
 def _version(value: bool) -> None:
     if value:
         console.print(f"gripforce {__version__}")
@@ -59,17 +51,6 @@ def _root(
     version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")] = False,
 ) -> None:
     """gripforce: acquire, label, train, evaluate and deploy grip-force models."""
-
-def _campaign_path(name: str) -> Path:
-    from importlib import resources
-
-    path = Path(name)
-    if path.is_file():
-        return path
-    shipped = resources.files("gripforce.campaigns") / f"{name}.yaml"
-    if shipped.is_file():
-        return Path(str(shipped))
-    raise GripforceError(f"campaign {name!r}: no such file, and no shipped campaign of that name (shipped: quick, paper)")
 
 def progress_bar(indent: str = "", detail: bool = True, transient: bool = False) -> Progress:
     """The bar of long commands on stderr: description, bar, counts, the task's ``part`` field

@@ -7,7 +7,8 @@ from typing import Annotated
 
 import typer
 
-from gripforce.cli._app import _campaign_path, app, console, err_console, progress_bar
+from gripforce.cli._app import app, console, err_console, progress_bar
+from gripforce.cli.options import campaign_path, parse_shard
 from gripforce.errors import GripforceError
 
 
@@ -20,10 +21,10 @@ def acquire(
     shard: Annotated[str | None, typer.Option(help="Run shard i of n (i/n): every n-th trial of the plan.")] = None,
 ) -> None:
     """Run a pull campaign (the paper's steps 1-5 per grip configuration); rerun to resume."""
-    from gripforce.experiment.campaign import Campaign, parse_shard
+    from gripforce.experiment.campaign import Campaign
     from gripforce.experiment.runner import run_campaign
 
-    cfg = Campaign.load(_campaign_path(campaign))
+    cfg = Campaign.load(campaign_path(campaign))
     shard_i_n = parse_shard(shard)
     with progress_bar() as bar:
         task = bar.add_task("acquiring", total=None, part="")

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import json
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.table import Table
 
-from gripforce.cli._app import _null, bench_app, console
+from gripforce.cli._app import bench_app, console
+from gripforce.cli.options import parse_size
 
 
 @bench_app.command("sim")
@@ -22,11 +24,10 @@ def bench_sim(
 ) -> None:
     """Simulated trials per second (two images plus the pull), per image size, with and without shadows."""
     from gripforce.experiment.simbench import bench_sim as run
-    from gripforce.sim.snapshot import parse_size
 
-    sizes = [parse_size(s) for s in (size or ["640x480", "160x120"])]
+    sizes = [parse_size(s, "--size", (16, 12)) for s in (size or ["640x480", "160x120"])]
     shadows = (False,) if no_shadow_only else (False, True)
-    with console.status("benchmarking the simulated rig") if not as_json else _null():
+    with console.status("benchmarking the simulated rig") if not as_json else nullcontext():
         rows = run(sizes, trials=trials, batch=batch, shadows=shadows)
     if as_json:
         print(json.dumps(rows, indent=2))
@@ -40,8 +41,8 @@ def bench_sim(
 
 @bench_app.command("train")
 def bench_train(
-    size: Annotated[str, typer.Option(help="Model input WxH.")] = "128x96",
-    model: Annotated[list[str] | None, typer.Option(help="Models (repeatable); default both.")] = None,
+    input_size: Annotated[str, typer.Option(help="Model input WxH.")] = "128x96",
+    model: Annotated[list[str] | None, typer.Option(help="Models (repeatable); default every registered one.")] = None,
     batch: Annotated[int, typer.Option(min=1)] = 16,
     steps: Annotated[int, typer.Option(min=1, help="Batches timed per setting.")] = 4,
     no_sam: Annotated[bool, typer.Option("--no-sam", help="Plain SGD instead of SAM.")] = False,
@@ -52,11 +53,10 @@ def bench_train(
 ) -> None:
     """Training samples/s: the real loader against in-memory tensors, side by side, per model."""
     from gripforce.models import list_models
-    from gripforce.sim.snapshot import parse_size
     from gripforce.training.bench import bench_train as run
 
-    with console.status("benchmarking training") if not as_json else _null():
-        rows = run(model or list_models(), parse_size(size), batch, steps, not no_sam, bf16, data, device)
+    with console.status("benchmarking training") if not as_json else nullcontext():
+        rows = run(model or list_models(), parse_size(input_size, "--input-size"), batch, steps, not no_sam, bf16, data, device)
     if as_json:
         print(json.dumps(rows, indent=2))
         return
@@ -80,10 +80,9 @@ def bench_predict(
 ) -> None:
     """Latency (p50, p99) of one decision from two raw frames: PyTorch against ONNX Runtime."""
     from gripforce.deploy.bench import bench_predict as run_bench
-    from gripforce.sim.snapshot import parse_size
 
-    with console.status("benchmarking decisions") if not as_json else _null():
-        rows = run_bench(model, parse_size(input_size), members, parse_size(frame_size), repeats, run, device=device)
+    with console.status("benchmarking decisions") if not as_json else nullcontext():
+        rows = run_bench(model, parse_size(input_size, "--input-size"), members, parse_size(frame_size, "--frame-size"), repeats, run, device=device)
     if as_json:
         print(json.dumps(rows, indent=2))
         return
@@ -154,7 +153,7 @@ def bench_calibrate(
     """Per unseen part: |A| and P on its other pulls after K calibration pulls (gripforce calibrate)."""
     from gripforce.evaluation.calibrate import calibration_curve
 
-    with console.status("predicting the unseen parts' pulls") if not as_json else _null():
+    with console.status("predicting the unseen parts' pulls") if not as_json else nullcontext():
         rows = calibration_curve(run, data, tuple(sorted(set(pulls or [0, 3, 10, 30]))), draws)
     if as_json:
         print(json.dumps(rows, indent=2))

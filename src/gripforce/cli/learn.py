@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from gripforce.cli._app import app, console, err_console, progress_bar, report_app
+from gripforce.cli.options import parse_size
 
 
 @app.command()
@@ -35,13 +36,12 @@ def train(
     Several GPUs: torchrun --nproc_per_node N -m gripforce.cli train ...
     """
     from gripforce.config import load_config, parse_config
-    from gripforce.sim.snapshot import parse_size
     from gripforce.training.config import TrainConfig
     from gripforce.training.run import train_run
 
     base = load_config(TrainConfig, config).model_dump() if config else {}
     flags = {"model": model, "theta": theta, "folds": folds, "epochs": epochs, "bf16": bf16, "device": device,
-             "max_trials": max_trials, "input_size": parse_size(input_size) if input_size else None,
+             "max_trials": max_trials, "input_size": parse_size(input_size, "--input-size") if input_size else None,
              "init_run": str(init.resolve()) if init else None, "freeze_encoder": freeze_encoder}
     cfg = parse_config(TrainConfig, {**base, **{k: v for k, v in flags.items() if v is not None}}, source="gripforce train")
     cfg.check_model(config.name if config else "gripforce train")

@@ -7,7 +7,8 @@ from typing import Annotated
 
 import typer
 
-from gripforce.cli._app import _campaign_path, console, rig_app
+from gripforce.cli._app import console, rig_app
+from gripforce.cli.options import campaign_path
 from gripforce.errors import GripforceError
 
 
@@ -17,7 +18,7 @@ def rig_check(campaign: Annotated[str, typer.Argument(help="Campaign YAML file (
     from gripforce.experiment.campaign import Campaign
     from gripforce.experiment.rigcheck import check_rig
 
-    reports = check_rig(Campaign.load(_campaign_path(campaign)))
+    reports = check_rig(Campaign.load(campaign_path(campaign)))
     for r in reports:
         console.print(f"{'ok' if r.ok else 'FAULT':6s} {r.device}: {r.detail}", highlight=False, markup=False)
     if any(not r.ok for r in reports):
@@ -33,5 +34,5 @@ def rig_snapshot(
     from gripforce.experiment.campaign import Campaign
     from gripforce.experiment.rigcheck import snapshot
 
-    for path in snapshot(Campaign.load(_campaign_path(campaign)), out, raw=raw):
+    for path in snapshot(Campaign.load(campaign_path(campaign)), out, raw=raw):
         console.print(f"wrote {path}", highlight=False, markup=False)

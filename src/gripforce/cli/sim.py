@@ -10,37 +10,53 @@ import typer
 from rich.table import Table
 
 from gripforce.cli._app import console, err_console, progress_bar, sim_app
+from gripforce.cli.options import parse_size
+from gripforce.errors import GripforceError
+
+
+def _render_size(size: str | None, run: Path | None, data: Path | None) -> tuple[int, int]:
+    if size is not None:
+        return parse_size(size, "--size", (16, 12))
+    if run is not None:
+        from gripforce.runs import Run
+
+        return Run.open(run).record().frame_size
+    if data is not None:
+        from gripforce.data import Dataset
+
+        with Dataset.open(data) as ds:
+            return ds.meta.image_width, ds.meta.image_height
+    return 640, 480
 
 
 @sim_app.command("render")
 def sim_render(
     out: Annotated[Path, typer.Option(help="Folder for left.png, right.png and grip.json.")],
-    face: Annotated[str, typer.Option(help="Surface: face or lateral.")],
-    force: Annotated[float, typer.Option(help="Grip force F_G per jaw, N.")],
+    surface: Annotated[str, typer.Option(help="The gripped surface: face or lateral (the part's own).")],
+    grip_force: Annotated[float, typer.Option(help="Grip force F_G per jaw, N.")],
     part: Annotated[str | None, typer.Option(help="Built-in part name, or a part YAML file.")] = None,
     mesh: Annotated[Path | None, typer.Option(help="A mesh file (STL, OBJ) instead of --part.")] = None,
-    y: Annotated[float, typer.Option(help="Grip position y, mm.")] = 0.0,
-    z: Annotated[float, typer.Option(help="Grip position z, mm.")] = 0.0,
+    y: Annotated[float | None, typer.Option(help="Grip position y, mm (default: the middle of the surface's range).")] = None,
+    z: Annotated[float | None, typer.Option(help="Grip position z, mm (default: the middle of the surface's range).")] = None,
     theta: Annotated[float, typer.Option(help="Grip rotation theta, degrees.")] = 0.0,
-    size: Annotated[str, typer.Option(help="Image size WxH.")] = "640x480",
+    size: Annotated[str | None, typer.Option(help="Image size WxH (default: the --run's or --data's frames, else 640x480).")] = None,
+    run: Annotated[Path | None, typer.Option(help="Render at the frame size this trained run predicts from.")] = None,
+    data: Annotated[Path | None, typer.Option(help="Render at this dataset's image size.")] = None,
     seed: Annotated[int, typer.Option(help="Rig seed.")] = 0,
     shadow: Annotated[bool, typer.Option(help="Render taxim's shadows.")] = False,
 ) -> None:
     """Render one grip's image pair on the simulated rig, with its contact and slip force."""
     from gripforce.sim.config import OpticsConfig, SimConfig
-    from gripforce.sim.snapshot import (
-        parse_size,
-        render_grip,
-        resolve_part,
-        write_snapshot,
-    )
+    from gripforce.sim.snapshot import render_grip, resolve_part, write_snapshot
 
+    if (part is None) == (mesh is None):
+        raise GripforceError("give exactly one of --part NAME|FILE.yaml and --mesh FILE")
     spec = resolve_part(part, mesh)
     cfg = SimConfig(optics=OpticsConfig(shadow=shadow))
-    left, right, summary = render_grip(spec, face, y, z, theta, force, parse_size(size), seed, cfg)
+    left, right, summary = render_grip(spec, surface, y, z, theta, grip_force, _render_size(size, run, data), seed, cfg)
     paths = write_snapshot(out, left, right, summary)
     console.print(
-        f"{spec.name} {face} y={y:g} z={z:g} theta={theta:g} F_G={force:g} N: "
+        f"{spec.name} {surface} y={summary['y_mm']:g} z={summary['z_mm']:g} theta={theta:g} F_G={grip_force:g} N: "
         f"indentation {summary['left']['indentation_mm']:.2f} / {summary['right']['indentation_mm']:.2f} mm, "
         f"contact {summary['left']['contact_area_mm2']:.1f} / {summary['right']['contact_area_mm2']:.1f} mm² (left / right), "
         f"true slip force {summary['slip_force_n']:.2f} N"
@@ -116,13 +132,13 @@ def sim_census(
 @sim_app.command("gallery")
 def sim_gallery(
     out: Annotated[Path, typer.Option(help="PNG file to write (default: gallery.png in the working folder).")] = Path("gallery.png"),
-    force: Annotated[float, typer.Option(help="Grip force F_G, N.")] = 40.0,
+    grip_force: Annotated[float, typer.Option(help="Grip force F_G per jaw, N.")] = 40.0,
     size: Annotated[str, typer.Option(help="Image size WxH.")] = "640x480",
 ) -> None:
     """Image pairs of every built-in part's surfaces, side by side, in one PNG."""
-    from gripforce.sim.snapshot import gallery, parse_size
+    from gripforce.sim.snapshot import gallery
 
-    path = gallery(out, force, parse_size(size))
+    path = gallery(out, grip_force, parse_size(size, "--size", (16, 12)))
     console.print(f"wrote {path}")
 
 

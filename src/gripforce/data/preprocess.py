@@ -13,7 +13,7 @@ from pydantic import Field
 
 from gripforce.config import ConfigModel, positive
 
-__all__ = ["PreprocessSpec", "resize_pair", "normalize_batch"]
+__all__ = ["PreprocessSpec", "resize_pair", "normalize_batch", "normalization_tensors", "normalize_pairs"]
 
 
 class PreprocessSpec(ConfigModel):
@@ -34,9 +34,22 @@ def resize_pair(left: np.ndarray, right: np.ndarray, size: tuple[int, int]) -> n
 
 def normalize_batch(pairs, spec: PreprocessSpec):  # (B, 2, h, w, 3) uint8 tensor -> (B, 2, 3, h, w) float32
     """Normalise a batch of resized pairs (a torch uint8 tensor) for the model."""
+    mean, std = normalization_tensors(spec, pairs.device)
+    return normalize_pairs(pairs, mean, std)
+
+
+def normalization_tensors(spec: PreprocessSpec, device=None):  # -> mean, std, each (1, 1, 3, 1, 1) float32
+    """The spec's per-channel mean and std, shaped to broadcast over (B, 2, 3, h, w)."""
     import torch
 
-    mean = torch.tensor(spec.mean, dtype=torch.float32, device=pairs.device).view(1, 1, 3, 1, 1)
-    std = torch.tensor(spec.std, dtype=torch.float32, device=pairs.device).view(1, 1, 3, 1, 1)
-    x = pairs.permute(0, 1, 4, 2, 3).to(torch.float32).div_(255.0)
+    return (torch.tensor(spec.mean, dtype=torch.float32, device=device).view(1, 1, 3, 1, 1),
+            torch.tensor(spec.std, dtype=torch.float32, device=device).view(1, 1, 3, 1, 1))
+
+
+def normalize_pairs(pairs, mean, std):  # (B, 2, h, w, 3) uint8 -> (B, 2, 3, h, w) float32
+    """The one normalisation of the model's input (training, the predictor and the exported
+    graph alike): channels first, [0, 1], then per channel (x - mean) / std."""
+    import torch
+
+    x = pairs.permute(0, 1, 4, 2, 3).to(torch.float32) / 255.0
     return (x - mean) / std

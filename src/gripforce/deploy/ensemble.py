@@ -7,7 +7,7 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 
-from gripforce.data.preprocess import PreprocessSpec
+from gripforce.data.preprocess import PreprocessSpec, normalization_tensors, normalize_pairs
 
 __all__ = ["Ensemble"]
 
@@ -16,13 +16,13 @@ class Ensemble(nn.Module):
     def __init__(self, members: list[nn.Module], spec: PreprocessSpec) -> None:
         super().__init__()
         self.members = nn.ModuleList(members)
-        self.register_buffer("mean", torch.tensor(spec.mean, dtype=torch.float32).view(1, 1, 3, 1, 1))
-        self.register_buffer("std", torch.tensor(spec.std, dtype=torch.float32).view(1, 1, 3, 1, 1))
+        mean, std = normalization_tensors(spec)
+        self.register_buffer("mean", mean)
+        self.register_buffer("std", std)
 
     def forward(self, pairs: torch.Tensor, theta_deg: torch.Tensor, grip_force_n: torch.Tensor,
                 lateral: torch.Tensor) -> torch.Tensor:
         # pairs (B, 2, h, w, 3) uint8, theta_deg (B,), grip_force_n (B,), lateral (B,) 1 for a lateral grip
         # -> (B, members) in [0, 1]; a member ignores the grip parameters it does not take
-        x = pairs.permute(0, 1, 4, 2, 3).to(torch.float32) / 255.0
-        x = (x - self.mean) / self.std
+        x = normalize_pairs(pairs, self.mean, self.std)
         return torch.stack([m(x, theta_deg, grip_force_n, lateral) for m in self.members], dim=1)

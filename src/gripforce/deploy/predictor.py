@@ -141,7 +141,7 @@ class Predictor:
                                      f"elsewhere: {type(exc).__name__}: {str(exc)[:200]}); export it again with "
                                      f"'gripforce export --run {run}'") from None
             if members is not None and members != n:
-                raise GripforceError(f"{onnx_path}: exported with {n} members, not {members}; export again with --members {members}")
+                raise GripforceError(f"{onnx_path}: exported with {n} members, not {members}; export it again with {members} members")
             return cls(run, spec, frame_size, info["theta"], info, "onnx", session, n, cv_precision, k_sigma)
         if device not in ("cpu", "cuda"):
             raise GripforceError(f"device {device!r}: must be cpu or cuda")

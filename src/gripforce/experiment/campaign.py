@@ -9,20 +9,24 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Discriminator, Field, Tag, model_validator
+from pydantic import Discriminator, Field, PrivateAttr, Tag, model_validator
 
 from gripforce.config import ConfigModel, Seed, positive, validate_part, within
 from gripforce.data.records import GripConfig
 from gripforce.errors import ConfigError
 from gripforce.experiment.pull import PullLimits, StepProfile
 from gripforce.labels import LabelParams
-from gripforce.rig.arm import UR5eConfig
-from gripforce.rig.tactile import SensorCalibration
+from gripforce.parts import Part, PoseRange, builtin_parts, load_part
+from gripforce.rig.config_arm import UR5eConfig
+from gripforce.rig.config_tactile import SensorCalibration
 
-__all__ = ["SimulatedRigConfig", "RealRigConfig", "PartChoice", "GripGrid", "Campaign", "PlannedTrial", "parse_shard"]
+if TYPE_CHECKING:
+    from gripforce.sim.parts import PartSpec
+
+__all__ = ["SimulatedRigConfig", "RealRigConfig", "PartChoice", "GripGrid", "Campaign", "PlannedTrial"]
 
 
 class GeneratedParts(ConfigModel):
@@ -40,7 +44,8 @@ class SimulatedRigConfig(ConfigModel):
     kind: Literal["simulated"] = "simulated"
     seed: Seed = Field(0, description="Rig seed; every trial's randomness derives from it and the grip configuration.")
     image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field((640, 480), description="Rendered image size (w, h), px.")
-    part_files: list[Path] = Field(default_factory=list, description="Extra parts (YAML files, relative to the campaign file).")
+    part_files: list[Path] = Field(
+        default_factory=list, description="Extra parts (YAML files, relative to the campaign file; docs/simulator.md for the form).")
     sim: dict[str, Any] = Field(default_factory=dict, description="Overrides of the simulator's constants (SimConfig fields).")
     generated_parts: GeneratedParts | None = Field(
         None, description="Also pull on this many generated training parts (docs/simulator.md, 'Generated parts').")
@@ -59,6 +64,9 @@ class RealRigConfig(ConfigModel):
 
     kind: Literal["real"] = "real"
     arm: UR5eConfig
+    part_files: list[Path] = Field(
+        default_factory=list, description="Extra parts (YAML files, relative to the campaign file): name, role and surfaces "
+                                          "with their pose ranges; the real rig needs no shape or material.")
     gripper_host: str = Field(description="WSG-50 address.")
     gripper_port: within(1, 65535, int) = 1000
     left_sensor: SensorSource
@@ -141,6 +149,7 @@ class Campaign(ConfigModel):
     on_fault: Literal["continue", "stop"] = Field("continue", description="After a device fault: record it and go on, or stop.")
 
     source: Path | None = Field(None, exclude=True, description="The file it was loaded from (set by load).")
+    _resolved: tuple[str, dict[str, Part]] | None = PrivateAttr(None)
 
     @model_validator(mode="after")
     def _unique_parts(self) -> "Campaign":
@@ -159,9 +168,10 @@ class Campaign(ConfigModel):
         campaign.check()
         return campaign
 
-    def check(self):  # -> dict[str, PartSpec]
+    def check(self) -> dict[str, Part]:
         """What the loader cannot see field by field: the parts and their pose overrides,
-        ``rig.sim``, and the plan's size (before anything is built). Returns the resolved parts.
+        ``rig.sim`` and the simulated parts' shapes, and the plan's size (before anything is
+        built). Returns the resolved parts.
 
         Raises:
             ConfigError: naming the file, the field, the value and the rule.
@@ -171,6 +181,7 @@ class Campaign(ConfigModel):
             from gripforce.sim.config import SimConfig
 
             validate_part(SimConfig, self.rig.sim, self.source, ("rig", "sim"))
+            self.simulated_parts()
         size = sum(pr.count() for part in parts.values() for pr in part.faces.values()) * len(self.grip.forces_n) * self.repeats
         if size > MAX_PLAN_TRIALS:
             raise ConfigError(f"{self.source.name if self.source else 'campaign'}: the grid expands to {size:,} trials, more "
@@ -184,6 +195,8 @@ class Campaign(ConfigModel):
         # Until 0.1.0 the grid held a gripper width (always 30 mm; it decided nothing): kept in
         # the hash so that datasets recorded then still resume.
         data["grip"]["width_mm"] = 30.0
+        if data["rig"].get("kind") == "real" and not data["rig"]["part_files"]:
+            del data["rig"]["part_files"]  # added in 0.2; real-rig datasets recorded before it still resume
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
     def nominal_width_mm(self, part: str, face: str) -> float | None:
@@ -193,16 +206,28 @@ class Campaign(ConfigModel):
             return self.rig.grip_widths_mm[part][face]
         return None
 
-    def resolved_parts(self):  # -> dict[str, PartSpec]; the sim layer is imported only here
-        """The campaign's parts with roles, surfaces and pose overrides applied."""
-        from gripforce.sim.parts import PoseRange, builtin_parts, load_part
+    def resolved_parts(self) -> dict[str, Part]:
+        """The campaign's parts with roles, surfaces and pose overrides applied, and on the
+        simulated rig its generated parts. The part files are read once per campaign (again
+        only if its ``parts`` or ``rig`` change); the dict is the caller's to change."""
+        key = f"{self.source}|{self.model_dump_json(include={'parts', 'rig'})}"
+        if self._resolved is None or self._resolved[0] != key:
+            self._resolved = (key, self._resolve_parts())
+        return dict(self._resolved[1])
 
+    def simulated_parts(self) -> dict[str, "PartSpec"]:
+        """The resolved parts as the simulator sees them, shapes and materials validated (the
+        simulated rig only; the sim layer is imported here alone)."""
+        from gripforce.sim.parts import PartSpec
+
+        return {name: PartSpec.from_part(part) for name, part in self.resolved_parts().items()}
+
+    def _resolve_parts(self) -> dict[str, Part]:
         available = builtin_parts()
-        if isinstance(self.rig, SimulatedRigConfig):
-            base = self.source.parent if self.source else Path.cwd()
-            for file in self.rig.part_files:
-                part = load_part(file if file.is_absolute() else base / file)
-                available[part.name] = part
+        base = self.source.parent if self.source else Path.cwd()
+        for file in self.rig.part_files:
+            part = load_part(file if file.is_absolute() else base / file)
+            available[part.name] = part
         out = {}
         for i, choice in enumerate(self.parts):
             if choice.name not in available:
@@ -216,7 +241,7 @@ class Campaign(ConfigModel):
                 faces = {f: faces[f] for f in choice.surfaces}
             for face, override in choice.poses.items():
                 if face not in faces:
-                    raise ConfigError(f"parts: {choice.name}: poses for unknown surface '{face}'")
+                    raise ConfigError(f"parts: {choice.name}: poses for unknown surface '{face}' (has: {', '.join(faces)})")
                 faces[face] = validate_part(PoseRange, {**faces[face].model_dump(), **override}, self.source,
                                             ("parts", i, "poses", face))
             out[part.name] = part.model_copy(update={"faces": faces, "role": choice.role or part.role})
@@ -224,10 +249,10 @@ class Campaign(ConfigModel):
             from gripforce.sim.families import generate_parts
 
             gen = self.rig.generated_parts
-            for name, part in generate_parts(gen.count, gen.seed, tuple(gen.kinds)).items():
+            for name, spec in generate_parts(gen.count, gen.seed, tuple(gen.kinds)).items():
                 if name in out:
                     raise ConfigError(f"parts: '{name}' is listed and also a generated part (rig.generated_parts); rename it")
-                out[name] = part
+                out[name] = spec.as_part()
         return out
 
     def plan(self) -> list["PlannedTrial"]:
@@ -265,16 +290,3 @@ class PlannedTrial:
     def __init__(self, grip: GripConfig, role: str) -> None:
         self.grip = grip
         self.role = role
-
-
-def parse_shard(text: str | None) -> tuple[int, int]:
-    """``"i/n"`` -> (i, n) with 0 <= i < n; ``None`` -> (0, 1)."""
-    if text is None:
-        return 0, 1
-    try:
-        i, n = (int(v) for v in text.split("/"))
-    except ValueError:
-        raise ConfigError(f"--shard {text!r}: must be i/n, for example 0/4") from None
-    if not (n >= 1 and 0 <= i < n):
-        raise ConfigError(f"--shard {text!r}: needs 0 <= i < n")
-    return i, n

@@ -44,7 +44,7 @@ def open_rig(campaign: Campaign) -> Rig:
         from gripforce.sim.rig import SimArm, SimGripper, SimTactile, SimWorld
 
         cfg = validate_part(SimConfig, campaign.rig.sim, campaign.source, ("rig", "sim"))
-        world = SimWorld(campaign.resolved_parts(), cfg, image_size=tuple(campaign.rig.image_size), seed=campaign.rig.seed)
+        world = SimWorld(campaign.simulated_parts(), cfg, image_size=tuple(campaign.rig.image_size), seed=campaign.rig.seed)
         description = {
             "kind": "simulated", "simulator": f"gripforce {__version__}", "seed": campaign.rig.seed,
             "sim": cfg.model_dump(mode="json"),

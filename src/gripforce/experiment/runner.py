@@ -77,14 +77,14 @@ def open_campaign_dataset(out: Path, campaign: Campaign, rig: Rig) -> Dataset:
             ds.close()
             raise DatasetError(
                 f"{out}: holds trials of another campaign ('{name}', fingerprint {str(stored)[:12]}); this one is "
-                f"'{campaign.name}' ({fingerprint[:12]}). Use another --out, or the campaign file that made it."
+                f"'{campaign.name}' ({fingerprint[:12]}). Record into another folder, or use the campaign file that made it."
             )
         changed = _simulator_changes(ds.meta.rig_description.get("sim"), rig.description.get("sim"))
         if changed:
             ds.close()
             raise DatasetError(
                 f"{out}: its trials come from a simulator with other constants ({', '.join(changed)}); resuming would mix "
-                "two simulators in one dataset. Use another --out (or remove this one to record it again)."
+                "two simulators in one dataset. Record into another folder (or remove this one to record it again)."
             )
         return ds
     w, h = (campaign.rig.image_size[0], campaign.rig.image_size[1])

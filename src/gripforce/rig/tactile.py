@@ -10,27 +10,14 @@ reopens the source a bounded number of times; every frame is timestamped when it
 from __future__ import annotations
 
 import time
-from typing import Literal
 
 import cv2
 import numpy as np
-from pydantic import Field
 
-from gripforce.config import ConfigModel, within
+from gripforce.rig.config_tactile import SensorCalibration
 from gripforce.rig.base import Device, DeviceError, DeviceTimeout, Frame, NotConnectedError
 
-__all__ = ["SensorCalibration", "GelSightR15"]
-
-
-class SensorCalibration(ConfigModel):
-    """Per-sensor image geometry (docs/rig.md, "Sensor calibration")."""
-
-    crop: tuple[int, int, int, int] | None = Field(None, description="x, y, width, height of the gel in the raw frame, px.")
-    corners: list[tuple[float, float]] | None = Field(
-        None, min_length=4, max_length=4,
-        description="The gel's corners in the (cropped) frame: top-left, top-right, bottom-right, bottom-left, px.")
-    flip: Literal["none", "horizontal", "vertical", "both"] = Field("horizontal", description="Removes the mirror's flip.")
-    output_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field((640, 480), description="Delivered (w, h), px.")
+__all__ = ["GelSightR15"]
 
 
 _FLIP = {"horizontal": 1, "vertical": 0, "both": -1}

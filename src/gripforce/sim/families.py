@@ -12,7 +12,9 @@ the role ``train``. The same (count, seed) always gives the same parts.
 from __future__ import annotations
 
 import numpy as np
-from gripforce.sim.parts import BearingShape, GearShape, PartSpec, PoseRange, ShaftSection, ShaftShape, Keyway
+
+from gripforce.parts import PoseRange
+from gripforce.sim.parts import BearingShape, GearShape, Keyway, PartSpec, ShaftSection, ShaftShape
 
 __all__ = ["generate_parts", "KINDS"]
 

@@ -1,28 +1,27 @@
-"""Parametric gearbox parts: their shape, the surfaces a jaw may grip, and their material.
+"""The simulator's parts: a catalog part (:mod:`gripforce.parts`) with its shape and material.
 
-A part is a :class:`PartSpec`, loadable from YAML (the built-in ones are in
-``sim/catalog/*.yaml``; a user adds one with a file of the same form, or from a mesh, see
-:mod:`gripforce.sim.mesh`). :meth:`PartSpec.depth` gives the surface depth a jaw sees at
-surface coordinates, the input of the contact model.
+:meth:`PartSpec.from_part` validates a catalog part's ``shape`` and ``material`` (parametric
+gearbox parts, or a mesh, see :mod:`gripforce.sim.mesh`); :meth:`PartSpec.depth` gives the
+surface depth a jaw sees at surface coordinates, the input of the contact model.
 """
 
 from __future__ import annotations
 
-import math
 from functools import cache, cached_property
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
-from gripforce.config import ConfigModel, check_ordered, load_config, positive, within
+from gripforce.config import ConfigModel, positive, validate_part, within
 from gripforce.errors import ConfigError
+from gripforce.parts import catalog
+from gripforce.parts.catalog import Part, PoseRange
 from gripforce.sim import geometry as geo
 from gripforce.sim.mesh import MeshShape
 
-__all__ = ["Material", "PoseRange", "PartSpec", "GearShape", "BearingShape", "ShaftShape", "Side", "builtin_parts", "load_part", "part_from_mesh"]
+__all__ = ["Material", "PartSpec", "GearShape", "BearingShape", "ShaftShape", "Side", "builtin_parts", "load_part", "part_from_mesh"]
 
 Side = Literal["left", "right"]
 
@@ -42,42 +41,6 @@ class Material(ConfigModel):
         0.0, description="a_lay: relative drop of mu when pulling along the machining lay, mu (1 - a_lay cos 2(phi_pull - phi_lay)).")
     lay_deg: within(-180, 180) = Field(0.0, description="phi_lay: direction of the machining lay in the surface's (a, c) frame, degrees.")
     trial_sigma: within(0.0, 0.3) = Field(0.04, description="Log-normal spread of mu and tau from trial to trial (wear, contamination).")
-
-
-class PoseRange(ConfigModel):
-    """The grip poses a surface allows: y, z in mm and theta in degrees, with grid steps."""
-
-    y_mm: tuple[float, float] = (0.0, 0.0)
-    z_mm: tuple[float, float] = (0.0, 0.0)
-    theta_deg: tuple[within(-90, 90), within(-90, 90)] = (0.0, 0.0)
-    y_step_mm: positive() = 1.0
-    z_step_mm: positive() = 1.0
-    theta_step_deg: positive() = 15.0
-
-    @model_validator(mode="after")
-    def _ordered(self) -> "PoseRange":
-        check_ordered(self, "y_mm", "z_mm", "theta_deg")
-        return self
-
-    def count(self) -> int:
-        """How many grid points :meth:`grid` gives, without building them."""
-        n = 1
-        for (lo, hi), step in ((self.y_mm, self.y_step_mm), (self.z_mm, self.z_step_mm), (self.theta_deg, self.theta_step_deg)):
-            n *= int(math.floor((hi - lo) / step + 1e-9)) + 1
-        return n
-
-    def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The y, z and theta values of the grid (bounds included)."""
-
-        def axis(lo: float, hi: float, step: float) -> np.ndarray:
-            n = int(np.floor((hi - lo) / step + 1e-9)) + 1
-            return np.round(lo + step * np.arange(n), 6)
-
-        return (
-            axis(*self.y_mm, self.y_step_mm),
-            axis(*self.z_mm, self.z_step_mm),
-            axis(*self.theta_deg, self.theta_step_deg),
-        )
 
 
 class GearShape(ConfigModel):
@@ -247,7 +210,7 @@ Shape = Annotated[GearShape | BearingShape | ShaftShape | MeshShape, Field(discr
 
 
 class PartSpec(ConfigModel):
-    """A part the simulated rig can grip."""
+    """A part the simulated rig can grip: a catalog part with its shape and material validated."""
 
     name: str = Field(pattern=r"^[a-z0-9_]+$", description="Identifier, as stored in the dataset.")
     title: str = ""
@@ -258,12 +221,32 @@ class PartSpec(ConfigModel):
 
     @model_validator(mode="after")
     def _faces_known(self) -> "PartSpec":
-        unknown = set(self.faces) - {"face", "lateral"}
-        if unknown:
-            raise ValueError(f"faces: unknown surface(s) {sorted(unknown)}: must be 'face' or 'lateral'")
-        if not self.faces:
-            raise ValueError("faces: a part needs at least one grippable surface")
+        catalog.check_surfaces(self.faces)
         return self
+
+    @classmethod
+    def from_part(cls, part: Part) -> "PartSpec":
+        """The simulator's view of a catalog part; a mesh path is taken relative to the part's file.
+
+        Raises:
+            ConfigError: the part has no shape, or its shape or material breaks a rule (naming
+                the part's file, the field and the rule), or its mesh file is missing.
+        """
+        where = part.source.name if part.source else f"part {part.name}"
+        if part.shape is None:
+            raise ConfigError(f"{where}: part {part.name} has no shape; the simulated rig needs one (docs/simulator.md)")
+        shape = validate_part(_ShapeField, {"shape": part.shape}, part.source, ()).shape
+        material = validate_part(Material, part.material or {}, part.source, ("material",))
+        if isinstance(shape, MeshShape):
+            if not shape.path.is_absolute():
+                shape.path = ((part.source.parent if part.source else Path.cwd()) / shape.path).resolve()
+            if not shape.path.is_file():
+                raise ConfigError(f"{where}: shape.path = {shape.path}: mesh file not found")
+        return cls(name=part.name, title=part.title, role=part.role, shape=shape, material=material, faces=part.faces)
+
+    def as_part(self) -> Part:
+        """The catalog part of this part (a generated part's, for the plan)."""
+        return Part.model_validate(self.model_dump(mode="json"))
 
     def depth(self, face: str, side: Side, a: np.ndarray, c: np.ndarray) -> np.ndarray:
         """Surface depth (mm, inf = no material) at surface coordinates ``(a, c)`` in mm."""
@@ -272,16 +255,13 @@ class PartSpec(ConfigModel):
         return self.shape.depth(face, side, np.asarray(a, float), np.asarray(c, float))
 
 
+class _ShapeField(ConfigModel):
+    shape: Shape
+
+
 def load_part(path: str | Path) -> PartSpec:
-    """A part from a YAML file (see the files in ``sim/catalog/`` for the form). A mesh path
-    in it is taken relative to the YAML file's folder."""
-    path = Path(path)
-    part = load_config(PartSpec, path)
-    if isinstance(part.shape, MeshShape) and not part.shape.path.is_absolute():
-        part.shape.path = (path.parent / part.shape.path).resolve()
-    if isinstance(part.shape, MeshShape) and not part.shape.path.is_file():
-        raise ConfigError(f"{path.name}: shape.path = {part.shape.path}: mesh file not found")
-    return part
+    """A simulated part from a YAML file (:func:`gripforce.parts.load_part`, then its shape)."""
+    return PartSpec.from_part(catalog.load_part(path))
 
 
 def part_from_mesh(mesh: str | Path, name: str | None = None, view: str = "x") -> PartSpec:
@@ -301,18 +281,11 @@ def part_from_mesh(mesh: str | Path, name: str | None = None, view: str = "x") -
 
 
 def builtin_parts() -> dict[str, PartSpec]:
-    """The paper's six parts: gear, ball_bearing, axle_long (training); gear_1, gear_2, pinion_shaft (validation).
-
-    The catalog is read once per process; the dict is the caller's to change."""
-    return dict(_catalog())
+    """The built-in catalog's parts (:func:`gripforce.parts.builtin_parts`) as the simulator
+    sees them. Built once per process; the dict is the caller's to change."""
+    return dict(_builtin())
 
 
 @cache
-def _catalog() -> dict[str, PartSpec]:
-    out = {}
-    for entry in sorted(resources.files("gripforce.sim.catalog").iterdir(), key=lambda p: p.name):
-        if entry.name.endswith(".yaml"):
-            with resources.as_file(entry) as path:
-                part = load_part(path)
-            out[part.name] = part
-    return out
+def _builtin() -> dict[str, PartSpec]:
+    return {name: PartSpec.from_part(part) for name, part in catalog.builtin_parts().items()}

@@ -13,27 +13,17 @@ from gripforce.data.images import encode_png
 from gripforce.errors import ConfigError
 from gripforce.rig.base import GripPoseCommand
 from gripforce.sim.config import SimConfig
+from gripforce.sim.contact import GripMissError
 from gripforce.sim.parts import PartSpec, builtin_parts, load_part, part_from_mesh
 from gripforce.sim.rig import SimWorld
 
-__all__ = ["resolve_part", "render_grip", "write_snapshot", "parse_size"]
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    """``"640x480"`` -> (640, 480), with a clear error otherwise."""
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise ConfigError(f"--size {text!r}: must be WIDTHxHEIGHT, for example 640x480") from None
-    if not (16 <= w <= 4096 and 12 <= h <= 4096):
-        raise ConfigError(f"--size {text!r}: width must be within 16..4096 and height within 12..4096")
-    return w, h
+__all__ = ["resolve_part", "render_grip", "write_snapshot"]
 
 
 def resolve_part(part: str | None, mesh: Path | None) -> PartSpec:
     """A built-in part by name, a part YAML file, or a bare mesh file."""
     if (part is None) == (mesh is None):
-        raise ConfigError("give exactly one of --part NAME|FILE.yaml and --mesh FILE")
+        raise ConfigError("a part (a built-in name or a part YAML file) or a mesh file, exactly one of them")
     if mesh is not None:
         return part_from_mesh(mesh)
     assert part is not None
@@ -41,18 +31,36 @@ def resolve_part(part: str | None, mesh: Path | None) -> PartSpec:
         return load_part(part)
     parts = builtin_parts()
     if part not in parts:
-        raise ConfigError(f"--part {part!r}: no such built-in part (have: {', '.join(parts)}); or give a part YAML file")
+        raise ConfigError(f"part {part!r}: no such built-in part (have: {', '.join(parts)}); or a part YAML file")
     return parts[part]
 
 
 def render_grip(
-    part: PartSpec, face: str, y: float, z: float, theta: float, force: float,
+    part: PartSpec, face: str, y: float | None, z: float | None, theta: float, force: float,
     size: tuple[int, int] = (640, 480), seed: int = 0, cfg: SimConfig | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """Grip ``part`` on the simulated rig and render both jaws: (left, right, summary)."""
+    """Grip ``part`` on the simulated rig and render both jaws: (left, right, summary).
+
+    ``y`` or ``z`` None takes the middle of the surface's pose range.
+
+    Raises:
+        ConfigError: the part has no such surface (naming its surfaces), or y or z lies outside
+            the surface's pose range, or the pad misses the part there (naming the ranges).
+    """
+    if face not in part.faces:
+        raise ConfigError(f"part {part.name}: no surface '{face}' (has: {', '.join(part.faces)})")
+    pr = part.faces[face]
+    y = float(np.mean(pr.y_mm)) if y is None else y
+    z = float(np.mean(pr.z_mm)) if z is None else z
+    ranges = f"{part.name} {face} grips at y {pr.y_mm[0]:g}..{pr.y_mm[1]:g} mm, z {pr.z_mm[0]:g}..{pr.z_mm[1]:g} mm"
+    if not (pr.y_mm[0] <= y <= pr.y_mm[1] and pr.z_mm[0] <= z <= pr.z_mm[1]):
+        raise ConfigError(f"y = {y:g} mm, z = {z:g} mm: outside the pose range ({ranges}; leave y, z out for its middle)")
     world = SimWorld({part.name: part}, cfg, image_size=size, seed=seed)
     world.move_to(GripPoseCommand(part.name, face, y, z, theta))
-    grip = world.do_grip(force)
+    try:
+        grip = world.do_grip(force)
+    except GripMissError as exc:
+        raise ConfigError(f"{exc} ({ranges})") from None
     summary = {
         "part": part.name, "face": face, "y_mm": y, "z_mm": z, "theta_deg": theta, "grip_force_n": force,
         "seed": seed, "trial_seed": world.current_seed, "image_size": list(size),
@@ -82,9 +90,9 @@ def gallery(out: Path, force: float = 40.0, size: tuple[int, int] = (640, 480), 
     cases = [(p, f) for p in builtin_parts().values() for f in p.faces]
     fig, axes = plt.subplots(len(cases), 2, figsize=(7.0, 2.6 * len(cases)), squeeze=False)
     for row, (part, face) in enumerate(cases):
-        pr = part.faces[face]
-        y, z, theta = float(np.mean(pr.y_mm)), float(np.mean(pr.z_mm)), 15.0
-        left, right, info = render_grip(part, face, y, z, theta, force, size, seed)
+        theta = 15.0
+        left, right, info = render_grip(part, face, None, None, theta, force, size, seed)
+        y, z = info["y_mm"], info["z_mm"]
         for col, (img, side) in enumerate(((left, "left"), (right, "right"))):
             ax = axes[row][col]
             ax.imshow(img)

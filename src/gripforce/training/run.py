@@ -118,7 +118,7 @@ def train_run(
     folds = only_folds if only_folds is not None else list(range(cfg.folds))
     bad = [k for k in folds if not 0 <= k < cfg.folds]
     if bad:
-        raise ConfigError(f"--fold {bad}: folds are numbered 0..{cfg.folds - 1}")
+        raise ConfigError(f"folds {bad}: the folds are numbered 0..{cfg.folds - 1}")
     for k in folds:
         _, held_rows = plan.split(k)
         fit_rows, select_rows = plan.selection_split(k, cfg)

@@ -1,0 +1,47 @@
+"""Parsers of the CLI's own option forms (WxH sizes, i/n shards, campaign names): the library
+takes the typed values, and its errors speak of those, not of flags."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from gripforce.errors import ConfigError, GripforceError
+
+__all__ = ["parse_size", "parse_shard", "campaign_path"]
+
+
+def parse_size(text: str, flag: str, low: tuple[int, int] = (1, 1), high: tuple[int, int] = (4096, 4096)) -> tuple[int, int]:
+    """``"640x480"`` -> (640, 480); the error names ``flag`` and the bounds broken."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ConfigError(f"{flag} {text!r}: must be WIDTHxHEIGHT, for example 640x480") from None
+    if not (low[0] <= w <= high[0] and low[1] <= h <= high[1]):
+        raise ConfigError(f"{flag} {text!r}: width must be within {low[0]}..{high[0]} and height within {low[1]}..{high[1]}")
+    return w, h
+
+
+def parse_shard(text: str | None) -> tuple[int, int]:
+    """``--shard "i/n"`` -> (i, n) with 0 <= i < n; ``None`` -> (0, 1)."""
+    if text is None:
+        return 0, 1
+    try:
+        i, n = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise ConfigError(f"--shard {text!r}: must be i/n, for example 0/4") from None
+    if not (n >= 1 and 0 <= i < n):
+        raise ConfigError(f"--shard {text!r}: needs 0 <= i < n")
+    return i, n
+
+
+def campaign_path(name: str) -> Path:
+    """A campaign file: a path, or the name of a shipped campaign (quick, demo, paper)."""
+    path = Path(name)
+    if path.is_file():
+        return path
+    shipped = resources.files("gripforce.campaigns") / f"{name}.yaml"
+    if shipped.is_file():
+        return Path(str(shipped))
+    names = sorted(p.name.removesuffix(".yaml") for p in resources.files("gripforce.campaigns").iterdir() if p.name.endswith(".yaml"))
+    raise GripforceError(f"campaign {name!r}: no such file, and no shipped campaign of that name (shipped: {', '.join(names)})")
