@@ -50,7 +50,7 @@ def test_a_rig_without_kind_is_the_simulated_one(tmp_path):
 
 @pytest.mark.parametrize("text, says", [
     ("model_args: {stem: -4}\n", "t.yaml: model 'snn': model_args {'stem': -4}"),
-    ("model_args: {widths: 3}\n", "unexpected keyword argument 'widths'"),
+    ("model_args: {widths: 3}\n", "t.yaml: model 'snn': widths: Extra inputs are not permitted"),
     ("theta: 1\n", "t.yaml: theta = 1: input should be a valid boolean (line 1)"),
     ("input_size: 64by48\n", "t.yaml: input_size = '64by48'"),
 ])

@@ -20,7 +20,7 @@ def test_every_model_runs_forward_and_backward(name, theta):
     assert all(g is not None and torch.isfinite(g).all() for g in grads)
     n = sum(p.numel() for p in model.parameters())
     print(f"{name} (theta={theta}): {n:,} parameters")
-    assert n > 1_000_000  # the paper's widths: millions of weights
+    assert n > (500_000 if name == "snn_narrow" else 1_000_000)  # the paper's widths: millions of weights
 
 
 def test_theta_models_demand_theta():
@@ -50,10 +50,30 @@ def test_the_pair_shares_the_encoder_weights():
 def test_unknown_model_and_bad_arguments():
     with pytest.raises(ConfigError, match="model 'vgg': not a registered model"):
         create_model("vgg")
-    with pytest.raises(ConfigError, match=r"model_args \{'widths': 3\}: .*unexpected keyword argument 'widths'"):
+    with pytest.raises(ConfigError, match=r"model 'snn': widths: Extra inputs are not permitted \(its arguments: input_size, "):
         create_model("snn", widths=3)
+    with pytest.raises(ConfigError, match=r"model 'snn': encoder.1: Input should be a valid integer"):
+        create_model("snn", encoder=[32, "wide"])
+    with pytest.raises(ConfigError, match=r"model 'resnet18': prior: Input should be 'none', 'fg_line' or 'configuration'"):
+        create_model("resnet18", prior="line")
     with pytest.raises(ConfigError, match=r"model 'snn': model_args \{'stem': -4\}"):
         create_model("snn", stem=-4)
+
+
+def test_snn_narrow_is_the_snn_at_the_demo_widths():
+    """A variant registered by name builds the same network as its architecture with the
+    variant's arguments: same layers, same parameter count, same initial weights under one seed."""
+    import torch
+
+    args = {"input_size": (64, 48), "grip_force": True, "prior": "fg_line"}
+    torch.manual_seed(0)
+    narrow = create_model("snn_narrow", **args)
+    torch.manual_seed(0)
+    spelled = create_model("snn", **args, stem=16, encoder=[32, 64, 128], decoder=[64, 32, 16, 16])
+    a, b = narrow.state_dict(), spelled.state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(ConfigError, match="model 'snn_narrow': stem: Extra inputs are not permitted"):
+        create_model("snn_narrow", stem=8)
 
 
 def test_configs_take_their_model_names_from_the_registry():
@@ -64,7 +84,7 @@ def test_configs_take_their_model_names_from_the_registry():
     from gripforce.training.tune import SearchSpace
 
     assert set(list_models()) >= {"snn", "resnet18"}
-    with pytest.raises(ConfigError, match=r"x.yaml: model = 'vgg': not a registered model \(have: resnet18, snn\)"):
+    with pytest.raises(ConfigError, match=r"x.yaml: model = 'vgg': not a registered model \(have: resnet18, snn, snn_narrow\)"):
         parse_config(TrainConfig, {"model": "vgg"}, source="x.yaml")
     with pytest.raises(ConfigError, match="not a registered model"):
         parse_config(SearchSpace, {"model": "vgg", "params": {"lr": {"type": "float", "low": 0.01, "high": 0.1}}}, source="s.yaml")

@@ -1,8 +1,7 @@
 # The demo's SNN: the paper's architecture with narrower convolutions (16..128 filters instead
-# of 64..512) and the paper's dense head, at 64 x 48, 2 folds: minutes on a 2-core CPU (two folds
-# train on half as many trials in all as three).
-model: snn
-model_args: {stem: 16, encoder: [32, 64, 128], decoder: [64, 32, 16, 16]}
+# of 64..512; the registered variant snn_narrow) and the paper's dense head, at 64 x 48, 2 folds:
+# minutes on a 2-core CPU (two folds train on half as many trials in all as three).
+model: snn_narrow
 input_size: [64, 48]
 folds: 2
 # Folds of whole parts: the cross-validated error, and the interval sized on it, is an error on

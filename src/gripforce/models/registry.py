@@ -1,15 +1,25 @@
-"""Models built by name (as timm does): ``create_model("snn", theta=True)``."""
+"""Models built by name (as timm does): ``create_model("snn", theta=True)``.
+
+A name is an architecture or a variant of one (timm's entrypoints: ``snn`` is the paper's
+widths, ``snn_narrow`` the demo's). Its arguments are typed: ``create_model`` validates them
+against the factory's signature (pydantic), so a config's ``model_args`` fail with the
+argument, the value and the rule, before anything is built.
+"""
 
 from __future__ import annotations
 
+import inspect
+import typing
 from collections.abc import Callable
+from functools import cache
 from typing import Any
 
+import pydantic
 import torch.nn as nn
 
 from gripforce.errors import ConfigError
 
-__all__ = ["register_model", "create_model", "list_models", "registered_name"]
+__all__ = ["register_model", "create_model", "list_models", "registered_name", "model_arguments"]
 
 _REGISTRY: dict[str, Callable[..., nn.Module]] = {}
 
@@ -34,10 +44,32 @@ def create_model(name: str, **args: Any) -> nn.Module:
         legacy = args.pop("fg_prior")
         args = {**args, "prior": "fg_line" if legacy else "none"}
     try:
-        return _REGISTRY[name](**args)
-    except (TypeError, ValueError, RuntimeError, OverflowError, IndexError) as exc:  # unknown names, bad widths
+        typed = _arguments(name).model_validate(args)
+    except pydantic.ValidationError as exc:
+        rules = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
+        raise ConfigError(f"model '{name}': {rules} (its arguments: {', '.join(_arguments(name).model_fields)})") from None
+    try:
+        return _REGISTRY[name](**{k: getattr(typed, k) for k in args})
+    except (TypeError, ValueError, RuntimeError, OverflowError, IndexError) as exc:  # widths too small for the input
         shown = {k: v for k, v in args.items() if k not in ("input_size", "theta", "grip_force", "prior")}
         raise ConfigError(f"model '{name}': model_args {shown}: {exc}") from None
+
+
+@cache
+def _arguments(name: str) -> type[pydantic.BaseModel]:
+    """A pydantic model of the factory's keyword arguments, from its signature and type hints."""
+    factory = _REGISTRY[name]
+    target = factory.__init__ if isinstance(factory, type) else factory
+    hints = typing.get_type_hints(target)
+    fields = {p.name: (hints.get(p.name, Any), p.default if p.default is not inspect.Parameter.empty else ...)
+              for p in inspect.signature(target).parameters.values() if p.name != "self"}
+    return pydantic.create_model(f"{name}_arguments", __config__=pydantic.ConfigDict(extra="forbid"), **fields)
+
+
+def model_arguments(name: str) -> dict[str, Any]:
+    """The registered model's arguments and their defaults (None: required)."""
+    registered_name(name)
+    return {k: (None if f.is_required() else f.default) for k, f in _arguments(name).model_fields.items()}
 
 
 def list_models() -> list[str]:

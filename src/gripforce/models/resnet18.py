@@ -7,6 +7,8 @@ image concatenated, then the SNN's decoder-interpreter.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import torch
 import torch.nn as nn
 from torchvision.models import resnet18
@@ -24,7 +26,7 @@ class ResNet18Pair(nn.Module):
         input_size: tuple[int, int] = (160, 120),
         theta: bool = False,
         grip_force: bool = False,
-        prior: str = "none",
+        prior: Literal["none", "fg_line", "configuration"] = "none",
         dense: tuple[int, ...] = (512, 256, 128, 64),
         dropout: float = 0.5,
     ) -> None:

@@ -23,13 +23,15 @@ argument, stored in every checkpoint).
 
 from __future__ import annotations
 
+from typing import Literal
+
 import torch
 import torch.nn as nn
 
 from gripforce.models.layers import Interpreter, ResNetBlock
 from gripforce.models.registry import register_model
 
-__all__ = ["StabilityNet"]
+__all__ = ["StabilityNet", "snn_narrow"]
 
 
 def _pool_relu_bn(channels: int) -> list[nn.Module]:
@@ -43,7 +45,7 @@ class StabilityNet(nn.Module):
         input_size: tuple[int, int] = (160, 120),
         theta: bool = False,
         grip_force: bool = False,
-        prior: str = "none",
+        prior: Literal["none", "fg_line", "configuration"] = "none",
         stem: int = 64,
         encoder: tuple[int, ...] = (128, 256, 512),
         decoder: tuple[int, ...] = (256, 128, 64, 32),
@@ -85,3 +87,19 @@ class StabilityNet(nn.Module):
     def forward(self, pair: torch.Tensor, theta_deg: torch.Tensor | None = None,
                 grip_force_n: torch.Tensor | None = None, lateral: torch.Tensor | None = None) -> torch.Tensor:
         return self.interpreter(self._features(pair), theta_deg, grip_force_n, lateral)
+
+
+@register_model("snn_narrow")
+def snn_narrow(
+    input_size: tuple[int, int] = (160, 120),
+    theta: bool = False,
+    grip_force: bool = False,
+    prior: Literal["none", "fg_line", "configuration"] = "none",
+    dense: tuple[int, ...] = (512, 256, 128, 64),
+    dropout: float = 0.5,
+) -> StabilityNet:
+    """The demo's SNN: the paper's architecture with a quarter of its filters (16..128 instead of
+    64..512) and its dense head; minutes per fold on a 2-core CPU at 64 x 48."""
+    return StabilityNet(input_size, theta, grip_force, prior, stem=16, encoder=(32, 64, 128), decoder=(64, 32, 16, 16),
+                        dense=dense, dropout=dropout)
+
