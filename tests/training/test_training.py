@@ -95,7 +95,7 @@ def test_train_cli(learn_data, tmp_path, capsys):
 
 
 def test_bench_train_prints_both_paths(capsys):
-    assert main(["bench", "train", "--size", "64x48", "--steps", "1", "--batch", "4", "--model", "resnet18", "--json"]) == 0
+    assert main(["bench", "train", "--input-size", "64x48", "--steps", "1", "--batch", "4", "--model", "resnet18", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert rows[0]["model"] == "resnet18" and rows[0]["loader_samples_per_s"] > 0 and rows[0]["in_memory_samples_per_s"] > 0
 
