@@ -59,7 +59,7 @@ def test_bench_learn_draws_the_curve_beside_the_baselines(learn_data, tmp_path, 
     config.write_text("model: snn\nmodel_args: {stem: 8, encoder: [16, 32, 64], decoder: [32, 16, 8, 8]}\n"
                       "input_size: [64, 48]\nfolds: 2\nepochs: 1\nselection: last\n")
     out = tmp_path / "learn"
-    assert main(["bench", "learn", "--data", str(learn_data), "--config", str(config), "--size", "40", "--size", "20",
+    assert main(["bench", "learn", "--data", str(learn_data), "--config", str(config), "--train-trials", "40", "--train-trials", "20",
                  "--out", str(out), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert [r["trials"] for r in rows] == [20, 40]  # sorted, each a run of its own
@@ -70,7 +70,7 @@ def test_bench_learn_draws_the_curve_beside_the_baselines(learn_data, tmp_path, 
         assert sum(len(f) for f in run["fold_trials"]) == r["trials"]
     assert json.loads((out / "learning.json").read_text()) == rows
     assert (out / "learning.png").read_bytes()[:4] == b"\x89PNG"
-    assert main(["bench", "learn", "--data", str(learn_data), "--config", str(config), "--size", "1", "--out", str(out)]) != 0
+    assert main(["bench", "learn", "--data", str(learn_data), "--config", str(config), "--train-trials", "1", "--out", str(out)]) != 0
 
 
 def test_last_epochs_spread_reads_the_fold_history(tmp_path):

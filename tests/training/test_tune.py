@@ -24,7 +24,7 @@ def test_tiny_search_writes_a_config_that_trains(learn_data, tmp_path, capsys):
     space = tmp_path / "space.yaml"
     space.write_text(SPACE)
     storage = f"sqlite:///{tmp_path / 'study.sqlite'}"
-    code = main(["tune", "--data", str(learn_data), "--trials", "3", "--space", str(space), "--storage", storage,
+    code = main(["tune", "--data", str(learn_data), "--budget", "3", "--space", str(space), "--storage", storage,
                  "--study", "tiny", "--seed", "0", "--out", str(tmp_path / "best.yaml")])
     out = capsys.readouterr()
     assert code == 0, out.err
@@ -42,7 +42,7 @@ def test_two_workers_share_one_sqlite_study(learn_data, tmp_path):
     space.write_text(SPACE)
     storage = f"sqlite:///{tmp_path / 'shared.sqlite'}"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "gripforce.cli", "tune", "--data", str(learn_data), "--trials", "2", "--space", str(space),
+    cmd = [sys.executable, "-m", "gripforce.cli", "tune", "--data", str(learn_data), "--budget", "2", "--space", str(space),
            "--storage", storage, "--study", "shared"]
     workers = [subprocess.Popen(cmd + ["--out", str(tmp_path / f"best-{i}.yaml")], env=env, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True) for i in range(2)]

@@ -61,7 +61,7 @@ def postgres():
 
 def _worker(data, space, storage, study, trials, out, heartbeat="60"):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "gripforce.cli", "tune", "--data", str(data), "--trials", str(trials), "--space", str(space),
+    cmd = [sys.executable, "-m", "gripforce.cli", "tune", "--data", str(data), "--budget", str(trials), "--space", str(space),
            "--storage", storage, "--study", study, "--heartbeat", heartbeat, "--out", str(out)]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 

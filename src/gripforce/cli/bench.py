@@ -102,7 +102,7 @@ def bench_learn(
     out: Annotated[Path, typer.Option(help="Folder for the runs, learning.json and learning.png.")],
     model: Annotated[str, typer.Option(help="snn or resnet18: the demo's config for it, unless --config.")] = "snn",
     config: Annotated[Path | None, typer.Option(help="A training config YAML instead of the demo's.")] = None,
-    sizes: Annotated[list[int] | None, typer.Option("--size", min=2, help="Training-set sizes (repeatable); default 300, 600, 1200, 2400.")] = None,
+    sizes: Annotated[list[int] | None, typer.Option("--train-trials", min=2, help="Training-set sizes, in trials (repeatable); default 300, 600, 1200, 2400.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """A learning curve: RMSE on the unseen parts at several training-set sizes, beside the baselines and the noise floor."""

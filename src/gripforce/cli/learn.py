@@ -70,7 +70,7 @@ def train(
 @app.command()
 def tune(
     data: Annotated[Path, typer.Option(help="Dataset folder.")],
-    trials: Annotated[int, typer.Option(min=1, help="Trials this worker runs.")],
+    budget: Annotated[int, typer.Option(min=1, help="Search trials (configurations trained) this worker runs.")],
     model: Annotated[str, typer.Option(help="snn or resnet18 (ignored when --space names one).")] = "snn",
     storage: Annotated[str, typer.Option(help="Optuna storage URL: SQLite (default) or PostgreSQL, shared by every worker.")] = "sqlite:///gripforce-tune.sqlite",
     study: Annotated[str | None, typer.Option(help="Study name (default: model and dataset fingerprint).")] = None,
@@ -95,7 +95,7 @@ def tune(
     sp = load_config(SearchSpace, space) if space else default_space(model)
     with Dataset.open(data) as ds:
         name = study or f"{sp.model}-{ds.fingerprint()[:8]}"
-    done = run_search(data, sp, trials, storage, name, device, seed,
+    done = run_search(data, sp, budget, storage, name, device, seed,
                       on_epoch=lambda n, e, v: err_console.print(f"trial {n} epoch {e}/{sp.max_epochs}: CV RMSE {v:.2f} N"),
                       heartbeat_s=heartbeat)
     summary = summarize_study(done, sp)
