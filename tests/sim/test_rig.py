@@ -160,3 +160,14 @@ def test_a_pose_on_an_unknown_part_or_surface_names_the_valid_ones():
         arm.move_to(GripPoseCommand("gear", "top", 0.0, 30.0, 0.0))
     with pytest.raises(DeviceError, match=r"no part 'sprocket' on the board \(have: .*gear.*\)"):
         arm.move_to(GripPoseCommand("sprocket", "face", 0.0, 30.0, 0.0))
+
+
+def test_sim_render_takes_the_frame_size_of_a_run(tiny_run, tmp_path):
+    """Render-then-predict works out of the box: the pair is rendered at the run's frame size."""
+    from gripforce.runs import Run
+
+    out = tmp_path / "snap"
+    assert main(["sim", "render", "--part", "gear_1", "--surface", "face", "--grip-force", "40",
+                 "--run", str(tiny_run), "--out", str(out)]) == 0
+    assert tuple(json.loads((out / "grip.json").read_text())["image_size"]) == Run.open(tiny_run).record.frame_size
+    assert main(["predict", "--run", str(tiny_run), str(out / "left.png"), str(out / "right.png")]) == 0

@@ -20,7 +20,7 @@ def _render_size(size: str | None, run: Path | None, data: Path | None) -> tuple
     if run is not None:
         from gripforce.runs import Run
 
-        return Run.open(run).record().frame_size
+        return Run.open(run).record.frame_size
     if data is not None:
         from gripforce.data import Dataset
 
