@@ -7,7 +7,7 @@ import httpx
 import numpy as np
 import pytest
 
-from gripforce.calibration import SCALE_PRIOR_SD, calibrated_half_width, fit_scale
+from gripforce.calibration import SCALE_PRIOR_SD, calibrated_half_width, fit_scale, pull_noise_sd, residual_sd_line
 from gripforce.cli import main
 from gripforce.data import Dataset
 from gripforce.data.images import encode_png
@@ -29,8 +29,31 @@ def test_the_scale_of_synthetic_predictions_is_recovered_and_its_doubt_shrinks_w
     widths = [calibrated_half_width(20.0, 0.5, 1.0, 0.8, s, 2.0) for s in sds]
     assert widths == sorted(widths, reverse=True)  # the fewer the pulls, the wider the interval
     assert calibrated_half_width(20.0, 0.5, 1.0, 1.0, 0.0, 2.0) == pytest.approx(2.0 * np.hypot(0.5, 1.0))
-    with pytest.raises(ValueError, match="noise_sd_n = 0"):
+    with pytest.raises(ValueError, match="noise_sd_n = 0.0: must be positive"):
         fit_scale(predicted, labels, 0.0)
+
+
+def test_the_noise_line_is_recovered_past_each_parts_own_scale_and_weighs_the_quiet_pulls_more():
+    """Held-out predictions of parts with their own scales and a noise that grows with the
+    force: the line comes back, the parts' scales do not leak into it, and a scale fitted
+    with it is closer to the truth on average than one fitted with a constant noise."""
+    rng = np.random.default_rng(1)
+    parts = np.repeat(np.array(["a", "b", "c", "d"]), 500)
+    predicted = rng.uniform(5, 35, parts.size)
+    true_scale = {"a": 0.7, "b": 0.9, "c": 1.0, "d": 1.2}
+    sd = 0.3 + 0.06 * predicted
+    labels = np.array([true_scale[q] for q in parts]) * predicted + rng.normal(0, 1, parts.size) * sd
+    a, b = residual_sd_line(parts, labels, predicted)
+    assert a == pytest.approx(0.3, abs=0.15) and b == pytest.approx(0.06, abs=0.01)
+    noise = pull_noise_sd(predicted, (a, b), cv_precision_n=5.0)
+    assert noise.min() >= 0.5 and np.allclose(pull_noise_sd(predicted, None, 5.0), 5.0)
+    errors = {"line": [], "constant": []}
+    for _ in range(300):
+        pick = rng.choice(parts.size, 10, replace=False)
+        p, y = predicted[pick], 0.8 * predicted[pick] + rng.normal(0, 1, 10) * sd[pick]
+        errors["line"].append(abs(fit_scale(p, y, pull_noise_sd(p, (a, b), 5.0), prior_sd=10)[0] - 0.8))
+        errors["constant"].append(abs(fit_scale(p, y, 1.5, prior_sd=10)[0] - 0.8))
+    assert np.mean(errors["line"]) < np.mean(errors["constant"])
 
 
 def test_a_run_lists_and_removes_calibrations_and_never_replaces_one_silently(tmp_path):
@@ -112,3 +135,9 @@ def test_bench_calibrate_scores_each_unseen_part_on_pulls_it_did_not_calibrate_o
     by_k = {r["pulls"]: r for r in rows if r["part"] == "gear_2"}
     assert set(by_k) == {0, 3} and by_k[0]["scale"] == 1.0 and by_k[0]["draws"] == 1
     assert by_k[3]["scored_pulls"] == by_k[0]["scored_pulls"] - 3 and by_k[3]["draws"] == 4
+
+
+def test_training_records_the_noise_line_a_calibration_weighs_pulls_by(tiny_run):
+    cv = Run.open(tiny_run).cv()
+    a, b = cv.residual_sd
+    assert np.isfinite([a, b]).all() and a + b * 20.0 > 0

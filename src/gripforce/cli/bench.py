@@ -147,7 +147,7 @@ def bench_calibrate(
     run: Annotated[Path, typer.Option(help="Training run folder.")],
     data: Annotated[Path, typer.Option(help="Dataset whose unseen parts (split 'validation') are calibrated.")],
     pulls: Annotated[list[int] | None, typer.Option("--pulls", min=0, help="Calibration pulls K (repeatable); default 0, 3, 10, 30.")] = None,
-    draws: Annotated[int, typer.Option(min=1, help="Random sets of K pulls averaged per K.")] = 20,
+    draws: Annotated[int, typer.Option(min=1, help="Random sets of K pulls averaged per K.")] = 200,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Per unseen part: |A| and P on its other pulls after K calibration pulls (gripforce calibrate)."""

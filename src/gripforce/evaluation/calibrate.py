@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from gripforce.calibration import fit_scale
+from gripforce.calibration import fit_scale, pull_noise_sd
 from gripforce.data.cache import build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
@@ -64,11 +64,12 @@ def part_pulls(run: Run, data: Path, parts: list[str] | None = None, device: str
     return out
 
 
-def _noise_sd(run: Run) -> float:
+def _noise(run: Run) -> tuple[tuple[float, float] | None, float]:
+    """The run's noise line (None for a run trained before it) and its CV precision, N."""
     cv = run.cv()
     if cv is None or not cv.precision_n:
         raise GripforceError(f"{run.root}: no cross-validated precision (cv.json); finish training the run first")
-    return float(cv.precision_n)
+    return cv.residual_sd, float(cv.precision_n)
 
 
 def calibrate_part(run_path: Path, data: Path, part: str, pulls: int | None = None, device: str = "auto") -> PartCalibration:
@@ -79,7 +80,7 @@ def calibrate_part(run_path: Path, data: Path, part: str, pulls: int | None = No
     k = got.ids.size if pulls is None else pulls
     if not 1 <= k <= got.ids.size:
         raise GripforceError(f"pulls = {pulls}: {data} has {got.ids.size} labelled pulls of '{part}'; give 1..{got.ids.size}")
-    scale, sd = fit_scale(got.predicted_n[:k], got.labels_n[:k], _noise_sd(run))
+    scale, sd = fit_scale(got.predicted_n[:k], got.labels_n[:k], pull_noise_sd(got.predicted_n[:k], *_noise(run)))
     with Dataset.open(data) as ds:
         fingerprint = ds.fingerprint()
     cal = PartCalibration(part=part, scale=scale, scale_sd=sd, pulls=k, trial_ids=got.ids[:k].tolist(),
@@ -89,12 +90,12 @@ def calibrate_part(run_path: Path, data: Path, part: str, pulls: int | None = No
     return cal
 
 
-def calibration_curve(run_path: Path, data: Path, ks: tuple[int, ...] = (0, 3, 10, 30), draws: int = 20, seed: int = 0,
+def calibration_curve(run_path: Path, data: Path, ks: tuple[int, ...] = (0, 3, 10, 30), draws: int = 200, seed: int = 0,
                       device: str = "auto") -> list[dict[str, Any]]:
     """Per unseen part and K: the mean over ``draws`` random sets of K calibration pulls of
     |A| and P on the part's other pulls (never the ones calibrated on), and of the scale."""
     run = Run.open(run_path)
-    sigma = _noise_sd(run)
+    noise = _noise(run)
     rng = np.random.default_rng(seed)
     rows = []
     for part, got in part_pulls(run, data, None, device).items():
@@ -106,7 +107,8 @@ def calibration_curve(run_path: Path, data: Path, ks: tuple[int, ...] = (0, 3, 1
             for _ in range(draws if k else 1):
                 pick = rng.choice(n, size=k, replace=False) if k else np.zeros(0, np.int64)
                 rest = np.setdiff1d(np.arange(n), pick)
-                scale, _ = fit_scale(got.predicted_n[pick], got.labels_n[pick], sigma) if k else (1.0, 0.0)
+                scale, _ = (fit_scale(got.predicted_n[pick], got.labels_n[pick], pull_noise_sd(got.predicted_n[pick], *noise))
+                            if k else (1.0, 0.0))
                 a, p = accuracy_precision(got.labels_n[rest], scale * got.predicted_n[rest], scale=1.0)  # already N
                 acc.append(abs(a))
                 prec.append(p)

@@ -68,6 +68,9 @@ class CVSummary(BaseModel):
     precision_n: float | None = Field(None, description="The CV precision, N: what the predictor sizes its interval with.")
     rmse_n: float | None = None
     baselines: dict[str, dict[str, Any]] = Field(default_factory=dict, description="Each baseline's A, P and RMSE on the same trials.")
+    residual_sd: tuple[float, float] | None = Field(
+        None, description="(a, b) of sd = a + b F, N: a held-out pull's noise about its part's own scale "
+        "(gripforce.calibration.residual_sd_line); what a part's calibration weighs its pulls by.")
 
 
 class PartCalibration(BaseModel):

@@ -19,6 +19,7 @@ from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError
 from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision, rmse
+from gripforce.calibration import residual_sd_line
 from gripforce.runs import CVSummary, Run, RunRecord
 from gripforce.runs.checkpoint import load_checkpoint
 from gripforce.training.config import TrainConfig
@@ -130,7 +131,7 @@ def train_run(
 def cross_validation(run: Run, plan: RunPlan, cfg: TrainConfig) -> CVSummary:
     """Predict every held-out trial with its fold's best model; the run's CV error in N."""
     device = resolve_device(cfg.device)
-    ids, labels, preds, folds_done = [], [], [], []
+    ids, labels, preds, parts, folds_done = [], [], [], [], []
     base: dict[str, list[np.ndarray]] = {b: [] for b in BASELINES}
     scale = None
     for k in range(cfg.folds):
@@ -139,13 +140,15 @@ def cross_validation(run: Run, plan: RunPlan, cfg: TrainConfig) -> CVSummary:
             continue
         model, info = load_checkpoint(path)
         model.to(device)
-        scale = LabelParams.model_validate(info["labels"]).scale_n
+        label_params = LabelParams.model_validate(info["labels"])
+        scale = label_params.scale_n
         fit, held = plan.split(k)
         preds.append(predict_rows(model, plan.cache, held, plan.spec, device))
         for b in BASELINES:  # fitted on the fold's training trials, like its model
             base[b].append(fit_predict(b, plan.cache.features(fit), plan.cache.labels[fit], plan.cache.features(held)))
         labels.append(plan.cache.labels[held])
         ids.append(plan.cache.ids[held])
+        parts.append(np.asarray(plan.cache.parts)[held])
         folds_done.append(k)
     result = CVSummary(folds_done=folds_done, folds=cfg.folds,
                        # on every training trial of the run: what `evaluate` scores other datasets with
@@ -159,6 +162,9 @@ def cross_validation(run: Run, plan: RunPlan, cfg: TrainConfig) -> CVSummary:
             return {"accuracy_n": a, "precision_n": prec, "rmse_n": rmse(lab, p, scale)}
 
         baselines = {b: {**scored(np.concatenate(v)), "what": describe(b)} for b, v in base.items()}
-        result = result.model_copy(update={"trials": int(lab.size), **scored(pred), "baselines": baselines})
+        f_min = label_params.f_min_n
+        line = residual_sd_line(np.concatenate(parts), lab * scale + f_min, pred * scale + f_min)
+        result = result.model_copy(update={"trials": int(lab.size), **scored(pred), "baselines": baselines,
+                                           "residual_sd": line})
     run.write_cv(result)
     return result
