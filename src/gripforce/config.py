@@ -20,7 +20,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Strict, ValidationEr
 
 from gripforce.errors import ConfigError
 
-__all__ = ["ConfigModel", "within", "positive", "StrictBool", "Seed", "load_config", "parse_config", "validate_part",
+__all__ = ["ConfigModel", "within", "positive", "StrictBool", "Seed", "load_config", "parse_config", "validate_part", "parse_wxh",
            "dump_config", "check_ordered"]
 
 M = TypeVar("M", bound="ConfigModel")
@@ -263,3 +263,12 @@ def check_ordered(model: BaseModel, *names: str) -> None:
         lo, hi = getattr(model, name)
         if lo > hi:
             raise ValueError(f"{name}: lower bound {lo:g} above upper bound {hi:g}")
+
+
+def parse_wxh(text: str) -> tuple[int, int] | None:
+    """``"640x480"`` -> (640, 480); None where ``text`` is not two positive integers joined by x.
+    The one reader of the WxH form (CLI sizes, a search space's input sizes); bounds are the caller's."""
+    parts = text.strip().lower().split("x")
+    if len(parts) != 2 or not all(p.isdigit() and int(p) > 0 for p in parts):
+        return None
+    return int(parts[0]), int(parts[1])

@@ -6,6 +6,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
+from gripforce.config import parse_wxh
 from gripforce.errors import ConfigError, GripforceError
 
 __all__ = ["parse_size", "parse_shard", "campaign_path"]
@@ -13,10 +14,10 @@ __all__ = ["parse_size", "parse_shard", "campaign_path"]
 
 def parse_size(text: str, flag: str, low: tuple[int, int] = (1, 1), high: tuple[int, int] = (4096, 4096)) -> tuple[int, int]:
     """``"640x480"`` -> (640, 480); the error names ``flag`` and the bounds broken."""
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise ConfigError(f"{flag} {text!r}: must be WIDTHxHEIGHT, for example 640x480") from None
+    size = parse_wxh(text)
+    if size is None:
+        raise ConfigError(f"{flag} {text!r}: must be WIDTHxHEIGHT, for example 640x480")
+    w, h = size
     if not (low[0] <= w <= high[0] and low[1] <= h <= high[1]):
         raise ConfigError(f"{flag} {text!r}: width must be within {low[0]}..{high[0]} and height within {low[1]}..{high[1]}")
     return w, h

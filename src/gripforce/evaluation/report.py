@@ -136,7 +136,7 @@ def _provenance_md(info: dict[str, Any]) -> str:
 def _table_html(md_table: str) -> str:
     """A Markdown table or heading block as HTML (the report's own tables only)."""
     out = []
-    rows = [l for l in md_table.splitlines()]
+    rows = md_table.splitlines()
     in_table = False
     for line in rows:
         if line.startswith("### "):
@@ -171,7 +171,7 @@ def _html(ev: Evaluation, summary: dict[str, Any], model_name: str, figures: lis
         f'<figure><img alt="{html.escape(t)}" src="data:image/png;base64,{base64.b64encode(p.read_bytes()).decode()}">'
         f"<figcaption>{html.escape(t)}</figcaption></figure>" for t, p in figures
     )
-    prov = "".join(f"<li>{html.escape(l[2:])}</li>" for l in _provenance_md(info).splitlines())
+    prov = "".join(f"<li>{html.escape(line[2:])}</li>" for line in _provenance_md(info).splitlines())
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>gripforce evaluation: {html.escape(model_name)}</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}

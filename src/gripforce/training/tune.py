@@ -23,7 +23,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
-from gripforce.config import ConfigModel, StrictBool, within
+from gripforce.config import ConfigModel, StrictBool, parse_wxh, within
 from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError
 from gripforce.training.config import ModelName, TrainConfig
@@ -88,7 +88,7 @@ class SearchSpace(ConfigModel):
                 raise ValueError(f"params.{name}: not a TrainConfig field, model_args.<arg> or one of {sorted(shorthands)}")
             if name == "input_size":
                 for c in p.choices or []:
-                    if not (isinstance(c, str) and _size(c)):
+                    if not (isinstance(c, str) and parse_wxh(c)):
                         raise ValueError(f"params.input_size: choice {c!r} is not WIDTHxHEIGHT (for example 64x48)")
         unknown = set(self.fixed) - set(TrainConfig.model_fields)
         if unknown:
@@ -109,13 +109,6 @@ class SearchSpace(ConfigModel):
                 except (TypeError, ValueError, OverflowError) as exc:  # a width of inf, a size of None, ...
                     raise ValueError(f"params.{name} = {value!r}: not usable ({exc})") from None
         return self
-
-
-def _size(text: str) -> tuple[int, int] | None:
-    parts = text.lower().split("x")
-    if len(parts) != 2 or not all(p.isdigit() for p in parts):
-        return None
-    return int(parts[0]), int(parts[1])
 
 
 def default_space(model: str) -> SearchSpace:
@@ -158,7 +151,7 @@ def config_from_params(values: dict[str, Any], space: SearchSpace) -> TrainConfi
         if name.startswith("model_args."):
             args[name.split(".", 1)[1]] = v
         elif name == "input_size":
-            cfg["input_size"] = _size(str(v))
+            cfg["input_size"] = parse_wxh(str(v))
         elif name not in ("width", "encoder_blocks", "dense_width"):
             cfg[name] = v
     if space.model == "snn" and width is not None:
