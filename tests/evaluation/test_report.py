@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from gripforce.cli import main
 
 
@@ -25,9 +27,9 @@ def test_report_holds_every_table_and_plot_and_matches_the_json(tiny_run, learn_
         assert report["info"]["data_fingerprint"][:16] in text
     # the numbers of the tables are those of the JSON
     a, p = held["accuracy_n"], held["precision_n"]
-    assert f"{a:.3g} ± {p:.3g}" in md and f"{a:.3g} ± {p:.3g}" in html
+    assert f"{a:+.2f} ± {p:.2f}" in md and f"{a:+.2f} ± {p:.2f}" in html
     g = unseen["per_part"]["gear_2"]
-    assert f"{g['accuracy_n']:.3g} ± {g['precision_n']:.3g}" in md
+    assert f"{g['accuracy_n']:+.2f} ± {g['precision_n']:.2f}" in md
     assert f"{held['accuracy_n']:+.2f} ± {held['precision_n']:.2f} N" in printed
     cov = unseen["coverage"]  # the predictor's interval, sized by the run's CV precision
     cv = json.loads((tiny_run / "cv.json").read_text())
@@ -35,6 +37,36 @@ def test_report_holds_every_table_and_plot_and_matches_the_json(tiny_run, learn_
     c = cov["per_part"]["gear_2"]
     assert c["trials"] == 9 and 0 <= c["below_safe"] <= c["below"] <= 1 - c["inside"]
     assert "Coverage of the interval" in md and f"{100 * c['inside']:.1f} %" in md
+
+
+def test_predictions_csv_agrees_with_the_report(tiny_run, learn_data, tmp_path):
+    """Every scored trial of every split is a row of predictions.csv; a split's A and P are the
+    mean and standard deviation of its error_n column, as report.json has them."""
+    import csv
+
+    import numpy as np
+
+    from gripforce.evaluation.predictions import COLUMNS
+
+    out = tmp_path / "report"
+    assert main(["evaluate", "--run", str(tiny_run), "--data", str(learn_data), "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    with (out / "predictions.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0]) == COLUMNS
+    for name, entry in report["splits"].items():
+        mine = [r for r in rows if r["split"] == name]
+        assert len(mine) == entry["trials"]
+        err = np.array([float(r["error_n"]) for r in mine])
+        assert err.mean() == pytest.approx(entry["accuracy_n"], abs=1e-3)
+        assert err.std(ddof=1) == pytest.approx(entry["precision_n"], abs=1e-3)
+        assert all(float(r["label_n"]) - float(r["prediction_n"]) == pytest.approx(float(r["error_n"]), abs=2e-4) for r in mine)
+        assert {r["surface"] for r in mine} <= {"face", "lateral"} and all(float(r["grip_force_n"]) >= 20 for r in mine)
+        if "coverage" in entry:  # the interval's share of labels inside it, as the report counts it
+            inside = np.mean([int(r["inside_interval"]) for r in mine])
+            assert inside == pytest.approx(entry["coverage"]["per_part"]["all"]["inside"])
+        else:
+            assert all(r["inside_interval"] == "" for r in mine)
 
 
 def test_report_compare(tiny_run, learn_data, capsys):

@@ -39,6 +39,10 @@ class Split:
     spread: np.ndarray | None = None
     """The fold models' disagreement (std) per trial, normalised: with the run's CV precision it
     sizes the interval the predictor gives; None where one model predicts."""
+    grip_force_n: np.ndarray | None = None
+    """Each trial's commanded grip force F_G, N."""
+    surfaces: list[str] = field(default_factory=list)
+    """Each trial's gripped surface."""
 
 
 @dataclass
@@ -48,6 +52,8 @@ class Evaluation:
     scale: float
     info: dict[str, Any]
     splits: list[Split] = field(default_factory=list)
+    f_min_n: float = 0.0
+    """The force of label 0, N: a normalised value v is v * scale + f_min_n newtons."""
     folds: list[dict[str, Any]] = field(default_factory=list)
 
 
@@ -59,18 +65,24 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
     dev = resolve_device(device)
     spec = PreprocessSpec.model_validate(infos[0]["preprocess"])
     labels_cfg = infos[0]["labels"]
-    scale = LabelParams.model_validate(labels_cfg).scale_n
+    label_params = LabelParams.model_validate(labels_cfg)
+    scale = label_params.scale_n
     with Dataset.open(data) as ds:
         cache = build_cache(ds, tuple(spec.input_size))
         fingerprint = cache.fingerprint
         meta = ds.meta
-    ev = Evaluation(run, data, scale, {
+    ev = Evaluation(run, data, scale, f_min_n=label_params.f_min_n, info={
         "gripforce": __version__, "dataset": str(Path(data).resolve()), "data_fingerprint": fingerprint,
         "run_data_fingerprint": record.data_fingerprint, "config": record.config, "preprocess": spec.model_dump(mode="json"),
         "rig": meta.rig, "image_size": [meta.image_width, meta.image_height], "folds": [i["fold"] for i in infos],
     })
     for m in models:
         m.to(dev)
+
+    def grip(rows: np.ndarray) -> dict[str, Any]:
+        return {"grip_force_n": cache.grip_force_n[rows].astype(float),
+                "surfaces": ["lateral" if v else "face" for v in cache.lateral[rows]]}
+
     row_of = {int(t): r for r, t in enumerate(cache.ids)}
     same_data = fingerprint == record.data_fingerprint
     # trial ids are the run's dataset's: they name rows of this cache only when it is that dataset
@@ -98,7 +110,7 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
         ev.info["train_label_mean"] = float(cache.labels[rows].mean() if rows.size else cache.labels.mean())
 
     if same_data:
-        preds, labs, truths, parts, ids = [], [], [], [], []
+        preds, labs, truths, parts, ids, held_rows = [], [], [], [], [], []
         base: dict[str, list[np.ndarray]] = {b: [] for b in BASELINES}
         for model, info in zip(models, infos):
             k = info["fold"]
@@ -115,18 +127,20 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
             truths.append(cache.true_labels[rows])
             parts += [cache.parts[r] for r in rows]
             ids += cache.ids[rows].tolist()
+            held_rows.append(rows)
         ev.splits.append(Split("held-out folds", np.concatenate(labs), np.concatenate(preds), np.concatenate(truths), parts, ids,
-                               {b: np.concatenate(v) for b, v in base.items() if len(v) == len(preds)}))
+                               {b: np.concatenate(v) for b, v in base.items() if len(v) == len(preds)},
+                               **grip(np.concatenate(held_rows))))
     val_rows = cache.rows("validation")
     if val_rows.size:
         member = np.stack([predict_rows(m, cache, val_rows, spec, dev) for m in models])  # (folds, n)
         unseen_base = baselines(train_rows, val_rows)
         ev.splits.append(Split("unseen parts (ensemble)", cache.labels[val_rows], member.mean(0), cache.true_labels[val_rows],
                                [cache.parts[r] for r in val_rows], cache.ids[val_rows].tolist(), unseen_base,
-                               spread=member.std(0) if len(models) > 1 else np.zeros(val_rows.size)))
+                               spread=member.std(0) if len(models) > 1 else np.zeros(val_rows.size), **grip(val_rows)))
         ev.info["ensemble_member_std_n"] = float(member.std(0).mean() * scale)
         ev.splits.append(Split("unseen parts (single model)", cache.labels[val_rows], member[0], cache.true_labels[val_rows],
-                               [cache.parts[r] for r in val_rows], cache.ids[val_rows].tolist(), unseen_base))
+                               [cache.parts[r] for r in val_rows], cache.ids[val_rows].tolist(), unseen_base, **grip(val_rows)))
     if not ev.splits:
         raise GripforceError(f"{data}: neither the run's training data nor any trial of split 'validation' to evaluate")
     return ev

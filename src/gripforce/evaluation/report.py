@@ -13,13 +13,15 @@ from typing import Any
 
 from gripforce.evaluation.evaluate import Evaluation, summarize, verdict
 from gripforce.evaluation.plots import histogram, scatter
+from gripforce.evaluation.predictions import write_predictions
 from gripforce.runs import Run
 
 __all__ = ["write_report", "markdown_tables", "compare_runs"]
 
 
 def _ap(e: dict[str, Any]) -> str:
-    return f"{e['accuracy_n']:.3g} ± {e['precision_n']:.3g}"
+    """A ± P in the report's one number format: newtons to two decimals, A signed."""
+    return f"{e['accuracy_n']:+.2f} ± {e['precision_n']:.2f}"
 
 
 def _moved(fold: dict[str, Any], key: str) -> str:
@@ -98,11 +100,12 @@ class WrittenReport:
 
     summary: dict[str, Any]
     paths: dict[str, Path]
-    """"json", "markdown" and "html"."""
+    """"json", "markdown", "html" and "predictions"."""
 
 
 def write_report(ev: Evaluation, out: Path) -> WrittenReport:
-    """Write report.json, report.md, one histogram and one scatter per split, and report.html."""
+    """Write report.json, report.md, one histogram and one scatter per split, report.html, and
+    every scored trial to predictions.csv."""
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(ev)
     model_name = ev.info["config"]["model"] + (" (theta)" if ev.info["config"].get("theta") else "")
@@ -118,7 +121,9 @@ def write_report(ev: Evaluation, out: Path) -> WrittenReport:
     md += "\n" + "\n".join(f"![{html.escape(t)}]({p.name})" for t, p in figures) + "\n"
     (out / "report.md").write_text(md)
     (out / "report.html").write_text(_html(ev, summary, model_name, figures))
-    return WrittenReport(summary, {"json": out / Run.REPORT_JSON, "markdown": out / "report.md", "html": out / "report.html"})
+    predictions = write_predictions(ev, out / "predictions.csv")
+    return WrittenReport(summary, {"json": out / Run.REPORT_JSON, "markdown": out / "report.md", "html": out / "report.html",
+                                   "predictions": predictions})
 
 
 def _provenance_md(info: dict[str, Any]) -> str:
