@@ -22,7 +22,7 @@ def test_records_round_trip_and_a_run_of_another_config_is_refused(tmp_path):
     again = Run.open(tmp_path / "r")
     assert again.record == record() and again.record.frame_size == (128, 96) and again.record.fold_by == "trial"
     again.write_record(record())  # the same run, resumed
-    with pytest.raises(GripforceError, match="holds a run with another config"):
+    with pytest.raises(GripforceError, match=r"holds a run with another config \(model 'snn' -> 'resnet18'\)"):
         again.write_record(record(config={"model": "resnet18", "input_size": [64, 48]}))
     with pytest.raises(GripforceError, match="another fold trials"):
         again.write_record(record(fold_trials=[[1], [2, 3]]))

@@ -42,6 +42,8 @@ def test_inputs_are_validated(tiny_run, frames):
         pred.predict([[1]], right)
     with pytest.raises(InputError, match="theta_deg = nan"):
         pred.predict(left, right, float("nan"))
+    with pytest.raises(InputError, match="theta_deg = 15.0: this model was trained without theta and would ignore it"):
+        pred.predict(left, right, 15.0)  # a theta the model would drop silently is refused, not ignored
 
 
 def test_onnx_equals_pytorch(tiny_run, frames):
@@ -108,6 +110,8 @@ def test_predict_cli(tiny_run, frames, tmp_path, capsys):
     (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\nbroken")
     assert main(["predict", "--run", str(tiny_run), str(tmp_path / "bad.png"), str(tmp_path / "r.png")]) == 1
     assert "bad.png: corrupt PNG" in capsys.readouterr().err
+    assert main(["predict", "--run", str(tiny_run), str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--theta", "15"]) == 1
+    assert "trained without theta" in capsys.readouterr().err
 
 
 def test_bench_predict_runs(capsys):

@@ -84,12 +84,14 @@ def test_train_cli(learn_data, tmp_path, capsys):
     config = tmp_path / "train.yaml"
     config.write_text("model_args: {stem: 16, encoder: [32, 64, 128], decoder: [64, 32, 16, 16]}\nmax_trials: 30\n")
     code = main(["train", "--data", str(learn_data), "--model", "snn", "--folds", "2", "--epochs", "1",
-                 "--input-size", "64x48", "--bf16", "--config", str(config), "--out", str(tmp_path / "run")])
+                 "--input-size", "64x48", "--bf16", "--lr", "0.05", "--batch-size", "8", "--seed", "3",
+                 "--config", str(config), "--out", str(tmp_path / "run")])
     out = capsys.readouterr()
     assert code == 0, out.err
     assert "cross-validated over 30 training trials (2 folds)" in out.out
     assert (tmp_path / "run" / "fold-0" / "model.pt").is_file() and (tmp_path / "run" / "cv.json").is_file()
-    assert json.loads((tmp_path / "run" / "run.json").read_text())["config"]["bf16"] is True
+    recorded = json.loads((tmp_path / "run" / "run.json").read_text())["config"]
+    assert recorded["bf16"] is True and (recorded["lr"], recorded["batch_size"], recorded["seed"]) == (0.05, 8, 3)
     code = main(["train", "--data", str(learn_data), "--folds", "1", "--out", str(tmp_path / "bad")])
     assert code == 1 and "folds = 1: must be within 2..50" in capsys.readouterr().err
 

@@ -17,11 +17,16 @@ from gripforce.cli.options import parse_size
 def train(
     data: Annotated[Path, typer.Option(help="Dataset folder.")],
     out: Annotated[Path, typer.Option(help="Run folder (created, or resumed).")],
-    model: Annotated[str | None, typer.Option(help="snn or resnet18 (default: the config's, else snn).")] = None,
+    model: Annotated[str | None, typer.Option(help="A registered model: snn, snn_narrow or resnet18 (default: the config's, else snn).")] = None,
     theta: Annotated[bool | None, typer.Option("--theta/--no-theta", help="Give the model theta as an input.")] = None,
     folds: Annotated[int | None, typer.Option(help="K of K-fold cross-validation (default 10).")] = None,
     config: Annotated[Path | None, typer.Option(help="Training config YAML (TrainConfig fields).")] = None,
     epochs: Annotated[int | None, typer.Option(help="Epochs per fold.")] = None,
+    lr: Annotated[float | None, typer.Option(help="Learning rate.")] = None,
+    batch_size: Annotated[int | None, typer.Option(help="Batch size.")] = None,
+    optimizer: Annotated[str | None, typer.Option(help="sgd (the paper's) or adamw.")] = None,
+    lr_schedule: Annotated[str | None, typer.Option(help="constant or cosine.")] = None,
+    seed: Annotated[int | None, typer.Option(help="Seed of fold assignment, initialisation and shuffling.")] = None,
     input_size: Annotated[str | None, typer.Option(help="Model input WxH.")] = None,
     fold: Annotated[list[int] | None, typer.Option(help="Train only these folds (repeatable; to spread folds over machines).")] = None,
     bf16: Annotated[bool | None, typer.Option("--bf16/--no-bf16", help="bfloat16 autocast.")] = None,
@@ -41,6 +46,7 @@ def train(
 
     base = load_config(TrainConfig, config).model_dump() if config else {}
     flags = {"model": model, "theta": theta, "folds": folds, "epochs": epochs, "bf16": bf16, "device": device,
+             "lr": lr, "batch_size": batch_size, "optimizer": optimizer, "lr_schedule": lr_schedule, "seed": seed,
              "max_trials": max_trials, "input_size": parse_size(input_size, "--input-size") if input_size else None,
              "init_run": str(init.resolve()) if init else None, "freeze_encoder": freeze_encoder}
     cfg = parse_config(TrainConfig, {**base, **{k: v for k, v in flags.items() if v is not None}}, source="gripforce train")

@@ -59,12 +59,13 @@ def _scratch_copy(run: Path, folder: Path) -> Path:
 
 
 def _time(pred: Predictor, frames: tuple[np.ndarray, np.ndarray], n: int) -> dict[str, float]:
+    theta = 0.0 if pred.theta else None
     for _ in range(3):
-        pred.predict(*frames, 0.0, 40.0, "face")
+        pred.predict(*frames, theta, 40.0, "face")
     times = []
     for _ in range(n):
         t0 = time.perf_counter()
-        decide(pred.predict(*frames, 0.0, 40.0, "face"), 10.0)
+        decide(pred.predict(*frames, theta, 40.0, "face"), 10.0)
         times.append(time.perf_counter() - t0)
     ms = np.array(times) * 1e3
     return {"p50_ms": float(np.percentile(ms, 50)), "p99_ms": float(np.percentile(ms, 99)), "mean_ms": float(ms.mean())}
@@ -106,7 +107,7 @@ def start_up_s(run: Path, backend: str) -> float:
     ``backend`` and make its first decision: what a rig PC waits for after a restart."""
     code = ("import sys, numpy as np; from gripforce.deploy.predictor import Predictor; "
             "p = Predictor.load(sys.argv[1], sys.argv[2]); w, h = p.frame_size; "
-            "f = np.zeros((h, w, 3), np.uint8); p.predict(f, f, 0.0, 40.0, 'face')")
+            "f = np.zeros((h, w, 3), np.uint8); p.predict(f, f, 0.0 if p.theta else None, 40.0, 'face')")
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", code, str(run), backend], check=True, timeout=300, capture_output=True)
     return time.perf_counter() - t0

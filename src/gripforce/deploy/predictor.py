@@ -27,18 +27,16 @@ from gripforce.data.preprocess import PreprocessSpec, resize_pair
 from gripforce.errors import GripforceError
 from gripforce.labels import LabelParams
 from gripforce.metrics import INTERVAL_K_SIGMA, interval_half_width
+from gripforce.parts import SURFACES
 from gripforce.runs import Run
 
 # PyTorch, the fold checkpoints and the Ensemble are imported only for the torch backend: the
 # ONNX Runtime predictor of a rig PC loads neither torch nor any training code.
 
-__all__ = ["InputError", "Prediction", "Predictor", "check_frame", "onnx_feeder", "ONNX_INPUTS", "SURFACES"]
+__all__ = ["InputError", "Prediction", "Predictor", "check_frame", "onnx_feeder", "ONNX_INPUTS"]
 
 ONNX_INPUTS: tuple[str, ...] = ("pairs", "theta_deg", "grip_force_n", "lateral")
 """The exported ensemble's inputs, in the order of :class:`~gripforce.deploy.ensemble.Ensemble`'s forward."""
-
-SURFACES: tuple[str, ...] = ("face", "lateral")
-"""The surfaces a grip can be on (a model with the configuration prior needs to know which)."""
 
 
 MAX_GRIP_FORCE_N = 80.0
@@ -175,6 +173,8 @@ class Predictor:
         check_frame(right, "right", self.frame_size)
         if self.theta and theta_deg is None:
             raise InputError("theta_deg: this model takes the grip rotation theta as an input; give it")
+        if not self.theta and theta_deg is not None:
+            raise InputError(f"theta_deg = {theta_deg}: this model was trained without theta and would ignore it; leave it out")
         theta = float(theta_deg or 0.0)
         if not (math.isfinite(theta) and -180.0 <= theta <= 180.0):
             raise InputError(f"theta_deg = {theta_deg}: must be within -180..180")

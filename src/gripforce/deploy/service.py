@@ -37,7 +37,8 @@ from gripforce import __version__
 from gripforce.data.images import decode_png
 from gripforce.deploy.decision import DecisionRule
 from gripforce.deploy.decision import answer as decision_answer
-from gripforce.deploy.predictor import MAX_GRIP_FORCE_N, SURFACES, InputError, Predictor
+from gripforce.deploy.predictor import MAX_GRIP_FORCE_N, InputError, Predictor
+from gripforce.parts import SURFACES
 
 __all__ = ["create_app", "server_config", "ErrorBody"]
 

@@ -152,7 +152,12 @@ class Run:
         path = self.root / self.RECORD
         if path.is_file():
             old = self.record
-            for key in ("config", "data_fingerprint", "fold_trials"):
+            if old.config != record.config:
+                fields = sorted(k for k in old.config.keys() | record.config.keys() if old.config.get(k) != record.config.get(k))
+                changed = ", ".join(f"{k} {old.config.get(k)!r} -> {record.config.get(k)!r}" for k in fields)
+                raise GripforceError(f"{self.root}: holds a run with another config ({changed}); "
+                                     "use another output folder to start anew, or the config that made it")
+            for key in ("data_fingerprint", "fold_trials"):
                 if getattr(old, key) != getattr(record, key):
                     raise GripforceError(f"{self.root}: holds a run with another {key.replace('_', ' ')}; "
                                          f"use another output folder to start anew")
