@@ -78,3 +78,35 @@ def test_usage_errors_exit_2(capsys):
 def test_console_script_installed():
     out = subprocess.run([sys.executable, "-m", "gripforce.cli", "--version"], capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.startswith("gripforce ")
+
+
+def _commands(group, path=()):
+    for name, cmd in group.commands.items():
+        if getattr(cmd, "commands", None) is not None:  # a group (typer vendors its own click)
+            yield from _commands(cmd, path + (name,))
+        else:
+            yield path + (name,)
+
+
+# The one vocabulary (docs/vocabulary.md): flags that said another word for the same thing.
+RETIRED = {"--face": "--surface", "--force": "--grip-force", "--fg-prior": "--prior"}
+RETIRED_IN = {("tune",): {"--trials": "--budget"}, ("bench", "train"): {"--size": "--input-size"},
+              ("bench", "learn"): {"--size": "--train-trials"}}
+
+
+def test_every_subcommand_has_help_and_speaks_the_one_vocabulary(capsys):
+    import re
+
+    import typer
+
+    from gripforce.cli import app
+
+    commands = list(_commands(typer.main.get_command(app)))
+    assert len(commands) > 25
+    for path in commands:
+        code = main([*path, "--help"])
+        text = capsys.readouterr().out
+        assert code == 0 and "Usage: gripforce " + " ".join(path) in " ".join(text.split()), path
+        flags = set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", text))
+        for old, new in {**RETIRED, **RETIRED_IN.get(path, {})}.items():
+            assert old not in flags, f"gripforce {' '.join(path)} still takes {old}; the word is {new}"
