@@ -20,8 +20,10 @@ def test_report_holds_every_table_and_plot_and_matches_the_json(tiny_run, learn_
     html = (out / "report.html").read_text()
     for name in report["figures"]:
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
-    assert len(report["figures"]) == 6  # a histogram and a scatter per split
-    assert html.count("data:image/png;base64,") == 6  # self-contained
+    assert len(report["figures"]) == 7  # the training curves, a histogram and a scatter per split
+    assert report["figures"][0] == "training-curves.png"
+    assert html.count("data:image/png;base64,") == 7  # self-contained
+    assert "single model: the model of fold 0" in md and "`" not in html and "{}" not in html and "False" not in html
     for text in (md, html):
         assert "Training results" in text and "Generalization" in text and "noise floor" in text
         assert report["info"]["data_fingerprint"][:16] in text

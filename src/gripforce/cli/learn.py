@@ -35,6 +35,8 @@ def train(
     init: Annotated[Path | None, typer.Option(help="Fine-tune: start each fold from this trained run (same architecture).")] = None,
     freeze_encoder: Annotated[bool | None, typer.Option("--freeze-encoder/--no-freeze-encoder",
                                                         help="With --init: train only the dense head.")] = None,
+    tensorboard: Annotated[bool, typer.Option("--tensorboard", help="Also log each fold's curves for "
+                                              "tensorboard --logdir OUT (pip install 'gripforce[tensorboard]').")] = False,
 ) -> None:
     """Train the SNN or the ResNet-18 with K-fold cross-validation on the training parts.
 
@@ -51,7 +53,12 @@ def train(
              "init_run": str(init.resolve()) if init else None, "freeze_encoder": freeze_encoder}
     cfg = parse_config(TrainConfig, {**base, **{k: v for k, v in flags.items() if v is not None}}, source="gripforce train")
     cfg.check_model(config.name if config else "gripforce train")
-    with progress_bar(detail=False, transient=True) as bar:
+    from contextlib import nullcontext
+
+    from gripforce.training.curves import TensorBoardLog
+
+    board = TensorBoardLog(out) if tensorboard else None
+    with progress_bar(detail=False, transient=True) as bar, board or nullcontext():
         cache_task = bar.add_task(f"caching {cfg.input_size[0]}x{cfg.input_size[1]}", total=None)
         batch_task = bar.add_task("training", total=None, visible=False)
 
@@ -61,6 +68,8 @@ def train(
             bar.console.print(f"fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: train loss {r.train_loss:.4f}, "
                               f"{select}held-out MSE {r.held_mse:.4f}, A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N{mark}",
                               highlight=False)
+            if board is not None:
+                board(r)
 
         result = train_run(
             data, cfg, out, only_folds=fold, on_epoch=on_epoch,

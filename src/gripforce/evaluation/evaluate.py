@@ -43,6 +43,8 @@ class Split:
     """Each trial's commanded grip force F_G, N."""
     surfaces: list[str] = field(default_factory=list)
     """Each trial's gripped surface."""
+    fold: int | None = None
+    """The fold whose model alone predicts this split ("single model"); None for the others."""
 
 
 @dataclass
@@ -140,7 +142,8 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
                                spread=member.std(0) if len(models) > 1 else np.zeros(val_rows.size), **grip(val_rows)))
         ev.info["ensemble_member_std_n"] = float(member.std(0).mean() * scale)
         ev.splits.append(Split("unseen parts (single model)", cache.labels[val_rows], member[0], cache.true_labels[val_rows],
-                               [cache.parts[r] for r in val_rows], cache.ids[val_rows].tolist(), unseen_base, **grip(val_rows)))
+                               [cache.parts[r] for r in val_rows], cache.ids[val_rows].tolist(), unseen_base, **grip(val_rows),
+                               fold=int(infos[0]["fold"])))
     if not ev.splits:
         raise GripforceError(f"{data}: neither the run's training data nor any trial of split 'validation' to evaluate")
     return ev
@@ -188,9 +191,13 @@ def summarize(ev: Evaluation) -> dict[str, Any]:
             "trials": int(s.labels.size), "accuracy_n": a, "precision_n": p, "rmse_n": model_rmse,
             "baselines": scored,
             "loses_to": [name for name, b in scored.items() if b["rmse_n"] <= model_rmse],
-            "per_part": {k: {"accuracy_n": v.accuracy_n, "precision_n": v.precision_n, "rmse_n": v.rmse_n, "trials": v.n}
+            "per_part": {k: {"accuracy_n": v.accuracy_n, "precision_n": v.precision_n, "rmse_n": v.rmse_n, "trials": v.n,
+                             "labels_at_cap": int(sum(1 for q, lab in zip(s.parts, s.labels) if q == k and lab >= 1.0 - 1e-6))}
                          for k, v in accuracy_precision_by_group(s.labels, s.predictions, s.parts, ev.scale).items()},
+            "labels_at_cap": int(np.sum(s.labels >= 1.0 - 1e-6)),
         }
+        if s.fold is not None:
+            entry["fold"] = s.fold
         known = np.isfinite(s.truths)
         if known.all() and known.size > 1:
             ta, tp = accuracy_precision(s.truths, s.predictions, ev.scale)

@@ -1,5 +1,8 @@
-"""The report's figures: the paper's histogram of (l - p) with its Gaussian fit, and the
-scatter of prediction against label."""
+"""The report's figures: the paper's histogram of (l - p) with its Gaussian fit, the scatter
+of prediction against label, each fold's training curves, and the learning curve.
+
+Every figure is drawn at the size the report shows it (its width in inches times DPI is its
+width in px, the HTML shows it at most that wide), with 11 pt text: readable at a glance."""
 
 from __future__ import annotations
 
@@ -7,7 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["histogram", "learning_plot", "scatter"]
+__all__ = ["histogram", "learning_plot", "scatter", "training_curves", "DPI"]
+
+DPI = 100
+"""Dots per inch of every figure: a 5.2 in figure is 520 px, the report's figure width."""
 
 
 def _plt():
@@ -16,6 +22,8 @@ def _plt():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    plt.rcParams.update({"font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "legend.fontsize": 10,
+                         "xtick.labelsize": 10, "ytick.labelsize": 10})
     return plt
 
 
@@ -24,7 +32,7 @@ def histogram(labels: np.ndarray, predictions: np.ndarray, scale: float, title: 
     plt = _plt()
     d = (labels - predictions) * scale
     mu, sd = float(d.mean()), float(d.std(ddof=1)) if d.size > 1 else 0.0
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    fig, ax = plt.subplots(figsize=(5.2, 3.6))
     bins = max(10, min(60, d.size // 8))
     ax.hist(d, bins=bins, density=True, color="tab:blue", alpha=0.6, label="l - p")
     if sd > 0:
@@ -33,31 +41,37 @@ def histogram(labels: np.ndarray, predictions: np.ndarray, scale: float, title: 
                 label=f"Gaussian: {mu:.2f} ± {sd:.2f} N")
     ax.set_xlabel("label - prediction (N)")
     ax.set_ylabel("density")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8)
+    ax.set_title(title)
+    ax.legend()
     fig.tight_layout()
-    fig.savefig(out, dpi=90)
+    fig.savefig(out, dpi=DPI)
     plt.close(fig)
     return out
 
 
 def scatter(labels: np.ndarray, predictions: np.ndarray, parts: list[str], scale: float, title: str, out: Path) -> Path:
-    """Prediction against label in N, one colour per part, with the identity line."""
+    """Prediction against label in N, one colour per part, with the identity line. Labels at
+    the top of the label range (the pull stopped at the force cap before the part slipped:
+    the grip holds at least that much) are drawn as crosses and counted in the legend."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(4.6, 4.4))
+    fig, ax = plt.subplots(figsize=(5.2, 4.8))
+    capped = labels >= 1.0 - 1e-6
     for part in dict.fromkeys(parts):
-        m = np.array([p == part for p in parts])
-        ax.scatter(labels[m] * scale, predictions[m] * scale, s=8, alpha=0.6, label=part)
-    lo, hi = 0.0, scale
+        m = np.array([p == part for p in parts]) & ~capped
+        ax.scatter(labels[m] * scale, predictions[m] * scale, s=10, alpha=0.6, label=part)
+    if capped.any():
+        ax.scatter(labels[capped] * scale, predictions[capped] * scale, s=30, marker="x", color="black",
+                   label=f"label at the {scale:g} N cap ({int(capped.sum())})")
+    lo, hi = 0.0, scale * 1.02
     ax.plot([lo, hi], [lo, hi], color="gray", lw=1)
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
     ax.set_xlabel("label F_max (N)")
     ax.set_ylabel("prediction (N)")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7, markerscale=2)
+    ax.set_title(title)
+    ax.legend(markerscale=1.5, loc="upper left", fontsize=10)
     fig.tight_layout()
-    fig.savefig(out, dpi=90)
+    fig.savefig(out, dpi=DPI)
     plt.close(fig)
     return out
 
@@ -83,10 +97,41 @@ def learning_plot(rows: list[dict], title: str, out: Path) -> Path:
     ax.set_xscale("log")
     ax.set_xlabel("training trials")
     ax.set_ylabel("RMSE on the unseen parts [N]")
-    ax.set_title(title, fontsize=10)
+    ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    ax.legend()
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    fig.savefig(out, dpi=DPI)
     plt.close(fig)
     return out
+
+
+def training_curves(histories: dict[int, list[dict]], title: str, out: Path) -> Path:
+    """Per fold and epoch: the training loss, the RMSE on the held-out fold and on the inner
+    validation split (where the run chose its epoch on one), and the learning rate."""
+    plt = _plt()
+    fig, (loss_ax, err_ax, lr_ax) = plt.subplots(1, 3, figsize=(10.4, 3.6))
+    for k, (fold, rows) in enumerate(sorted(histories.items())):
+        if not rows:
+            continue
+        colour = f"C{k % 10}"
+        epochs = [r["epoch"] + 1 for r in rows]
+        loss_ax.plot(epochs, [r["train_loss"] for r in rows], "-", color=colour, label=f"fold {fold}")
+        err_ax.plot(epochs, [r.get("rmse_n", float("nan")) for r in rows], "o-", color=colour, ms=3, label=f"fold {fold} held-out")
+        inner = [r.get("select_rmse_n") for r in rows]
+        if any(v is not None for v in inner):
+            err_ax.plot(epochs, [float("nan") if v is None else v for v in inner], "--", color=colour,
+                        label=f"fold {fold} inner validation")
+        lr_ax.plot(epochs, [r.get("lr", float("nan")) for r in rows], "-", color=colour, label=f"fold {fold}")
+    loss_ax.set(xlabel="epoch", ylabel="training loss (MSE, labels)", yscale="log")
+    err_ax.set(xlabel="epoch", ylabel="RMSE [N]")
+    lr_ax.set(xlabel="epoch", ylabel="learning rate", yscale="log")
+    for ax in (loss_ax, err_ax, lr_ax):
+        ax.grid(alpha=0.3)
+    err_ax.legend(fontsize=10)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=DPI)
+    plt.close(fig)
+    return out
+

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from gripforce.evaluation.evaluate import Evaluation, summarize, verdict
-from gripforce.evaluation.plots import histogram, scatter
+from gripforce.evaluation.plots import histogram, scatter, training_curves
 from gripforce.evaluation.predictions import write_predictions
 from gripforce.runs import Run
 
@@ -32,18 +32,35 @@ def _rmse(e: dict[str, Any]) -> str:
     return f"{e['rmse_n']:.2f}"
 
 
+def _split_title(name: str, entry: dict[str, Any]) -> str:
+    return f"{name[:-1]}: the model of fold {entry['fold']})" if "fold" in entry and name.endswith(")") else name
+
+
+def per_part_table(entry: dict[str, Any], model_name: str) -> list[str]:
+    """Markdown lines: a row per part and one for all, with its trials, its labels at the force
+    cap, the model's A ± P and RMSE, and each baseline's RMSE on the same trials."""
+    base = entry["baselines"]
+    lines = ["| part | trials | labels at the cap | " + model_name + " A ± P [N] | " + model_name + " RMSE [N] | "
+             + " | ".join(f"{b['what']}: RMSE [N]" for b in base.values()) + " |",
+             "|---|---|---|---|---|" + "---|" * len(base)]
+    rows = [(part, e, {n: b["per_part"].get(part) for n, b in base.items()}) for part, e in entry["per_part"].items()]
+    rows.append(("all", entry, base))
+    for part, e, bases in rows:
+        cap = e.get("labels_at_cap", "")
+        cells = [_rmse(b) if b else "n/a" for b in bases.values()]
+        lines.append(f"| {part} | {e.get('trials', '')} | {cap} | {_ap(e)} | {_rmse(e)} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def markdown_tables(summary: dict[str, Any], model_name: str) -> str:
-    """The paper's "Training results" and "Generalization" tables, each model row beside the
-    baselines scored on the same trials, plus the truth and the noise floor."""
+    """The paper's "Training results" and "Generalization" tables: per part, the model beside the
+    baselines scored on the same trials, then the truth and the noise floor."""
     lines = []
     splits = summary["splits"]
     if "held-out folds" in splits:
         s = splits["held-out folds"]
-        base = s["baselines"]
-        lines += ["### Training results (held-out folds, A ± P and RMSE in N)", "",
-                  "| predictor | A ± P [N] | RMSE [N] |", "|---|---|---|",
-                  f"| {model_name} | {_ap(s)} | {_rmse(s)} |"]
-        lines += [f"| baseline: {b['what']} | {_ap(b)} | {_rmse(b)} |" for b in base.values()]
+        lines += ["### Training results (held-out folds: each trial predicted by the fold model that did not train on it)", ""]
+        lines += per_part_table(s, model_name)
         lines += ["", verdict(s, model_name) + ".", ""]
         if summary["folds"]:
             lines += ["| fold | trials | A ± P [N] | A over the last 3 epochs moved [N] | RMSE over the last 3 epochs moved [N] |",
@@ -55,13 +72,8 @@ def markdown_tables(summary: dict[str, Any], model_name: str) -> str:
         if name not in splits:
             continue
         s = splits[name]
-        parts = list(s["per_part"])
-        lines += [f"### Generalization: {name} (A ± P in N; RMSE in N)", "",
-                  "| predictor | " + " | ".join(parts) + " | all | RMSE |",
-                  "|---|" + "---|" * (len(parts) + 2),
-                  f"| {model_name} | " + " | ".join(_ap(s["per_part"][p]) for p in parts) + f" | {_ap(s)} | {_rmse(s)} |"]
-        lines += [f"| baseline: {b['what']} | " + " | ".join(_ap(b["per_part"][p]) for p in parts) + f" | {_ap(b)} | {_rmse(b)} |"
-                  for b in s["baselines"].values()]
+        lines += [f"### Generalization: {_split_title(name, s)}", ""]
+        lines += per_part_table(s, model_name)
         lines += ["", verdict(s, model_name) + ".", ""]
         if "coverage" in s:
             lines += coverage_table(s["coverage"])
@@ -71,7 +83,10 @@ def markdown_tables(summary: dict[str, Any], model_name: str) -> str:
     for name, s in splits.items():
         truth = _ap(s["against_truth"]) if "against_truth" in s else "n/a"
         floor = _ap(s["label_noise_floor"]) if "label_noise_floor" in s else "n/a"
-        lines.append(f"| {name} | {s['trials']} | {_ap(s)} | {truth} | {floor} | {_ap(s['baselines']['constant'])} |")
+        lines.append(f"| {_split_title(name, s)} | {s['trials']} | {_ap(s)} | {truth} | {floor} | {_ap(s['baselines']['constant'])} |")
+    if any(s.get("labels_at_cap") for s in splits.values()):
+        lines += ["", "A label at the cap is a pull that reached the force cap before the part slipped: the grip holds at "
+                  "least that much, and the label says no more (crosses in the scatter plots)."]
     return "\n".join(lines) + "\n"
 
 
@@ -104,16 +119,22 @@ class WrittenReport:
 
 
 def write_report(ev: Evaluation, out: Path) -> WrittenReport:
-    """Write report.json, report.md, one histogram and one scatter per split, report.html, and
-    every scored trial to predictions.csv."""
+    """Write report.json, report.md, each fold's training curves, one histogram and one scatter
+    per split, report.html, and every scored trial to predictions.csv."""
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(ev)
     model_name = ev.info["config"]["model"] + (" (theta)" if ev.info["config"].get("theta") else "")
     figures: list[tuple[str, Path]] = []
+    histories = {k: Run(ev.run).fold(k).read_history() for k in ev.info["folds"]}
+    if any(histories.values()):
+        figures.append(("training curves per fold (fold-k/history.csv)",
+                        training_curves(histories, f"{model_name}: training curves", out / "training-curves.png")))
     for s in ev.splits:
-        slug = _slug(s.name)
-        figures.append((f"{s.name}: distribution of l - p", histogram(s.labels, s.predictions, ev.scale, f"{model_name}, {s.name}", out / f"hist-{slug}.png")))
-        figures.append((f"{s.name}: prediction against label", scatter(s.labels, s.predictions, s.parts, ev.scale, f"{model_name}, {s.name}", out / f"scatter-{slug}.png")))
+        slug, title = _slug(s.name), _split_title(s.name, summary["splits"][s.name])
+        figures.append((f"{title}: distribution of l - p",
+                        histogram(s.labels, s.predictions, ev.scale, f"{model_name}, {title}", out / f"hist-{slug}.png")))
+        figures.append((f"{title}: prediction against label",
+                        scatter(s.labels, s.predictions, s.parts, ev.scale, f"{model_name}, {title}", out / f"scatter-{slug}.png")))
     summary["model"] = model_name
     summary["figures"] = [p.name for _, p in figures]
     (out / Run.REPORT_JSON).write_text(json.dumps(summary, indent=1))
@@ -126,16 +147,29 @@ def write_report(ev: Evaluation, out: Path) -> WrittenReport:
                                    "predictions": predictions})
 
 
-def _provenance_md(info: dict[str, Any]) -> str:
+def provenance(info: dict[str, Any]) -> list[tuple[str, str]]:
+    """What was evaluated on what, as (label, value) pairs in words (Markdown and HTML alike)."""
     cfg = info["config"]
-    return (f"- dataset: `{info['dataset']}` (fingerprint `{info['data_fingerprint'][:16]}`, {info['rig']} rig, images "
-            f"{info['image_size'][0]}x{info['image_size'][1]})\n"
-            f"- trained on fingerprint `{info['run_data_fingerprint'][:16]}`; folds {info['folds']}\n"
-            f"- model: {cfg['model']} {json.dumps(cfg.get('model_args', {}))}, theta {cfg['theta']}, grip force input "
-            f"{cfg.get('grip_force', False)}, correction over {cfg.get('prior', 'fg_line' if cfg.get('fg_prior') else 'none')}, input "
-            f"{cfg['input_size'][0]}x{cfg['input_size'][1]}, {cfg['epochs']} epochs, {cfg.get('optimizer', 'sgd')} lr {cfg['lr']}, "
-            f"SAM {cfg['sam']} (rho {cfg['rho']}), epoch chosen by {cfg.get('selection', 'the held-out fold (a run from before inner selection)')}\n"
-            f"- gripforce {info['gripforce']}\n")
+    args = ", ".join(f"{k} {v}" for k, v in cfg.get("model_args", {}).items()) or "its defaults"
+    inputs = ", ".join(n for n, on in (("theta", cfg.get("theta")), ("F_G", cfg.get("grip_force"))) if on) or "the images only"
+    prior = {"none": "none (the paper's plain output)", "fg_line": "the line in F_G", "configuration": "F_G, surface and theta"}
+    chosen = cfg.get("selection", "the held-out fold (a run from before inner selection)")
+    return [
+        ("dataset", f"{info['dataset']} (fingerprint {info['data_fingerprint'][:16]}, {info['rig']} rig, images "
+                    f"{info['image_size'][0]}x{info['image_size'][1]})"),
+        ("trained on", f"fingerprint {info['run_data_fingerprint'][:16]}, folds {', '.join(map(str, info['folds']))}"),
+        ("model", f"{cfg['model']} ({args}); inputs: {inputs}; correction over "
+                  f"{prior.get(cfg.get('prior', 'fg_line' if cfg.get('fg_prior') else 'none'), cfg.get('prior'))}; "
+                  f"input {cfg['input_size'][0]}x{cfg['input_size'][1]}"),
+        ("training", f"{cfg['epochs']} epochs, {cfg.get('optimizer', 'sgd')} lr {cfg['lr']:g} "
+                     f"({cfg.get('lr_schedule', 'constant')}), SAM {'on (rho ' + format(cfg['rho'], 'g') + ')' if cfg['sam'] else 'off'}, "
+                     f"epoch kept: {'the last' if chosen == 'last' else 'lowest inner-validation error' if chosen == 'inner' else chosen}"),
+        ("gripforce", str(info["gripforce"])),
+    ]
+
+
+def _provenance_md(info: dict[str, Any]) -> str:
+    return "".join(f"- {label}: {value}\n" for label, value in provenance(info))
 
 
 def _table_html(md_table: str) -> str:
@@ -176,12 +210,13 @@ def _html(ev: Evaluation, summary: dict[str, Any], model_name: str, figures: lis
         f'<figure><img alt="{html.escape(t)}" src="data:image/png;base64,{base64.b64encode(p.read_bytes()).decode()}">'
         f"<figcaption>{html.escape(t)}</figcaption></figure>" for t, p in figures
     )
-    prov = "".join(f"<li>{html.escape(line[2:])}</li>" for line in _provenance_md(info).splitlines())
+    prov = "".join(f"<li><b>{html.escape(label)}</b>: {html.escape(value)}</li>" for label, value in provenance(info))
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>gripforce evaluation: {html.escape(model_name)}</title>
-<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}
-td,th{{border:1px solid #bbb;padding:4px 8px;text-align:right}}th{{background:#eee}}figure{{display:inline-block;margin:6px}}
-img{{max-width:520px}}code{{background:#f3f3f3}}</style></head>
+<style>body{{font-family:sans-serif;font-size:16px;line-height:1.45;max-width:1100px;margin:2em auto;padding:0 1.5em;color:#222}}
+table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #bbb;padding:4px 10px;text-align:right}}td{{white-space:nowrap}}
+td:first-child,th:first-child{{text-align:left}}th{{background:#eee}}figure{{display:inline-block;margin:8px;vertical-align:top}}
+figcaption{{font-size:15px;color:#444}}img{{max-width:100%;height:auto}}code{{background:#f3f3f3}}</style></head>
 <body><h1>Evaluation of {html.escape(model_name)}</h1>
 <p>Run <code>{html.escape(str(ev.run))}</code>. Errors as the paper gives them: accuracy A = mean(l - p) and precision
 P = sample std of (l - p), both times {ev.scale:g} N, shown as A ± P. A positive A predicts less than the label.</p>

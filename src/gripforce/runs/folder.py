@@ -4,7 +4,8 @@
                             preprocessing, label normalisation, image size
     RUN/fold-<k>/model.pt   the fold's kept epoch (a self-describing checkpoint)
     RUN/fold-<k>/last.pt    the latest epoch with optimiser and schedule, for resume
-    RUN/fold-<k>/history.json, fold.json   per-epoch scores; the finished fold's summary
+    RUN/fold-<k>/history.json, .csv        per-epoch scores (loss, held-out and inner RMSE, lr)
+    RUN/fold-<k>/fold.json                 the finished fold's summary
     RUN/cv.json             :class:`CVSummary`: the cross-validated error and the baselines
     RUN/report/             what ``gripforce evaluate`` writes (report.json, .md, .html, figures)
     RUN/model.onnx          the exported ensemble (``gripforce export``)
@@ -110,9 +111,25 @@ class FoldFiles:
     def summary(self) -> Path:
         return self.folder / "fold.json"
 
+    @property
+    def history_csv(self) -> Path:
+        return self.folder / "history.csv"
+
     def read_history(self) -> list[dict[str, Any]]:
         """The per-epoch records ([] before the first epoch)."""
         return json.loads(self.history.read_text()) if self.history.is_file() else []
+
+    def write_history(self, rows: list[dict[str, Any]]) -> None:
+        """The per-epoch records as ``history.json`` and, for spreadsheets and pandas, ``history.csv``
+        (one row an epoch; the columns are the records' keys, in the first record's order)."""
+        import csv
+
+        self.history.write_text(json.dumps(rows, indent=1))
+        columns = list(dict.fromkeys(k for r in rows for k in r))
+        with self.history_csv.open("w", newline="", encoding="utf-8") as f:
+            out = csv.DictWriter(f, columns, restval="")
+            out.writeheader()
+            out.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in rows)
 
 
 class Run:

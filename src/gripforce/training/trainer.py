@@ -7,7 +7,7 @@ import json
 import math
 import os
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -59,6 +59,8 @@ class EpochReport:
     """This epoch is the one kept so far (chosen on the inner validation split, or the last)."""
     select_mse: float | None = None
     """MSE on the inner validation split that chooses the epoch; None for selection 'last'."""
+    row: dict[str, Any] = field(default_factory=dict)
+    """The epoch's whole history record (RMSE in N, the learning rate, ...), for loggers."""
 
 
 def resolve_device(name: str) -> torch.device:
@@ -253,17 +255,19 @@ def train_fold(
             scores = trainer.evaluate()
             select_mse = trainer.evaluate(select_rows)["held_mse"] if select_rows is not None else -float(epoch)
             improved = select_mse < best
-            record = {"epoch": epoch, "train_loss": loss, **scores, "select_mse": select_mse if select_rows is not None else None,
+            inner = select_mse if select_rows is not None else None
+            record = {"epoch": epoch, "train_loss": loss, **scores, "select_mse": inner,
+                      "select_rmse_n": math.sqrt(inner) * labels.scale_n if inner is not None else None,
                       "lr": float(trainer.schedule.get_last_lr()[0])}
             history.append(record)
             if improved:
                 best = select_mse
                 save_checkpoint(files.checkpoint, trainer.scored_model, checkpoint_info(**info_base, metrics=record))
             atomic_torch_save({**trainer.state_dict(), "history": history, "best": best, "epoch": epoch}, last)
-            files.history.write_text(json.dumps(history, indent=1))
+            files.write_history(history)
             if on_epoch is not None:
                 on_epoch(EpochReport(fold, epoch, cfg.epochs, loss, scores["held_mse"], scores["accuracy_n"],
-                                     scores["precision_n"], improved, record["select_mse"]))
+                                     scores["precision_n"], improved, record["select_mse"], record))
         if world > 1:
             torch.distributed.barrier()
     kept = (min(history, key=lambda r: r["select_mse"]) if select_rows is not None else history[-1]) if history else {}
