@@ -20,7 +20,9 @@ const __err = console.error; console.error = (...a) => { window.__errors.push(a.
 window.addEventListener('load', () => {
   const imgs = [...document.images];
   const broken = imgs.filter(i => !(i.complete && i.naturalWidth > 0)).length;
-  document.documentElement.setAttribute('data-check', JSON.stringify({errors: window.__errors, images: imgs.length, broken}));
+  const count = document.getElementById('count');
+  document.documentElement.setAttribute('data-check', JSON.stringify({errors: window.__errors, images: imgs.length, broken,
+    count: count ? count.textContent : null}));
 });
 </script>"""
 
@@ -40,14 +42,14 @@ def _run(args: list[str]) -> str:
     return subprocess.run(base + args, capture_output=True, text=True, timeout=120).stdout
 
 
-def check_page(page: Path, screenshot: Path | None = None, width: int = 1280, height: int = 2000) -> dict:
-    """Load ``page`` with a probe script injected: {'errors': [...], 'images': n, 'broken': n};
-    writes a screenshot where asked."""
+def check_page(page: Path, screenshot: Path | None = None, width: int = 1280, height: int = 2000, query: str = "") -> dict:
+    """Load ``page`` (with ``?query``) with a probe script injected: {'errors': [...], 'images': n,
+    'broken': n, 'count': the text of #count or None}; writes a screenshot where asked."""
     probed = page.with_name(page.stem + ".probe.html")
     text = page.read_text(encoding="utf-8")
     probed.write_text(re.sub(r"<head>", "<head>" + _PROBE, text, count=1), encoding="utf-8")
     try:
-        dom = _run(["--dump-dom", probed.resolve().as_uri()])
+        dom = _run(["--dump-dom", probed.resolve().as_uri() + (f"?{query}" if query else "")])
     finally:
         probed.unlink()
     found = re.search(r'data-check="([^"]*)"', dom)

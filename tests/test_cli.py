@@ -110,3 +110,46 @@ def test_every_subcommand_has_help_and_speaks_the_one_vocabulary(capsys):
         flags = set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", text))
         for old, new in {**RETIRED, **RETIRED_IN.get(path, {})}.items():
             assert old not in flags, f"gripforce {' '.join(path)} still takes {old}; the word is {new}"
+
+
+def test_data_info_shows_each_parts_role_and_the_label_histogram(capsys, small_dataset):
+    code, out, _ = run(capsys, "data", "info", str(small_dataset), "--json")
+    info = json.loads(out)
+    assert info["roles"] == {"ball_bearing": ["train"], "gear": ["train"], "gear_1": ["validation"]}
+    assert sum(b["trials"] for b in info["label_histogram"]) == info["label_range_n"]["n"]
+    assert all(b["to_n"] - b["from_n"] == 2.5 for b in info["label_histogram"])
+    code, out, _ = run(capsys, "data", "info", str(small_dataset))
+    assert code == 0 and "labels of ok trials" in out and "█" in out and "validation" in out
+
+
+def test_data_show_prints_the_trial_and_draws_its_images_and_pull(capsys, small_dataset, tmp_path):
+    code, out, _ = run(capsys, "data", "show", str(small_dataset), "3", "--out", str(tmp_path / "t3.png"))
+    assert code == 0
+    assert "trial 3: gear_1 face" in out and "splits validation" in out and "true slip force 12.00 N" in out
+    assert (tmp_path / "t3.png").read_bytes()[:4] == b"\x89PNG"
+    code, _, err = run(capsys, "data", "show", str(small_dataset), "99")
+    assert code == 1 and "no trial with id 99" in err
+
+
+def test_data_gallery_is_one_page_that_filters_and_decodes_in_chromium(capsys, small_dataset, tmp_path):
+    import os
+    from pathlib import Path
+
+    from tests.browser import check_page
+
+    page = tmp_path / "gallery.html"
+    code, out, _ = run(capsys, "data", "gallery", str(small_dataset), "--out", str(page))
+    assert code == 0 and "12 trials" in out
+    text = page.read_text()
+    assert text.count('class="trial"') == 12 and text.count("data:image/png;base64,") == 24 and "src=\"http" not in text
+    code, _, err = run(capsys, "data", "gallery", str(small_dataset), "--status", "slipped")
+    assert code == 1 and "must be one of ok, no-slip-before-cap, failed" in err
+    code, _, err = run(capsys, "data", "gallery", str(small_dataset), "--part", "sprocket")
+    assert code == 1 and "parts: ball_bearing, gear, gear_1" in err
+    shots = Path(os.environ.get("GRIPFORCE_SCREENSHOTS", tmp_path))
+    shots.mkdir(parents=True, exist_ok=True)
+    result = check_page(page, shots / "gallery.png", height=1200)
+    assert result["errors"] == [] and result["images"] == 24 and result["broken"] == 0
+    assert result["count"] == "12 of 12 trials shown"
+    assert check_page(page, query="part=gear_1")["count"] == "4 of 12 trials shown"  # filtered in the page
+

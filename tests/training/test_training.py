@@ -301,3 +301,26 @@ def test_fine_tuning_starts_from_a_run_and_refuses_another_architecture(tiny_run
     capsys.readouterr()
     assert main(["train", "--data", str(learn_data), "--init", str(tmp_path / "nowhere"), "--out", str(tmp_path / "y")]) == 1
     assert "not a training run" in capsys.readouterr().err
+
+
+def test_train_writes_history_csv_and_tensorboard_curves(learn_data, tmp_path, capsys):
+    """Each fold's epochs land in history.csv and, with --tensorboard, in event files that
+    TensorBoard's own reader reads back."""
+    import csv
+
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out = tmp_path / "run"
+    code = main(["train", "--data", str(learn_data), "--model", "snn_narrow", "--folds", "2", "--epochs", "2",
+                 "--input-size", "64x48", "--max-trials", "30", "--out", str(out), "--tensorboard"])
+    assert code == 0, capsys.readouterr().err
+    for k in (0, 1):
+        with (out / f"fold-{k}" / "history.csv").open() as f:
+            rows = list(csv.DictReader(f))
+        assert [int(r["epoch"]) for r in rows] == [0, 1]
+        assert {"train_loss", "rmse_n", "select_rmse_n", "lr"} <= set(rows[0])
+        events = EventAccumulator(str(out / "tensorboard" / f"fold-{k}"))
+        events.Reload()
+        rmse = events.Scalars("rmse_n/held_out")
+        assert [e.step for e in rmse] == [1, 2]
+        assert rmse[-1].value == pytest.approx(float(rows[-1]["rmse_n"]), rel=1e-5)

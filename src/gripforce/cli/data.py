@@ -1,4 +1,4 @@
-"""Datasets: ``label``, ``data info|verify|merge``, ``plot trial``."""
+"""Datasets: ``label``, ``data info|show|gallery|verify|merge``, ``plot trial``."""
 
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def data_info(
     dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
 ) -> None:
-    """Counts per part, status and split, and the label range in N."""
+    """Counts per part, status and split, each part's role, and the labels' range and histogram in N."""
     from gripforce.data.store import Dataset
 
     with Dataset.open(dataset) as ds:
@@ -58,10 +58,11 @@ def data_info(
     console.print(f"[bold]{info['path']}[/]: {info['trials']} trials, {info['rig']} rig, {info['sensor']}, "
                   f"images {info['image_size'][0]}x{info['image_size'][1]}, schema v{info['schema_version']}")
     statuses = list(info["by_status"])
-    table = Table("part", *statuses, "total", title="trials per part and status")
+    table = Table("part", "role (splits)", *statuses, "total", title="trials per part and status")
     for part, counts in info["by_part"].items():
-        table.add_row(part, *(str(counts[s]) for s in statuses), str(sum(counts.values())))
-    table.add_row("[bold]all[/]", *(str(info["by_status"][s]) for s in statuses), str(info["trials"]))
+        table.add_row(part, ", ".join(info["roles"].get(part, [])) or "none", *(str(counts[s]) for s in statuses),
+                      str(sum(counts.values())))
+    table.add_row("[bold]all[/]", "", *(str(info["by_status"][s]) for s in statuses), str(info["trials"]))
     console.print(table)
     if info["by_split"]:
         splits = Table("split", "trials", title="splits")
@@ -73,6 +74,11 @@ def data_info(
     rng = info["label_range_n"]
     if rng:
         console.print(f"F_max of ok trials: {rng['min']:.2f} .. {rng['max']:.2f} N (mean {rng['mean']:.2f} N, n = {rng['n']})")
+        most = max(b["trials"] for b in info["label_histogram"])
+        hist = Table("F_max [N]", "trials", "", title="labels of ok trials", box=None)
+        for b in info["label_histogram"]:
+            hist.add_row(f"{b['from_n']:5.1f} .. {b['to_n']:5.1f}", str(b["trials"]), "█" * max(1, round(40 * b["trials"] / most)))
+        console.print(hist)
     else:
         console.print("no labelled trials")
     console.print(f"fingerprint {info['fingerprint'][:16]}")
@@ -120,3 +126,51 @@ def plot_trial(
     with Dataset.open(dataset) as ds:
         path = draw(ds, trial_id, out or Path(f"trial-{trial_id}.png"))
     console.print(f"wrote {path}")
+
+
+@data_app.command("show")
+def data_show(
+    dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
+    trial_id: Annotated[int, typer.Argument(help="Trial id.")],
+    out: Annotated[Path | None, typer.Option(help="PNG file (default: trial-ID.png here).")] = None,
+) -> None:
+    """One trial: its grip configuration and label, and a figure of its image pair and its pull."""
+    from gripforce.data.store import Dataset
+    from gripforce.experiment.plots import plot_trial as draw
+
+    with Dataset.open(dataset) as ds:
+        row = ds.trial(trial_id)
+        g, o = row.grip, row.outcome
+        console.print(f"trial {row.id}: {g.part} {g.face}, y {g.y_mm:g} mm, z {g.z_mm:g} mm, theta {g.theta_deg:g}°, "
+                      f"F_G {g.grip_force_n:g} N (repeat {g.repeat}); splits {', '.join(row.splits) or 'none'}", highlight=False)
+        label = f"F_max {o.f_max_n:.2f} N (label {o.label:.4f})" if o.label is not None else "no label"
+        extra = f"; true slip force {o.true_slip_force_n:.2f} N" if o.true_slip_force_n is not None else ""
+        console.print(f"{o.status.value}: {label}{extra}" + (f"; {o.fault or o.reason}" if (o.fault or o.reason) else ""),
+                      highlight=False)
+        path = draw(ds, trial_id, out or Path(f"trial-{trial_id}.png"))
+    console.print(f"wrote {path}")
+
+
+@data_app.command("gallery")
+def data_gallery(
+    dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
+    out: Annotated[Path, typer.Option(help="HTML file (self-contained).")] = Path("gallery.html"),
+    part: Annotated[str | None, typer.Option(help="Only this part's trials.")] = None,
+    status: Annotated[str | None, typer.Option(help="Only trials of this status: ok, no-slip-before-cap or failed.")] = None,
+    limit: Annotated[int, typer.Option(min=1, help="At most this many trials, in id order.")] = 200,
+) -> None:
+    """The trials' image pairs with their labels on one HTML page, filterable by part, surface and status."""
+    from gripforce.data.gallery import write_gallery
+    from gripforce.data.store import Dataset
+    from gripforce.labels import TrialStatus
+
+    statuses = [s.value for s in TrialStatus]
+    if status is not None and status not in statuses:
+        raise GripforceError(f"--status {status!r}: must be one of {', '.join(statuses)}")
+    with Dataset.open(dataset) as ds:
+        parts = sorted(ds.summary()["by_part"])
+        if part is not None and part not in parts:
+            raise GripforceError(f"--part {part!r}: {dataset} has no trials of it (parts: {', '.join(parts)})")
+        path, n = write_gallery(ds, out, part, status, limit)
+    console.print(f"wrote {path}: {n} trials")
+

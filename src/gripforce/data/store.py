@@ -43,6 +43,8 @@ from gripforce.labels import TrialStatus
 __all__ = ["Dataset", "LabelChange"]
 
 INDEX = "index.sqlite"
+LABEL_BIN_N = 2.5
+"""Width of the label histogram's bins in ``data info``, N."""
 TRIALS = "trials"
 CHECKED = "cache/checked.sqlite"
 _CREATE_LEFTOVERS = (".writer.lock", f".{INDEX}.creating", f".{INDEX}.creating-wal", f".{INDEX}.creating-shm")
@@ -588,7 +590,8 @@ class Dataset:
         return h.hexdigest()
 
     def summary(self) -> dict[str, Any]:
-        """Counts per part, status and split, and the label range in N (what ``data info`` prints)."""
+        """Counts per part, status and split, each part's splits (its role), the label range and
+        histogram in N (what ``data info`` prints)."""
         parts: dict[str, Counter[str]] = {}
         for part, status, n in self.conn.execute("SELECT part, status, COUNT(*) FROM trials GROUP BY part, status"):
             parts.setdefault(part, Counter())[status] = n
@@ -598,6 +601,13 @@ class Dataset:
         lo, hi, mean, n_ok = self.conn.execute(
             "SELECT MIN(f_max_n), MAX(f_max_n), AVG(f_max_n), COUNT(*) FROM trials WHERE status = 'ok'"
         ).fetchone()
+        roles: dict[str, list[str]] = {}
+        for part, split in self.conn.execute(
+                "SELECT DISTINCT t.part, s.name FROM trials t JOIN splits s ON s.trial_id = t.id ORDER BY t.part, s.name"):
+            roles.setdefault(part, []).append(split)
+        width = LABEL_BIN_N
+        bins = [{"from_n": b * width, "to_n": (b + 1) * width, "trials": n} for b, n in self.conn.execute(
+            "SELECT CAST(f_max_n / ? AS INTEGER) AS b, COUNT(*) FROM trials WHERE status = 'ok' GROUP BY b ORDER BY b", (width,))]
         return {
             "path": str(self.root),
             "schema_version": SCHEMA_VERSION,
@@ -609,6 +619,8 @@ class Dataset:
             "by_part": {p: {s.value: c.get(s.value, 0) for s in TrialStatus} for p, c in sorted(parts.items())},
             "by_split": self.splits(),
             "label_range_n": None if n_ok == 0 else {"min": lo, "max": hi, "mean": mean, "n": n_ok},
+            "label_histogram": bins,
+            "roles": {p: roles.get(p, []) for p in sorted(parts)},
             "label_params": self.meta.labels.model_dump(),
             "fingerprint": self.fingerprint(),
         }

@@ -1,4 +1,5 @@
-"""The paper's figure "Determination of the maximum pull force" for one recorded trial."""
+"""One recorded trial as a figure: its two tactile images above the paper's figure
+"Determination of the maximum pull force"."""
 
 from __future__ import annotations
 
@@ -12,8 +13,8 @@ __all__ = ["plot_trial"]
 
 
 def plot_trial(ds: Dataset, trial_id: int, out: Path) -> Path:
-    """F_des and F_z over time, the epsilon band around F_des, T_slip and F_max marked, and the
-    displacement z on a second axis; PNG."""
+    """The left and right jaw's images, then F_des and F_z over time, the epsilon band around
+    F_des, T_slip and F_max marked, and the displacement z on a second axis; PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -24,7 +25,17 @@ def plot_trial(ds: Dataset, trial_id: int, out: Path) -> Path:
         raise GripforceError(f"{ds.root}: trial {trial_id} has no pull log to plot ({row.outcome.fault or row.outcome.reason})")
     log = ds.pull(trial_id)
     eps = row.label_epsilon_n or ds.meta.labels.epsilon_n
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    plt.rcParams.update({"font.size": 11, "legend.fontsize": 10})
+    has_images = "left.png" in row.files and "right.png" in row.files
+    fig = plt.figure(figsize=(9, 8.2 if has_images else 4.8))
+    grid = fig.add_gridspec(2 if has_images else 1, 2, height_ratios=[1, 1.15] if has_images else [1])
+    if has_images:
+        for col, (side, image) in enumerate(zip(("left", "right"), ds.images(trial_id))):
+            img_ax = fig.add_subplot(grid[0, col])
+            img_ax.imshow(image)
+            img_ax.set_axis_off()
+            img_ax.set_title(f"{side} jaw")
+    ax = fig.add_subplot(grid[-1, :])
     ax.fill_between(log.t, log.f_des - eps, log.f_des + eps, step="post", color="tab:blue", alpha=0.15,
                     label=f"F_des ± ε (ε = {eps:g} N)")
     ax.step(log.t, log.f_des, where="post", color="tab:blue", lw=1.2, label="F_des (commanded)")
@@ -43,8 +54,8 @@ def plot_trial(ds: Dataset, trial_id: int, out: Path) -> Path:
     z_ax.set_ylabel("z (mm)", color="tab:green")
     g = row.grip
     ax.set_title(f"trial {trial_id}: {g.part} {g.face}, y={g.y_mm:g} z={g.z_mm:g} mm θ={g.theta_deg:g}°, "
-                 f"F_G={g.grip_force_n:g} N; {o.status.value}", fontsize=9)
-    ax.legend(loc="upper left", fontsize=7)
+                 f"F_G={g.grip_force_n:g} N; {o.status.value}", fontsize=11)
+    ax.legend(loc="upper left", fontsize=10)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
