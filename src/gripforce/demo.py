@@ -84,7 +84,7 @@ def run_demo(out: Path, say: Callable[[str], None], progress_factory: Callable[[
     for name, run in runs.items():
         reports[name] = write_report(evaluate_run(run, data), Run(run).report_dir).summary
     compare = out / "compare.md"
-    compare.write_text(compare_runs([(n, r) for n, r in reports.items()]))
+    compare.write_text(compare_runs([(n, r) for n, r in reports.items()]).markdown())
     served = runs["snn"]  # its whole fold ensemble decides within one camera frame (docs/service.md)
     onnx, _ = export_onnx(served)
     return DemoResult(data, runs, reports, compare, served, onnx)

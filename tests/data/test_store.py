@@ -93,7 +93,7 @@ def test_missing_and_corrupt_images_name_trial_and_file(small_dataset):
     (small_dataset / "trials" / "000006" / "left.png").write_bytes(b"JFIF not a png")
     (small_dataset / "trials" / "000007" / "pull.npz").write_bytes(b"nonsense")
     with Dataset.open(small_dataset) as ds:
-        with pytest.raises(TrialDataError, match=r"trial 4: right.png: file is missing"):
+        with pytest.raises(TrialDataError, match=r"trial 4: right.png: no such file in .*000004"):
             ds.images(4)
         with pytest.raises(TrialDataError, match=r"trial 5: left.png: corrupt PNG"):
             ds.images(5)

@@ -110,6 +110,8 @@ def test_predict_cli(tiny_run, frames, tmp_path, capsys):
     (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\nbroken")
     assert main(["predict", "--run", str(tiny_run), str(tmp_path / "bad.png"), str(tmp_path / "r.png")]) == 1
     assert "bad.png: corrupt PNG" in capsys.readouterr().err
+    assert main(["predict", "--run", str(tiny_run), str(tmp_path / "nope.png"), str(tmp_path / "r.png")]) == 1
+    assert capsys.readouterr().err.split() == ["error:", "left:", "nope.png:", "no", "such", "file", "in", str(tmp_path)]
     assert main(["predict", "--run", str(tiny_run), str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--theta", "15"]) == 1
     assert "trained without theta" in capsys.readouterr().err
 

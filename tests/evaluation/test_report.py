@@ -74,9 +74,32 @@ def test_predictions_csv_agrees_with_the_report(tiny_run, learn_data, tmp_path):
 def test_report_compare(tiny_run, learn_data, capsys):
     assert main(["evaluate", "--run", str(tiny_run), "--data", str(learn_data)]) == 0
     capsys.readouterr()
-    assert main(["report", "compare", str(tiny_run), str(tiny_run)]) == 0
-    table = capsys.readouterr().out
-    assert table.count("| tiny | snn |") == 2 and "gear_2 [N]" in table
+    assert main(["report", "compare", str(tiny_run), str(tiny_run), "--out", str(tiny_run.parent / "cmp.md")]) == 0
+    printed = capsys.readouterr().out
+    assert "runs compared" in printed and "gear_2 A ± P" in printed and "noise floor RMSE" in printed
+    md = (tiny_run.parent / "cmp.md").read_text()
+    report = json.loads((tiny_run / "report" / "report.json").read_text())
+    unseen = report["splits"]["unseen parts (ensemble)"]
+    mine = f"{unseen['accuracy_n']:+.2f} ± {unseen['precision_n']:.2f} | {unseen['rmse_n']:.2f} | " \
+           f"{unseen['label_noise_floor']['rmse_n']:.2f} |"
+    assert md.count(mine) == 2 and md.count("| baseline | a line in F_G |") == 1
+    assert "configs differ" not in md  # one run twice: nothing differs
+    assert main(["report", "compare", str(tiny_run), "--out", str(tiny_run.parent / "cmp.txt")]) == 1
+
+
+def test_report_compare_names_the_config_fields_that_differ_and_renders_html(tiny_run, prior_run, learn_data, tmp_path, capsys):
+    from tests.browser import check_page
+
+    for run in (tiny_run, prior_run):
+        assert main(["evaluate", "--run", str(run), "--data", str(learn_data)]) == 0
+    page = tmp_path / "cmp.html"
+    assert main(["report", "compare", str(tiny_run), str(prior_run), "--out", str(page)]) == 0
+    printed = capsys.readouterr().out
+    assert "where the runs' configs differ" in printed and "prior" in printed
+    text = page.read_text()
+    assert "<td>configuration</td>" in text and "<td>none</td>" in text
+    result = check_page(page)
+    assert result["errors"] == []
 
 
 def test_compare_needs_a_run_with_an_evaluation(tmp_path, capsys):

@@ -11,6 +11,7 @@ from rich.table import Table
 
 from gripforce.cli._app import app, console, err_console, progress_bar, report_app
 from gripforce.cli.options import parse_size
+from gripforce.errors import GripforceError
 
 
 @app.command()
@@ -158,17 +159,30 @@ def evaluate(
 @report_app.command("compare")
 def report_compare(
     runs: Annotated[list[Path], typer.Argument(help="Run folders, each evaluated (RUN/report/report.json).")],
-    out: Annotated[Path | None, typer.Option(help="Also write the table to this Markdown file.")] = None,
+    out: Annotated[Path | None, typer.Option(help="Also write it to this file: .md (Markdown) or .html (a page).")] = None,
 ) -> None:
-    """Set evaluated runs side by side (SNN against ResNet-18, with and without theta)."""
+    """Set evaluated runs side by side: A ± P per unseen part, RMSE, the baselines, the noise floor, config differences."""
     from gripforce.evaluation.report import compare_runs
     from gripforce.runs import Run
 
-    reports = [(run.name, Run.open(run).report()) for run in runs]
-    table = compare_runs(reports)
-    console.print(table, markup=False, highlight=False)
+    if out is not None and out.suffix not in (".md", ".html"):
+        raise GripforceError(f"--out {out}: must end in .md or .html")
+    names = [run.name for run in runs]
+    labels = [n if names.count(n) == 1 else str(run) for n, run in zip(names, runs)]  # two runs of one name: their paths
+    cmp = compare_runs([(label, Run.open(run).report()) for label, run in zip(labels, runs)])
+    table = Table(*cmp.header, title="runs compared (A ± P and RMSE in N)")
+    for r in cmp.rows:
+        table.add_row(*r)
+    console.print(table)
+    for v in cmp.verdicts:
+        console.print(f"- {v}", highlight=False)
+    if cmp.config_rows:
+        configs = Table(*cmp.config_header, title="where the runs' configs differ")
+        for r in cmp.config_rows:
+            configs.add_row(*r)
+        console.print(configs)
     if out is not None:
-        out.write_text(table)
+        out.write_text(cmp.markdown() if out.suffix == ".md" else cmp.html())
         console.print(f"wrote {out}")
 
 

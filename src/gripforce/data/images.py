@@ -69,7 +69,8 @@ def decode_png(data: bytes, where: str, size: tuple[int, int] | None = None,
 
 def read_png(path: Path, where: str, size: tuple[int, int] | None = None,
              error: type[Exception] = TrialDataError) -> np.ndarray:
-    """Read an RGB PNG file (see :func:`decode_png`); ``where`` names the trial in errors."""
+    """Read an RGB PNG file (see :func:`decode_png`); errors name ``where`` (the trial, or the
+    image's role) and the file once."""
     if not path.is_file():
-        raise error(f"{where}: {path.name}: file is missing ({path})")
+        raise error(f"{where}: {path.name}: no such file" + ("" if path.parent == Path(".") else f" in {path.parent}"))
     return decode_png(path.read_bytes(), f"{where}: {path.name}", size, error)

@@ -123,9 +123,13 @@ def training_curves(histories: dict[int, list[dict]], title: str, out: Path) -> 
             err_ax.plot(epochs, [float("nan") if v is None else v for v in inner], "--", color=colour,
                         label=f"fold {fold} inner validation")
         lr_ax.plot(epochs, [r.get("lr", float("nan")) for r in rows], "-", color=colour, label=f"fold {fold}")
-    loss_ax.set(xlabel="epoch", ylabel="training loss (MSE, labels)", yscale="log")
+    loss_ax.set(xlabel="epoch", ylabel="training loss (MSE, labels)")
     err_ax.set(xlabel="epoch", ylabel="RMSE [N]")
-    lr_ax.set(xlabel="epoch", ylabel="learning rate", yscale="log")
+    lr_ax.set(xlabel="epoch", ylabel="learning rate")
+    for ax in (loss_ax, lr_ax):  # log where every value is positive (a warm-up may start at 0)
+        values = [v for line in ax.get_lines() for v in line.get_ydata() if np.isfinite(v)]
+        if values and min(values) > 0:
+            ax.set_yscale("log")
     for ax in (loss_ax, err_ax, lr_ax):
         ax.grid(alpha=0.3)
     err_ax.legend(fontsize=10)

@@ -16,7 +16,7 @@ from gripforce.evaluation.plots import histogram, scatter, training_curves
 from gripforce.evaluation.predictions import write_predictions
 from gripforce.runs import Run
 
-__all__ = ["write_report", "markdown_tables", "compare_runs"]
+__all__ = ["Comparison", "write_report", "markdown_tables", "compare_runs"]
 
 
 def _ap(e: dict[str, Any]) -> str:
@@ -228,32 +228,77 @@ P = sample std of (l - p), both times {ev.scale:g} N, shown as A ± P. A positiv
 """
 
 
-def compare_runs(reports: list[tuple[str, dict[str, Any]]]) -> str:
-    """A Markdown table setting several runs' evaluations side by side, A ± P per unseen part
-    and RMSE, with the baselines of the first run that has them (all runs of one dataset
-    share its training trials, hence its baselines)."""
+@dataclass(frozen=True)
+class Comparison:
+    """Several evaluated runs side by side: one table (a row per run, then one per baseline),
+    each run's sentence against the baselines, and the config fields in which the runs differ."""
+
+    header: list[str]
+    rows: list[list[str]]
+    verdicts: list[str]
+    config_header: list[str]
+    config_rows: list[list[str]]
+
+    def markdown(self) -> str:
+        def table(header: list[str], rows: list[list[str]]) -> list[str]:
+            return ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"] + ["| " + " | ".join(r) + " |" for r in rows]
+
+        lines = table(self.header, self.rows)
+        if self.verdicts:
+            lines += ["", "On the unseen parts:", ""] + [f"- {v}" for v in self.verdicts]
+        if self.config_rows:
+            lines += ["", "Where the runs' configs differ:", ""] + table(self.config_header, self.config_rows)
+        return "\n".join(lines) + "\n"
+
+    def html(self) -> str:
+        def table(header: list[str], rows: list[list[str]]) -> str:
+            head = "".join(f"<th>{html.escape(c)}</th>" for c in header)
+            body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
+            return f"<table><tr>{head}</tr>{body}</table>"
+
+        verdicts = "".join(f"<li>{html.escape(v).replace('does NOT beat', '<strong>does NOT beat</strong>')}</li>"
+                           for v in self.verdicts)
+        config = (f"<h2>Where the runs' configs differ</h2>{table(self.config_header, self.config_rows)}"
+                  if self.config_rows else "")
+        return (f"<!doctype html><html><head><meta charset=\"utf-8\"><title>gripforce: runs compared</title><style>"
+                "body{font-family:sans-serif;font-size:16px;margin:2em;color:#222}table{border-collapse:collapse;margin:1em 0}"
+                "td,th{border:1px solid #bbb;padding:4px 10px;text-align:right;white-space:nowrap}"
+                "td:first-child,th:first-child,td:nth-child(2),th:nth-child(2){text-align:left}th{background:#eee}</style>"
+                f"</head><body><h1>Runs compared (A ± P and RMSE in N)</h1>{table(self.header, self.rows)}"
+                f"<h2>On the unseen parts</h2><ul>{verdicts}</ul>{config}</body></html>\n")
+
+
+def compare_runs(reports: list[tuple[str, dict[str, Any]]]) -> Comparison:
+    """Set several runs' evaluations side by side: held-out folds, A ± P per unseen part, all
+    unseen parts with RMSE, and the label noise floor, per run; then the baselines of the first
+    run that has them (runs of one dataset share its training trials, hence its baselines);
+    then the config fields in which the runs differ."""
+    unseen_of = {run: r["splits"].get("unseen parts (ensemble)", {}) for run, r in reports}
     parts: list[str] = []
-    for _, r in reports:
-        for p in r["splits"].get("unseen parts (ensemble)", {}).get("per_part", {}):
-            if p not in parts:
-                parts.append(p)
-    head = "| run | model | held-out folds [N] | " + " | ".join(f"{p} [N]" for p in parts) + " | unseen, all [N] | unseen RMSE [N] |"
-    lines = [head, "|---" * (5 + len(parts)) + "|"]
+    for unseen in unseen_of.values():
+        parts += [p for p in unseen.get("per_part", {}) if p not in parts]
+    header = (["run", "model", "held-out A ± P", "held-out RMSE"] + [f"{p} A ± P" for p in parts]
+              + ["unseen A ± P", "unseen RMSE", "noise floor RMSE"])
 
-    def row(run: str, model: str, held: dict | None, unseen: dict) -> str:
-        cells = [_ap(unseen["per_part"][p]) if p in unseen.get("per_part", {}) else "n/a" for p in parts]
-        return (f"| {run} | {model} | {_ap(held) if held else 'n/a'} | " + " | ".join(cells)
-                + f" | {_ap(unseen) if unseen else 'n/a'} | {_rmse(unseen) if unseen else 'n/a'} |")
+    def row(run: str, model: str, held: dict | None, unseen: dict, floor: dict | None) -> list[str]:
+        return ([run, model, _ap(held) if held else "n/a", _rmse(held) if held else "n/a"]
+                + [_ap(unseen["per_part"][p]) if p in unseen.get("per_part", {}) else "n/a" for p in parts]
+                + [_ap(unseen) if unseen else "n/a", _rmse(unseen) if unseen else "n/a", _rmse(floor) if floor else "n/a"])
 
-    verdicts = []
+    rows, verdicts = [], []
     for run, r in reports:
-        unseen = r["splits"].get("unseen parts (ensemble)", {})
-        lines.append(row(run, r["model"], r["splits"].get("held-out folds"), unseen))
+        unseen = unseen_of[run]
+        rows.append(row(run, r["model"], r["splits"].get("held-out folds"), unseen, unseen.get("label_noise_floor")))
         if unseen.get("baselines"):
-            verdicts.append(f"- {run}: {verdict(unseen, r['model'])}.")
+            verdicts.append(f"{run}: {verdict(unseen, r['model'])}.")
     first = next((r for _, r in reports if r["splits"].get("unseen parts (ensemble)", {}).get("baselines")), None)
     if first is not None:
         held_base = first["splits"].get("held-out folds", {}).get("baselines", {})
         for name, b in first["splits"]["unseen parts (ensemble)"]["baselines"].items():
-            lines.append(row("baseline", b["what"], held_base.get(name), b))
-    return "\n".join(lines) + "\n" + ("\nOn the unseen parts:\n\n" + "\n".join(verdicts) + "\n" if verdicts else "")
+            rows.append(row("baseline", b["what"], held_base.get(name), b, None))
+    configs = [(run, r.get("info", {}).get("config", {})) for run, r in reports]
+    keys = sorted({k for _, c in configs for k in c})
+    differ = [k for k in keys if len({json.dumps(c.get(k), sort_keys=True) for _, c in configs}) > 1]
+    config_rows = [[run] + [json.dumps(c.get(k)) if not isinstance(c.get(k), str) else c[k] for k in differ]
+                   for run, c in configs] if differ else []
+    return Comparison(header, rows, verdicts, ["run"] + differ, config_rows)
