@@ -54,9 +54,9 @@ def _root(
 
 def progress_bar(indent: str = "", detail: bool = True, transient: bool = False) -> Progress:
     """The bar of long commands on stderr: description, bar, counts, the task's ``part`` field
-    (with ``detail``), time elapsed and time left."""
+    (with ``detail``), and the time elapsed and left, each labelled."""
     columns = [TextColumn(indent + "[bold]{task.description}"), BarColumn(), MofNCompleteColumn()]
     if detail:
         columns.append(TextColumn("{task.fields[part]}"))
-    columns += [TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn()]
+    columns += [TextColumn("elapsed"), TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn()]
     return Progress(*columns, console=err_console, transient=transient)

@@ -59,11 +59,21 @@ def train(
     from gripforce.training.curves import TensorBoardLog
 
     board = TensorBoardLog(out) if tensorboard else None
+    n_folds = len(set(fold)) if fold else cfg.folds
     with progress_bar(detail=False, transient=True) as bar, board or nullcontext():
         cache_task = bar.add_task(f"caching {cfg.input_size[0]}x{cfg.input_size[1]}", total=None)
-        batch_task = bar.add_task("training", total=None, visible=False)
+        # every epoch of every fold to train, in epochs (a batch advances it by its share of one)
+        overall = bar.add_task("all folds (epochs)", total=n_folds * cfg.epochs, visible=False)
+        batch_task = bar.add_task("epoch (batches)", total=None, visible=False)
+        epochs_done = [0]
+
+        def on_batch(b: int, n: int) -> None:
+            bar.update(cache_task, visible=False)  # the cache is built (or was found) once batches run
+            bar.update(batch_task, completed=b, total=n, visible=True)
+            bar.update(overall, completed=min(epochs_done[0] + b / n, n_folds * cfg.epochs), visible=True)
 
         def on_epoch(r):
+            epochs_done[0] += 1
             mark = " *" if r.best else ""  # the epoch kept so far, chosen without the held-out fold
             select = f"selection MSE {r.select_mse:.4f}, " if r.select_mse is not None else ""
             bar.console.print(f"fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: train loss {r.train_loss:.4f}, "
@@ -74,8 +84,7 @@ def train(
 
         result = train_run(
             data, cfg, out, only_folds=fold, on_epoch=on_epoch,
-            on_batch=lambda b, n: bar.update(batch_task, completed=b, total=n, visible=True),
-            on_cache=lambda k, n: bar.update(cache_task, completed=k, total=n),
+            on_batch=on_batch, on_cache=lambda k, n: bar.update(cache_task, completed=k, total=n),
         )
     if result is not None and result.trials:
         base = ", ".join(f"{b['what']} {b['rmse_n']:.2f} N" for b in result.baselines.values())
@@ -143,8 +152,10 @@ def evaluate(
     from gripforce.evaluation.report import write_report
     from gripforce.runs import Run
 
-    with console.status("evaluating"):
-        ev = evaluate_run(run, data, device)
+    with progress_bar(detail=False, transient=True) as bar:
+        task = bar.add_task("evaluating", total=None)
+        ev = evaluate_run(run, data, device, progress=lambda k, n, what: bar.update(task, completed=k, total=n, description=what))
+        bar.update(task, description="writing the report")
         written = write_report(ev, out or Run.open(run).report_dir)
     report = written.summary
     for name, s in report["splits"].items():

@@ -3,6 +3,7 @@ unseen part; errors against the labels and, on simulated data, against the true 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -59,11 +60,20 @@ class Evaluation:
     folds: list[dict[str, Any]] = field(default_factory=list)
 
 
-def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
-    """Predict the held-out folds (when ``data`` is the run's dataset) and every unseen part."""
+def evaluate_run(run: Path, data: Path, device: str = "auto",
+                 progress: Callable[[int, int, str], None] | None = None) -> Evaluation:
+    """Predict the held-out folds (when ``data`` is the run's dataset) and every unseen part;
+    ``progress(done, total, what)`` hears of each step (the cache, each fold model's predictions)."""
     folder = Run.open(run)
     record = folder.record
     models, infos = folder.load_models()
+    steps = [0, 1 + 2 * len(models)]  # the cache, each model on its held-out fold, each model on the unseen parts
+
+    def step(what: str) -> None:
+        steps[0] = min(steps[0] + 1, steps[1])
+        if progress is not None:
+            progress(steps[0], steps[1], what)
+
     dev = resolve_device(device)
     spec = PreprocessSpec.model_validate(infos[0]["preprocess"])
     labels_cfg = infos[0]["labels"]
@@ -73,6 +83,7 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
         cache = build_cache(ds, tuple(spec.input_size))
         fingerprint = cache.fingerprint
         meta = ds.meta
+    step("predicting the held-out folds")
     ev = Evaluation(run, data, scale, f_min_n=label_params.f_min_n, info={
         "gripforce": __version__, "dataset": str(Path(data).resolve()), "data_fingerprint": fingerprint,
         "run_data_fingerprint": record.data_fingerprint, "config": record.config, "preprocess": spec.model_dump(mode="json"),
@@ -121,6 +132,7 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
             for b, v in baselines(fold_train, rows).items():
                 base[b].append(v)
             p = predict_rows(model, cache, rows, spec, dev)
+            step(f"fold {k}: held-out fold predicted")
             a, prec = accuracy_precision(cache.labels[rows], p, scale)
             ev.folds.append({"fold": k, "trials": int(rows.size), "accuracy_n": a, "precision_n": prec,
                              **last_epochs_spread(folder.fold(k).read_history())})
@@ -135,7 +147,11 @@ def evaluate_run(run: Path, data: Path, device: str = "auto") -> Evaluation:
                                **grip(np.concatenate(held_rows))))
     val_rows = cache.rows("validation")
     if val_rows.size:
-        member = np.stack([predict_rows(m, cache, val_rows, spec, dev) for m in models])  # (folds, n)
+        predicted = []
+        for m, info in zip(models, infos):
+            predicted.append(predict_rows(m, cache, val_rows, spec, dev))
+            step(f"fold {info['fold']}: unseen parts predicted")
+        member = np.stack(predicted)  # (folds, n)
         unseen_base = baselines(train_rows, val_rows)
         ev.splits.append(Split("unseen parts (ensemble)", cache.labels[val_rows], member.mean(0), cache.true_labels[val_rows],
                                [cache.parts[r] for r in val_rows], cache.ids[val_rows].tolist(), unseen_base,
