@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from gripforce.cli._app import bench_app, console
+from gripforce.cli._app import bench_app, console, progress_bar
 from gripforce.cli.options import parse_size
 
 
@@ -81,8 +81,10 @@ def bench_predict(
     """Latency (p50, p99) of one decision from two raw frames: PyTorch against ONNX Runtime."""
     from gripforce.deploy.bench import bench_predict as run_bench
 
-    with console.status("benchmarking decisions") if not as_json else nullcontext():
-        rows = run_bench(model, parse_size(input_size, "--input-size"), members, parse_size(frame_size, "--frame-size"), repeats, run, device=device)
+    with progress_bar(detail=False, transient=True) as bar:  # on stderr: --json's stdout stays clean
+        task = bar.add_task("benchmarking decisions", total=None)
+        rows = run_bench(model, parse_size(input_size, "--input-size"), members, parse_size(frame_size, "--frame-size"), repeats,
+                         run, device=device, progress=lambda k, n, what: bar.update(task, completed=k, total=n, description=what))
     if as_json:
         print(json.dumps(rows, indent=2))
         return

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -73,9 +74,11 @@ def _time(pred: Predictor, frames: tuple[np.ndarray, np.ndarray], n: int) -> dic
 
 def bench_predict(model: str = "resnet18", input_size: tuple[int, int] = (128, 96), members: list[int] | None = None,
                   frame_size: tuple[int, int] = (640, 480), repeats: int = 50, run: Path | None = None,
-                  model_args: dict[str, Any] | None = None, device: str = "cpu") -> list[dict[str, Any]]:
+                  model_args: dict[str, Any] | None = None, device: str = "cpu",
+                  progress: Callable[[int, int, str], None] | None = None) -> list[dict[str, Any]]:
     """Per ensemble size: one decision's latency on PyTorch (on ``device``) and on ONNX Runtime
-    (CPU), and a fresh process's start-up on each."""
+    (CPU), and a fresh process's start-up on each; ``progress(done, total, what)`` hears of
+    each ensemble size as it starts and ends."""
     rng = np.random.default_rng(0)
     rows = []
     sizes = members or [1, 3, 10]
@@ -83,7 +86,9 @@ def bench_predict(model: str = "resnet18", input_size: tuple[int, int] = (128, 9
         have = len(Run.open(run).trained_folds())
         sizes = sorted({min(m, have) for m in sizes})
     with tempfile.TemporaryDirectory() as tmp:
-        for m in sizes:
+        for i, m in enumerate(sizes):
+            if progress is not None:
+                progress(i, len(sizes), f"{m} member{'s' if m > 1 else ''}: export, time, start-up")
             folder = (_scratch_copy(run, Path(tmp) / f"m{m}") if run is not None
                       else synthetic_run(Path(tmp) / f"m{m}", model, input_size, m, frame_size, model_args))
             torch_pred = Predictor.load(folder, "torch", members=m, device=device)
