@@ -129,6 +129,8 @@ def test_data_show_prints_the_trial_and_draws_its_images_and_pull(capsys, small_
     assert (tmp_path / "t3.png").read_bytes()[:4] == b"\x89PNG"
     code, _, err = run(capsys, "data", "show", str(small_dataset), "99")
     assert code == 1 and "no trial with id 99" in err
+    code, out, _ = run(capsys, "plot", "trial", str(small_dataset), "3", "--out", str(tmp_path / "p3.png"))
+    assert code == 0 and (tmp_path / "p3.png").stat().st_size > 10_000
 
 
 def test_data_gallery_is_one_page_that_filters_and_decodes_in_chromium(capsys, small_dataset, tmp_path):

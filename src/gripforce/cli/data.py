@@ -113,21 +113,6 @@ def data_merge(
         n = merge_datasets(out, shards, progress=lambda k: bar.advance(task, k))
     console.print(f"merged {len(shards)} shards: {n} trials -> {out}")
 
-@plot_app.command("trial")
-def plot_trial(
-    dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
-    trial_id: Annotated[int, typer.Argument(help="Trial id.")],
-    out: Annotated[Path | None, typer.Option(help="PNG file (default: trial-ID.png here).")] = None,
-) -> None:
-    """Plot one trial's pull: F_des, F_z, the epsilon band, T_slip and F_max."""
-    from gripforce.data.store import Dataset
-    from gripforce.experiment.plots import plot_trial as draw
-
-    with Dataset.open(dataset) as ds:
-        path = draw(ds, trial_id, out or Path(f"trial-{trial_id}.png"))
-    console.print(f"wrote {path}")
-
-
 @data_app.command("show")
 def data_show(
     dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
@@ -173,4 +158,14 @@ def data_gallery(
             raise GripforceError(f"--part {part!r}: {dataset} has no trials of it (parts: {', '.join(parts)})")
         path, n = write_gallery(ds, out, part, status, limit)
     console.print(f"wrote {path}: {n} trials")
+
+
+@plot_app.command("trial")
+def plot_trial(
+    dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
+    trial_id: Annotated[int, typer.Argument(help="Trial id.")],
+    out: Annotated[Path | None, typer.Option(help="PNG file (default: trial-ID.png here).")] = None,
+) -> None:
+    """One trial's image pair and pull (F_des, F_z, the epsilon band, T_slip, F_max): what data show draws."""
+    data_show(dataset, trial_id, out)
 
