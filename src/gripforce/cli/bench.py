@@ -27,8 +27,9 @@ def bench_sim(
 
     sizes = [parse_size(s, "--size", (16, 12)) for s in (size or ["640x480", "160x120"])]
     shadows = (False,) if no_shadow_only else (False, True)
-    with console.status("benchmarking the simulated rig") if not as_json else nullcontext():
-        rows = run(sizes, trials=trials, batch=batch, shadows=shadows)
+    with progress_bar(detail=False, transient=True) as bar:
+        task = bar.add_task("benchmarking the simulated rig (settings)", total=len(sizes) * len(shadows))
+        rows = run(sizes, trials=trials, batch=batch, shadows=shadows, progress=lambda _: bar.advance(task))
     if as_json:
         print(json.dumps(rows, indent=2))
         return
@@ -55,8 +56,11 @@ def bench_train(
     from gripforce.models import list_models
     from gripforce.training.bench import bench_train as run
 
-    with console.status("benchmarking training") if not as_json else nullcontext():
-        rows = run(model or list_models(), parse_size(input_size, "--input-size"), batch, steps, not no_sam, bf16, data, device)
+    models = model or list_models()
+    with progress_bar(detail=False, transient=True) as bar:
+        task = bar.add_task("benchmarking training (models)", total=len(models))
+        rows = run(models, parse_size(input_size, "--input-size"), batch, steps, not no_sam, bf16, data, device,
+                   progress=lambda _: bar.advance(task))
     if as_json:
         print(json.dumps(rows, indent=2))
         return

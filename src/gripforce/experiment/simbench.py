@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import time
 from typing import Any
 
@@ -62,8 +64,9 @@ def _one_setting(size: tuple[int, int], shadow: bool, trials: int, batch: int) -
 
 
 def bench_sim(sizes: list[tuple[int, int]], trials: int = 4, batch: int = 8, shadows: tuple[bool, ...] = (False, True),
-              progress: Any = None) -> list[dict[str, Any]]:
-    """Measure every (size, shadow) setting; returns one row per setting."""
+              progress: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+    """Measure every (size, shadow) setting; returns one row per setting, each also given to
+    ``progress`` as it is measured."""
     rows = []
     for size in sizes:
         for shadow in shadows:

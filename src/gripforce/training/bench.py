@@ -3,6 +3,8 @@ DataLoader, normalisation per batch) against in-memory tensors of the same shape
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import tempfile
 import time
 from pathlib import Path
@@ -51,7 +53,10 @@ def _steps(model, opt, batches, device, bf16: bool) -> float:
 
 
 def bench_train(models: list[str], size: tuple[int, int], batch: int = 16, steps: int = 6, sam: bool = True,
-                bf16: bool = False, data: Path | None = None, device: str = "cpu") -> list[dict[str, Any]]:
+                bf16: bool = False, data: Path | None = None, device: str = "cpu",
+                progress: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+    """Per model: training samples per second through the real loader and from in-memory tensors;
+    each row is also given to ``progress`` as it is measured."""
     dev = torch.device(device)
     with tempfile.TemporaryDirectory() as tmp:
         root = data or bench_dataset(Path(tmp) / "ds", size, trials=batch * steps)
@@ -74,4 +79,6 @@ def bench_train(models: list[str], size: tuple[int, int], batch: int = 16, steps
             rows_out.append({"model": name, "size": f"{size[0]}x{size[1]}", "batch": batch, "sam": sam, "bf16": bf16,
                              "device": str(dev), "loader_samples_per_s": real, "in_memory_samples_per_s": mem,
                              "loader_share": real / mem})
+            if progress is not None:
+                progress(rows_out[-1])
         return rows_out
