@@ -88,7 +88,8 @@ def gallery(out: Path, force: float = 40.0, size: tuple[int, int] = (640, 480), 
     import matplotlib.pyplot as plt
 
     cases = [(p, f) for p in builtin_parts().values() for f in p.faces]
-    fig, axes = plt.subplots(len(cases), 2, figsize=(7.0, 2.6 * len(cases)), squeeze=False)
+    plt.rcParams.update({"font.size": 11})
+    fig, axes = plt.subplots(len(cases), 2, figsize=(8.5, 3.3 * len(cases)), squeeze=False)
     for row, (part, face) in enumerate(cases):
         theta = 15.0
         left, right, info = render_grip(part, face, None, None, theta, force, size, seed)
@@ -98,11 +99,13 @@ def gallery(out: Path, force: float = 40.0, size: tuple[int, int] = (640, 480), 
             ax.imshow(img)
             ax.set_axis_off()
             s = info[side]
-            ax.set_title(f"{part.name} {face} ({side}): {s['indentation_mm']:.2f} mm, {s['contact_area_mm2']:.0f} mm²", fontsize=7)
-        axes[row][0].text(0.01, 0.02, f"y={y:g} z={z:g} θ={theta:g} F_G={force:g} N, slip {info['slip_force_n']:.1f} N",
-                          transform=axes[row][0].transAxes, fontsize=6, color="white")
+            ax.set_title(f"{part.name} {face}, {side}: {s['indentation_mm']:.2f} mm, {s['contact_area_mm2']:.0f} mm²",
+                         fontsize=12)
+        axes[row][0].text(0.01, 0.03, f"y={y:g} z={z:g} θ={theta:g}° F_G={force:g} N, slip force {info['slip_force_n']:.1f} N",
+                          transform=axes[row][0].transAxes, fontsize=11, color="white",
+                          bbox={"facecolor": "black", "alpha": 0.5, "pad": 2, "edgecolor": "none"})
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=60)
+    fig.savefig(out, dpi=80)
     plt.close(fig)
     return out
