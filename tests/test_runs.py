@@ -24,6 +24,9 @@ def test_records_round_trip_and_a_run_of_another_config_is_refused(tmp_path):
     again.write_record(record())  # the same run, resumed
     with pytest.raises(GripforceError, match=r"holds a run with another config \(model 'snn' -> 'resnet18'\)"):
         again.write_record(record(config={"model": "resnet18", "input_size": [64, 48]}))
+    older = record(config={"model": "snn", "input_size": [64, 48], "init_run": None})  # a field added since, None
+    again.write_record(older)  # resumes: nothing of substance differs
+    assert "init_run" not in json.loads((tmp_path / "r" / "run.json").read_text())["config"]  # and nothing is rewritten
     with pytest.raises(GripforceError, match="another fold trials"):
         again.write_record(record(fold_trials=[[1], [2, 3]]))
     assert json.loads((tmp_path / "r" / "run.json").read_text())["config"]["model"] == "snn"  # nothing rewritten

@@ -164,13 +164,15 @@ class Run:
             raise GripforceError(f"{path}: not a readable run record: {str(exc)[:300]}") from None
 
     def write_record(self, record: RunRecord) -> None:
-        """Write ``run.json``, refusing to replace one of another config, dataset or folds."""
+        """Write ``run.json``, refusing to replace one of another config, dataset or folds. A run
+        recorded before a config field existed resumes where its config differs only by fields
+        it lacks that are now None (``init_run``, say); its record is left as it was written."""
         self.root.mkdir(parents=True, exist_ok=True)
         path = self.root / self.RECORD
         if path.is_file():
             old = self.record
-            if old.config != record.config:
-                fields = sorted(k for k in old.config.keys() | record.config.keys() if old.config.get(k) != record.config.get(k))
+            fields = sorted(k for k in old.config.keys() | record.config.keys() if old.config.get(k) != record.config.get(k))
+            if fields:
                 changed = ", ".join(f"{k} {old.config.get(k)!r} -> {record.config.get(k)!r}" for k in fields)
                 raise GripforceError(f"{self.root}: holds a run with another config ({changed}); "
                                      "use another output folder to start anew, or the config that made it")
@@ -178,6 +180,7 @@ class Run:
                 if getattr(old, key) != getattr(record, key):
                     raise GripforceError(f"{self.root}: holds a run with another {key.replace('_', ' ')}; "
                                          f"use another output folder to start anew")
+            return  # the same run, resumed: what is recorded stands
         _write_json(path, record.model_dump(mode="json"))
 
     def cv(self) -> CVSummary | None:
