@@ -107,6 +107,7 @@ def test_every_subcommand_has_help_and_speaks_the_one_vocabulary(capsys):
         code = main([*path, "--help"])
         text = capsys.readouterr().out
         assert code == 0 and "Usage: gripforce " + " ".join(path) in " ".join(text.split()), path
+        assert "<bool>" not in text, f"gripforce {' '.join(path)} --help shows a type after a flag"
         flags = set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", text))
         for old, new in {**RETIRED, **RETIRED_IN.get(path, {})}.items():
             assert old not in flags, f"gripforce {' '.join(path)} still takes {old}; the word is {new}"

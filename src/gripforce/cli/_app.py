@@ -14,6 +14,25 @@ from gripforce import __version__
 EXIT_ERROR = 1
 EXIT_NOT_BUILT = 3
 
+
+def _hide_flag_types() -> None:
+    # Typer 0.2x's help shows a type after every option, flags too ("--json <bool>", "--help
+    # <bool>"), where a flag takes no value. Typer has no setting for it; this drops the type of
+    # flags alone, and leaves Typer as it is where its option class has another shape.
+    option = getattr(getattr(typer, "core", None), "TyperOption", None)
+    shown = getattr(option, "display_type_rich", None)
+    if option is None or shown is None or getattr(shown, "_flags_hidden", False):
+        return
+
+    def display_type_rich(self, ctx):  # noqa: ANN001 - Typer's signature
+        return None if getattr(self, "is_flag", False) else shown(self, ctx)
+
+    display_type_rich._flags_hidden = True  # type: ignore[attr-defined]
+    option.display_type_rich = display_type_rich
+
+
+_hide_flag_types()
+
 console = Console(soft_wrap=True, width=None if sys.stdout.isatty() else 160)
 err_console = Console(stderr=True, soft_wrap=True)
 
