@@ -160,12 +160,5 @@ def data_gallery(
     console.print(f"wrote {path}: {n} trials")
 
 
-@plot_app.command("trial")
-def plot_trial(
-    dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
-    trial_id: Annotated[int, typer.Argument(help="Trial id.")],
-    out: Annotated[Path | None, typer.Option(help="PNG file (default: trial-ID.png here).")] = None,
-) -> None:
-    """One trial's image pair and pull (F_des, F_z, the epsilon band, T_slip, F_max): what data show draws."""
-    data_show(dataset, trial_id, out)
-
+# `plot trial` is `data show` under the name the plots go by: one command, two names.
+plot_app.command("trial")(data_show)
