@@ -64,6 +64,8 @@ def test_predictions_csv_agrees_with_the_report(tiny_run, learn_data, tmp_path):
         assert err.std(ddof=1) == pytest.approx(entry["precision_n"], abs=1e-3)
         assert all(float(r["label_n"]) - float(r["prediction_n"]) == pytest.approx(float(r["error_n"]), abs=2e-4) for r in mine)
         assert {r["surface"] for r in mine} <= {"face", "lateral"} and all(float(r["grip_force_n"]) >= 20 for r in mine)
+        at_cap = sum(float(r["label_n"]) >= 35.0 - 1e-3 for r in mine)  # labels are clipped at f_max_norm_n
+        assert entry["labels_at_cap"] == at_cap == sum(p["labels_at_cap"] for p in entry["per_part"].values())
         if "coverage" in entry:  # the interval's share of labels inside it, as the report counts it
             inside = np.mean([int(r["inside_interval"]) for r in mine])
             assert inside == pytest.approx(entry["coverage"]["per_part"]["all"]["inside"])

@@ -3,6 +3,7 @@ unseen part; errors against the labels and, on simulated data, against the true 
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -195,6 +196,8 @@ def summarize(ev: Evaluation) -> dict[str, Any]:
     for s in ev.splits:
         a, p = accuracy_precision(s.labels, s.predictions, ev.scale)
         model_rmse = rmse(s.labels, s.predictions, ev.scale)
+        # labels are clipped to 1 (F_max at or above f_max_norm_n): the grip held at least that much
+        capped = Counter(part for part, label in zip(s.parts, s.labels) if label >= 1.0 - 1e-6)
         base = dict(s.baselines) or {"constant": np.full_like(s.labels, ev.info["train_label_mean"])}
         scored = {}
         for name, pred in base.items():
@@ -208,9 +211,9 @@ def summarize(ev: Evaluation) -> dict[str, Any]:
             "baselines": scored,
             "loses_to": [name for name, b in scored.items() if b["rmse_n"] <= model_rmse],
             "per_part": {k: {"accuracy_n": v.accuracy_n, "precision_n": v.precision_n, "rmse_n": v.rmse_n, "trials": v.n,
-                             "labels_at_cap": int(sum(1 for q, lab in zip(s.parts, s.labels) if q == k and lab >= 1.0 - 1e-6))}
+                             "labels_at_cap": capped.get(k, 0)}
                          for k, v in accuracy_precision_by_group(s.labels, s.predictions, s.parts, ev.scale).items()},
-            "labels_at_cap": int(np.sum(s.labels >= 1.0 - 1e-6)),
+            "labels_at_cap": sum(capped.values()),
         }
         if s.fold is not None:
             entry["fold"] = s.fold

@@ -51,8 +51,8 @@ def histogram(labels: np.ndarray, predictions: np.ndarray, scale: float, title: 
 
 def scatter(labels: np.ndarray, predictions: np.ndarray, parts: list[str], scale: float, title: str, out: Path) -> Path:
     """Prediction against label in N, one colour per part, with the identity line. Labels at
-    the top of the label range (the pull stopped at the force cap before the part slipped:
-    the grip holds at least that much) are drawn as crosses and counted in the legend."""
+    the top of the label range (F_max at or above the force that maps to label 1, where labels
+    are clipped: the grip holds at least that much) are drawn as crosses and counted in the legend."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.2, 4.8))
     capped = labels >= 1.0 - 1e-6

@@ -85,8 +85,9 @@ def markdown_tables(summary: dict[str, Any], model_name: str) -> str:
         floor = _ap(s["label_noise_floor"]) if "label_noise_floor" in s else "n/a"
         lines.append(f"| {_split_title(name, s)} | {s['trials']} | {_ap(s)} | {truth} | {floor} | {_ap(s['baselines']['constant'])} |")
     if any(s.get("labels_at_cap") for s in splits.values()):
-        lines += ["", "A label at the cap is a pull that reached the force cap before the part slipped: the grip holds at "
-                  "least that much, and the label says no more (crosses in the scatter plots)."]
+        lines += ["", "A label at the cap is a grip that held F_max at or above the force that maps to label 1 (the label "
+                  "rule's f_max_norm_n, 35 N by default): labels are clipped there, so it says the grip holds at least "
+                  "that much and no more (crosses in the scatter plots)."]
     return "\n".join(lines) + "\n"
 
 
