@@ -116,23 +116,28 @@ def bench_learn(
     from gripforce.demo import shipped
     from gripforce.errors import ConfigError
     from gripforce.evaluation.learning import learning_curve
-    from gripforce.models import list_models
     from gripforce.training.config import TrainConfig
 
-    if config is None and model not in list_models():
-        raise ConfigError(f"--model {model!r}: not a registered model (have: {', '.join(list_models())})")
+    demos = ("snn", "resnet18")  # the models with a shipped demo config
+    if config is None and model not in demos:
+        raise ConfigError(f"--model {model!r}: no demo config for it (have: {', '.join(demos)}); give --config")
     cfg = load_config(TrainConfig, config or shipped("gripforce.configs", f"demo-{model}.yaml"))
+    todo = sorted(set(sizes or [300, 600, 1200, 2400]))
+    with progress_bar(detail=False, transient=True) as bar:
+        # every epoch of every fold of every training-set size (a resumed run's done epochs are not counted)
+        task = bar.add_task("learning curve (epochs)", total=len(todo) * cfg.folds * cfg.epochs)
 
-    def on_epoch(r) -> None:
-        if not as_json:
-            console.print(f"      fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: "
-                          f"held-out A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N")
+        def on_epoch(r) -> None:
+            bar.advance(task)
+            if not as_json:
+                bar.console.print(f"      fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: "
+                                  f"held-out A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N", highlight=False)
 
-    try:
-        rows = learning_curve(data, cfg, sizes or [300, 600, 1200, 2400], out, say=(lambda _: None) if as_json else console.print,
-                              on_epoch=on_epoch)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
+        try:
+            rows = learning_curve(data, cfg, todo, out, say=(lambda _: None) if as_json else bar.console.print,
+                                  on_epoch=on_epoch)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
     if as_json:
         print(json.dumps(rows, indent=2))
         return
