@@ -59,6 +59,8 @@ class Evaluation:
     f_min_n: float = 0.0
     """The force of label 0, N: a normalised value v is v * scale + f_min_n newtons."""
     folds: list[dict[str, Any]] = field(default_factory=list)
+    histories: dict[int, list[dict[str, Any]]] = field(default_factory=dict)
+    """Each evaluated fold's per-epoch records (its history.json), read once."""
 
 
 def evaluate_run(run: Path, data: Path, device: str = "auto",
@@ -92,6 +94,7 @@ def evaluate_run(run: Path, data: Path, device: str = "auto",
     })
     for m in models:
         m.to(dev)
+    ev.histories = {int(i["fold"]): folder.fold(int(i["fold"])).read_history() for i in infos}
 
     def grip(rows: np.ndarray) -> dict[str, Any]:
         return {"grip_force_n": cache.grip_force_n[rows].astype(float),
@@ -136,7 +139,7 @@ def evaluate_run(run: Path, data: Path, device: str = "auto",
             step(f"fold {k}: held-out fold predicted")
             a, prec = accuracy_precision(cache.labels[rows], p, scale)
             ev.folds.append({"fold": k, "trials": int(rows.size), "accuracy_n": a, "precision_n": prec,
-                             **last_epochs_spread(folder.fold(k).read_history())})
+                             **last_epochs_spread(ev.histories[k])})
             preds.append(p)
             labs.append(cache.labels[rows])
             truths.append(cache.true_labels[rows])

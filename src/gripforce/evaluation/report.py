@@ -126,10 +126,9 @@ def write_report(ev: Evaluation, out: Path) -> WrittenReport:
     summary = summarize(ev)
     model_name = ev.info["config"]["model"] + (" (theta)" if ev.info["config"].get("theta") else "")
     figures: list[tuple[str, Path]] = []
-    histories = {k: Run(ev.run).fold(k).read_history() for k in ev.info["folds"]}
-    if any(histories.values()):
+    if any(ev.histories.values()):
         figures.append(("training curves per fold (fold-k/history.csv)",
-                        training_curves(histories, f"{model_name}: training curves", out / "training-curves.png")))
+                        training_curves(ev.histories, f"{model_name}: training curves", out / "training-curves.png")))
     for s in ev.splits:
         slug, title = _slug(s.name), _split_title(s.name, summary["splits"][s.name])
         figures.append((f"{title}: distribution of l - p",

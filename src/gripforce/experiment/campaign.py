@@ -150,6 +150,7 @@ class Campaign(ConfigModel):
 
     source: Path | None = Field(None, exclude=True, description="The file it was loaded from (set by load).")
     _resolved: tuple[str, dict[str, Part]] | None = PrivateAttr(None)
+    _simulated: tuple[str, dict[str, "PartSpec"]] | None = PrivateAttr(None)
 
     @model_validator(mode="after")
     def _unique_parts(self) -> "Campaign":
@@ -210,17 +211,24 @@ class Campaign(ConfigModel):
         """The campaign's parts with roles, surfaces and pose overrides applied, and on the
         simulated rig its generated parts. The part files are read once per campaign (again
         only if its ``parts`` or ``rig`` change); the dict is the caller's to change."""
-        key = f"{self.source}|{self.model_dump_json(include={'parts', 'rig'})}"
+        key = self._parts_key()
         if self._resolved is None or self._resolved[0] != key:
             self._resolved = (key, self._resolve_parts())
         return dict(self._resolved[1])
+
+    def _parts_key(self) -> str:
+        """What the resolved parts depend on: the file they are relative to, ``parts`` and ``rig``."""
+        return f"{self.source}|{self.model_dump_json(include={'parts', 'rig'})}"
 
     def simulated_parts(self) -> dict[str, "PartSpec"]:
         """The resolved parts as the simulator sees them, shapes and materials validated (the
         simulated rig only; the sim layer is imported here alone)."""
         from gripforce.sim.parts import PartSpec
 
-        return {name: PartSpec.from_part(part) for name, part in self.resolved_parts().items()}
+        key = self._parts_key()
+        if self._simulated is None or self._simulated[0] != key:  # validated once: at load, then the rig reuses it
+            self._simulated = (key, {name: PartSpec.from_part(part) for name, part in self.resolved_parts().items()})
+        return dict(self._simulated[1])
 
     def _resolve_parts(self) -> dict[str, Part]:
         available = builtin_parts()
