@@ -63,16 +63,25 @@ def test_bad_train_configs(tmp_path, text, says):
 
 
 @pytest.mark.parametrize("text, says", [
-    ("params: {no_such: {type: float, low: 0, high: 1}}\n", "params.no_such: not a TrainConfig field"),
-    ("params: {lr: {type: float, low: 0, high: 1, log: true}}\n", "a log range needs low > 0, got 0"),
-    ("params: {input_size: {type: categorical, choices: [64by48]}}\n", "choice '64by48' is not WIDTHxHEIGHT"),
-    ("params: {lr: {type: float, low: 0.1, high: 1}}\nmin_epochs: 5\nmax_epochs: 2\n", "min_epochs (5) must not exceed max_epochs (2)"),
-    ("params: {}\n", "params: name at least one parameter to search"),
-    ("params: {lr: {type: float, low: 0.1, high: 1}}\nfixed: {lrr: 1}\n", "fixed: ['lrr'] are not TrainConfig fields"),
-    ("params: {input_size: {type: categorical, choices: [16x12]}}\n", "params.input_size = '16x12' (with fixed {}) gives a "
+    ("params: {no_such: {type: float, low: 0, high: 1}}\n", "s.yaml: params.no_such: not a TrainConfig field"),
+    ("params: {lr: {type: float, low: 0, high: 1, log: true}}\n", "s.yaml: params.lr.low = 0: a log range needs low > 0, got 0 (line 1)"),
+    ("params: {input_size: {type: categorical, choices: [64by48]}}\n",
+     "s.yaml: params.input_size.choices[0] = '64by48': choice '64by48' is not WIDTHxHEIGHT"),
+    ("params: {lr: {type: float, low: 0.1, high: 1}}\nmin_epochs: 5\nmax_epochs: 2\n",
+     "s.yaml: min_epochs = 5: min_epochs (5) must not exceed max_epochs (2) (line 2)"),
+    ("params: {}\n", "s.yaml: params: name at least one parameter to search (line 1)"),
+    ("params: {lr: {type: float, low: 0.1, high: 1}}\nfixed: {lrr: 1}\n",
+     "s.yaml: fixed.lrr = 1: not a TrainConfig field (did you mean 'lr'?) (line 2)"),
+    ("params: {input_size: {type: categorical, choices: [16x12]}}\n", "params.input_size: '16x12' (with fixed {}) gives a "
                                                                       "training config that breaks input_size.0"),
     ("params: {lr: {type: float, low: 0.1, high: 1}}\nfixed: {batch_size: x}\n", "breaks batch_size: Input should be a valid integer"),
-    ("params: {lr: {type: float, low: 0.1, high: 1}}\nfixed: {epochs: 30}\n", "fixed.epochs: the space's own 'max_epochs' sets it"),
+    ("params: {lr: {type: float, low: 0.1, high: 1}}\nfixed: {epochs: 30}\n",
+     "s.yaml: fixed.epochs = 30: the space's own 'max_epochs' sets it; set that instead (line 2)"),
+    # each error names the line its field is on, not the top of the file (issue 33)
+    ("max_epochs: 4\nparams:\n  lr: {type: float, low: 0.1, high: 1}\n  batch_size:\n    type: categorical\n    choices: []\n",
+     "s.yaml: params.batch_size.choices: a categorical parameter needs choices (line 6)"),
+    ("folds: 3\nparams:\n  lr: {type: float, low: 0.1, high: 1}\n\n  nosuch: {type: float, low: 0, high: 1}\n",
+     "s.yaml: params.nosuch: not a TrainConfig field, model_args.<arg> or one of ['dense_width', 'encoder_blocks', 'width'] (line 5)"),
 ])
 def test_bad_search_spaces(tmp_path, text, says):
     path = tmp_path / "s.yaml"

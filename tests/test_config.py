@@ -52,7 +52,7 @@ def test_every_problem_in_one_error(tmp_path):
 def test_bad_yaml_missing_file_and_wrong_top_level(tmp_path):
     with pytest.raises(ConfigError, match=r"campaign.yaml: not valid YAML: .*\(line 2, column"):
         load_config(Campaign, write(tmp_path, "name: [a\ngrip: {\n"))
-    with pytest.raises(ConfigError, match="config file not found"):
+    with pytest.raises(ConfigError, match="nope.yaml: config file: no such file"):
         load_config(Campaign, tmp_path / "nope.yaml")
     with pytest.raises(ConfigError, match="top level must be a mapping"):
         load_config(Campaign, write(tmp_path, "- 1\n- 2\n"))

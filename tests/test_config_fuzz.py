@@ -5,6 +5,7 @@ import copy
 import zlib
 import math
 import random
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -97,6 +98,16 @@ CASES += [(p, _load_train) for p in _shipped("gripforce.configs")]
 CASES += [(p, _load_part) for p in sorted((ROOT / "src/gripforce/parts/builtin").glob("*.yaml"))]
 
 
+def _unsigned_exponents(text: str) -> str:
+    """Every plain number with a fraction written as ``<digits>e<n>`` (``2.5`` -> ``25e-1``): the
+    YAML 1.2 form PyYAML alone would read as a string."""
+    def rewrite(m: re.Match) -> str:
+        whole, frac = m.group(1), m.group(2)
+        return f"{int(whole + frac)}e-{len(frac)}"
+
+    return re.sub(r"(?<![\w.'\"-])(\d+)\.(\d+)(?![\w.'\"])", rewrite, text)
+
+
 def _fuzz(source: Path, load, tmp_path: Path, n: int, seed: int, counts: dict[str, int] | None = None) -> list[str]:
     """``n`` mutations of ``source`` through ``load``; returns the tracebacks (there must be
     none), counting in ``counts`` how many were refused with a GripforceError and how many loaded."""
@@ -106,10 +117,15 @@ def _fuzz(source: Path, load, tmp_path: Path, n: int, seed: int, counts: dict[st
     counts = counts if counts is not None else {}
     for i in range(n):
         target = tmp_path / f"m{i}-{source.name}"
-        if rng.random() < 0.1:  # text-level: a key twice, or a truncated file
+        if rng.random() < 0.15:  # text-level: a key twice, a truncated file, an empty one, exponents unsigned
             lines = source.read_text().splitlines(keepends=True)
             k = rng.randrange(len(lines))
-            text = "".join(lines[: k + 1] + lines[k:]) if rng.random() < 0.5 else "".join(lines)[: rng.randrange(1, 200)]
+            text = rng.choice([
+                "".join(lines[: k + 1] + lines[k:]),
+                "".join(lines)[: rng.randrange(1, 200)],
+                rng.choice(["", "# only a comment\n", "\n\n"]),
+                _unsigned_exponents(yaml.safe_dump(_mutate(doc, rng), sort_keys=False)),
+            ])
         else:
             text = yaml.safe_dump(_mutate(doc, rng), sort_keys=False)
         target.write_text(text)
@@ -130,3 +146,51 @@ def test_mutated_shipped_configs_never_give_a_traceback(tmp_path, source, load):
 
 def test_mutated_search_spaces_never_give_a_traceback(tmp_path):
     assert _fuzz(_space_file(tmp_path), _load_space, tmp_path, n=60, seed=7) == []
+
+
+@pytest.mark.parametrize("source, load", CASES, ids=[f"{c[1].__name__[6:]}-{c[0].name}" for c in CASES])
+def test_numbers_written_with_unsigned_exponents_load_as_the_same_config(tmp_path, source, load):
+    """1.0e300 is a number, as YAML 1.2 has it, not a string (issue 33): every shipped config
+    with its fractions written as exponents loads as it does written plainly."""
+    from gripforce.config import load_config
+
+    text = yaml.safe_dump(yaml.safe_load(source.read_text()), sort_keys=False)
+    rewritten = _unsigned_exponents(text)
+    plain, exp = tmp_path / f"plain-{source.name}", tmp_path / f"exp-{source.name}"
+    plain.write_text(text)
+    exp.write_text(rewritten)
+    model = _MODEL[load.__name__]()
+    if "e-" in rewritten:
+        assert load_config(model, exp) == load_config(model, plain)
+    else:
+        pytest.skip(f"{source.name} has no fractions")
+
+
+def test_empty_and_comment_only_files_are_refused_by_every_loader(tmp_path):
+    for load in {c[1] for c in CASES} | {_load_space}:
+        for text in ("", "# comment\n", "\n"):
+            path = tmp_path / "empty.yaml"
+            path.write_text(text)
+            with pytest.raises(GripforceError, match="empty.yaml: the file is empty"):
+                load(path)
+
+
+def _campaign_model():
+    from gripforce.experiment.campaign import Campaign
+
+    return Campaign
+
+
+def _train_model():
+    from gripforce.training.config import TrainConfig
+
+    return TrainConfig
+
+
+def _part_model():
+    from gripforce.parts.catalog import Part
+
+    return Part
+
+
+_MODEL = {"_load_campaign": _campaign_model, "_load_train": _train_model, "_load_part": _part_model}

@@ -12,16 +12,32 @@ naming the file, the field, the value and the rule broken.
 from __future__ import annotations
 
 import difflib
+import re
 from pathlib import Path
+from collections.abc import Callable, Mapping
 from typing import Annotated, Any, TypeVar
 
 import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Strict, ValidationError
 
-from gripforce.errors import ConfigError
+from gripforce.errors import ConfigError, not_a_file
 
-__all__ = ["ConfigModel", "within", "positive", "StrictBool", "Seed", "load_config", "parse_config", "validate_part", "parse_wxh",
-           "dump_config", "check_ordered"]
+__all__ = [
+    "ConfigModel",
+    "FieldError",
+    "within",
+    "positive",
+    "StrictBool",
+    "Seed",
+    "load_config",
+    "parse_config",
+    "parse_yaml_value",
+    "line_in_file",
+    "validate_part",
+    "parse_wxh",
+    "dump_config",
+    "check_ordered",
+]
 
 M = TypeVar("M", bound="ConfigModel")
 
@@ -66,8 +82,23 @@ Seed = Annotated[int, Strict(), AfterValidator(_check_within(0, 2**32 - 1))]
 """A random seed: an integer within 0..2^32-1 (what numpy's generators take)."""
 
 
+class FieldError(ValueError):
+    """A rule broken at a field below the model being validated, raised by a model validator
+    that checks several fields together: the error names ``loc`` (relative to the model) and its
+    line in the file, not the model's top level."""
+
+    def __init__(self, loc: tuple[Any, ...], rule: str) -> None:
+        super().__init__(rule)
+        self.loc = tuple(loc)
+        self.rule = rule
+
+
 class _UniqueKeyLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, refusing a mapping that names a key twice (PyYAML keeps the last)."""
+    """PyYAML's safe loader, refusing a mapping that names a key twice (PyYAML keeps the last),
+    and reading ``1e300`` and ``1.0e300`` as numbers, as YAML 1.2 does (PyYAML's YAML 1.1
+    resolver reads them as strings, wanting a dot and a signed exponent)."""
+
+    yaml_implicit_resolvers = {k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: dict[Any, int] = {}
@@ -83,6 +114,20 @@ class _UniqueKeyLoader(yaml.SafeLoader):
                     None, None, f"key {key!r} appears twice (first on line {seen[key]})", key_node.start_mark)
             seen[key] = key_node.start_mark.line + 1
         return super().construct_mapping(node, deep=deep)
+
+
+# After PyYAML's own resolvers (so "12" stays an int): numbers with an exponent, signed or not.
+_UniqueKeyLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def parse_yaml_value(text: str) -> Any:
+    """One value written as YAML (a ``--set key=value`` on the command line), read as a config
+    file's value is read."""
+    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
 
 
 def _format_loc(loc: tuple[Any, ...]) -> str:
@@ -172,19 +217,37 @@ def _drop_tags(loc: tuple[Any, ...], data: Any) -> tuple[Any, ...]:
     return tuple(out)
 
 
-def _error_lines(exc: ValidationError, model: type[BaseModel], source: str, root: yaml.Node | None,
+def _error_lines(exc: ValidationError, model: type[BaseModel], source: str | Callable[[tuple[Any, ...]], str],
+                 root: yaml.Node | None,
                  prefix: tuple[Any, ...] = (), data: Any = None) -> list[str]:
     """One line per error; ``prefix`` is where ``data`` (and the model) sit inside the file."""
     lines = []
     for err in exc.errors():
         loc = _drop_tags(tuple(err["loc"]), data)
-        where = _format_loc(prefix + loc)
         value = err.get("input")
-        shown = "" if err["type"] == "missing" or isinstance(value, (dict, list)) else f" = {_short(value)}"
+        rule = _rule(err, model, loc)
+        raised = (err.get("ctx") or {}).get("error")
+        if isinstance(raised, FieldError):  # a model validator's error at one of its fields
+            loc, value, rule = loc + raised.loc, _value_at(data, loc + raised.loc), raised.rule
+        where = _format_loc(prefix + loc)
+        shown = "" if err["type"] == "missing" or isinstance(value, (dict, list, _Absent)) else f" = {_short(value)}"
         line = _line_of(root, prefix + loc) if root is not None else None
         at = f" (line {line})" if line is not None else ""
-        lines.append(f"{source}: {where}{shown}: {_rule(err, model, loc)}{at}")
+        lines.append(f"{source(loc) if callable(source) else source}: {where}{shown}: {rule}{at}")
     return lines
+
+
+class _Absent:
+    """No value at a location (the field is not in the data)."""
+
+
+def _value_at(data: Any, loc: tuple[Any, ...]) -> Any:
+    for part in loc:
+        try:
+            data = data[part]
+        except (KeyError, IndexError, TypeError):
+            return _Absent()
+    return data
 
 
 def validate_part(model: type[M], data: Any, source: str | Path | None, loc: tuple[Any, ...]) -> M:
@@ -198,11 +261,24 @@ def validate_part(model: type[M], data: Any, source: str | Path | None, loc: tup
         root = None
         if path is not None and path.is_file():
             try:
-                root = yaml.compose(path.read_text(encoding="utf-8"))
+                root = yaml.compose(path.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)  # noqa: S506
             except (OSError, UnicodeDecodeError, yaml.YAMLError):
                 root = None
         name = path.name if path is not None else "<config>"
         raise ConfigError("\n".join(_error_lines(exc, model, name, root, prefix=loc, data=data))) from None
+
+
+def line_in_file(source: Path | None, loc: tuple[Any, ...]) -> str:
+    """`` (line N)``: where the field at ``loc`` is written in the YAML file ``source``, for an
+    error found after loading; empty where the file or the field cannot be read."""
+    if source is None or not source.is_file():
+        return ""
+    try:
+        root = yaml.compose(source.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)  # noqa: S506
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return ""
+    line = _line_of(root, loc)
+    return f" (line {line})" if line is not None else ""
 
 
 def parse_config(model: type[M], data: Any, source: str = "<config>") -> M:
@@ -213,23 +289,49 @@ def parse_config(model: type[M], data: Any, source: str = "<config>") -> M:
         raise ConfigError("\n".join(_error_lines(exc, model, source, None, data=data))) from None
 
 
-def load_config(model: type[M], path: str | Path) -> M:
-    """Read the YAML file at ``path`` as a ``model``.
+def load_config(model: type[M], path: str | Path, overrides: Mapping[str, Any] | None = None,
+                overrides_source: str = "the command line") -> M:
+    """Read the YAML file at ``path`` as a ``model``, with ``overrides`` (top-level fields, set
+    on the command line) taking the place of the file's values before anything is validated,
+    so a flag overrides the file whatever the file holds there.
 
     Raises:
-        ConfigError: the file is missing or unreadable, is not valid YAML, is not a mapping,
-            or breaks a rule of the model; the message names the file, the field and the rule.
+        ConfigError: the file is missing, a folder, unreadable or empty, is not valid YAML, is
+            not a mapping, or breaks a rule of the model; the message names the file (or, for an
+            overridden field, ``overrides_source``), the field, its line and the rule.
     """
     path = Path(path)
+    data, root = read_yaml(path)
+    overrides = dict(overrides or {})
+    data.update(overrides)
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+
+        def source(loc: tuple[Any, ...]) -> str:
+            return overrides_source if loc and loc[0] in overrides else path.name
+
+        lines = _error_lines(exc, model, source, root, data=data)
+        lines = [line if not line.startswith(overrides_source) else re.sub(r" \(line \d+\)$", "", line) for line in lines]
+        raise ConfigError("\n".join(lines)) from None
+
+
+def read_yaml(path: Path) -> tuple[dict[str, Any], yaml.Node]:
+    """The mapping a YAML config file holds, and its node tree (for line numbers).
+
+    Raises:
+        ConfigError: the file is missing, a folder, unreadable or empty, is not valid YAML or
+            is not a mapping.
+    """
     name = path.name
+    if not path.is_file():
+        raise ConfigError(f"{path}: config file: {not_a_file(path)}")
     try:
         text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: config file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read config file: {exc}") from None
     try:
-        root = yaml.compose(text)
+        root = yaml.compose(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
@@ -239,13 +341,10 @@ def load_config(model: type[M], path: str | Path) -> M:
             problem = f"duplicate key: {problem}"
         raise ConfigError(f"{name}: not valid YAML: {problem}{at}") from None
     if data is None:
-        data = {}
+        raise ConfigError(f"{name}: the file is empty (no fields set): a config file sets at least one field")
     if not isinstance(data, dict):
         raise ConfigError(f"{name}: the top level must be a mapping of field: value, not {type(data).__name__}")
-    try:
-        return model.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError("\n".join(_error_lines(exc, model, name, root, data=data))) from None
+    return data, root
 
 
 def dump_config(config: ConfigModel, path: str | Path) -> Path:

@@ -5,6 +5,10 @@ Every error a user can cause (a bad file, a bad value, a device that answers non
 code 1. Messages name the input, the place and the rule broken.
 """
 
+from __future__ import annotations
+
+from pathlib import Path
+
 
 class GripforceError(Exception):
     """Base class of every error gripforce reports to a user."""
@@ -36,3 +40,13 @@ class LabelError(GripforceError, ValueError):
 
 class NotBuiltError(GripforceError):
     """A workflow step that this release does not implement yet."""
+
+
+class MissingPackageError(GripforceError):
+    """An optional package that the chosen path needs is not installed; the message says
+    which and how to install it."""
+
+
+def not_a_file(path: Path) -> str:
+    """Why ``path`` cannot be read as a file, in words: a folder, or missing."""
+    return "is a folder, not a file" if path.is_dir() else "no such file"

@@ -4,55 +4,44 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.table import Table
 
 from gripforce.cli._app import app, console, err_console, progress_bar, report_app
-from gripforce.cli.options import parse_size
+from gripforce.cli.fields import field_options
 from gripforce.errors import GripforceError
+from gripforce.training.config import TrainConfig
+
+SKIP_LABEL_CHECK_HELP = ("Use the labels in the index as they are, without checking each against its pull log and the "
+                         "label rule (a check remembered per trial, like the checksums).")
 
 
 @app.command()
+@field_options(TrainConfig, panel="Training settings (each overrides --config's value)",
+               aliases={"init_run": ("--init",)}, convert={"init_run": lambda v: str(Path(v).resolve())})
 def train(
     data: Annotated[Path, typer.Option(help="Dataset folder.")],
     out: Annotated[Path, typer.Option(help="Run folder (created, or resumed).")],
-    model: Annotated[str | None, typer.Option(help="A registered model: snn, snn_narrow or resnet18 (default: the config's, else snn).")] = None,
-    theta: Annotated[bool | None, typer.Option("--theta/--no-theta", help="Give the model theta as an input.")] = None,
-    folds: Annotated[int | None, typer.Option(help="K of K-fold cross-validation (default 10).")] = None,
-    config: Annotated[Path | None, typer.Option(help="Training config YAML (TrainConfig fields).")] = None,
-    epochs: Annotated[int | None, typer.Option(help="Epochs per fold.")] = None,
-    lr: Annotated[float | None, typer.Option(help="Learning rate.")] = None,
-    batch_size: Annotated[int | None, typer.Option(help="Batch size.")] = None,
-    optimizer: Annotated[str | None, typer.Option(help="sgd (the paper's) or adamw.")] = None,
-    lr_schedule: Annotated[str | None, typer.Option(help="constant or cosine.")] = None,
-    seed: Annotated[int | None, typer.Option(help="Seed of fold assignment, initialisation and shuffling.")] = None,
-    input_size: Annotated[str | None, typer.Option(help="Model input WxH.")] = None,
+    settings: dict[str, Any],
+    config: Annotated[Path | None, typer.Option(help="Training config YAML (the fields below); flags override it.")] = None,
     fold: Annotated[list[int] | None, typer.Option(help="Train only these folds (repeatable; to spread folds over machines).")] = None,
-    bf16: Annotated[bool | None, typer.Option("--bf16/--no-bf16", help="bfloat16 autocast.")] = None,
-    device: Annotated[str | None, typer.Option(help="auto, cpu or cuda.")] = None,
-    max_trials: Annotated[int | None, typer.Option(help="Use at most this many training trials.")] = None,
-    init: Annotated[Path | None, typer.Option(help="Fine-tune: start each fold from this trained run (same architecture).")] = None,
-    freeze_encoder: Annotated[bool | None, typer.Option("--freeze-encoder/--no-freeze-encoder",
-                                                        help="With --init: train only the dense head.")] = None,
     tensorboard: Annotated[bool, typer.Option("--tensorboard", help="Also log each fold's curves for "
-                                              "tensorboard --logdir OUT (pip install 'gripforce[tensorboard]').")] = False,
+                                              "tensorboard --logdir OUT (pip install 'gripforce\\[tensorboard]').")] = False,
+    skip_label_check: Annotated[bool, typer.Option("--skip-label-check", help=SKIP_LABEL_CHECK_HELP)] = False,
 ) -> None:
     """Train the SNN or the ResNet-18 with K-fold cross-validation on the training parts.
 
     Several GPUs: torchrun --nproc_per_node N -m gripforce.cli train ...
     """
     from gripforce.config import load_config, parse_config
-    from gripforce.training.config import TrainConfig
     from gripforce.training.run import train_run
 
-    base = load_config(TrainConfig, config).model_dump() if config else {}
-    flags = {"model": model, "theta": theta, "folds": folds, "epochs": epochs, "bf16": bf16, "device": device,
-             "lr": lr, "batch_size": batch_size, "optimizer": optimizer, "lr_schedule": lr_schedule, "seed": seed,
-             "max_trials": max_trials, "input_size": parse_size(input_size, "--input-size") if input_size else None,
-             "init_run": str(init.resolve()) if init else None, "freeze_encoder": freeze_encoder}
-    cfg = parse_config(TrainConfig, {**base, **{k: v for k, v in flags.items() if v is not None}}, source="gripforce train")
+    if config is not None:
+        cfg = load_config(TrainConfig, config, overrides=settings, overrides_source="gripforce train")
+    else:
+        cfg = parse_config(TrainConfig, settings, source="gripforce train")
     cfg.check_model(config.name if config else "gripforce train")
     from contextlib import nullcontext
 
@@ -85,6 +74,7 @@ def train(
         result = train_run(
             data, cfg, out, only_folds=fold, on_epoch=on_epoch,
             on_batch=on_batch, on_cache=lambda k, n: bar.update(cache_task, completed=k, total=n),
+            check_labels=not skip_label_check,
         )
     if result is not None and result.trials:
         base = ", ".join(f"{b['what']} {b['rmse_n']:.2f} N" for b in result.baselines.values())
@@ -146,6 +136,7 @@ def evaluate(
     data: Annotated[Path, typer.Option(help="Dataset: the run's own (held-out folds and unseen parts) or another.")],
     out: Annotated[Path | None, typer.Option(help="Report folder (default RUN/report).")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+    skip_label_check: Annotated[bool, typer.Option("--skip-label-check", help=SKIP_LABEL_CHECK_HELP)] = False,
 ) -> None:
     """Evaluate each fold model on its held-out fold and the ensemble on each unseen part; write the report."""
     from gripforce.evaluation.evaluate import evaluate_run, verdict
@@ -154,7 +145,8 @@ def evaluate(
 
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("evaluating", total=None)
-        ev = evaluate_run(run, data, device, progress=lambda k, n, what: bar.update(task, completed=k, total=n, description=what))
+        ev = evaluate_run(run, data, device, progress=lambda k, n, what: bar.update(task, completed=k, total=n, description=what),
+                          check_labels=not skip_label_check)
         bar.update(task, description="writing the report")
         written = write_report(ev, out or Run.open(run).report_dir)
     report = written.summary

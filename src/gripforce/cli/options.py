@@ -41,6 +41,9 @@ def campaign_path(name: str) -> Path:
     path = Path(name)
     if path.is_file():
         return path
+    if path.is_dir():
+        raise ConfigError(f"campaign {name!r}: is a folder, not a campaign file (a campaign is one YAML file; "
+                          "the dataset it records goes to --out)")
     shipped = resources.files("gripforce.campaigns") / f"{name}.yaml"
     if shipped.is_file():
         return Path(str(shipped))

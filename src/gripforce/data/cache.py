@@ -18,6 +18,7 @@ import numpy as np
 
 from gripforce.data.preprocess import resize_pair
 from gripforce.baselines import GripFeatures
+from gripforce.data.relabel import check_labels as check_trial_labels
 from gripforce.data.store import Dataset
 from gripforce.labels import TrialStatus
 
@@ -63,14 +64,19 @@ class PairCache:
         return tuple(float(v) for v in mean), tuple(float(v) for v in std)
 
 
-def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int], None] | None = None) -> PairCache:
+def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int], None] | None = None,
+                check_labels: bool = True) -> PairCache:
     """The cache of ``ds`` at ``size`` (w, h), built if missing or stale; ok trials only.
 
     The trials' files are checked against the index's sha256 first, cache or no cache
     (:meth:`Dataset.check_files`, remembered per file), so a file changed after the cache was
-    built is still caught.
+    built is still caught; and with ``check_labels``, every label against its pull log and the
+    label rule (:func:`gripforce.data.relabel.check_labels`, remembered per trial), so a label
+    edited in the index is refused before anything trains on it or is scored against it.
     """
     ds.check_files(ds.trials(status=TrialStatus.OK), progress)
+    if check_labels:
+        check_trial_labels(ds)
     fingerprint = ds.fingerprint()
     fp = fingerprint[:16]
     folder = ds.root / "cache"

@@ -7,7 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from gripforce.errors import TrialDataError
+from gripforce.errors import TrialDataError, not_a_file
 
 __all__ = ["check_rgb", "encode_png", "decode_png", "read_png", "MAX_PIXELS"]
 
@@ -72,5 +72,5 @@ def read_png(path: Path, where: str, size: tuple[int, int] | None = None,
     """Read an RGB PNG file (see :func:`decode_png`); errors name ``where`` (the trial, or the
     image's role) and the file once."""
     if not path.is_file():
-        raise error(f"{where}: {path.name}: no such file" + ("" if path.parent == Path(".") else f" in {path.parent}"))
+        raise error(f"{where}: {path.name}: {not_a_file(path)}" + ("" if path.parent == Path(".") else f" in {path.parent}"))
     return decode_png(path.read_bytes(), f"{where}: {path.name}", size, error)

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import hashlib
+import sqlite3
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-from gripforce.data.store import Dataset, LabelChange
-from gripforce.errors import GripforceError
-from gripforce.labels import LabelParams, label_pull
+from gripforce.data.records import TrialRow
+from gripforce.data.store import CHECKED, Dataset, LabelChange
+from gripforce.errors import DatasetError, GripforceError
+from gripforce.labels import LabelParams, PullLabel, TrialStatus, label_pull
 
-__all__ = ["RelabelReport", "relabel", "label_problems", "stored_dz_mm"]
+__all__ = ["RelabelReport", "relabel", "label_problems", "check_labels", "stored_dz_mm"]
 
 
 @dataclass
@@ -42,10 +46,12 @@ def _same(a: float | None, b: float | None, tol: float = 1e-9) -> bool:
     return abs(a - b) <= tol
 
 
-def _differences(ds: Dataset, params: LabelParams, report: RelabelReport | None = None, skip_unreadable: bool = False):
-    """(row, new label) for every trial whose stored label differs from what its log gives."""
+def _differences(ds: Dataset, params: LabelParams, report: RelabelReport | None = None, skip_unreadable: bool = False,
+                 rows: Iterable[TrialRow] | None = None):
+    """(row, new label) for every trial (of ``rows``, default all) whose stored label differs
+    from what its log gives."""
     dz_mm = stored_dz_mm(ds)
-    for row in ds.trials():
+    for row in ds.trials() if rows is None else rows:
         if row.outcome.fault is not None or "pull.npz" not in row.files:
             if report is not None:
                 report.skipped_fault += 1
@@ -84,15 +90,88 @@ def relabel(ds: Dataset, params: LabelParams, dry_run: bool = False) -> RelabelR
     return report
 
 
-def label_problems(ds: Dataset) -> list[str]:
-    """One line per trial whose label in the index is not what its stored pull log and the
-    dataset's label rule give (a label edited in the index, or a log replaced)."""
-    def show(status, label, f_max):
+def label_problems(ds: Dataset, rows: Iterable[TrialRow] | None = None, skip_unreadable: bool = True) -> list[str]:
+    """One line per trial (of ``rows``, default all) whose label in the index is not what its
+    stored pull log and the dataset's label rule give (a label edited in the index, or a log
+    replaced)."""
+    return [_disagreement(ds, row, new) for row, new in _differences(ds, ds.meta.labels, skip_unreadable=skip_unreadable,
+                                                                      rows=rows)]
+
+
+def _disagreement(ds: Dataset, row: TrialRow, new: PullLabel) -> str:
+    def show(status: TrialStatus, label: float | None, f_max: float | None) -> str:
         return f"{status.value}" + (f", label {label:.4f}" if label is not None else "") + (
             f", F_max {f_max:.2f} N" if f_max is not None else "")
 
-    eps = ds.meta.labels.epsilon_n
-    return [f"trial {row.id}: pull.npz: the index says "
-            f"{show(row.outcome.status, row.outcome.label, row.outcome.f_max_n)}, but the log and the label rule "
-            f"(epsilon {eps:g} N) give {show(new.status, new.label, new.f_max_n)} ({ds.trial_dir(row.id) / 'pull.npz'})"
-            for row, new in _differences(ds, ds.meta.labels, skip_unreadable=True)]
+    return (f"trial {row.id}: pull.npz: the index says {show(row.outcome.status, row.outcome.label, row.outcome.f_max_n)}, "
+            f"but the log and the label rule (epsilon {ds.meta.labels.epsilon_n:g} N) give "
+            f"{show(new.status, new.label, new.f_max_n)} ({ds.trial_dir(row.id) / 'pull.npz'})")
+
+
+def _label_key(ds: Dataset, row: TrialRow) -> str:
+    """What a trial's checked label depends on: its log's checksum, its outcome in the index, the
+    label rule and the slip threshold."""
+    o = row.outcome
+    text = "|".join(str(v) for v in (row.files.get("pull.npz"), o.status.value, o.label, o.f_max_n, o.t_slip_s,
+                                     ds.meta.labels.model_dump_json(), stored_dz_mm(ds)))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def check_labels(ds: Dataset) -> None:
+    """Check every trial's label in the index against its pull log and the dataset's label rule
+    (what ``data verify`` checks), before a model trains on the labels or is scored against them.
+
+    A trial that matched before, with the same log checksum, outcome and rule, is not read again
+    (remembered in ``cache/checked.sqlite``, as :meth:`Dataset.check_files` remembers files).
+
+    Raises:
+        DatasetError: naming each trial whose label disagrees, and what its log gives.
+    """
+    rows = [r for r in ds.trials() if r.outcome.fault is None and "pull.npz" in r.files]
+    memo = _CheckedLabels(ds)
+    todo = [r for r in rows if memo.known.get(r.id) != _label_key(ds, r)]
+    try:
+        wrong = list(_differences(ds, ds.meta.labels, rows=todo))
+        bad = {row.id for row, _ in wrong}
+        memo.add([(r.id, _label_key(ds, r)) for r in todo if r.id not in bad])
+    finally:
+        memo.save()
+    problems = [_disagreement(ds, row, new) for row, new in wrong]
+    if problems:
+        more = f"\n  (and {len(problems) - 5} more; gripforce data verify {ds.root} lists them)" if len(problems) > 5 else ""
+        raise DatasetError(
+            f"{ds.root}: the labels of {len(problems)} trials in {ds.root / 'index.sqlite'} disagree with their pull logs and "
+            f"the label rule:\n  " + "\n  ".join(problems[:5]) + more + f"\n  gripforce label {ds.root} recomputes them from "
+            "the logs (the old labels kept in the label history); --skip-label-check uses them as they are")
+
+
+class _CheckedLabels:
+    """The memo of trials whose label matched its log: trial id -> :func:`_label_key`."""
+
+    def __init__(self, ds: Dataset) -> None:
+        self.conn: sqlite3.Connection | None = None
+        self.known: dict[int, str] = {}
+        self.new: list[tuple[int, str]] = []
+        try:
+            (ds.root / CHECKED).parent.mkdir(exist_ok=True)
+            self.conn = sqlite3.connect(ds.root / CHECKED, timeout=30.0, isolation_level=None)
+            self.conn.execute("CREATE TABLE IF NOT EXISTS labels (trial_id INTEGER PRIMARY KEY, key TEXT)")
+            self.known = dict(self.conn.execute("SELECT trial_id, key FROM labels"))
+        except (OSError, sqlite3.Error):  # a read-only dataset: check every label, remember nothing
+            self.conn, self.known = None, {}
+
+    def add(self, pairs: list[tuple[int, str]]) -> None:
+        self.new += pairs
+
+    def save(self) -> None:
+        if self.conn is None:
+            return
+        try:
+            if self.new:
+                with self.conn:
+                    self.conn.execute("BEGIN IMMEDIATE")
+                    self.conn.executemany("INSERT OR REPLACE INTO labels VALUES (?, ?)", self.new)
+        except sqlite3.Error:
+            pass  # only a memo: the next run checks those labels again
+        finally:
+            self.conn.close()

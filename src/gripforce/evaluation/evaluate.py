@@ -64,9 +64,11 @@ class Evaluation:
 
 
 def evaluate_run(run: Path, data: Path, device: str = "auto",
-                 progress: Callable[[int, int, str], None] | None = None) -> Evaluation:
+                 progress: Callable[[int, int, str], None] | None = None, check_labels: bool = True) -> Evaluation:
     """Predict the held-out folds (when ``data`` is the run's dataset) and every unseen part;
-    ``progress(done, total, what)`` hears of each step (the cache, each fold model's predictions)."""
+    ``progress(done, total, what)`` hears of each step (the cache, each fold model's predictions).
+    With ``check_labels`` (the default), a dataset whose labels disagree with their pull logs is
+    refused: a model is never scored against a label its log does not give."""
     folder = Run.open(run)
     record = folder.record
     models, infos = folder.load_models()
@@ -83,7 +85,7 @@ def evaluate_run(run: Path, data: Path, device: str = "auto",
     label_params = LabelParams.model_validate(labels_cfg)
     scale = label_params.scale_n
     with Dataset.open(data) as ds:
-        cache = build_cache(ds, tuple(spec.input_size))
+        cache = build_cache(ds, tuple(spec.input_size), check_labels=check_labels)
         fingerprint = cache.fingerprint
         meta = ds.meta
     step("predicting the held-out folds")

@@ -13,10 +13,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import yaml
 
 from gripforce.baselines import GripFeatures, fit_predict
-from gripforce.config import parse_config
+from gripforce.config import parse_config, parse_yaml_value
 from gripforce.errors import ConfigError
 from gripforce.experiment.pull import PullLimits, StepProfile, run_pull
 from gripforce.labels import LabelParams, TrialStatus, label_pull
@@ -175,7 +174,7 @@ def with_value(cfg: SimConfig, name: str, value: str) -> SimConfig:
     if not isinstance(node, dict) or keys[-1] not in node:
         raise ConfigError(f"simulator constant '{name}': no such field of the simulator's config (e.g. "
                           "slip.hysteresis_alpha, gel.shear_modulus_mpa, pull.noise_n)")
-    node[keys[-1]] = yaml.safe_load(value)
+    node[keys[-1]] = parse_yaml_value(value)
     return parse_config(SimConfig, data, source=f"simulator constant {name} = {value}")
 
 

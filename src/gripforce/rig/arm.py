@@ -29,7 +29,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-from gripforce.errors import NotBuiltError
+from gripforce.errors import MissingPackageError
 from gripforce.rig.base import (
     Device,
     DeviceError,
@@ -81,7 +81,7 @@ def _check_ur_rtde() -> None:
 
     # found, not imported: ur_rtde's native library loads in the worker alone
     if importlib.util.find_spec("rtde_control") is None:
-        raise NotBuiltError("the UR5e driver needs ur_rtde: pip install -e '.[robot]' (ur-rtde==1.6.5)")
+        raise MissingPackageError("the UR5e driver needs ur_rtde: pip install -e '.[robot]' (ur-rtde==1.6.5)")
 
 
 class UR5e(Device):

@@ -11,16 +11,19 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import cv2
 import numpy as np
 from pydantic import Field
 
 from gripforce.config import ConfigModel, positive, within
-from gripforce.errors import ConfigError
+from gripforce.errors import ConfigError, not_a_file
 
-__all__ = ["MeshShape", "depth_atlas"]
+if TYPE_CHECKING:
+    import trimesh
+
+__all__ = ["MeshShape", "depth_atlas", "load_mesh"]
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -43,17 +46,37 @@ class MeshShape(ConfigModel):
 
 
 @lru_cache(maxsize=16)
+def load_mesh(path: str) -> "trimesh.Trimesh":
+    """The triangle mesh in the file at ``path``, checked: readable, at least one triangle, every
+    vertex finite, an extent in each axis. Read once per process.
+
+    Raises:
+        ConfigError: naming the file and what is wrong with it.
+    """
+    import trimesh
+
+    if not Path(path).is_file():
+        raise ConfigError(f"{path}: mesh file: {not_a_file(Path(path))}")
+    try:
+        mesh = trimesh.load(path, force="mesh")
+    except Exception as exc:  # noqa: BLE001 - trimesh raises many kinds on a bad file
+        raise ConfigError(f"{path}: cannot read mesh: {exc}") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise ConfigError(f"{path}: no triangles in the mesh (not a mesh file trimesh reads, or an empty one)")
+    verts = np.asarray(mesh.vertices, dtype=np.float64)
+    if not np.isfinite(verts).all():
+        raise ConfigError(f"{path}: the mesh has vertices that are not finite numbers (NaN or inf)")
+    extent = verts.max(0) - verts.min(0)
+    if not (extent > 0).all():
+        raise ConfigError(f"{path}: the mesh is flat (extent {extent.round(3).tolist()} in x, y, z): a part needs volume")
+    return mesh
+
+
+@lru_cache(maxsize=16)
 def depth_atlas(path: str, scale: float, view: str, side: str, res: float) -> tuple[np.ndarray, tuple[float, float]]:
     """The mesh's depth behind its outermost plane on ``side``, over its extent in the two other
     axes, at ``res`` mm per cell. NaN where no triangle projects. Returns (atlas, (a0, c0))."""
-    import trimesh
-
-    try:
-        mesh = trimesh.load(path, force="mesh")
-    except Exception as exc:
-        raise ConfigError(f"{path}: cannot read mesh: {exc}") from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise ConfigError(f"{path}: no triangles in the mesh")
+    mesh = load_mesh(path)
     verts = np.asarray(mesh.vertices, dtype=np.float64) * scale
     k = _AXES[view]
     i, j = [ax for ax in range(3) if ax != k]

@@ -14,12 +14,12 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from gripforce.config import ConfigModel, positive, validate_part, within
+from gripforce.config import ConfigModel, line_in_file, positive, validate_part, within
 from gripforce.errors import ConfigError
 from gripforce.parts import catalog
 from gripforce.parts.catalog import Part, PoseRange
 from gripforce.sim import geometry as geo
-from gripforce.sim.mesh import MeshShape
+from gripforce.sim.mesh import MeshShape, load_mesh
 
 __all__ = ["Material", "PartSpec", "GearShape", "BearingShape", "ShaftShape", "Side", "builtin_parts", "load_part", "part_from_mesh"]
 
@@ -240,8 +240,12 @@ class PartSpec(ConfigModel):
         if isinstance(shape, MeshShape):
             if not shape.path.is_absolute():
                 shape.path = ((part.source.parent if part.source else Path.cwd()) / shape.path).resolve()
-            if not shape.path.is_file():
-                raise ConfigError(f"{where}: shape.path = {shape.path}: mesh file not found")
+            try:  # read and checked now, when the campaign loads, not at its first trial
+                load_mesh(str(shape.path))
+            except ConfigError as exc:
+                why = str(exc).removeprefix(f"{shape.path}: ")
+                line = line_in_file(part.source, ("shape", "path"))
+                raise ConfigError(f"{where}: shape.path = {shape.path}: {why}{line}") from None
         return cls(name=part.name, title=part.title, role=part.role, shape=shape, material=material, faces=part.faces)
 
     def as_part(self) -> Part:
@@ -266,13 +270,9 @@ def load_part(path: str | Path) -> PartSpec:
 
 def part_from_mesh(mesh: str | Path, name: str | None = None, view: str = "x") -> PartSpec:
     """A part from a bare mesh file: both surfaces grippable anywhere in its extent, default material."""
-    import trimesh
-
     mesh = Path(mesh)
-    if not mesh.is_file():
-        raise ConfigError(f"{mesh}: mesh file not found")
     shape = MeshShape(path=mesh.resolve(), view=view)
-    bounds = trimesh.load(str(mesh), force="mesh").bounds
+    bounds = load_mesh(str(shape.path)).bounds
     k = "xyz".index(view)
     i, j = [ax for ax in range(3) if ax != k]
     rng = PoseRange(y_mm=(float(bounds[0][i]), float(bounds[1][i])), z_mm=(float(bounds[0][j]), float(bounds[1][j])))

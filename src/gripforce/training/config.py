@@ -8,11 +8,17 @@ from pydantic import AfterValidator, Field
 
 from gripforce.config import ConfigModel, Seed, StrictBool, positive, within
 from gripforce.errors import ConfigError
-from gripforce.models import registered_name
 
 __all__ = ["ModelName", "TrainConfig"]
 
-ModelName = Annotated[str, AfterValidator(registered_name)]
+
+def _registered(name: str) -> str:
+    from gripforce.models import registered_name  # imports torch: only when a config is checked
+
+    return registered_name(name)
+
+
+ModelName = Annotated[str, AfterValidator(_registered)]
 """A model name, checked against the registry (the one list of them)."""
 
 

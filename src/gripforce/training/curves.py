@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from gripforce.errors import NotBuiltError
+from gripforce.errors import MissingPackageError
 from gripforce.training.trainer import EpochReport
 
 __all__ = ["TensorBoardLog"]
@@ -27,7 +27,7 @@ class TensorBoardLog:
         try:
             from torch.utils.tensorboard import SummaryWriter
         except ImportError:
-            raise NotBuiltError("TensorBoard logging needs the tensorboard package: pip install 'gripforce[tensorboard]'") from None
+            raise MissingPackageError("TensorBoard logging needs the tensorboard package: pip install 'gripforce[tensorboard]'") from None
         self._writer_class = SummaryWriter
         self.root = Path(run) / "tensorboard"
         self._writers: dict[int, Any] = {}

@@ -70,8 +70,9 @@ class RunPlan:
         return np.sort(train[pick[n_select:]]), np.sort(train[pick[:n_select]])
 
 
-def plan_run(ds: Dataset, cfg: TrainConfig, progress: Callable[[int, int], None] | None = None) -> RunPlan:
-    cache = build_cache(ds, tuple(cfg.input_size), progress)
+def plan_run(ds: Dataset, cfg: TrainConfig, progress: Callable[[int, int], None] | None = None,
+             check_labels: bool = True) -> RunPlan:
+    cache = build_cache(ds, tuple(cfg.input_size), progress, check_labels=check_labels)
     rows = cache.rows(cfg.train_split)
     if rows.size == 0:
         raise ConfigError(f"{ds.root}: no labelled trials in split '{cfg.train_split}' (have: {', '.join(ds.splits()) or 'none'})")
@@ -93,16 +94,17 @@ def plan_run(ds: Dataset, cfg: TrainConfig, progress: Callable[[int, int], None]
 def train_run(
     data: Path, cfg: TrainConfig, out: Path, only_folds: list[int] | None = None,
     on_epoch: Callable[[EpochReport], None] | None = None, on_batch: Callable[[int, int], None] | None = None,
-    on_cache: Callable[[int, int], None] | None = None,
+    on_cache: Callable[[int, int], None] | None = None, check_labels: bool = True,
 ) -> CVSummary | None:
     """Train (or resume) every fold of ``cfg`` on ``data`` into ``out``; returns the
-    cross-validated error (None on ranks other than 0 under torchrun)."""
+    cross-validated error (None on ranks other than 0 under torchrun). With ``check_labels``
+    (the default), a dataset whose labels disagree with their pull logs is refused."""
     if cfg.freeze_encoder and cfg.init_run is None:
         raise ConfigError("freeze_encoder: needs init_run (a trained encoder to keep)")
     if cfg.init_run is not None:
         initial_model(cfg, 0)  # a clear error now, not after the cache is built
     with Dataset.open(data) as ds:
-        plan = plan_run(ds, cfg, on_cache)
+        plan = plan_run(ds, cfg, on_cache, check_labels=check_labels)
         if cfg.init_run is not None:  # the encoder learnt on the init run's input normalisation: keep it
             plan.spec = PreprocessSpec.model_validate(Run.open(cfg.init_run).record.preprocess)
         labels = ds.meta.labels

@@ -12,6 +12,7 @@ Storage is SQLite by default; give several workers on any machines the same ``--
 
 from __future__ import annotations
 
+import difflib
 import importlib.util
 import math
 import os
@@ -23,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
-from gripforce.config import ConfigModel, StrictBool, parse_wxh, within
+from gripforce.config import ConfigModel, FieldError, StrictBool, parse_wxh, within
 from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError
 from gripforce.training.config import ModelName, TrainConfig
@@ -47,19 +48,20 @@ class Param(ConfigModel):
     def _complete(self) -> "Param":
         if self.type == "categorical":
             if not self.choices:
-                raise ValueError("a categorical parameter needs choices")
+                raise FieldError(("choices",), "a categorical parameter needs choices")
             if not all(c is None or isinstance(c, (bool, int, float, str)) for c in self.choices):
-                raise ValueError(f"choices must be plain values (numbers, strings, booleans), got {self.choices}")
+                raise FieldError(("choices",), "choices must be plain values (numbers, strings, booleans)")
         elif self.low is None or self.high is None or not (math.isfinite(self.low) and math.isfinite(self.high)):
-            raise ValueError(f"an {self.type} parameter needs finite low and high")
+            raise FieldError(("low" if self.low is None or not math.isfinite(self.low) else "high",),
+                             f"an {self.type} parameter needs finite low and high")
         elif self.low > self.high:
-            raise ValueError(f"low ({self.low:g}) must not exceed high ({self.high:g})")
+            raise FieldError(("low",), f"low ({self.low:g}) must not exceed high ({self.high:g})")
         elif self.log and self.low <= 0:
-            raise ValueError(f"a log range needs low > 0, got {self.low:g}")
+            raise FieldError(("low",), f"a log range needs low > 0, got {self.low:g}")
         elif self.step is not None and not (math.isfinite(self.step) and self.step > 0):
-            raise ValueError(f"step must be > 0, got {self.step}")
+            raise FieldError(("step",), f"step must be > 0, got {self.step}")
         elif self.log and self.step is not None:
-            raise ValueError("a log range takes no step (Optuna refuses both)")
+            raise FieldError(("step",), "a log range takes no step (Optuna refuses both)")
         return self
 
 
@@ -78,24 +80,24 @@ class SearchSpace(ConfigModel):
     @model_validator(mode="after")
     def _consistent(self) -> "SearchSpace":
         if not self.params:
-            raise ValueError("params: name at least one parameter to search")
+            raise FieldError(("params",), "name at least one parameter to search")
         if self.min_epochs > self.max_epochs:
-            raise ValueError(f"min_epochs ({self.min_epochs}) must not exceed max_epochs ({self.max_epochs})")
+            raise FieldError(("min_epochs",), f"min_epochs ({self.min_epochs}) must not exceed max_epochs ({self.max_epochs})")
         fields = set(TrainConfig.model_fields) - {"model", "model_args", "epochs", "folds"}
         shorthands = {"width", "encoder_blocks", "dense_width"}
         for name, p in self.params.items():
             if not (name in fields or name in shorthands or (name.startswith("model_args.") and len(name) > 11)):
-                raise ValueError(f"params.{name}: not a TrainConfig field, model_args.<arg> or one of {sorted(shorthands)}")
+                raise FieldError(("params", name), f"not a TrainConfig field, model_args.<arg> or one of {sorted(shorthands)}")
             if name == "input_size":
-                for c in p.choices or []:
+                for i, c in enumerate(p.choices or []):
                     if not (isinstance(c, str) and parse_wxh(c)):
-                        raise ValueError(f"params.input_size: choice {c!r} is not WIDTHxHEIGHT (for example 64x48)")
-        unknown = set(self.fixed) - set(TrainConfig.model_fields)
-        if unknown:
-            raise ValueError(f"fixed: {sorted(unknown)} are not TrainConfig fields")
+                        raise FieldError(("params", name, "choices", i), f"choice {c!r} is not WIDTHxHEIGHT (for example 64x48)")
+        for name in sorted(set(self.fixed) - set(TrainConfig.model_fields)):
+            hint = difflib.get_close_matches(name, list(TrainConfig.model_fields), n=1)
+            raise FieldError(("fixed", name), "not a TrainConfig field" + (f" (did you mean '{hint[0]}'?)" if hint else ""))
         taken = {"model": "model", "epochs": "max_epochs", "folds": "folds"}
         for name in sorted(set(self.fixed) & set(taken)):
-            raise ValueError(f"fixed.{name}: the space's own '{taken[name]}' sets it; set that instead")
+            raise FieldError(("fixed", name), f"the space's own '{taken[name]}' sets it; set that instead")
         for name, p in self.params.items():  # every end of every range must make a valid training config
             for value in p.choices if p.type == "categorical" else (p.low, p.high):
                 value = int(value) if p.type == "int" else value
@@ -104,10 +106,10 @@ class SearchSpace(ConfigModel):
                 except ValidationError as exc:
                     err = exc.errors()[0]
                     where = ".".join(str(x) for x in err["loc"])
-                    raise ValueError(f"params.{name} = {value!r} (with fixed {self.fixed}) gives a training config that "
+                    raise FieldError(("params", name), f"{value!r} (with fixed {self.fixed}) gives a training config that "
                                      f"breaks {where}: {err['msg']}") from None
                 except (TypeError, ValueError, OverflowError) as exc:  # a width of inf, a size of None, ...
-                    raise ValueError(f"params.{name} = {value!r}: not usable ({exc})") from None
+                    raise FieldError(("params", name), f"{value!r}: not usable ({exc})") from None
         return self
 
 
