@@ -15,14 +15,15 @@ import pytest
 
 _PROBE = """<script>
 window.__errors = [];
-window.addEventListener('error', e => window.__errors.push(String(e.message || (e.target && (e.target.src || e.target.outerHTML)))), true);
+window.addEventListener('error', e => window.__errors.push(
+  String(e.message || (e.target && (e.target.src || e.target.outerHTML)))), true);
 const __err = console.error; console.error = (...a) => { window.__errors.push(a.join(' ')); __err(...a); };
 window.addEventListener('load', () => {
   const imgs = [...document.images];
   const broken = imgs.filter(i => !(i.complete && i.naturalWidth > 0)).length;
   const count = document.getElementById('count');
-  document.documentElement.setAttribute('data-check', JSON.stringify({errors: window.__errors, images: imgs.length, broken,
-    count: count ? count.textContent : null}));
+  document.documentElement.setAttribute('data-check', JSON.stringify({
+    errors: window.__errors, images: imgs.length, broken, count: count ? count.textContent : null}));
 });
 </script>"""
 
@@ -37,12 +38,22 @@ def chromium() -> str:
 
 
 def _run(args: list[str]) -> str:
-    base = [chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--hide-scrollbars",
-            "--allow-file-access-from-files", "--virtual-time-budget=8000"]
+    base = [
+        chromium(),
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        "--hide-scrollbars",
+        "--allow-file-access-from-files",
+        "--virtual-time-budget=8000",
+    ]
     return subprocess.run(base + args, capture_output=True, text=True, timeout=120).stdout
 
 
-def check_page(page: Path, screenshot: Path | None = None, width: int = 1280, height: int = 2000, query: str = "") -> dict:
+def check_page(
+    page: Path, screenshot: Path | None = None, width: int = 1280, height: int = 2000, query: str = ""
+) -> dict:
     """Load ``page`` (with ``?query``) with a probe script injected: {'errors': [...], 'images': n,
     'broken': n, 'count': the text of #count or None}; writes a screenshot where asked."""
     probed = page.with_name(page.stem + ".probe.html")
@@ -56,6 +67,12 @@ def check_page(page: Path, screenshot: Path | None = None, width: int = 1280, he
     assert found, f"{page}: the page's load event never ran in Chromium (dump: {dom[:300]!r})"
     result = json.loads(html_lib.unescape(found.group(1)))
     if screenshot is not None:
-        _run([f"--screenshot={screenshot.resolve()}", f"--window-size={width},{height}", page.resolve().as_uri()])
+        _run(
+            [
+                f"--screenshot={screenshot.resolve()}",
+                f"--window-size={width},{height}",
+                page.resolve().as_uri(),
+            ]
+        )
         assert screenshot.is_file() and screenshot.stat().st_size > 10_000, f"{screenshot}: no screenshot"
     return result

@@ -13,8 +13,17 @@ from gripforce.labels import LabelParams, label_pull
 SMALL = {"image_width": 32, "image_height": 24}
 
 
-def step_pull(f_slip: float, f0: float = 2.0, df: float = 1.0, dt: float = 0.2, rate: float = 100.0,
-              cap: float = 60.0, lag_s: float = 0.05, noise: float = 0.0, seed: int = 0) -> PullLog:
+def step_pull(
+    f_slip: float,
+    f0: float = 2.0,
+    df: float = 1.0,
+    dt: float = 0.2,
+    rate: float = 100.0,
+    cap: float = 60.0,
+    lag_s: float = 0.05,
+    noise: float = 0.0,
+    seed: int = 0,
+) -> PullLog:
     """A pull that tracks the step profile (first-order lag) until F_des passes ``f_slip``,
     then the part slides and the force falls to 40 % of it."""
     rng = np.random.default_rng(seed)
@@ -43,7 +52,9 @@ def add_trial(ds: Dataset, i: int, part: str = "gear", f_slip: float = 15.0, spl
     grip = GripConfig(part, "face", float(i % 5), float(i // 5), 0.0, 20.0 + 5 * (i % 9))
     log = step_pull(f_slip)
     lab = label_pull(log.t, log.f_des, log.f_z, ds.meta.labels)
-    outcome = TrialOutcome(lab.status, lab.f_max_n, lab.t_slip_s, lab.label, lab.reason, seed=i, true_slip_force_n=f_slip)
+    outcome = TrialOutcome(
+        lab.status, lab.f_max_n, lab.t_slip_s, lab.label, lab.reason, seed=i, true_slip_force_n=f_slip
+    )
     w, h = ds.meta.image_width, ds.meta.image_height
     return ds.append(grip, outcome, rgb(2 * i, w, h), rgb(2 * i + 1, w, h), log, splits=splits)
 
@@ -55,7 +66,13 @@ def small_dataset(tmp_path: Path) -> Path:
     with Dataset.create(root, DatasetMeta(name="test", **SMALL, labels=LabelParams())) as ds:
         for i in range(12):
             part = ("gear", "ball_bearing", "gear_1")[i % 3]
-            add_trial(ds, i, part=part, f_slip=8.0 + 2 * i, splits=("validation",) if part == "gear_1" else ("train",))
+            add_trial(
+                ds,
+                i,
+                part=part,
+                f_slip=8.0 + 2 * i,
+                splits=("validation",) if part == "gear_1" else ("train",),
+            )
     return root
 
 
@@ -63,7 +80,9 @@ LEARN_CAMPAIGN = """
 name: learn
 rig: {kind: simulated, seed: 1, image_size: [64, 48]}
 parts:
-  - {name: gear, surfaces: [face], poses: {face: {y_mm: [-4, 4], z_mm: [26, 34], theta_deg: [0, 0], y_step_mm: 2, z_step_mm: 2}}}
+  - name: gear
+    surfaces: [face]
+    poses: {face: {y_mm: [-4, 4], z_mm: [26, 34], theta_deg: [0, 0], y_step_mm: 2, z_step_mm: 2}}
   - {name: gear_2, surfaces: [face], poses: {face: {y_mm: [0, 0], z_mm: [18, 18], theta_deg: [0, 0]}}}
 """
 
@@ -88,8 +107,14 @@ def tiny_run(learn_data, tmp_path_factory) -> Path:
     from gripforce.training.run import train_run
 
     out = tmp_path_factory.mktemp("runs") / "tiny"
-    cfg = TrainConfig(model="snn", model_args={"stem": 8, "encoder": [16, 32, 64], "decoder": [32, 16, 8, 8]},
-                      input_size=(64, 48), folds=2, epochs=1, max_trials=40)
+    cfg = TrainConfig(
+        model="snn",
+        model_args={"stem": 8, "encoder": [16, 32, 64], "decoder": [32, 16, 8, 8]},
+        input_size=(64, 48),
+        folds=2,
+        epochs=1,
+        max_trials=40,
+    )
     train_run(learn_data, cfg, out)
     return out
 
@@ -101,7 +126,14 @@ def prior_run(learn_data, tmp_path_factory) -> Path:
     from gripforce.training.run import train_run
 
     out = tmp_path_factory.mktemp("runs") / "prior"
-    cfg = TrainConfig(model="snn", model_args={"stem": 8, "encoder": [16, 32, 64], "decoder": [32, 16, 8, 8]},
-                      input_size=(64, 48), folds=2, epochs=1, max_trials=40, prior="configuration")
+    cfg = TrainConfig(
+        model="snn",
+        model_args={"stem": 8, "encoder": [16, 32, 64], "decoder": [32, 16, 8, 8]},
+        input_size=(64, 48),
+        folds=2,
+        epochs=1,
+        max_trials=40,
+        prior="configuration",
+    )
     train_run(learn_data, cfg, out)
     return out

@@ -22,7 +22,7 @@ def _error_lines(capsys) -> list[str]:
     return [line for line in capsys.readouterr().err.splitlines() if line.strip()]
 
 
-# -- a garbage mesh is refused when the campaign loads, not at every trial --------------------------------------
+# -- a garbage mesh is refused when the campaign loads, not at every trial
 
 PART = "name: junk\nshape:\n  kind: mesh\n  path: junk.stl\nfaces:\n  face: {y_mm: [-5, 5], z_mm: [-5, 5]}\n"
 CAMPAIGN = "name: junk\nparts: [{name: junk}]\nrig: {kind: simulated, part_files: [junk.yaml]}\n"
@@ -32,7 +32,9 @@ def test_a_garbage_mesh_is_refused_at_load_naming_the_part_file_field_and_line(t
     (tmp_path / "junk.stl").write_bytes(np.random.default_rng(0).bytes(5000))
     (tmp_path / "junk.yaml").write_text(PART)
     (tmp_path / "c.yaml").write_text(CAMPAIGN)
-    with pytest.raises(ConfigError, match=r"^junk.yaml: shape.path = .*junk.stl: no triangles in the mesh .*\(line 4\)$"):
+    with pytest.raises(
+        ConfigError, match=r"^junk.yaml: shape.path = .*junk.stl: no triangles in the mesh .*\(line 4\)$"
+    ):
         Campaign.load(tmp_path / "c.yaml")
     assert main(["acquire", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "ds")]) == 1
     (line,) = _error_lines(capsys)
@@ -63,12 +65,15 @@ def test_an_ascii_stl_reads_with_the_installed_dependencies(tmp_path):
     assert np.isfinite(parts["junk"].depth("face", "left", np.zeros(1), np.zeros(1))).all()
 
 
-# -- an empty file, a folder given as a file ---------------------------------------------------------------------
+# -- an empty file, a folder given as a file
+
 
 def test_an_empty_campaign_file_is_refused_and_runs_nothing(tmp_path, capsys):
     (tmp_path / "empty.yaml").write_text("# nothing here yet\n")
     assert main(["acquire", str(tmp_path / "empty.yaml"), "--out", str(tmp_path / "ds")]) == 1
-    assert _error_lines(capsys) == ["error: empty.yaml: the file is empty (no fields set): a config file sets at least one field"]
+    assert _error_lines(capsys) == [
+        "error: empty.yaml: the file is empty (no fields set): a config file sets at least one field"
+    ]
     assert not (tmp_path / "ds").exists()
 
 
@@ -86,17 +91,31 @@ def test_a_folder_given_as_a_campaign_or_an_image_is_named_a_folder(tmp_path, ca
         load_config(TrainConfig, tmp_path / "camp")
 
 
-# -- messages that point the right way ---------------------------------------------------------------------------
+# -- messages that point the right way
 
-@pytest.mark.parametrize("written, value", [("1.0e300", 1e300), ("1e300", 1e300), ("1.0e+300", 1e300), ("1E3", 1000.0),
-                                            ("6e1", 60.0), ("+6.5e1", 65.0)])
+
+@pytest.mark.parametrize(
+    "written, value",
+    [
+        ("1.0e300", 1e300),
+        ("1e300", 1e300),
+        ("1.0e+300", 1e300),
+        ("1E3", 1000.0),
+        ("6e1", 60.0),
+        ("+6.5e1", 65.0),
+    ],
+)
 def test_numbers_with_an_exponent_are_numbers_however_written(tmp_path, written, value):
     """PyYAML (YAML 1.1) reads 1.0e300 as a string; gripforce reads it as YAML 1.2 does, so a
     value out of range is refused for its range, not for being text."""
     path = tmp_path / "c.yaml"
     path.write_text(f"name: x\nparts: [{{name: gear}}]\nlimits: {{max_duration_s: {written}}}\n")
     if value > 3600:
-        with pytest.raises(ConfigError, match=rf"^c.yaml: limits.max_duration_s = {re.escape(format(value, 'g'))}: must be within 1..3600 \(line 3\)$"):
+        with pytest.raises(
+            ConfigError,
+            match=rf"^c.yaml: limits.max_duration_s = {re.escape(format(value, 'g'))}: "
+            r"must be within 1..3600 \(line 3\)$",
+        ):
             Campaign.load(path)
     else:
         assert Campaign.load(path).limits.max_duration_s == value
@@ -106,7 +125,11 @@ def test_words_and_integers_stay_what_they_were(tmp_path):
     from gripforce.config import parse_yaml_value
 
     assert parse_yaml_value("12") == 12 and isinstance(parse_yaml_value("12"), int)
-    assert parse_yaml_value("e300") == "e300" and parse_yaml_value("1e") == "1e" and parse_yaml_value("0.5") == 0.5
+    assert (
+        parse_yaml_value("e300") == "e300"
+        and parse_yaml_value("1e") == "1e"
+        and parse_yaml_value("0.5") == 0.5
+    )
 
 
 def test_a_flag_overrides_the_config_files_value_before_it_is_checked(tmp_path, capsys, learn_data):
@@ -120,15 +143,43 @@ def test_a_flag_overrides_the_config_files_value_before_it_is_checked(tmp_path, 
     assert (cfg.epochs, cfg.folds) == (1, 2)
     with pytest.raises(ConfigError, match=r"^gripforce train: epochs = -1: must be within 1..1000$"):
         load_config(TrainConfig, path, overrides={"epochs": -1}, overrides_source="gripforce train")
-    assert main(["train", "--data", str(tmp_path / "nowhere"), "--out", str(tmp_path / "r"), "--config", str(path)]) == 1
+    assert (
+        main(
+            [
+                "train",
+                "--data",
+                str(tmp_path / "nowhere"),
+                "--out",
+                str(tmp_path / "r"),
+                "--config",
+                str(path),
+            ]
+        )
+        == 1
+    )
     assert _error_lines(capsys) == ["error: bad.yaml: epochs = 0: must be within 1..1000 (line 2)"]
-    assert main(["train", "--data", str(tmp_path / "nowhere"), "--out", str(tmp_path / "r"), "--config", str(path),
-                 "--epochs", "1"]) == 1
+    assert (
+        main(
+            [
+                "train",
+                "--data",
+                str(tmp_path / "nowhere"),
+                "--out",
+                str(tmp_path / "r"),
+                "--config",
+                str(path),
+                "--epochs",
+                "1",
+            ]
+        )
+        == 1
+    )
     (line,) = _error_lines(capsys)  # got past the config: the dataset is what is missing now
     assert "nowhere: not a gripforce dataset" in line
 
 
-# -- a label changed in the index is refused by train and evaluate -----------------------------------------------
+# -- a label changed in the index is refused by train and evaluate
+
 
 def _tamper(root, trial_id: int) -> None:
     with sqlite3.connect(root / "index.sqlite") as conn:
@@ -137,8 +188,21 @@ def _tamper(root, trial_id: int) -> None:
 
 def test_train_refuses_a_dataset_whose_label_disagrees_with_its_log(small_dataset, tmp_path, capsys):
     _tamper(small_dataset, 4)
-    args = ["train", "--data", str(small_dataset), "--out", str(tmp_path / "run"), "--folds", "2", "--epochs", "1",
-            "--input-size", "32x24", "--model", "snn_narrow"]
+    args = [
+        "train",
+        "--data",
+        str(small_dataset),
+        "--out",
+        str(tmp_path / "run"),
+        "--folds",
+        "2",
+        "--epochs",
+        "1",
+        "--input-size",
+        "32x24",
+        "--model",
+        "snn_narrow",
+    ]
     assert main(args) == 1
     err = capsys.readouterr().err
     assert "the labels of 1 trials" in err and "trial 4: pull.npz: the index says ok, label" in err
@@ -164,8 +228,9 @@ def test_evaluate_refuses_a_changed_label_and_scores_it_only_when_told(learn_dat
         return dict(zip(split.ids, split.labels.tolist()))
 
     was, now = unseen_labels(before), unseen_labels(after)
-    assert now[victim] == pytest.approx(was[victim] / 2) and {k: v for k, v in now.items() if k != victim} == {
-        k: v for k, v in was.items() if k != victim}
+    assert now[victim] == pytest.approx(was[victim] / 2) and {
+        k: v for k, v in now.items() if k != victim
+    } == {k: v for k, v in was.items() if k != victim}
 
 
 def test_the_label_check_is_remembered_and_redone_when_a_label_changes(small_dataset, monkeypatch):

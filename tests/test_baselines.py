@@ -13,8 +13,11 @@ from gripforce.evaluation.evaluate import evaluate_run, summarize, verdict
 
 def _features(forces, lateral=None, theta=None):
     f = np.asarray(forces, float)
-    return GripFeatures(f, np.zeros(f.size, bool) if lateral is None else np.asarray(lateral, bool),
-                        np.zeros(f.size) if theta is None else np.asarray(theta, float))
+    return GripFeatures(
+        f,
+        np.zeros(f.size, bool) if lateral is None else np.asarray(lateral, bool),
+        np.zeros(f.size) if theta is None else np.asarray(theta, float),
+    )
 
 
 def test_constant_and_line_by_hand():
@@ -24,7 +27,9 @@ def test_constant_and_line_by_hand():
     assert fit_predict("constant", train, y, test) == pytest.approx([0.4666667, 0.4666667])
     # least squares by hand: slope = sum((x - 40)(y - 0.4667)) / sum((x - 40)^2) = 6 / 800
     slope, intercept = 6.0 / 800.0, 0.4666667 - 6.0 / 800.0 * 40
-    assert fit_predict("fg_line", train, y, test) == pytest.approx([intercept + slope * 30, intercept + slope * 50])
+    assert fit_predict("fg_line", train, y, test) == pytest.approx(
+        [intercept + slope * 30, intercept + slope * 50]
+    )
 
 
 def test_the_configuration_regressor_uses_surface_and_theta_and_ignores_what_training_cannot_tell():
@@ -37,7 +42,9 @@ def test_the_configuration_regressor_uses_surface_and_theta_and_ignores_what_tra
     assert fit_predict("configuration", x, y, x) == pytest.approx(y, abs=1e-9)
     assert np.abs(fit_predict("fg_line", x, y, x) - y).max() > 0.03  # a line in F_G cannot say the surface
     faces = GripFeatures(f, np.zeros(60, bool), np.zeros(60))  # one surface, one theta
-    out = fit_predict("configuration", faces, 0.01 * f, GripFeatures(np.array([30.0]), np.array([True]), np.array([45.0])))
+    out = fit_predict(
+        "configuration", faces, 0.01 * f, GripFeatures(np.array([30.0]), np.array([True]), np.array([45.0]))
+    )
     assert np.isfinite(out).all()
     assert design_matrix("configuration", x).shape == (60, 9)
 
@@ -59,7 +66,9 @@ def test_evaluate_fits_the_baselines_on_the_runs_training_trials_only(tiny_run, 
     fold0 = np.array([row_of[t] for t in run["fold_trials"][0]])
     fold1 = np.array([row_of[t] for t in run["fold_trials"][1]])
     # the held-out fold 0's constant is fold 1's mean (its training trials), never its own
-    assert held.baselines["constant"][: fold0.size] == pytest.approx(np.full(fold0.size, cache.labels[fold1].mean()), abs=1e-6)
+    assert held.baselines["constant"][: fold0.size] == pytest.approx(
+        np.full(fold0.size, cache.labels[fold1].mean()), abs=1e-6
+    )
     s = summarize(ev)["splits"]["unseen parts (ensemble)"]
     rmse = np.sqrt(np.mean((unseen.labels - unseen.baselines["fg_line"]) ** 2)) * ev.scale
     assert s["baselines"]["fg_line"]["rmse_n"] == pytest.approx(rmse)
@@ -80,5 +89,7 @@ def test_on_another_dataset_the_baselines_are_the_runs_own(tiny_run, small_datas
     val = cache.rows("validation")
     unseen = ev.splits[0]
     for name, coef in stored.items():
-        assert unseen.baselines[name] == pytest.approx(design_matrix(name, cache.features(val)) @ np.asarray(coef))
+        assert unseen.baselines[name] == pytest.approx(
+            design_matrix(name, cache.features(val)) @ np.asarray(coef)
+        )
     assert ev.info["train_label_mean"] == pytest.approx(stored["constant"][0])

@@ -7,7 +7,13 @@ import httpx
 import numpy as np
 import pytest
 
-from gripforce.calibration import SCALE_PRIOR_SD, calibrated_half_width, fit_scale, pull_noise_sd, residual_sd_line
+from gripforce.calibration import (
+    SCALE_PRIOR_SD,
+    calibrated_half_width,
+    fit_scale,
+    pull_noise_sd,
+    residual_sd_line,
+)
 from gripforce.cli import main
 from gripforce.data import Dataset
 from gripforce.data.images import encode_png
@@ -21,7 +27,10 @@ def test_the_scale_of_synthetic_predictions_is_recovered_and_its_doubt_shrinks_w
     labels = 0.8 * predicted + rng.normal(0, 1.0, 400)  # a part 20 % less grippy than the training parts
     scale, sd = fit_scale(predicted, labels, noise_sd_n=1.0)
     assert scale == pytest.approx(0.8, abs=3 * sd) and sd < 0.005
-    assert fit_scale(predicted[:0], labels[:0], 1.0) == (1.0, pytest.approx(SCALE_PRIOR_SD))  # no pull: the prior
+    assert fit_scale(predicted[:0], labels[:0], 1.0) == (
+        1.0,
+        pytest.approx(SCALE_PRIOR_SD),
+    )  # no pull: the prior
     sds = [fit_scale(predicted[:k], labels[:k], 1.0)[1] for k in (1, 3, 10, 30)]
     assert sds == sorted(sds, reverse=True) and sds[0] < SCALE_PRIOR_SD
     few = fit_scale(predicted[:3], labels[:3], 1.0)[0]
@@ -62,7 +71,9 @@ def test_a_run_lists_and_removes_calibrations_and_never_replaces_one_silently(tm
     cal = PartCalibration(part="gear_2", scale=0.9, scale_sd=0.05, pulls=10)
     run.add_calibration(cal)
     assert run.calibrations() == {"gear_2": cal}
-    with pytest.raises(GripforceError, match="'gear_2' is calibrated already .* remove that calibration first"):
+    with pytest.raises(
+        GripforceError, match="'gear_2' is calibrated already .* remove that calibration first"
+    ):
         run.add_calibration(cal.model_copy(update={"scale": 1.2}))
     assert run.calibrations()["gear_2"].scale == 0.9
     assert run.remove_calibration("gear_2") == cal and run.calibrations() == {}
@@ -76,7 +87,10 @@ def calibrated(tiny_run, learn_data, tmp_path):
     run = tmp_path / "run"
     shutil.copytree(tiny_run, run)
     (run / "model.onnx").unlink(missing_ok=True)
-    assert main(["calibrate", "--run", str(run), "--data", str(learn_data), "--part", "gear_2", "--pulls", "3"]) == 0
+    assert (
+        main(["calibrate", "--run", str(run), "--data", str(learn_data), "--part", "gear_2", "--pulls", "3"])
+        == 0
+    )
     return run
 
 
@@ -91,23 +105,44 @@ def test_predict_and_the_service_apply_a_stored_calibration(calibrated, learn_da
         frames = ds.images(row.id)
     assert cal.pulls == 3 and cal.trial_ids == ids and 0 < cal.scale_sd < SCALE_PRIOR_SD
     pred = Predictor.load(calibrated, "torch")
-    plain, known, other = pred.predict(*frames), pred.predict(*frames, part="gear_2"), pred.predict(*frames, part="gear")
+    plain, known, other = (
+        pred.predict(*frames),
+        pred.predict(*frames, part="gear_2"),
+        pred.predict(*frames, part="gear"),
+    )
     assert known.force_n == pytest.approx(cal.scale * plain.force_n)
-    half = calibrated_half_width(plain.force_n, plain.spread_n, plain.cv_precision_n, cal.scale, cal.scale_sd, plain.k_sigma)
+    half = calibrated_half_width(
+        plain.force_n, plain.spread_n, plain.cv_precision_n, cal.scale, cal.scale_sd, plain.k_sigma
+    )
     assert known.upper_n - known.lower_n == pytest.approx(2 * half)
     assert known.calibration == {"scale": cal.scale, "scale_sd": cal.scale_sd, "pulls": 3}
-    assert other.calibration is None and other.force_n == plain.force_n and other.part == "gear"  # uncalibrated: as before
+    assert (
+        other.calibration is None and other.force_n == plain.force_n and other.part == "gear"
+    )  # uncalibrated: as before
     capsys.readouterr()
     for side, img in zip("lr", frames):
         (calibrated / f"{side}.png").write_bytes(encode_png(img))
-    args = ["predict", "--run", str(calibrated), str(calibrated / "l.png"), str(calibrated / "r.png"), "--backend", "torch"]
+    args = [
+        "predict",
+        "--run",
+        str(calibrated),
+        str(calibrated / "l.png"),
+        str(calibrated / "r.png"),
+        "--backend",
+        "torch",
+    ]
     assert main([*args, "--part", "gear_2"]) == 0
     assert f"part gear_2: calibrated on 3 pulls, scale {cal.scale:.3f}" in capsys.readouterr().out
     assert main([*args, "--part", "gear"]) == 0
     assert "part gear: uncalibrated" in capsys.readouterr().out
     with serving(pred) as url:
-        files = {"left": ("l.png", encode_png(frames[0]), "image/png"), "right": ("r.png", encode_png(frames[1]), "image/png")}
-        body = httpx.post(f"{url}/v1/predict", files=files, data={"part": "gear_2"}, headers=AUTH, timeout=30).json()
+        files = {
+            "left": ("l.png", encode_png(frames[0]), "image/png"),
+            "right": ("r.png", encode_png(frames[1]), "image/png"),
+        }
+        body = httpx.post(
+            f"{url}/v1/predict", files=files, data={"part": "gear_2"}, headers=AUTH, timeout=30
+        ).json()
         assert body["prediction"]["force_n"] == pytest.approx(known.force_n, abs=1e-6)
         assert body["prediction"]["calibration"]["pulls"] == 3 and body["prediction"]["part"] == "gear_2"
         info = httpx.get(f"{url}/v1/model", headers=AUTH).json()
@@ -118,19 +153,84 @@ def test_calibrate_lists_removes_and_refuses_bad_requests(calibrated, learn_data
     capsys.readouterr()
     assert main(["calibrate", "--run", str(calibrated), "--list"]) == 0
     assert "gear_2: scale" in capsys.readouterr().out
-    assert main(["calibrate", "--run", str(calibrated), "--data", str(learn_data), "--part", "gear_2", "--pulls", "3"]) == 1
+    assert (
+        main(
+            [
+                "calibrate",
+                "--run",
+                str(calibrated),
+                "--data",
+                str(learn_data),
+                "--part",
+                "gear_2",
+                "--pulls",
+                "3",
+            ]
+        )
+        == 1
+    )
     assert "calibrated already" in capsys.readouterr().err
-    assert main(["calibrate", "--run", str(calibrated), "--data", str(learn_data), "--part", "nut", "--pulls", "3"]) == 1
+    assert (
+        main(
+            [
+                "calibrate",
+                "--run",
+                str(calibrated),
+                "--data",
+                str(learn_data),
+                "--part",
+                "nut",
+                "--pulls",
+                "3",
+            ]
+        )
+        == 1
+    )
     assert "no labelled pulls of part(s) nut" in capsys.readouterr().err
-    assert main(["calibrate", "--run", str(calibrated), "--data", str(learn_data), "--part", "gear", "--pulls", "100000"]) == 1
+    assert (
+        main(
+            [
+                "calibrate",
+                "--run",
+                str(calibrated),
+                "--data",
+                str(learn_data),
+                "--part",
+                "gear",
+                "--pulls",
+                "100000",
+            ]
+        )
+        == 1
+    )
     assert "pulls = 100000" in capsys.readouterr().err
     assert main(["calibrate", "--run", str(calibrated), "--remove", "gear_2"]) == 0
     assert json.loads((calibrated / "calibrations.json").read_text()) == {}
 
 
-def test_bench_calibrate_scores_each_unseen_part_on_pulls_it_did_not_calibrate_on(tiny_run, learn_data, capsys):
-    assert main(["bench", "calibrate", "--run", str(tiny_run), "--data", str(learn_data), "--pulls", "0", "--pulls", "3",
-                 "--draws", "4", "--json"]) == 0
+def test_bench_calibrate_scores_each_unseen_part_on_pulls_it_did_not_calibrate_on(
+    tiny_run, learn_data, capsys
+):
+    assert (
+        main(
+            [
+                "bench",
+                "calibrate",
+                "--run",
+                str(tiny_run),
+                "--data",
+                str(learn_data),
+                "--pulls",
+                "0",
+                "--pulls",
+                "3",
+                "--draws",
+                "4",
+                "--json",
+            ]
+        )
+        == 0
+    )
     rows = json.loads(capsys.readouterr().out)
     by_k = {r["pulls"]: r for r in rows if r["part"] == "gear_2"}
     assert set(by_k) == {0, 3} and by_k[0]["scale"] == 1.0 and by_k[0]["draws"] == 1

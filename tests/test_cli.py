@@ -4,7 +4,6 @@ import sqlite3
 import subprocess
 import sys
 
-
 from gripforce.cli import main
 from gripforce.data import Dataset
 
@@ -47,7 +46,11 @@ def test_label_recomputes_and_keeps_files(capsys, small_dataset):
         assert {r.label_epsilon_n for r in ds.trials()} == {0.5}
     after = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in files}
     assert after == before  # no image or log touched
-    history = sqlite3.connect(small_dataset / "index.sqlite").execute("SELECT COUNT(*) FROM label_history").fetchone()[0]
+    history = (
+        sqlite3.connect(small_dataset / "index.sqlite")
+        .execute("SELECT COUNT(*) FROM label_history")
+        .fetchone()[0]
+    )
     assert history == 12  # the old labels are kept, not overwritten silently
     code, out, err = run(capsys, "label", str(small_dataset), "--epsilon", "-2")
     assert code == 1 and "epsilon_n = -2" in err and "must be > 0" in err
@@ -62,9 +65,11 @@ def test_data_verify(capsys, small_dataset):
 
 def test_real_rig_campaign_needs_every_surface_taught(capsys, tmp_path):
     camp = tmp_path / "real.yaml"
-    camp.write_text("rig: {kind: real, arm: {host: 127.0.19.7, surfaces: {gear: {face: [0.4, 0, 0.2, 3.14, 0, 0]}}}, "
-                    "gripper_host: 127.0.0.1, left_sensor: {source: '0'}, right_sensor: {source: '1'}}\n"
-                    "parts: [{name: gear}, {name: gear_1, surfaces: [face]}]\n")
+    camp.write_text(
+        "rig: {kind: real, arm: {host: 127.0.19.7, surfaces: {gear: {face: [0.4, 0, 0.2, 3.14, 0, 0]}}}, "
+        "gripper_host: 127.0.0.1, left_sensor: {source: '0'}, right_sensor: {source: '1'}}\n"
+        "parts: [{name: gear}, {name: gear_1, surfaces: [face]}]\n"
+    )
     code, _, err = run(capsys, "acquire", str(camp), "--out", str(tmp_path / "ds"))
     assert code == 1 and "no reference pose taught for gear/lateral, gear_1/face" in err
     assert not (tmp_path / "ds").exists()  # refused before connecting to anything
@@ -90,8 +95,11 @@ def _commands(group, path=()):
 
 # The one vocabulary (docs/vocabulary.md): flags that said another word for the same thing.
 RETIRED = {"--face": "--surface", "--force": "--grip-force", "--fg-prior": "--prior"}
-RETIRED_IN = {("tune",): {"--trials": "--budget"}, ("bench", "train"): {"--size": "--input-size"},
-              ("bench", "learn"): {"--size": "--train-trials"}}
+RETIRED_IN = {
+    ("tune",): {"--trials": "--budget"},
+    ("bench", "train"): {"--size": "--input-size"},
+    ("bench", "learn"): {"--size": "--train-trials"},
+}
 
 
 def test_every_subcommand_has_help_and_speaks_the_one_vocabulary(capsys):
@@ -144,7 +152,11 @@ def test_data_gallery_is_one_page_that_filters_and_decodes_in_chromium(capsys, s
     code, out, _ = run(capsys, "data", "gallery", str(small_dataset), "--out", str(page))
     assert code == 0 and "12 trials" in out
     text = page.read_text()
-    assert text.count('class="trial"') == 12 and text.count("data:image/png;base64,") == 24 and "src=\"http" not in text
+    assert (
+        text.count('class="trial"') == 12
+        and text.count("data:image/png;base64,") == 24
+        and 'src="http' not in text
+    )
     code, _, err = run(capsys, "data", "gallery", str(small_dataset), "--status", "slipped")
     assert code == 1 and "must be one of ok, no-slip-before-cap, failed" in err
     code, _, err = run(capsys, "data", "gallery", str(small_dataset), "--part", "sprocket")
@@ -155,4 +167,3 @@ def test_data_gallery_is_one_page_that_filters_and_decodes_in_chromium(capsys, s
     assert result["errors"] == [] and result["images"] == 24 and result["broken"] == 0
     assert result["count"] == "12 of 12 trials shown"
     assert check_page(page, query="part=gear_1")["count"] == "4 of 12 trials shown"  # filtered in the page
-

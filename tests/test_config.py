@@ -46,7 +46,9 @@ def test_every_problem_in_one_error(tmp_path):
     assert "campaign.yaml: name: required field is missing (line 1)" in lines
     assert "campaign.yaml: grip.theta_deg = 100: must be within -90..90 (line 2)" in lines
     assert "campaign.yaml: grip.forcs_n: unknown field (did you mean 'forces_n'?) (line 3)" in lines
-    assert any(l.startswith("campaign.yaml: repeats = 'many': input should be a valid integer") for l in lines)
+    assert any(
+        line.startswith("campaign.yaml: repeats = 'many': input should be a valid integer") for line in lines
+    )
 
 
 def test_bad_yaml_missing_file_and_wrong_top_level(tmp_path):

@@ -2,10 +2,10 @@
 GripforceError naming the problem, never a traceback."""
 
 import copy
-import zlib
 import math
 import random
 import re
+import zlib
 from importlib import resources
 from pathlib import Path
 
@@ -15,8 +15,31 @@ import yaml
 from gripforce.errors import GripforceError
 
 ROOT = Path(__file__).resolve().parents[1]
-VALUES = [-4, 0, 1, 0.001, 1e9, -1e9, True, False, "64by48", "", None, [], {}, [1, 2, 3], {"x": 1},
-          math.nan, math.inf, "lateral", "gear", [0.0, 0.0], [5, -5], 2.5, "x" * 300]
+VALUES = [
+    -4,
+    0,
+    1,
+    0.001,
+    1e9,
+    -1e9,
+    True,
+    False,
+    "64by48",
+    "",
+    None,
+    [],
+    {},
+    [1, 2, 3],
+    {"x": 1},
+    math.nan,
+    math.inf,
+    "lateral",
+    "gear",
+    [0.0, 0.0],
+    [5, -5],
+    2.5,
+    "x" * 300,
+]
 
 
 def _value(rng: random.Random):
@@ -93,7 +116,9 @@ def _space_file(tmp: Path) -> Path:
     return path
 
 
-CASES = [(p, _load_campaign) for p in _shipped("gripforce.campaigns")] + [(ROOT / "docs/examples/real-rig.yaml", _load_campaign)]
+CASES = [(p, _load_campaign) for p in _shipped("gripforce.campaigns")] + [
+    (ROOT / "docs/examples/real-rig.yaml", _load_campaign)
+]
 CASES += [(p, _load_train) for p in _shipped("gripforce.configs")]
 CASES += [(p, _load_part) for p in sorted((ROOT / "src/gripforce/parts/builtin").glob("*.yaml"))]
 
@@ -101,6 +126,7 @@ CASES += [(p, _load_part) for p in sorted((ROOT / "src/gripforce/parts/builtin")
 def _unsigned_exponents(text: str) -> str:
     """Every plain number with a fraction written as ``<digits>e<n>`` (``2.5`` -> ``25e-1``): the
     YAML 1.2 form PyYAML alone would read as a string."""
+
     def rewrite(m: re.Match) -> str:
         whole, frac = m.group(1), m.group(2)
         return f"{int(whole + frac)}e-{len(frac)}"
@@ -108,7 +134,9 @@ def _unsigned_exponents(text: str) -> str:
     return re.sub(r"(?<![\w.'\"-])(\d+)\.(\d+)(?![\w.'\"])", rewrite, text)
 
 
-def _fuzz(source: Path, load, tmp_path: Path, n: int, seed: int, counts: dict[str, int] | None = None) -> list[str]:
+def _fuzz(
+    source: Path, load, tmp_path: Path, n: int, seed: int, counts: dict[str, int] | None = None
+) -> list[str]:
     """``n`` mutations of ``source`` through ``load``; returns the tracebacks (there must be
     none), counting in ``counts`` how many were refused with a GripforceError and how many loaded."""
     rng = random.Random(seed)
@@ -120,12 +148,14 @@ def _fuzz(source: Path, load, tmp_path: Path, n: int, seed: int, counts: dict[st
         if rng.random() < 0.15:  # text-level: a key twice, a truncated file, an empty one, exponents unsigned
             lines = source.read_text().splitlines(keepends=True)
             k = rng.randrange(len(lines))
-            text = rng.choice([
-                "".join(lines[: k + 1] + lines[k:]),
-                "".join(lines)[: rng.randrange(1, 200)],
-                rng.choice(["", "# only a comment\n", "\n\n"]),
-                _unsigned_exponents(yaml.safe_dump(_mutate(doc, rng), sort_keys=False)),
-            ])
+            text = rng.choice(
+                [
+                    "".join(lines[: k + 1] + lines[k:]),
+                    "".join(lines)[: rng.randrange(1, 200)],
+                    rng.choice(["", "# only a comment\n", "\n\n"]),
+                    _unsigned_exponents(yaml.safe_dump(_mutate(doc, rng), sort_keys=False)),
+                ]
+            )
         else:
             text = yaml.safe_dump(_mutate(doc, rng), sort_keys=False)
         target.write_text(text)
@@ -134,7 +164,7 @@ def _fuzz(source: Path, load, tmp_path: Path, n: int, seed: int, counts: dict[st
             counts["loaded"] = counts.get("loaded", 0) + 1
         except GripforceError:
             counts["refused"] = counts.get("refused", 0) + 1
-        except Exception as exc:  # noqa: BLE001 - what the test looks for
+        except Exception as exc:
             tracebacks.append(f"{source.name} #{i}: {type(exc).__name__}: {str(exc)[:200]}\n{text[:400]}")
     return tracebacks
 

@@ -22,30 +22,51 @@ def _progress():
     yield _Bar()
 
 
-SMALL_CAMPAIGN = {"rig": {"kind": "simulated", "seed": 0, "image_size": [64, 48], "generated_parts": {"count": 3},
-                          "part_files": ["parts/hex_nut_m24.yaml"]},
-                  "sample": {"train": 60, "validation": 12}}
+SMALL_CAMPAIGN = {
+    "rig": {
+        "kind": "simulated",
+        "seed": 0,
+        "image_size": [64, 48],
+        "generated_parts": {"count": 3},
+        "part_files": ["parts/hex_nut_m24.yaml"],
+    },
+    "sample": {"train": 60, "validation": 12},
+}
 SMALL_TRAINING = {"epochs": 1, "folds": 2, "input_size": [64, 48]}
 
 
 def test_demo_end_to_end_scaled_down(tmp_path):
     lines = []
     result = run_demo(
-        tmp_path / "demo", lines.append, _progress,
-        campaign_overrides=SMALL_CAMPAIGN, train_overrides=SMALL_TRAINING,
+        tmp_path / "demo",
+        lines.append,
+        _progress,
+        campaign_overrides=SMALL_CAMPAIGN,
+        train_overrides=SMALL_TRAINING,
     )
-    assert [l[:5] for l in lines if l.startswith("[")] == ["[1/4]", "[2/4]", "[3/4]", "[4/4]"]
+    assert [line[:5] for line in lines if line.startswith("[")] == ["[1/4]", "[2/4]", "[3/4]", "[4/4]"]
     for name in ("snn", "resnet18"):
         report = result.reports[name]
         assert {"held-out folds", "unseen parts (ensemble)"} <= set(report["splits"])
         assert (result.runs[name] / "report" / "report.html").is_file()
     assert result.onnx.is_file() and Predictor.load(result.served).backend == "onnx"
     text = "\n".join(summary_lines(result))
-    assert "a line in F_G" in text and "F_G, surface and theta" in text and "label noise floor" in text and "per unseen part" in text
+    assert (
+        "a line in F_G" in text
+        and "F_G, surface and theta" in text
+        and "label noise floor" in text
+        and "per unseen part" in text
+    )
     assert "inside the nominal 95 % interval" in text
     assert "| snn |" in result.compare.read_text()
     # rerunning resumes: nothing is acquired or trained again
     lines.clear()
-    run_demo(tmp_path / "demo", lines.append, _progress, campaign_overrides=SMALL_CAMPAIGN, train_overrides=SMALL_TRAINING)
+    run_demo(
+        tmp_path / "demo",
+        lines.append,
+        _progress,
+        campaign_overrides=SMALL_CAMPAIGN,
+        train_overrides=SMALL_TRAINING,
+    )
     assert "(72 from before); new: 0 ok" in lines[1]
     assert json.loads((result.runs["snn"] / "cv.json").read_text())["folds_done"] == [0, 1]

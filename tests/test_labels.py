@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from gripforce.errors import ConfigError, LabelError
 from gripforce.config import parse_config
+from gripforce.errors import ConfigError, LabelError
 from gripforce.labels import (
     LabelParams,
     TrialStatus,

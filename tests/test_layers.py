@@ -6,16 +6,26 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "gripforce"
 
 LAYERS = {  # bottom to top; modules of one layer may import each other, except as FORBIDDEN says
-    "errors": 0, "config": 0, "__init__": 0,
-    "labels": 1, "metrics": 1, "baselines": 1, "calibration": 1, "models": 1,
-    "data": 2, "runs": 2, "parts": 2,
-    "rig": 3, "sim": 3,
+    "errors": 0,
+    "config": 0,
+    "__init__": 0,
+    "labels": 1,
+    "metrics": 1,
+    "baselines": 1,
+    "calibration": 1,
+    "models": 1,
+    "data": 2,
+    "runs": 2,
+    "parts": 2,
+    "rig": 3,
+    "sim": 3,
     "experiment": 4,
     "training": 5,
     "evaluation": 6,
     "deploy": 7,
     "demo": 8,
-    "cli": 9, "__main__": 9,
+    "cli": 9,
+    "__main__": 9,
 }
 FORBIDDEN = {("rig", "sim")}  # the real drivers know nothing of the simulator
 
@@ -41,7 +51,9 @@ def _imports(path: Path):
 
 
 def test_every_unit_has_a_layer():
-    units = {_unit(p) for p in PACKAGE.rglob("*.py")} | {p.name for p in PACKAGE.iterdir() if p.is_dir() and p.name != "__pycache__"}
+    units = {_unit(p) for p in PACKAGE.rglob("*.py")} | {
+        p.name for p in PACKAGE.iterdir() if p.is_dir() and p.name != "__pycache__"
+    }
     units -= {"campaigns", "configs"}  # data folders (shipped YAML)
     assert units <= set(LAYERS), sorted(units - set(LAYERS))
 
@@ -54,6 +66,8 @@ def test_no_module_imports_a_layer_above_its_own():
             if target not in LAYERS:
                 continue  # a module imported as gripforce.<module>.<name>: its unit is the first part
             if LAYERS[target] > LAYERS[unit] or (unit, target) in FORBIDDEN:
-                upward.append(f"{path.relative_to(PACKAGE)}:{line}: {unit} (layer {LAYERS[unit]}) imports {target} "
-                              f"(layer {LAYERS[target]})")
+                upward.append(
+                    f"{path.relative_to(PACKAGE)}:{line}: {unit} (layer {LAYERS[unit]}) imports {target} "
+                    f"(layer {LAYERS[target]})"
+                )
     assert upward == []

@@ -41,7 +41,9 @@ def test_by_group():
     out = accuracy_precision_by_group(labels, preds, groups)
     assert list(out) == ["gear", "shaft"]
     assert out["gear"].n == 3
-    assert (out["gear"].accuracy_n, out["gear"].precision_n) == pytest.approx(accuracy_precision(labels[:3], preds[:3]))
+    assert (out["gear"].accuracy_n, out["gear"].precision_n) == pytest.approx(
+        accuracy_precision(labels[:3], preds[:3])
+    )
     assert out["shaft"].accuracy_n == pytest.approx(0.05 * 35)
     assert str(out["shaft"]) == f"{0.05 * 35:.3g} ± {out['shaft'].precision_n:.3g}"
     with pytest.raises(ValueError, match="groups"):
@@ -56,7 +58,9 @@ def test_coverage_counts_inside_below_and_below_the_safe_force():
     upper = [11.0, 11.0, 11.0, 11.0, 12.0, 12.0]
     got = coverage_by_group(labels, lower, upper, margin_n=1.5, groups=["a", "a", "a", "a", "b", "b"])
     # a: 10 inside; 12 and 20 above; 7 below the lower bound and below 9 - 1.5 = 7.5
-    assert got["a"].n == 4 and got["a"].inside == 0.25 and got["a"].below == 0.25 and got["a"].below_safe == 0.25
+    assert (
+        got["a"].n == 4 and got["a"].inside == 0.25 and got["a"].below == 0.25 and got["a"].below_safe == 0.25
+    )
     # b: 5 below 8 and below 6.5; 9.5 inside
     assert got["b"].inside == 0.5 and got["b"].below == 0.5 and got["b"].below_safe == 0.5
     assert got["all"].n == 6 and got["all"].inside == 2 / 6

@@ -11,8 +11,14 @@ from gripforce.runs import CVSummary, Run, RunRecord
 
 
 def record(**over) -> RunRecord:
-    base = dict(gripforce="0", dataset="/d", data_fingerprint="f" * 64, config={"model": "snn", "input_size": [64, 48]},
-                image_size=(128, 96), fold_trials=[[1, 2], [3]])
+    base = dict(
+        gripforce="0",
+        dataset="/d",
+        data_fingerprint="f" * 64,
+        config={"model": "snn", "input_size": [64, 48]},
+        image_size=(128, 96),
+        fold_trials=[[1, 2], [3]],
+    )
     return RunRecord(**{**base, **over})
 
 
@@ -20,16 +26,26 @@ def test_records_round_trip_and_a_run_of_another_config_is_refused(tmp_path):
     run = Run(tmp_path / "r")
     run.write_record(record())
     again = Run.open(tmp_path / "r")
-    assert again.record == record() and again.record.frame_size == (128, 96) and again.record.fold_by == "trial"
+    assert (
+        again.record == record() and again.record.frame_size == (128, 96) and again.record.fold_by == "trial"
+    )
     again.write_record(record())  # the same run, resumed
-    with pytest.raises(GripforceError, match=r"holds a run with another config \(model 'snn' -> 'resnet18'\)"):
+    with pytest.raises(
+        GripforceError, match=r"holds a run with another config \(model 'snn' -> 'resnet18'\)"
+    ):
         again.write_record(record(config={"model": "resnet18", "input_size": [64, 48]}))
-    older = record(config={"model": "snn", "input_size": [64, 48], "init_run": None})  # a field added since, None
+    older = record(
+        config={"model": "snn", "input_size": [64, 48], "init_run": None}
+    )  # a field added since, None
     again.write_record(older)  # resumes: nothing of substance differs
-    assert "init_run" not in json.loads((tmp_path / "r" / "run.json").read_text())["config"]  # and nothing is rewritten
+    assert (
+        "init_run" not in json.loads((tmp_path / "r" / "run.json").read_text())["config"]
+    )  # and nothing is rewritten
     with pytest.raises(GripforceError, match="another fold trials"):
         again.write_record(record(fold_trials=[[1], [2, 3]]))
-    assert json.loads((tmp_path / "r" / "run.json").read_text())["config"]["model"] == "snn"  # nothing rewritten
+    assert (
+        json.loads((tmp_path / "r" / "run.json").read_text())["config"]["model"] == "snn"
+    )  # nothing rewritten
     assert again.cv() is None
     again.write_cv(CVSummary(folds=2, folds_done=[0], precision_n=1.25))
     assert again.cv().precision_n == 1.25 and again.cv().trials is None
@@ -53,11 +69,14 @@ def test_folds_are_found_in_numeric_order_and_missing_things_are_named(tmp_path)
         empty.load_models()
     (tmp_path / "run.json").write_text("{not json")
     with pytest.raises(GripforceError, match="run.json: not a readable run record"):
-        Run.open(tmp_path).record
+        _ = Run.open(tmp_path).record
 
 
 def test_reading_a_run_imports_no_torch(tmp_path):
     Run(tmp_path).write_record(record())
-    code = ("import sys; from gripforce.runs import Run; r = Run.open(sys.argv[1]); r.record; r.cv(); r.trained_folds(); "
-            "assert 'torch' not in sys.modules, 'torch imported'")
+    code = (
+        "import sys; from gripforce.runs import Run; r = Run.open(sys.argv[1]); r.record; r.cv(); "
+        "r.trained_folds(); "
+        "assert 'torch' not in sys.modules, 'torch imported'"
+    )
     subprocess.run([sys.executable, "-c", code, str(tmp_path)], check=True)

@@ -17,7 +17,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["BASELINES", "GripFeatures", "describe", "design_columns", "design_matrix", "fit_coefficients", "fit_predict"]
+__all__ = [
+    "BASELINES",
+    "GripFeatures",
+    "describe",
+    "design_columns",
+    "design_matrix",
+    "fit_coefficients",
+    "fit_predict",
+]
 
 BASELINES: tuple[str, ...] = ("constant", "fg_line", "configuration")
 """Their names, in the order reports show them."""
@@ -37,7 +45,7 @@ class GripFeatures:
     lateral: np.ndarray
     theta_deg: np.ndarray
 
-    def take(self, rows: np.ndarray) -> "GripFeatures":
+    def take(self, rows: np.ndarray) -> GripFeatures:
         return GripFeatures(self.grip_force_n[rows], self.lateral[rows], self.theta_deg[rows])
 
     def __len__(self) -> int:
@@ -70,8 +78,9 @@ def design_columns(name: str, grip_force_n: Any, lateral: Any, theta_deg: Any) -
 
 def design_matrix(name: str, x: GripFeatures) -> np.ndarray:
     """The columns a baseline is a linear fit on, shape (n, k)."""
-    cols = design_columns(name, np.asarray(x.grip_force_n, float), np.asarray(x.lateral, float),
-                          np.asarray(x.theta_deg, float))
+    cols = design_columns(
+        name, np.asarray(x.grip_force_n, float), np.asarray(x.lateral, float), np.asarray(x.theta_deg, float)
+    )
     return np.stack(cols, axis=1)
 
 

@@ -35,8 +35,12 @@ SCALE_PRIOR_SD = 0.25
 pull (one standard deviation): oiled steel about 0.6 of dry, coated or rubbery parts 1.5."""
 
 
-def fit_scale(predicted_n: np.ndarray, labels_n: np.ndarray, noise_sd_n: float | np.ndarray,
-              prior_sd: float = SCALE_PRIOR_SD) -> tuple[float, float]:
+def fit_scale(
+    predicted_n: np.ndarray,
+    labels_n: np.ndarray,
+    noise_sd_n: float | np.ndarray,
+    prior_sd: float = SCALE_PRIOR_SD,
+) -> tuple[float, float]:
     """The posterior mean and standard deviation of the scale (module docstring);
     ``noise_sd_n`` is one sd for every pull or one per pull."""
     p, y = np.asarray(predicted_n, float), np.asarray(labels_n, float)
@@ -66,7 +70,9 @@ def residual_sd_line(parts: np.ndarray, labels_n: np.ndarray, predicted_n: np.nd
     return float(a), float(b)
 
 
-def pull_noise_sd(predicted_n: np.ndarray, line: tuple[float, float] | None, cv_precision_n: float) -> np.ndarray:
+def pull_noise_sd(
+    predicted_n: np.ndarray, line: tuple[float, float] | None, cv_precision_n: float
+) -> np.ndarray:
     """Each pull's noise sd: the run's line where it has one (floored at a tenth of the CV
     precision, so a line fitted on few forces never gives a pull all the weight), else the CV precision."""
     p = np.asarray(predicted_n, float)
@@ -75,8 +81,11 @@ def pull_noise_sd(predicted_n: np.ndarray, line: tuple[float, float] | None, cv_
     return np.maximum(line[0] + line[1] * p, 0.1 * float(cv_precision_n))
 
 
-def calibrated_half_width(force_n: float, spread_n: float, cv_precision_n: float, scale: float, scale_sd: float,
-                          k_sigma: float) -> float:
+def calibrated_half_width(
+    force_n: float, spread_n: float, cv_precision_n: float, scale: float, scale_sd: float, k_sigma: float
+) -> float:
     """The half-width of a calibrated prediction's interval around ``scale * force_n``: the
     uncalibrated interval's terms scaled, and the scale's own doubt, in quadrature."""
-    return float(interval_half_width(scale * math.hypot(spread_n, cv_precision_n), force_n * scale_sd, k_sigma))
+    return float(
+        interval_half_width(scale * math.hypot(spread_n, cv_precision_n), force_n * scale_sd, k_sigma)
+    )

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import difflib
 import re
-from pathlib import Path
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import yaml
@@ -107,11 +107,13 @@ class _UniqueKeyLoader(yaml.SafeLoader):
             try:
                 hash(key)
             except TypeError:
-                raise yaml.constructor.ConstructorError(None, None, f"a mapping key must be a plain value, not {key!r}",
-                                                        key_node.start_mark) from None
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"a mapping key must be a plain value, not {key!r}", key_node.start_mark
+                ) from None
             if key in seen:
                 raise yaml.constructor.ConstructorError(
-                    None, None, f"key {key!r} appears twice (first on line {seen[key]})", key_node.start_mark)
+                    None, None, f"key {key!r} appears twice (first on line {seen[key]})", key_node.start_mark
+                )
             seen[key] = key_node.start_mark.line + 1
         return super().construct_mapping(node, deep=deep)
 
@@ -127,7 +129,7 @@ _UniqueKeyLoader.add_implicit_resolver(
 def parse_yaml_value(text: str) -> Any:
     """One value written as YAML (a ``--set key=value`` on the command line), read as a config
     file's value is read."""
-    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    return yaml.load(text, Loader=_UniqueKeyLoader)
 
 
 def _format_loc(loc: tuple[Any, ...]) -> str:
@@ -206,8 +208,13 @@ def _drop_tags(loc: tuple[Any, ...], data: Any) -> tuple[Any, ...]:
     ``rig.seed`` in the file): a step that names no key of the data there, but its ``kind``."""
     out, node = [], data
     for i, part in enumerate(loc):
-        if (i < len(loc) - 1 and isinstance(node, dict) and isinstance(part, str) and part not in node
-                and node.get("kind", part) == part):
+        if (
+            i < len(loc) - 1
+            and isinstance(node, dict)
+            and isinstance(part, str)
+            and part not in node
+            and node.get("kind", part) == part
+        ):
             continue
         out.append(part)
         try:
@@ -217,9 +224,14 @@ def _drop_tags(loc: tuple[Any, ...], data: Any) -> tuple[Any, ...]:
     return tuple(out)
 
 
-def _error_lines(exc: ValidationError, model: type[BaseModel], source: str | Callable[[tuple[Any, ...]], str],
-                 root: yaml.Node | None,
-                 prefix: tuple[Any, ...] = (), data: Any = None) -> list[str]:
+def _error_lines(
+    exc: ValidationError,
+    model: type[BaseModel],
+    source: str | Callable[[tuple[Any, ...]], str],
+    root: yaml.Node | None,
+    prefix: tuple[Any, ...] = (),
+    data: Any = None,
+) -> list[str]:
     """One line per error; ``prefix`` is where ``data`` (and the model) sit inside the file."""
     lines = []
     for err in exc.errors():
@@ -230,7 +242,11 @@ def _error_lines(exc: ValidationError, model: type[BaseModel], source: str | Cal
         if isinstance(raised, FieldError):  # a model validator's error at one of its fields
             loc, value, rule = loc + raised.loc, _value_at(data, loc + raised.loc), raised.rule
         where = _format_loc(prefix + loc)
-        shown = "" if err["type"] == "missing" or isinstance(value, (dict, list, _Absent)) else f" = {_short(value)}"
+        shown = (
+            ""
+            if err["type"] == "missing" or isinstance(value, (dict, list, _Absent))
+            else f" = {_short(value)}"
+        )
         line = _line_of(root, prefix + loc) if root is not None else None
         at = f" (line {line})" if line is not None else ""
         lines.append(f"{source(loc) if callable(source) else source}: {where}{shown}: {rule}{at}")
@@ -261,7 +277,7 @@ def validate_part(model: type[M], data: Any, source: str | Path | None, loc: tup
         root = None
         if path is not None and path.is_file():
             try:
-                root = yaml.compose(path.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)  # noqa: S506
+                root = yaml.compose(path.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)
             except (OSError, UnicodeDecodeError, yaml.YAMLError):
                 root = None
         name = path.name if path is not None else "<config>"
@@ -274,7 +290,7 @@ def line_in_file(source: Path | None, loc: tuple[Any, ...]) -> str:
     if source is None or not source.is_file():
         return ""
     try:
-        root = yaml.compose(source.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)  # noqa: S506
+        root = yaml.compose(source.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)
     except (OSError, UnicodeDecodeError, yaml.YAMLError):
         return ""
     line = _line_of(root, loc)
@@ -289,8 +305,12 @@ def parse_config(model: type[M], data: Any, source: str = "<config>") -> M:
         raise ConfigError("\n".join(_error_lines(exc, model, source, None, data=data))) from None
 
 
-def load_config(model: type[M], path: str | Path, overrides: Mapping[str, Any] | None = None,
-                overrides_source: str = "the command line") -> M:
+def load_config(
+    model: type[M],
+    path: str | Path,
+    overrides: Mapping[str, Any] | None = None,
+    overrides_source: str = "the command line",
+) -> M:
     """Read the YAML file at ``path`` as a ``model``, with ``overrides`` (top-level fields, set
     on the command line) taking the place of the file's values before anything is validated,
     so a flag overrides the file whatever the file holds there.
@@ -312,7 +332,10 @@ def load_config(model: type[M], path: str | Path, overrides: Mapping[str, Any] |
             return overrides_source if loc and loc[0] in overrides else path.name
 
         lines = _error_lines(exc, model, source, root, data=data)
-        lines = [line if not line.startswith(overrides_source) else re.sub(r" \(line \d+\)$", "", line) for line in lines]
+        lines = [
+            line if not line.startswith(overrides_source) else re.sub(r" \(line \d+\)$", "", line)
+            for line in lines
+        ]
         raise ConfigError("\n".join(lines)) from None
 
 
@@ -331,8 +354,8 @@ def read_yaml(path: Path) -> tuple[dict[str, Any], yaml.Node]:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read config file: {exc}") from None
     try:
-        root = yaml.compose(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        root = yaml.compose(text, Loader=_UniqueKeyLoader)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
@@ -343,7 +366,9 @@ def read_yaml(path: Path) -> tuple[dict[str, Any], yaml.Node]:
     if data is None:
         raise ConfigError(f"{name}: the file is empty (no fields set): a config file sets at least one field")
     if not isinstance(data, dict):
-        raise ConfigError(f"{name}: the top level must be a mapping of field: value, not {type(data).__name__}")
+        raise ConfigError(
+            f"{name}: the top level must be a mapping of field: value, not {type(data).__name__}"
+        )
     return data, root
 
 

@@ -33,16 +33,21 @@ class DemoResult:
     onnx: Path
 
 
-def run_demo(out: Path, say: Callable[[str], None], progress_factory: Callable[[], Any],
-             campaign_overrides: dict[str, Any] | None = None, train_overrides: dict[str, Any] | None = None) -> DemoResult:
+def run_demo(
+    out: Path,
+    say: Callable[[str], None],
+    progress_factory: Callable[[], Any],
+    campaign_overrides: dict[str, Any] | None = None,
+    train_overrides: dict[str, Any] | None = None,
+) -> DemoResult:
     """Run every step into ``out``; ``say`` prints a line, ``progress_factory`` gives a rich Progress.
     The overrides (fields of the campaign and of both training configs) scale it down for tests."""
     from gripforce.deploy.export import export_onnx
     from gripforce.evaluation.evaluate import evaluate_run
     from gripforce.evaluation.report import compare_runs, write_report
-    from gripforce.runs import Run
     from gripforce.experiment.campaign import Campaign
     from gripforce.experiment.runner import run_campaign
+    from gripforce.runs import Run
     from gripforce.training.config import TrainConfig
     from gripforce.training.run import train_run
 
@@ -55,11 +60,18 @@ def run_demo(out: Path, say: Callable[[str], None], progress_factory: Callable[[
     say(f"[1/4] acquiring the '{campaign.name}' campaign on the simulated rig -> {data}")
     with progress_factory() as bar:
         task = bar.add_task("acquiring", total=None, part="")
-        report = run_campaign(campaign, data, progress=lambda t, s, k, n: bar.update(
-            task, completed=k, total=n, part=f"{t.grip.part} {t.grip.face} F_G={t.grip.grip_force_n:g} N"))
+        report = run_campaign(
+            campaign,
+            data,
+            progress=lambda t, s, k, n: bar.update(
+                task, completed=k, total=n, part=f"{t.grip.part} {t.grip.face} F_G={t.grip.grip_force_n:g} N"
+            ),
+        )
     rec = report.recorded
-    say(f"      {report.planned} trials ({report.already_done} from before); new: {rec['ok']} ok, "
-        f"{rec['no-slip-before-cap']} censored, {rec['failed']} failed (grips the pad cannot make)")
+    say(
+        f"      {report.planned} trials ({report.already_done} from before); new: {rec['ok']} ok, "
+        f"{rec['no-slip-before-cap']} censored, {rec['failed']} failed (grips the pad cannot make)"
+    )
 
     runs: dict[str, Path] = {}
     for step, name in ((2, "snn"), (3, "resnet18")):
@@ -67,16 +79,28 @@ def run_demo(out: Path, say: Callable[[str], None], progress_factory: Callable[[
         if train_overrides:
             cfg = TrainConfig.model_validate({**cfg.model_dump(), **train_overrides})
         run = out / "runs" / name
-        say(f"[{step}/4] training {name} at {cfg.input_size[0]}x{cfg.input_size[1]}, {cfg.folds} folds x {cfg.epochs} epochs -> {run}")
+        say(
+            f"[{step}/4] training {name} at {cfg.input_size[0]}x{cfg.input_size[1]}, {cfg.folds} folds x "
+            f"{cfg.epochs} epochs -> {run}"
+        )
         with progress_factory() as bar:
             task = bar.add_task(f"{name}", total=None, part="")
 
             def on_epoch(r, name=name, bar=bar, cfg=cfg):
-                bar.console.print(f"      fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: "
-                                  f"held-out A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N")
+                bar.console.print(
+                    f"      fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: "
+                    f"held-out A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N"
+                )
 
-            train_run(data, cfg, run, on_epoch=on_epoch,
-                      on_batch=lambda b, n, bar=bar, task=task: bar.update(task, completed=b, total=n, part="batches"))
+            train_run(
+                data,
+                cfg,
+                run,
+                on_epoch=on_epoch,
+                on_batch=lambda b, n, bar=bar, task=task: bar.update(
+                    task, completed=b, total=n, part="batches"
+                ),
+            )
         runs[name] = run
 
     say("[4/4] evaluating both on the unseen parts, writing the reports, exporting the served model")
@@ -100,15 +124,26 @@ def summary_lines(result: DemoResult) -> list[str]:
         held = rep["splits"].get("held-out folds", {})
         unseen = rep["splits"]["unseen parts (ensemble)"]
         floor = unseen.get("label_noise_floor", {}).get("precision_n", float("nan"))
-        per_part = ", ".join(f"{part} {v['accuracy_n']:+.1f} ± {v['precision_n']:.1f}" for part, v in unseen["per_part"].items())
+        per_part = ", ".join(
+            f"{part} {v['accuracy_n']:+.1f} ± {v['precision_n']:.1f}"
+            for part, v in unseen["per_part"].items()
+        )
         if held:
-            out.append(f"{name:9s} held-out folds {held['accuracy_n']:+.2f} ± {held['precision_n']:.2f} N; {verdict(held, name)}")
-        out.append(f"{'':9s} unseen parts {unseen['accuracy_n']:+.2f} ± {unseen['precision_n']:.2f} N "
-                   f"(label noise floor ± {floor:.2f} N); {verdict(unseen, name)}")
+            out.append(
+                f"{name:9s} held-out folds {held['accuracy_n']:+.2f} ± {held['precision_n']:.2f} N; "
+                f"{verdict(held, name)}"
+            )
+        out.append(
+            f"{'':9s} unseen parts {unseen['accuracy_n']:+.2f} ± {unseen['precision_n']:.2f} N "
+            f"(label noise floor ± {floor:.2f} N); {verdict(unseen, name)}"
+        )
         out.append(f"{'':9s} per unseen part: {per_part}")
         cov = unseen.get("coverage")
         if cov:
-            inside = ", ".join(f"{part} {100 * c['inside']:.0f} % (below the safe force {100 * c['below_safe']:.0f} %)"
-                               for part, c in cov["per_part"].items() if part != "all")
+            inside = ", ".join(
+                f"{part} {100 * c['inside']:.0f} % (below the safe force {100 * c['below_safe']:.0f} %)"
+                for part, c in cov["per_part"].items()
+                if part != "all"
+            )
             out.append(f"{'':9s} inside the nominal 95 % interval: {inside}")
     return out

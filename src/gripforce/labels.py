@@ -75,8 +75,12 @@ class LabelParams(ConfigModel):
     f_min_n: float = Field(0.0, description="Force that maps to label 0, in N.")
     f_max_norm_n: float = Field(35.0, description="Force that maps to label 1, in N.")
     depart_s: within(0, 1) = Field(
-        0.02, description="A dz-stopped pull departs the band at the start of its last out-of-band stretch this long, s "
-        "(10 samples at 500 Hz: longer than the sensor noise's 4 ms correlation, shorter than a slip's run-away).")
+        0.02,
+        description="A dz-stopped pull departs the band at the start of its last out-of-band stretch this "
+        "long, s "
+        "(10 samples at 500 Hz: longer than the sensor noise's 4 ms correlation, shorter than a slip's "
+        "run-away).",
+    )
 
     @property
     def scale_n(self) -> float:
@@ -84,9 +88,11 @@ class LabelParams(ConfigModel):
         return self.f_max_norm_n - self.f_min_n
 
     @model_validator(mode="after")
-    def _ordered(self) -> "LabelParams":
+    def _ordered(self) -> LabelParams:
         if not self.f_max_norm_n > self.f_min_n:
-            raise ValueError(f"f_max_norm_n ({self.f_max_norm_n:g}) must be greater than f_min_n ({self.f_min_n:g})")
+            raise ValueError(
+                f"f_max_norm_n ({self.f_max_norm_n:g}) must be greater than f_min_n ({self.f_min_n:g})"
+            )
         return self
 
 
@@ -131,7 +137,9 @@ def _as_series(t: ArrayLike, f_des: ArrayLike, f_z: ArrayLike) -> tuple[np.ndarr
     bad = np.flatnonzero(step <= 0)
     if bad.size:
         i = int(bad[0]) + 1
-        raise LabelError(f"pull log: t[{i}] = {time[i]:g} after t[{i - 1}] = {time[i - 1]:g}: time must increase")
+        raise LabelError(
+            f"pull log: t[{i}] = {time[i]:g} after t[{i - 1}] = {time[i - 1]:g}: time must increase"
+        )
     return time, arrays["f_des"], arrays["f_z"]
 
 
@@ -164,7 +172,9 @@ def slip_point(t: ArrayLike, f_des: ArrayLike, f_z: ArrayLike, epsilon: float = 
     return float(np.asarray(t, dtype=np.float64)[i]), float(np.asarray(f_z, dtype=np.float64)[i])
 
 
-def force_signal_problem(f_des: ArrayLike, f_z: ArrayLike, epsilon_n: float = 3.0, min_run: int = 10) -> str | None:
+def force_signal_problem(
+    f_des: ArrayLike, f_z: ArrayLike, epsilon_n: float = 3.0, min_run: int = 10
+) -> str | None:
     """Why F_z cannot be a live sensor's reading, or None if it can.
 
     A real F/T reading carries noise (the UR5e's is about +-4 N peak), so it never repeats one
@@ -188,11 +198,16 @@ def force_signal_problem(f_des: ArrayLike, f_z: ArrayLike, epsilon_n: float = 3.
                 what = f"saturated at {value:.2f} N"
             else:
                 what = f"stuck at {value:.2f} N"
-            return (f"force signal {what}: {end - start} samples unchanged while F_des went "
-                    f"{des[start]:.1f} -> {des[end - 1]:.1f} N; check the F/T sensor")
+            return (
+                f"force signal {what}: {end - start} samples unchanged while F_des went "
+                f"{des[start]:.1f} -> {des[end - 1]:.1f} N; check the F/T sensor"
+            )
     rose, span = float(np.nanmax(des) - np.nanmin(des)), float(np.nanmax(fz) - np.nanmin(fz))
     if rose >= 2 * epsilon_n and span < epsilon_n:
-        return f"force signal flat: F_z spans {span:.2f} N while F_des rose by {rose:.1f} N; check the F/T sensor"
+        return (
+            f"force signal flat: F_z spans {span:.2f} N while F_des rose by {rose:.1f} N; "
+            "check the F/T sensor"
+        )
     return None
 
 
@@ -211,8 +226,14 @@ def _departure(time: np.ndarray, inside: np.ndarray, valid: np.ndarray, depart_s
     return None
 
 
-def label_pull(t: ArrayLike, f_des: ArrayLike, f_z: ArrayLike, params: LabelParams | None = None, *,
-               passed_dz: bool = False) -> PullLabel:
+def label_pull(
+    t: ArrayLike,
+    f_des: ArrayLike,
+    f_z: ArrayLike,
+    params: LabelParams | None = None,
+    *,
+    passed_dz: bool = False,
+) -> PullLabel:
     """Label one pull log: OK with a label, CENSORED with a lower bound, or FAILED with a reason.
 
     ``passed_dz`` says the pull ended because the displacement passed the slip threshold dz
@@ -233,8 +254,13 @@ def label_pull(t: ArrayLike, f_des: ArrayLike, f_z: ArrayLike, params: LabelPara
     hits = np.flatnonzero(inside[:cut] if cut is not None else inside)
     if hits.size == 0:
         where = "before the pull departed the band" if cut is not None and inside.any() else ""
-        return PullLabel(TrialStatus.FAILED, None, None, None,
-                         reason=f"F_z never came within {params.epsilon_n:g} N of F_des {where}".strip())
+        return PullLabel(
+            TrialStatus.FAILED,
+            None,
+            None,
+            None,
+            reason=f"F_z never came within {params.epsilon_n:g} N of F_des {where}".strip(),
+        )
     i = int(hits[-1])
     t_slip, f_max = float(time[i]), float(fz[i])
     if not passed_dz and not valid[i + 1 :].any():

@@ -15,8 +15,17 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["AccuracyPrecision", "accuracy_precision", "accuracy_precision_by_group", "rmse", "INTERVAL_K_SIGMA",
-           "SAFETY_MARGIN_N", "interval_half_width", "Coverage", "coverage_by_group"]
+__all__ = [
+    "AccuracyPrecision",
+    "accuracy_precision",
+    "accuracy_precision_by_group",
+    "rmse",
+    "INTERVAL_K_SIGMA",
+    "SAFETY_MARGIN_N",
+    "interval_half_width",
+    "Coverage",
+    "coverage_by_group",
+]
 
 
 @dataclass(frozen=True)
@@ -91,7 +100,9 @@ SAFETY_MARGIN_N = 2.0
 """The default margin kept below the interval's lower end: the safe force is lower - margin."""
 
 
-def interval_half_width(spread_n: ArrayLike, cv_precision_n: float, k_sigma: float = INTERVAL_K_SIGMA) -> np.ndarray:
+def interval_half_width(
+    spread_n: ArrayLike, cv_precision_n: float, k_sigma: float = INTERVAL_K_SIGMA
+) -> np.ndarray:
     """Half width of the prediction interval, N: ``k sqrt(spread² + P_cv²)``, the fold models'
     disagreement and the run's cross-validated precision (how far one good prediction still
     lies from its label) added in quadrature."""
@@ -111,21 +122,28 @@ class Coverage:
     """Share below the safe force (lower bound minus the margin): where PROCEED would be wrong."""
 
 
-def coverage_by_group(labels_n: ArrayLike, lower_n: ArrayLike, upper_n: ArrayLike, margin_n: float,
-                      groups: Sequence[Hashable]) -> dict[Hashable, Coverage]:
+def coverage_by_group(
+    labels_n: ArrayLike, lower_n: ArrayLike, upper_n: ArrayLike, margin_n: float, groups: Sequence[Hashable]
+) -> dict[Hashable, Coverage]:
     """:class:`Coverage` per group (in order of first appearance), then over all as ``"all"``."""
     lab = np.asarray(labels_n, dtype=np.float64).ravel()
     lo, hi = np.asarray(lower_n, dtype=np.float64).ravel(), np.asarray(upper_n, dtype=np.float64).ravel()
     g = list(groups)
     if not (lab.size == lo.size == hi.size == len(g)) or lab.size == 0:
-        raise ValueError(f"coverage: labels ({lab.size}), bounds ({lo.size}, {hi.size}) and groups ({len(g)}) "
-                         "must be of one, non-zero length")
+        raise ValueError(
+            f"coverage: labels ({lab.size}), bounds ({lo.size}, {hi.size}) and groups ({len(g)}) "
+            "must be of one, non-zero length"
+        )
     keys = list(dict.fromkeys(g))
     where = np.asarray([keys.index(k) for k in g])
 
     def cov(m: np.ndarray) -> Coverage:
-        return Coverage(int(m.sum()), float(np.mean((lab[m] >= lo[m]) & (lab[m] <= hi[m]))), float(np.mean(lab[m] < lo[m])),
-                        float(np.mean(lab[m] < lo[m] - margin_n)))
+        return Coverage(
+            int(m.sum()),
+            float(np.mean((lab[m] >= lo[m]) & (lab[m] <= hi[m]))),
+            float(np.mean(lab[m] < lo[m])),
+            float(np.mean(lab[m] < lo[m] - margin_n)),
+        )
 
     out: dict[Hashable, Coverage] = {k: cov(where == i) for i, k in enumerate(keys)}
     out["all"] = cov(np.ones(lab.size, bool))

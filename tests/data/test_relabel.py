@@ -19,13 +19,22 @@ def _old_dataset(root, with_dz: bool = True) -> None:
     dead_t = np.arange(0.0, 3.0, 0.002)
     dead_des = 2.0 + np.floor(dead_t / 0.2 + 1e-9)
     old_rule = [  # what the old rule stored
-        (PullLog(t, f_des, f_z, z, rate_hz=500.0), TrialOutcome(TrialStatus.CENSORED, float(f_z[-1]), float(t[-1]), None, "tracked")),
-        (PullLog(dead_t, dead_des, np.zeros_like(dead_t), np.linspace(0, 2.1, dead_t.size), rate_hz=500.0),
-         TrialOutcome(TrialStatus.OK, 0.0, 0.0, 0.0)),
+        (
+            PullLog(t, f_des, f_z, z, rate_hz=500.0),
+            TrialOutcome(TrialStatus.CENSORED, float(f_z[-1]), float(t[-1]), None, "tracked"),
+        ),
+        (
+            PullLog(dead_t, dead_des, np.zeros_like(dead_t), np.linspace(0, 2.1, dead_t.size), rate_hz=500.0),
+            TrialOutcome(TrialStatus.OK, 0.0, 0.0, 0.0),
+        ),
     ]
-    with Dataset.create(root, DatasetMeta(name="old", **SMALL, labels=LabelParams(), campaign=campaign)) as ds:
+    with Dataset.create(
+        root, DatasetMeta(name="old", **SMALL, labels=LabelParams(), campaign=campaign)
+    ) as ds:
         for i, (log, outcome) in enumerate(old_rule):
-            ds.append(GripConfig("gear", "face", float(i), 0.0, 0.0, 40.0), outcome, rgb(2 * i), rgb(2 * i + 1), log)
+            ds.append(
+                GripConfig("gear", "face", float(i), 0.0, 0.0, 40.0), outcome, rgb(2 * i), rgb(2 * i + 1), log
+            )
 
 
 def test_relabel_applies_the_dz_rule_and_keeps_history(tmp_path):
@@ -41,7 +50,11 @@ def test_relabel_applies_the_dz_rule_and_keeps_history(tmp_path):
         assert rows[0.0].status is TrialStatus.OK and rows[0.0].t_slip_s == 3.798
         assert rows[1.0].status is TrialStatus.FAILED and "force signal dead" in rows[1.0].reason
         assert label_problems(ds) == []
-    old = sqlite3.connect(root / "index.sqlite").execute("SELECT status FROM label_history ORDER BY trial_id").fetchall()
+    old = (
+        sqlite3.connect(root / "index.sqlite")
+        .execute("SELECT status FROM label_history ORDER BY trial_id")
+        .fetchall()
+    )
     assert old == [("no-slip-before-cap",), ("ok",)]
 
 

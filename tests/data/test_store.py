@@ -77,7 +77,9 @@ def test_wrong_image_size_and_dtype(small_dataset):
 def test_failed_trial_without_files(small_dataset):
     with Dataset.open(small_dataset, writable=True) as ds:
         grip = GripConfig("gear", "face", 50.0, 0.0, 0.0, 20.0)
-        row = ds.append(grip, TrialOutcome(TrialStatus.FAILED, fault="arm: protective stop"), None, None, None)
+        row = ds.append(
+            grip, TrialOutcome(TrialStatus.FAILED, fault="arm: protective stop"), None, None, None
+        )
         assert row.files == {} and row.outcome.fault == "arm: protective stop"
     with pytest.raises(DatasetError, match="only ok trials carry a label"):
         TrialOutcome(TrialStatus.FAILED, label=0.3)
@@ -116,9 +118,8 @@ def test_one_writer_at_a_time(small_dataset):
             Dataset.open(small_dataset, writable=True)
         with Dataset.open(small_dataset) as reader:  # readers are welcome
             assert len(reader) == 12
-    with Dataset.open(small_dataset) as ro:
-        with pytest.raises(DatasetError, match="read-only"):
-            add_trial(ro, 100)
+    with Dataset.open(small_dataset) as ro, pytest.raises(DatasetError, match="read-only"):
+        add_trial(ro, 100)
     Dataset.open(small_dataset, writable=True).close()  # the lock was released
 
 

@@ -62,8 +62,13 @@ WRITER = textwrap.dedent(
 
 def run_writer(root: Path, n: int, kill_at: str = "none") -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    return subprocess.Popen([sys.executable, "-c", WRITER, str(root), str(n), kill_at], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-c", WRITER, str(root), str(n), kill_at],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def check_consistent(root: Path, expected: int | None = None) -> None:

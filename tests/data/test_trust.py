@@ -1,9 +1,7 @@
 """Nothing read is trusted: checksums before training, labels against their logs, a create killed early."""
 
-import shutil
 import sqlite3
 
-import numpy as np
 import pytest
 
 from gripforce.data.cache import build_cache
@@ -21,10 +19,15 @@ def test_the_cache_checks_every_file_even_when_it_exists(small_dataset):
     swapped = left.read_bytes()
     left.write_bytes(right.read_bytes())  # a swapped pair: each file a valid PNG
     right.write_bytes(swapped)
-    with Dataset.open(small_dataset) as ds:
-        with pytest.raises(TrialDataError, match=r"2 stored files do not match the index:\n  trial 3: left.png: content "
-                                                 r"differs.*\n  trial 3: right.png"):
-            build_cache(ds, (32, 24))
+    with (
+        Dataset.open(small_dataset) as ds,
+        pytest.raises(
+            TrialDataError,
+            match=r"2 stored files do not match the index:\n  trial 3: left.png: content "
+            r"differs.*\n  trial 3: right.png",
+        ),
+    ):
+        build_cache(ds, (32, 24))
 
 
 def test_a_rerun_reads_no_file_again(small_dataset, monkeypatch):
@@ -52,15 +55,21 @@ def test_verify_finds_a_label_changed_in_the_index(small_dataset, capsys):
         conn.execute("UPDATE trials SET label = label + 0.1 WHERE id = 5")
     with Dataset.open(small_dataset) as ds:
         (line,) = label_problems(ds)
-    assert line.startswith("trial 5: pull.npz: the index says ok, label ") and "the label rule (epsilon 3 N) give ok" in line
+    assert (
+        line.startswith("trial 5: pull.npz: the index says ok, label ")
+        and "the label rule (epsilon 3 N) give ok" in line
+    )
     assert main(["data", "verify", str(small_dataset)]) == 1
     assert "trial 5: pull.npz: the index says" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("left", [
-    [".writer.lock", "trials/"],
-    [".writer.lock", "trials/", ".index.sqlite.creating", ".index.sqlite.creating-wal"],
-])
+@pytest.mark.parametrize(
+    "left",
+    [
+        [".writer.lock", "trials/"],
+        [".writer.lock", "trials/", ".index.sqlite.creating", ".index.sqlite.creating-wal"],
+    ],
+)
 def test_a_dataset_killed_at_creation_can_be_created_again(tmp_path, left):
     from gripforce.data.schema import DatasetMeta
 

@@ -1,9 +1,9 @@
 """The service's real server on 127.0.0.1, shared by the service tests of a module."""
 
 import socket
-from contextlib import contextmanager
 import threading
 import time
+from contextlib import contextmanager
 
 import pytest
 import uvicorn

@@ -42,7 +42,9 @@ def test_inputs_are_validated(tiny_run, frames):
         pred.predict([[1]], right)
     with pytest.raises(InputError, match="theta_deg = nan"):
         pred.predict(left, right, float("nan"))
-    with pytest.raises(InputError, match="theta_deg = 15.0: this model was trained without theta and would ignore it"):
+    with pytest.raises(
+        InputError, match="theta_deg = 15.0: this model was trained without theta and would ignore it"
+    ):
         pred.predict(left, right, 15.0)  # a theta the model would drop silently is refused, not ignored
 
 
@@ -65,11 +67,15 @@ def _the_onnx_predictor_loads_no_torch_and_no_training_code(run):
     import subprocess
     import sys
 
-    code = ("import sys, numpy as np; from gripforce.cli import main; "
-            "from gripforce.deploy.predictor import Predictor; p = Predictor.load(sys.argv[1], 'onnx'); "
-            "h, w = p.frame_size[1], p.frame_size[0]; p.predict(np.zeros((h, w, 3), np.uint8), np.zeros((h, w, 3), np.uint8)); "
-            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'torchvision', 'pytorch_optimizer', 'optuna') "
-            "or m.startswith(('gripforce.training', 'gripforce.evaluation'))); print(bad)")
+    code = (
+        "import sys, numpy as np; from gripforce.cli import main; "
+        "from gripforce.deploy.predictor import Predictor; p = Predictor.load(sys.argv[1], 'onnx'); "
+        "h, w = p.frame_size[1], p.frame_size[0]; p.predict(np.zeros((h, w, 3), np.uint8), np.zeros((h, w, "
+        "3), np.uint8)); "
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'torchvision', "
+        "'pytorch_optimizer', 'optuna') "
+        "or m.startswith(('gripforce.training', 'gripforce.evaluation'))); print(bad)"
+    )
     out = subprocess.run([sys.executable, "-c", code, str(run)], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
@@ -97,42 +103,114 @@ def test_decision_rule_is_conservative():
 def test_predict_cli(tiny_run, frames, tmp_path, capsys):
     (tmp_path / "l.png").write_bytes(encode_png(frames[0]))
     (tmp_path / "r.png").write_bytes(encode_png(frames[1]))
-    code = main(["predict", "--run", str(tiny_run), str(tmp_path / "l.png"), str(tmp_path / "r.png"),
-                 "--required-force", "1000", "--json"])
+    code = main(
+        [
+            "predict",
+            "--run",
+            str(tiny_run),
+            str(tmp_path / "l.png"),
+            str(tmp_path / "r.png"),
+            "--required-force",
+            "1000",
+            "--json",
+        ]
+    )
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["decision"]["action"] == "REGRIP" and out["prediction"]["force_n"] > 0
     assert list(out)[0] == "safe_force_n"  # the safe force leads
     assert out["safe_force_n"] == pytest.approx(max(0.0, out["prediction"]["lower_n"] - 2.0))
-    assert main(["predict", "--run", str(tiny_run), str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--margin", "0.5"]) == 0
+    assert (
+        main(
+            [
+                "predict",
+                "--run",
+                str(tiny_run),
+                str(tmp_path / "l.png"),
+                str(tmp_path / "r.png"),
+                "--margin",
+                "0.5",
+            ]
+        )
+        == 0
+    )
     first = capsys.readouterr().out.splitlines()[0]
     assert first.startswith("safe force ") and "0.5 N margin" in first
     (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\nbroken")
     assert main(["predict", "--run", str(tiny_run), str(tmp_path / "bad.png"), str(tmp_path / "r.png")]) == 1
     assert "bad.png: corrupt PNG" in capsys.readouterr().err
     assert main(["predict", "--run", str(tiny_run), str(tmp_path / "nope.png"), str(tmp_path / "r.png")]) == 1
-    assert capsys.readouterr().err.split() == ["error:", "left:", "nope.png:", "no", "such", "file", "in", str(tmp_path)]
-    assert main(["predict", "--run", str(tiny_run), str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--theta", "15"]) == 1
+    assert capsys.readouterr().err.split() == [
+        "error:",
+        "left:",
+        "nope.png:",
+        "no",
+        "such",
+        "file",
+        "in",
+        str(tmp_path),
+    ]
+    assert (
+        main(
+            [
+                "predict",
+                "--run",
+                str(tiny_run),
+                str(tmp_path / "l.png"),
+                str(tmp_path / "r.png"),
+                "--theta",
+                "15",
+            ]
+        )
+        == 1
+    )
     assert "trained without theta" in capsys.readouterr().err
 
 
 def test_bench_predict_runs(capsys):
-    assert main(["bench", "predict", "--model", "resnet18", "--input-size", "64x48", "--frame-size", "64x48",
-                 "--members", "1", "--repeats", "5", "--json"]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "predict",
+                "--model",
+                "resnet18",
+                "--input-size",
+                "64x48",
+                "--frame-size",
+                "64x48",
+                "--members",
+                "1",
+                "--repeats",
+                "5",
+                "--json",
+            ]
+        )
+        == 0
+    )
     row = json.loads(capsys.readouterr().out)[0]
-    assert row["members"] == 1 and row["torch"]["p50_ms"] > 0 and row["onnx"]["p99_ms"] >= row["onnx"]["p50_ms"]
+    assert (
+        row["members"] == 1 and row["torch"]["p50_ms"] > 0 and row["onnx"]["p99_ms"] >= row["onnx"]["p50_ms"]
+    )
     assert row["torch"]["start_s"] > 0 and row["onnx"]["start_s"] > 0  # a fresh process each
 
 
 def test_bench_predict_clamps_the_ensemble_sizes_to_the_run(tiny_run, capsys):
-    assert main(["bench", "predict", "--run", str(tiny_run), "--repeats", "5", "--json"]) == 0  # default 1, 3, 10
-    assert [r["members"] for r in json.loads(capsys.readouterr().out)] == [1, 2]  # the run has two fold models
+    assert (
+        main(["bench", "predict", "--run", str(tiny_run), "--repeats", "5", "--json"]) == 0
+    )  # default 1, 3, 10
+    assert [r["members"] for r in json.loads(capsys.readouterr().out)] == [
+        1,
+        2,
+    ]  # the run has two fold models
 
 
 def test_bench_predict_leaves_the_run_alone(tiny_run, capsys):
     export_onnx(tiny_run)
     before = (tiny_run / "model.onnx").read_bytes()
-    assert main(["bench", "predict", "--run", str(tiny_run), "--members", "1", "--repeats", "5", "--json"]) == 0
+    assert (
+        main(["bench", "predict", "--run", str(tiny_run), "--members", "1", "--repeats", "5", "--json"]) == 0
+    )
     assert json.loads(capsys.readouterr().out)[0]["members"] == 1
     assert (tiny_run / "model.onnx").read_bytes() == before  # the user's export is untouched
     (tiny_run / "model.onnx").unlink()
@@ -144,7 +222,9 @@ def test_a_model_with_the_configuration_prior_asks_for_the_surface_on_both_backe
         pred = Predictor.load(prior_run, backend)
         assert (pred.theta, pred.grip_force, pred.surface) == (True, True, True)
         assert pred.describe()["surface"] is True
-        with pytest.raises(InputError, match=r"surface: this model takes the gripped surface \(face or lateral\)"):
+        with pytest.raises(
+            InputError, match=r"surface: this model takes the gripped surface \(face or lateral\)"
+        ):
             pred.predict(*frames, 0.0, 40.0)
         with pytest.raises(InputError, match="surface = 'top': must be one of face, lateral"):
             pred.predict(*frames, 0.0, 40.0, "top")
@@ -158,7 +238,17 @@ def test_a_model_with_the_configuration_prior_asks_for_the_surface_on_both_backe
 def test_predict_cli_passes_the_surface(prior_run, frames, tmp_path, capsys):
     for side, img in zip("lr", frames):
         (tmp_path / f"{side}.png").write_bytes(encode_png(img))
-    base = ["predict", "--run", str(prior_run), str(tmp_path / "l.png"), str(tmp_path / "r.png"), "--theta", "0", "--grip-force", "40"]
+    base = [
+        "predict",
+        "--run",
+        str(prior_run),
+        str(tmp_path / "l.png"),
+        str(tmp_path / "r.png"),
+        "--theta",
+        "0",
+        "--grip-force",
+        "40",
+    ]
     assert main([*base, "--surface", "face", "--json", "--backend", "torch"]) == 0
     out = json.loads(capsys.readouterr().out)
     want = Predictor.load(prior_run, "torch").predict(*frames, 0.0, 40.0, "face")

@@ -8,26 +8,34 @@ import numpy as np
 import pytest
 
 from gripforce.data.images import encode_png
-
-
 from tests.deploy.conftest import AUTH, serving
 
 
 def files(left, right):
-    return {"left": ("l.png", encode_png(left), "image/png"), "right": ("r.png", encode_png(right), "image/png")}
+    return {
+        "left": ("l.png", encode_png(left), "image/png"),
+        "right": ("r.png", encode_png(right), "image/png"),
+    }
 
 
 def test_valid_request_with_decision(server):
     url, predictor, pairs = server
-    r = httpx.post(f"{url}/v1/predict", files=files(*pairs[0]), data={"required_force_n": "5"}, headers=AUTH, timeout=30)
+    r = httpx.post(
+        f"{url}/v1/predict", files=files(*pairs[0]), data={"required_force_n": "5"}, headers=AUTH, timeout=30
+    )
     assert r.status_code == 200, r.text
     body = r.json()
     want = predictor.predict(*pairs[0])
     assert body["prediction"]["force_n"] == pytest.approx(want.force_n, abs=1e-6)
     assert body["decision"]["action"] in ("PROCEED", "REGRIP") and body["decision"]["required_force_n"] == 5
-    assert list(body)[0] == "safe_force_n" and body["safe_force_n"] == pytest.approx(max(0.0, want.lower_n - body["margin_n"]), abs=1e-6)
+    assert list(body)[0] == "safe_force_n" and body["safe_force_n"] == pytest.approx(
+        max(0.0, want.lower_n - body["margin_n"]), abs=1e-6
+    )
     assert (body["decision"]["action"] == "PROCEED") == (body["safe_force_n"] >= 5)
-    raw = {side: {"shape": list(img.shape), "data": base64.b64encode(img.tobytes()).decode()} for side, img in zip(("left", "right"), pairs[0])}
+    raw = {
+        side: {"shape": list(img.shape), "data": base64.b64encode(img.tobytes()).decode()}
+        for side, img in zip(("left", "right"), pairs[0])
+    }
     r = httpx.post(f"{url}/v1/predict/raw", json=raw, headers=AUTH, timeout=30)
     assert r.status_code == 200 and r.json()["prediction"]["force_n"] == pytest.approx(want.force_n, abs=1e-6)
 
@@ -51,15 +59,28 @@ def test_wrong_or_missing_token(server):
 def test_bad_uploads_get_clear_4xx(server):
     url, _, pairs = server
     left, right = pairs[0]
-    bad = {"left": ("l.png", b"\x89PNG\r\n\x1a\n garbage", "image/png"), "right": ("r.png", encode_png(right), "image/png")}
+    bad = {
+        "left": ("l.png", b"\x89PNG\r\n\x1a\n garbage", "image/png"),
+        "right": ("r.png", encode_png(right), "image/png"),
+    }
     r = httpx.post(f"{url}/v1/predict", files=bad, headers=AUTH)
     assert r.status_code == 422 and r.json()["detail"] == "left: corrupt PNG (no IHDR header)"
     r = httpx.post(f"{url}/v1/predict", files=files(left[:24, :32], right), headers=AUTH)
-    assert r.status_code == 422 and "left: image is 32x24 px: must be 64x48 px (width x height)" in r.json()["detail"]
-    r = httpx.post(f"{url}/v1/predict/raw", json={"left": {"shape": [48, 64, 3], "data": "AAAA"},
-                                                  "right": {"shape": [48, 64, 3], "data": "!!"}}, headers=AUTH)
-    assert r.status_code == 422 and r.json()["detail"].startswith("left.data: String should have at least 12288 characters")
-    noise = np.random.default_rng(0).integers(0, 256, (400, 400, 3), dtype=np.uint8)  # ~480 kB of PNG: over the limit
+    assert (
+        r.status_code == 422
+        and "left: image is 32x24 px: must be 64x48 px (width x height)" in r.json()["detail"]
+    )
+    r = httpx.post(
+        f"{url}/v1/predict/raw",
+        json={"left": {"shape": [48, 64, 3], "data": "AAAA"}, "right": {"shape": [48, 64, 3], "data": "!!"}},
+        headers=AUTH,
+    )
+    assert r.status_code == 422 and r.json()["detail"].startswith(
+        "left.data: String should have at least 12288 characters"
+    )
+    noise = np.random.default_rng(0).integers(
+        0, 256, (400, 400, 3), dtype=np.uint8
+    )  # ~480 kB of PNG: over the limit
     r = httpx.post(f"{url}/v1/predict", files=files(noise, right), headers=AUTH)
     assert r.status_code == 413 and "exceeds the limit" in r.json()["detail"]
     # still serving after all of that
@@ -91,14 +112,36 @@ def test_the_surface_field_reaches_a_model_that_takes_it(prior_run, learn_data):
         pair = ds.images(ds.trials()[0].id)
     with serving(predictor) as url:
         form = {"theta_deg": "5", "grip_force_n": "40"}
-        r = httpx.post(f"{url}/v1/predict", files=files(*pair), data={**form, "surface": "lateral"}, headers=AUTH, timeout=30)
+        r = httpx.post(
+            f"{url}/v1/predict",
+            files=files(*pair),
+            data={**form, "surface": "lateral"},
+            headers=AUTH,
+            timeout=30,
+        )
         assert r.status_code == 200, r.text
-        assert r.json()["prediction"]["force_n"] == pytest.approx(predictor.predict(*pair, 5.0, 40.0, "lateral").force_n, abs=1e-6)
+        assert r.json()["prediction"]["force_n"] == pytest.approx(
+            predictor.predict(*pair, 5.0, 40.0, "lateral").force_n, abs=1e-6
+        )
         r = httpx.post(f"{url}/v1/predict", files=files(*pair), data=form, headers=AUTH, timeout=30)
-        assert r.status_code == 422 and r.json()["detail"].startswith("surface: this model takes the gripped surface")
-        r = httpx.post(f"{url}/v1/predict", files=files(*pair), data={**form, "surface": "top"}, headers=AUTH, timeout=30)
+        assert r.status_code == 422 and r.json()["detail"].startswith(
+            "surface: this model takes the gripped surface"
+        )
+        r = httpx.post(
+            f"{url}/v1/predict", files=files(*pair), data={**form, "surface": "top"}, headers=AUTH, timeout=30
+        )
         assert r.status_code == 422 and "surface" in r.json()["detail"]
-        raw = {side: {"shape": list(img.shape), "data": base64.b64encode(img.tobytes()).decode()} for side, img in zip(("left", "right"), pair)}
-        r = httpx.post(f"{url}/v1/predict/raw", json={**raw, "theta_deg": 5.0, "grip_force_n": 40.0, "surface": "face"}, headers=AUTH, timeout=30)
+        raw = {
+            side: {"shape": list(img.shape), "data": base64.b64encode(img.tobytes()).decode()}
+            for side, img in zip(("left", "right"), pair)
+        }
+        r = httpx.post(
+            f"{url}/v1/predict/raw",
+            json={**raw, "theta_deg": 5.0, "grip_force_n": 40.0, "surface": "face"},
+            headers=AUTH,
+            timeout=30,
+        )
         assert r.status_code == 200, r.text
-        assert r.json()["prediction"]["force_n"] == pytest.approx(predictor.predict(*pair, 5.0, 40.0, "face").force_n, abs=1e-6)
+        assert r.json()["prediction"]["force_n"] == pytest.approx(
+            predictor.predict(*pair, 5.0, 40.0, "face").force_n, abs=1e-6
+        )

@@ -21,8 +21,12 @@ TINY = """
 name: tiny
 rig: {kind: simulated, seed: 3, image_size: [64, 48]}
 parts:
-  - {name: gear, surfaces: [face], poses: {face: {y_mm: [-2, 2], z_mm: [30, 30], theta_deg: [0, 0], y_step_mm: 2}}}
-  - {name: gear_2, surfaces: [lateral], poses: {lateral: {y_mm: [0, 0], z_mm: [0, 0], theta_deg: [0, 45], theta_step_deg: 45}}}
+  - name: gear
+    surfaces: [face]
+    poses: {face: {y_mm: [-2, 2], z_mm: [30, 30], theta_deg: [0, 0], y_step_mm: 2}}
+  - name: gear_2
+    surfaces: [lateral]
+    poses: {lateral: {y_mm: [0, 0], z_mm: [0, 0], theta_deg: [0, 45], theta_step_deg: 45}}
 grip: {forces_n: [20, 40, 60]}
 """
 
@@ -42,7 +46,10 @@ def test_small_campaign_completes(tmp_path, capsys):
         assert len(ds) == 15 and ds.verify() == []
         assert ds.splits() == {"train": 9, "validation": 6}
         row = ds.trials(part="gear")[0]
-        assert row.outcome.true_slip_force_n is not None and abs(row.outcome.f_max_n - row.outcome.true_slip_force_n) < 3
+        assert (
+            row.outcome.true_slip_force_n is not None
+            and abs(row.outcome.f_max_n - row.outcome.true_slip_force_n) < 3
+        )
         assert ds.images(row.id)[0].shape == (48, 64, 3)
         assert ds.meta.campaign["name"] == "tiny" and ds.meta.rig == "simulated"
     assert main(["plot", "trial", str(tmp_path / "ds"), "3", "--out", str(tmp_path / "t3.png")]) == 0
@@ -52,7 +59,9 @@ def test_small_campaign_completes(tmp_path, capsys):
 def test_campaign_errors_name_file_field_and_rule(tmp_path):
     path = tmp_path / "campaign.yaml"
     path.write_text("grip:\n  forces_n: [20, 30, 40, 75]\n")
-    with pytest.raises(ConfigError, match=r"^campaign.yaml: grip.forces_n\[3\] = 75: must be within 20..60 \(line 2\)$"):
+    with pytest.raises(
+        ConfigError, match=r"^campaign.yaml: grip.forces_n\[3\] = 75: must be within 20..60 \(line 2\)$"
+    ):
         Campaign.load(path)
     path.write_text("parts: [{name: sprocket}]\n")
     with pytest.raises(ConfigError, match="no part named 'sprocket'"):
@@ -101,7 +110,9 @@ def test_a_real_rig_campaign_loads_a_shapeless_part_without_the_simulator_or_the
         "print(sorted(m for m in sys.modules if m.startswith(('gripforce.sim', 'gripforce.rig.arm', "
         "'gripforce.rig.gripper', 'gripforce.rig.tactile', 'rtde', 'scipy', 'trimesh'))))\n"
     )
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=True
+    ).stdout
     parts, modules = out.splitlines()
     assert parts.startswith("['bracket_7', 'gear']")
     assert modules == "[]"
@@ -110,18 +121,25 @@ def test_a_real_rig_campaign_loads_a_shapeless_part_without_the_simulator_or_the
 def test_a_shapeless_part_on_the_simulated_rig_is_refused_by_name(tmp_path):
     (tmp_path / "bracket.yaml").write_text(BRACKET)
     path = tiny(tmp_path)
-    text = path.read_text().replace("rig: {kind: simulated, seed: 3, image_size: [64, 48]}",
-                                    "rig: {kind: simulated, seed: 3, image_size: [64, 48], part_files: [bracket.yaml]}")
+    text = path.read_text().replace(
+        "rig: {kind: simulated, seed: 3, image_size: [64, 48]}",
+        "rig: {kind: simulated, seed: 3, image_size: [64, 48], part_files: [bracket.yaml]}",
+    )
     text = text.replace("grip: {forces_n", "  - {name: bracket_7}\ngrip: {forces_n")
     path.write_text(text)
-    with pytest.raises(ConfigError, match="bracket.yaml: part bracket_7 has no shape; the simulated rig needs one"):
+    with pytest.raises(
+        ConfigError, match="bracket.yaml: part bracket_7 has no shape; the simulated rig needs one"
+    ):
         Campaign.load(path)
 
 
 def test_real_rig_fingerprints_did_not_move_with_part_files():
     """Datasets recorded on the real rig before ``rig.part_files`` existed still resume: the
     example campaign's fingerprint is the one it had then."""
-    assert Campaign.load(REAL_RIG).fingerprint() == "ca608e6a6b51f7722f04c29d6a5170f5365dacad4a47846fb88cf6fba9b98704"
+    assert (
+        Campaign.load(REAL_RIG).fingerprint()
+        == "ca608e6a6b51f7722f04c29d6a5170f5365dacad4a47846fb88cf6fba9b98704"
+    )
 
 
 def test_another_campaign_cannot_resume_a_dataset(tmp_path):
@@ -148,7 +166,9 @@ def test_a_dataset_of_another_simulator_cannot_be_resumed(tmp_path):
     db.execute("UPDATE meta SET value = ? WHERE key = 'dataset'", (json.dumps(meta),))
     db.commit()
     db.close()
-    with pytest.raises(DatasetError, match=r"simulator with other constants \(materials, slip.hysteresis_alpha\)"):
+    with pytest.raises(
+        DatasetError, match=r"simulator with other constants \(materials, slip.hysteresis_alpha\)"
+    ):
         run_campaign(camp, out)
 
 
@@ -178,9 +198,26 @@ def test_shards_acquired_at_once_by_two_processes_merge_into_the_single_run(tmp_
     camp = tiny(tmp_path)
     run_campaign(Campaign.load(camp), tmp_path / "single")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "OMP_NUM_THREADS": "1"}
-    shards = [subprocess.Popen([sys.executable, "-m", "gripforce.cli", "acquire", str(camp), "--out", str(tmp_path / f"s{i}"),
-                                "--shard", f"{i}/2"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-              for i in range(2)]
+    shards = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "gripforce.cli",
+                "acquire",
+                str(camp),
+                "--out",
+                str(tmp_path / f"s{i}"),
+                "--shard",
+                f"{i}/2",
+            ],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(2)
+    ]
     for p in shards:
         _, err = p.communicate(timeout=300)
         assert p.returncode == 0, err[-2000:]
@@ -192,8 +229,14 @@ def test_shards_acquired_at_once_by_two_processes_merge_into_the_single_run(tmp_
 def _faulty_rig(camp: Campaign, kind: str) -> tuple[Rig, FaultyArm]:
     sim = open_rig(camp)
     arm = FaultyArm(sim.world, trial=1, kind=kind)
-    return Rig(arm, SimGripper(sim.world), SimTactile(sim.world, "left"), SimTactile(sim.world, "right"),
-               sim.description, sim.world), arm
+    return Rig(
+        arm,
+        SimGripper(sim.world),
+        SimTactile(sim.world, "left"),
+        SimTactile(sim.world, "right"),
+        sim.description,
+        sim.world,
+    ), arm
 
 
 def test_fault_mid_pull_leaves_the_rig_safe_and_the_trial_failed(tmp_path):
@@ -202,7 +245,9 @@ def test_fault_mid_pull_leaves_the_rig_safe_and_the_trial_failed(tmp_path):
     report = run_campaign(camp, tmp_path / "ds", rig=rig)
     assert arm.faulted and arm.force_mode_stopped_after_fault and not arm.in_force_mode
     assert rig.world.grip is None  # released
-    assert report.recorded == {"ok": 14, "no-slip-before-cap": 0, "failed": 1} and report.stopped_early is None
+    assert (
+        report.recorded == {"ok": 14, "no-slip-before-cap": 0, "failed": 1} and report.stopped_early is None
+    )
     with Dataset.open(tmp_path / "ds") as ds:
         failed = ds.trials(status="failed")
         assert len(failed) == 1 and "RTDE connection dropped" in failed[0].outcome.fault
@@ -243,7 +288,9 @@ def test_killed_at_random_moments_and_resumed(tmp_path):
     assert subprocess.run(cmd, env=env, capture_output=True, timeout=120).returncode == 0
     with Dataset.open(out, writable=True) as ds:
         keys = [r.grip.key for r in ds.trials()]
-        assert sorted(keys) == sorted(t.grip.key for t in Campaign.load(camp).plan())  # each planned trial once
+        assert sorted(keys) == sorted(
+            t.grip.key for t in Campaign.load(camp).plan()
+        )  # each planned trial once
         assert ds.verify() == []
     assert interrupted >= 1
 

@@ -7,7 +7,7 @@ import pytest
 
 from gripforce.experiment.interlock import ClampedError, Interlock
 from gripforce.experiment.pull import ForceSignalFault, check_force_signal
-from gripforce.experiment.runner import _leave_still, _make_safe, _Stop, _start
+from gripforce.experiment.runner import _leave_still, _make_safe, _start, _Stop
 from gripforce.rig.base import DeviceError, GripperState, GripPoseCommand, SafetyState
 
 
@@ -49,7 +49,9 @@ POSE = GripPoseCommand("gear", "face", 0.0, 0.0, 0.0)
 def test_no_motion_before_the_jaws_are_confirmed_open():
     arm, gripper = _Arm(), _Gripper()
     lock = Interlock(arm, gripper)
-    with pytest.raises(ClampedError, match="refused moving to gear/face: the gripper has not been confirmed open"):
+    with pytest.raises(
+        ClampedError, match="refused moving to gear/face: the gripper has not been confirmed open"
+    ):
         lock.move_to(POSE)
     lock.recover()
     lock.move_to(POSE)
@@ -85,7 +87,10 @@ def test_force_signal_check():
     rng = np.random.default_rng(0)
     f_des, f_z = _pull(np.minimum(2.0 + np.floor(np.arange(1500) / 100.0), 12.0) + rng.normal(0, 1.3, 1500))
     check_force_signal(f_des, f_z)  # a live, noisy signal that slips at 12 N passes
-    with pytest.raises(ForceSignalFault, match=r"dead \(it reads 0 N\): 1500 samples unchanged while F_des went 2.0 -> 16.0 N"):
+    with pytest.raises(
+        ForceSignalFault,
+        match=r"dead \(it reads 0 N\): 1500 samples unchanged while F_des went 2.0 -> 16.0 N",
+    ):
         check_force_signal(*_pull(np.zeros(1500)))
     saturated = np.minimum(2.0 + np.arange(1500) / 100.0, 9.5)
     with pytest.raises(ForceSignalFault, match="saturated at 9.50 N"):
@@ -139,7 +144,9 @@ def _holding(arm):
 
 def test_force_mode_not_confirmed_off_keeps_the_jaws_shut_and_the_arm_still():
     rig, lock = _holding(_StuckArm(stop_fails=True))
-    with pytest.raises(ClampedError, match="force mode could not be confirmed off .* so the jaws were not opened"):
+    with pytest.raises(
+        ClampedError, match="force mode could not be confirmed off .* so the jaws were not opened"
+    ):
         _make_safe(rig, lock, None)
     assert rig.gripper.released == 0 and rig.arm.moves == [] and not lock.open
 

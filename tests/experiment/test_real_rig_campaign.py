@@ -23,7 +23,10 @@ def test_acquire_on_the_real_rig_records_labelled_trials(tmp_path, capsys):
     assert "recorded 2 now: 2 ok, 0 censored, 0 failed" in captured.out
     with Dataset.open(out) as ds:
         assert ds.meta.rig == "real" and ds.meta.logging_rate_hz == 500.0
-        assert ds.meta.rig_description["arm"].startswith("UR5e at 127.0.") and "ur_rtde 1.6.5" in ds.meta.rig_description["arm"]
+        assert (
+            ds.meta.rig_description["arm"].startswith("UR5e at 127.0.")
+            and "ur_rtde 1.6.5" in ds.meta.rig_description["arm"]
+        )
         rows = ds.trials()
         assert len(rows) == 2
         for row in rows:
@@ -39,12 +42,17 @@ def test_acquire_on_the_real_rig_records_labelled_trials(tmp_path, capsys):
 
 def test_a_protective_stop_stops_the_campaign_and_a_rerun_resumes(tmp_path, capsys):
     out = tmp_path / "ds"
-    with fake_real_rig(tmp_path, slip_force_n=1000.0) as (camp, fakes):  # never slips: every pull reaches the cap
+    with fake_real_rig(tmp_path, slip_force_n=1000.0) as (
+        camp,
+        fakes,
+    ):  # never slips: every pull reaches the cap
         arm = fakes["arm"]
         threading.Thread(target=lambda: (time.sleep(4.0), arm.inject("protective_stop")), daemon=True).start()
         code = main(["acquire", str(camp), "--out", str(out), "--limit", "3"])
         err = capsys.readouterr().err
-        assert code == 1 and "campaign stopped early: the arm is in protective_stop; the gripper is open" in err
+        assert (
+            code == 1 and "campaign stopped early: the arm is in protective_stop; the gripper is open" in err
+        )
         error = next(line for line in err.splitlines() if line.startswith("error:"))
         assert error.count("protective_stop") == 1 and "rerun the same command" in error
         with Dataset.open(out) as ds:
@@ -55,7 +63,9 @@ def test_a_protective_stop_stops_the_campaign_and_a_rerun_resumes(tmp_path, caps
         last_pull = max(i for i, line in enumerate(log) if line.startswith(("force_mode", "end_force_mode")))
         assert not any(line.startswith(("movel", "movej_ik")) for line in log[last_pull:])  # the arm stayed
         assert [c for c in fakes["gripper"].log if not c.endswith("?")][-2].startswith("RELEASE")  # then BYE
-        assert dashboard(arm.host, ["unlock protective stop"]) == ["Protective stop releasing"]  # the operator
+        assert dashboard(arm.host, ["unlock protective stop"]) == [
+            "Protective stop releasing"
+        ]  # the operator
         arm.set(slip_force_n=12.0)
         assert main(["acquire", str(camp), "--out", str(out), "--limit", "3"]) == 0  # the same command
     with Dataset.open(out) as ds:

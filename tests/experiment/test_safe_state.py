@@ -45,11 +45,14 @@ def _trials(out):
         return [(r.outcome.status.value, r.outcome.fault or "") for r in ds.trials()]
 
 
-@pytest.mark.parametrize("fault, says", [
-    ("refused", "RELEASE failed (WSG-50: RELEASE(10.0,50.0) refused: ERR RELEASE 18)"),
-    ("dropped", "RELEASE failed (WSG-50: the gripper closed the connection"),
-    ("jammed", "after RELEASE the gripper reads HOLDING (opening 30.0 mm), not open"),
-])
+@pytest.mark.parametrize(
+    "fault, says",
+    [
+        ("refused", "RELEASE failed (WSG-50: RELEASE(10.0,50.0) refused: ERR RELEASE 18)"),
+        ("dropped", "RELEASE failed (WSG-50: the gripper closed the connection"),
+        ("jammed", "after RELEASE the gripper reads HOLDING (opening 30.0 mm), not open"),
+    ],
+)
 def test_a_release_that_fails_ends_the_campaign_with_nothing_moving(tmp_path, capsys, fault, says):
     out = tmp_path / "ds"
     with fake_real_rig(tmp_path, on_fault="continue") as (camp, fakes):
@@ -74,11 +77,16 @@ def test_a_release_that_fails_ends_the_campaign_with_nothing_moving(tmp_path, ca
         assert "BYE()" not in gripper_log[-1:]
 
 
-@pytest.mark.parametrize("part_width_mm, says", [
-    (16.0, "after GRIP the gripper is NO_PART, not HOLDING (width 25.0 mm, nominal 30.0 mm)"),
-    (27.0, "the gripper closed at 27.0 mm on a part of nominal width 30.0 mm (tolerance 2 mm)"),
-])
-def test_a_grip_at_the_wrong_width_fails_the_trial_releases_retreats_and_goes_on(tmp_path, capsys, part_width_mm, says):
+@pytest.mark.parametrize(
+    "part_width_mm, says",
+    [
+        (16.0, "after GRIP the gripper is NO_PART, not HOLDING (width 25.0 mm, nominal 30.0 mm)"),
+        (27.0, "the gripper closed at 27.0 mm on a part of nominal width 30.0 mm (tolerance 2 mm)"),
+    ],
+)
+def test_a_grip_at_the_wrong_width_fails_the_trial_releases_retreats_and_goes_on(
+    tmp_path, capsys, part_width_mm, says
+):
     out = tmp_path / "ds"
     with fake_real_rig(tmp_path, on_fault="continue") as (camp, fakes):
         fakes["gripper"].part_width_mm = part_width_mm
@@ -102,7 +110,7 @@ def test_a_dead_force_signal_fails_the_trial_and_the_rig_goes_on(tmp_path, capsy
         code, stdout, err = _acquire(camp, out, capsys, limit=1)
         assert code == 0, err
         assert "1 failed" in stdout
-    (status, fault), = _trials(out)
+    ((status, fault),) = _trials(out)
     assert status == "failed" and "force signal dead (it reads 0 N)" in fault
 
 
@@ -110,10 +118,15 @@ def test_killed_mid_pull_then_the_same_command_completes(tmp_path):
     """kill -9 of acquire during a pull: the WSG-50 fast-stops (its client vanished without BYE);
     the rerun acknowledges that once the arm is still, homes, and finishes exactly the plan."""
     out = tmp_path / "ds"
-    with fake_real_rig(tmp_path, slip_force_n=1000.0) as (camp, fakes):  # every pull runs to the cap: time to kill
+    with fake_real_rig(tmp_path, slip_force_n=1000.0) as (
+        camp,
+        fakes,
+    ):  # every pull runs to the cap: time to kill
         arm, gripper = fakes["arm"], fakes["gripper"]
         cmd = [sys.executable, "-m", "gripforce.cli", "acquire", str(camp), "--out", str(out), "--limit", "3"]
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env={**os.environ, "COLUMNS": "120"})
+        proc = subprocess.Popen(
+            cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env={**os.environ, "COLUMNS": "120"}
+        )
         deadline = time.monotonic() + 60
         while not arm.state()["force_mode"]:
             assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read().decode()

@@ -37,7 +37,9 @@ class FakeMJPEG:
                         return  # the first connection drops mid-stream
                     ok, buf = cv2.imencode(".jpg", frame(k), [cv2.IMWRITE_JPEG_QUALITY, 95])
                     try:
-                        self.wfile.write(b"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: %d\r\n\r\n" % len(buf))
+                        self.wfile.write(
+                            b"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: %d\r\n\r\n" % len(buf)
+                        )
                         self.wfile.write(buf.tobytes() + b"\r\n")
                     except (BrokenPipeError, ConnectionResetError):
                         return

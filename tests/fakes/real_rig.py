@@ -20,7 +20,8 @@ from tests.fakes.wsg50 import FakeWSG50
 _hosts = (f"127.0.{a}.{b}" for a, b in itertools.product(range(20, 250), range(2, 250)))
 requires_ur_rtde = pytest.mark.skipif(
     importlib.util.find_spec("rtde_control") is None,
-    reason="ur_rtde 1.6.5 has no wheel for this platform (pyproject, extra 'test'): the arm's tests skip")
+    reason="ur_rtde 1.6.5 has no wheel for this platform (pyproject, extra 'test'): the arm's tests skip",
+)
 REFERENCE = [0.40, -0.10, 0.20, math.pi, 0.0, 0.0]  # tool z pointing down: the pull is up
 
 
@@ -38,12 +39,21 @@ def fake_real_rig(folder: Path, slip_force_n: float = 12.0, **campaign: object):
             stack.callback(fake.close)
         doc = {
             "name": "real-fakes",
-            "rig": {"kind": "real",
-                    "arm": {"host": arm.host, "surfaces": {"gear": {"face": REFERENCE}}, "move_speed_mm_s": 250,
-                            "approach_mm": 10, "retreat_mm": 10},
-                    "gripper_host": "127.0.0.1", "gripper_port": gripper.port,
-                    "grip_widths_mm": {"gear": {"face": 30.0}},
-                    "left_sensor": {"source": left.url}, "right_sensor": {"source": right.url}},
+            "rig": {
+                "kind": "real",
+                "arm": {
+                    "host": arm.host,
+                    "surfaces": {"gear": {"face": REFERENCE}},
+                    "move_speed_mm_s": 250,
+                    "approach_mm": 10,
+                    "retreat_mm": 10,
+                },
+                "gripper_host": "127.0.0.1",
+                "gripper_port": gripper.port,
+                "grip_widths_mm": {"gear": {"face": 30.0}},
+                "left_sensor": {"source": left.url},
+                "right_sensor": {"source": right.url},
+            },
             "parts": [{"name": "gear", "surfaces": ["face"]}],
             "grip": {"forces_n": [20, 40]},
             "profile": {"f0_n": 2.0, "df_n": 1.0, "dt_s": 0.04},

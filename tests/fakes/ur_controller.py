@@ -22,6 +22,7 @@ model executed, and the dashboard lines), ``state()``.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing as mp
 import re
@@ -38,27 +39,80 @@ CONTROLLER_VERSION = (5, 11, 1, 108318)
 PERIOD_S = 0.002
 
 # RTDE package types
-V_REQ, V_URCONTROL, TEXT, DATA, SETUP_OUT, SETUP_IN, START, PAUSE = b"V", b"v", b"M", b"U", b"O", b"I", b"S", b"P"
+V_REQ, V_URCONTROL, TEXT, DATA, SETUP_OUT, SETUP_IN, START, PAUSE = (
+    b"V",
+    b"v",
+    b"M",
+    b"U",
+    b"O",
+    b"I",
+    b"S",
+    b"P",
+)
 
-_FMT = {"BOOL": "?", "UINT8": "B", "UINT32": "I", "UINT64": "Q", "INT32": "i", "DOUBLE": "d",
-        "VECTOR3D": "3d", "VECTOR6D": "6d", "VECTOR6INT32": "6i", "VECTOR6UINT32": "6I"}
-_OUT_VARS = {
-    "timestamp": "DOUBLE", "actual_TCP_pose": "VECTOR6D", "target_TCP_pose": "VECTOR6D", "actual_TCP_speed": "VECTOR6D",
-    "target_TCP_speed": "VECTOR6D", "actual_TCP_force": "VECTOR6D", "ft_raw_wrench": "VECTOR6D",
-    "actual_q": "VECTOR6D", "actual_qd": "VECTOR6D", "target_q": "VECTOR6D", "target_qd": "VECTOR6D",
-    "target_qdd": "VECTOR6D", "actual_current": "VECTOR6D", "target_current": "VECTOR6D", "target_moment": "VECTOR6D",
-    "joint_control_output": "VECTOR6D", "joint_temperatures": "VECTOR6D", "actual_joint_voltage": "VECTOR6D",
-    "joint_mode": "VECTOR6INT32", "actual_tool_accelerometer": "VECTOR3D", "actual_execution_time": "DOUBLE",
-    "robot_mode": "INT32", "safety_mode": "INT32", "safety_status": "INT32", "runtime_state": "UINT32",
-    "robot_status_bits": "UINT32", "safety_status_bits": "UINT32", "speed_scaling": "DOUBLE",
-    "target_speed_fraction": "DOUBLE", "actual_momentum": "DOUBLE", "actual_main_voltage": "DOUBLE",
-    "actual_robot_voltage": "DOUBLE", "actual_robot_current": "DOUBLE", "actual_digital_input_bits": "UINT64",
-    "actual_digital_output_bits": "UINT64", "standard_analog_input0": "DOUBLE", "standard_analog_input1": "DOUBLE",
-    "standard_analog_output0": "DOUBLE", "standard_analog_output1": "DOUBLE", "payload": "DOUBLE",
-    "payload_cog": "VECTOR3D", "script_control_line": "UINT32",
+_FMT = {
+    "BOOL": "?",
+    "UINT8": "B",
+    "UINT32": "I",
+    "UINT64": "Q",
+    "INT32": "i",
+    "DOUBLE": "d",
+    "VECTOR3D": "3d",
+    "VECTOR6D": "6d",
+    "VECTOR6INT32": "6i",
+    "VECTOR6UINT32": "6I",
 }
-_IN_FIXED = {"external_force_torque": "VECTOR6D", "speed_slider_mask": "UINT32", "speed_slider_fraction": "DOUBLE",
-             "standard_digital_output_mask": "UINT8", "standard_digital_output": "UINT8"}
+_OUT_VARS = {
+    "timestamp": "DOUBLE",
+    "actual_TCP_pose": "VECTOR6D",
+    "target_TCP_pose": "VECTOR6D",
+    "actual_TCP_speed": "VECTOR6D",
+    "target_TCP_speed": "VECTOR6D",
+    "actual_TCP_force": "VECTOR6D",
+    "ft_raw_wrench": "VECTOR6D",
+    "actual_q": "VECTOR6D",
+    "actual_qd": "VECTOR6D",
+    "target_q": "VECTOR6D",
+    "target_qd": "VECTOR6D",
+    "target_qdd": "VECTOR6D",
+    "actual_current": "VECTOR6D",
+    "target_current": "VECTOR6D",
+    "target_moment": "VECTOR6D",
+    "joint_control_output": "VECTOR6D",
+    "joint_temperatures": "VECTOR6D",
+    "actual_joint_voltage": "VECTOR6D",
+    "joint_mode": "VECTOR6INT32",
+    "actual_tool_accelerometer": "VECTOR3D",
+    "actual_execution_time": "DOUBLE",
+    "robot_mode": "INT32",
+    "safety_mode": "INT32",
+    "safety_status": "INT32",
+    "runtime_state": "UINT32",
+    "robot_status_bits": "UINT32",
+    "safety_status_bits": "UINT32",
+    "speed_scaling": "DOUBLE",
+    "target_speed_fraction": "DOUBLE",
+    "actual_momentum": "DOUBLE",
+    "actual_main_voltage": "DOUBLE",
+    "actual_robot_voltage": "DOUBLE",
+    "actual_robot_current": "DOUBLE",
+    "actual_digital_input_bits": "UINT64",
+    "actual_digital_output_bits": "UINT64",
+    "standard_analog_input0": "DOUBLE",
+    "standard_analog_input1": "DOUBLE",
+    "standard_analog_output0": "DOUBLE",
+    "standard_analog_output1": "DOUBLE",
+    "payload": "DOUBLE",
+    "payload_cog": "VECTOR3D",
+    "script_control_line": "UINT32",
+}
+_IN_FIXED = {
+    "external_force_torque": "VECTOR6D",
+    "speed_slider_mask": "UINT32",
+    "speed_slider_fraction": "DOUBLE",
+    "standard_digital_output_mask": "UINT8",
+    "standard_digital_output": "UINT8",
+}
 
 # Bits and modes as the controller reports them (RTDE guide).
 ROBOT_MODE_RUNNING = 7
@@ -91,7 +145,9 @@ def _rotvec_to_matrix(r: np.ndarray) -> np.ndarray:
 class _Controller:
     """The controller's state, the script model and the plant; one lock guards all of it."""
 
-    def __init__(self, slip_force_n: float, kinetic_ratio: float, stiffness_n_mm: float, noise_n: float) -> None:
+    def __init__(
+        self, slip_force_n: float, kinetic_ratio: float, stiffness_n_mm: float, noise_n: float
+    ) -> None:
         self.lock = threading.RLock()
         self.t = 0.0
         self.inputs: dict[str, Any] = {}
@@ -170,8 +226,12 @@ class _Controller:
             return  # done once the motion ends
         if cmd == 6:
             self.force_mode = self.last_force_mode = {
-                "type": self.in_int(1), "selection": [self.in_int(2 + k) for k in range(6)],
-                "frame": self.in_vec(0), "wrench": self.in_vec(6), "limits": self.in_vec(12)}
+                "type": self.in_int(1),
+                "selection": [self.in_int(2 + k) for k in range(6)],
+                "frame": self.in_vec(0),
+                "wrench": self.in_vec(6),
+                "limits": self.in_vec(12),
+            }
             if not any(line.startswith("force_mode") for line in self.log[-1:]):
                 self.log.append("force_mode")
         elif cmd == 7:
@@ -203,9 +263,14 @@ class _Controller:
     def step(self, dt: float) -> None:
         with self.lock:
             self.t += dt
-            if self.program_running and self.watchdog_hz > 0 and self.t - self.last_command_t > 1.0 / self.watchdog_hz:
-                self._stop_program("RTDE watchdog: no input for "
-                                   f"{(self.t - self.last_command_t) * 1000:.0f} ms")  # its action "pause" ends the program
+            if (
+                self.program_running
+                and self.watchdog_hz > 0
+                and self.t - self.last_command_t > 1.0 / self.watchdog_hz
+            ):
+                self._stop_program(
+                    f"RTDE watchdog: no input for {(self.t - self.last_command_t) * 1000:.0f} ms"
+                )  # its action "pause" ends the program
             if self.program_running:
                 cmd = self.in_int(0)
                 if cmd == 0:
@@ -264,16 +329,26 @@ class _Controller:
         with self.lock:
             running = self.program_running
             values = dict(self.outputs)
-            values.update({
-                "timestamp": self.t, "actual_TCP_pose": tuple(self.pose), "target_TCP_pose": tuple(self.pose),
-                "actual_TCP_force": (0.0,) * 6 if self.ft_dead else tuple(self.ext_force - self.ft_offset),
-                "ft_raw_wrench": tuple(self.ext_force),
-                "robot_mode": ROBOT_MODE_RUNNING, "safety_mode": self.safety_mode, "safety_status": self.safety_mode,
-                "safety_status_bits": self.safety_bits,
-                "robot_status_bits": STATUS_POWER_ON | (STATUS_PROGRAM_RUNNING if running else 0),
-                "runtime_state": RUNTIME_PLAYING if running else RUNTIME_STOPPED, "speed_scaling": 1.0,
-                "target_speed_fraction": 1.0, "joint_mode": (253,) * 6,
-            })
+            values.update(
+                {
+                    "timestamp": self.t,
+                    "actual_TCP_pose": tuple(self.pose),
+                    "target_TCP_pose": tuple(self.pose),
+                    "actual_TCP_force": (0.0,) * 6
+                    if self.ft_dead
+                    else tuple(self.ext_force - self.ft_offset),
+                    "ft_raw_wrench": tuple(self.ext_force),
+                    "robot_mode": ROBOT_MODE_RUNNING,
+                    "safety_mode": self.safety_mode,
+                    "safety_status": self.safety_mode,
+                    "safety_status_bits": self.safety_bits,
+                    "robot_status_bits": STATUS_POWER_ON | (STATUS_PROGRAM_RUNNING if running else 0),
+                    "runtime_state": RUNTIME_PLAYING if running else RUNTIME_STOPPED,
+                    "speed_scaling": 1.0,
+                    "target_speed_fraction": 1.0,
+                    "joint_mode": (253,) * 6,
+                }
+            )
             return values
 
 
@@ -295,7 +370,7 @@ def _unpack(types: list[str], names: list[str], payload: bytes) -> dict[str, Any
     for t, n in zip(types, names):
         fmt = ">" + _FMT[t]
         size = struct.calcsize(fmt)
-        vals = struct.unpack(fmt, payload[pos:pos + size])
+        vals = struct.unpack(fmt, payload[pos : pos + size])
         values[n] = vals[0] if len(vals) == 1 else vals
         pos += size
     return values
@@ -324,7 +399,7 @@ class _RTDEClient:
             while self.alive:
                 try:
                     chunk = self.conn.recv(65536)
-                except socket.timeout:
+                except TimeoutError:
                     continue
                 if not chunk:
                     break
@@ -398,7 +473,9 @@ class _Servers:
         self.rtde_clients: list[_RTDEClient] = []
         self.clients_lock = threading.Lock()
         self.socks = {}
-        for name, port in [("rtde", RTDE_PORT), ("dashboard", DASHBOARD_PORT)] + [(f"script{p}", p) for p in SCRIPT_PORTS]:
+        for name, port in [("rtde", RTDE_PORT), ("dashboard", DASHBOARD_PORT)] + [
+            (f"script{p}", p) for p in SCRIPT_PORTS
+        ]:
             s = socket.socket()
             s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             s.bind((host, port))
@@ -409,7 +486,9 @@ class _Servers:
 
     def start(self) -> None:
         for name, s in self.socks.items():
-            target = {"rtde": self._accept_rtde, "dashboard": self._accept_dashboard}.get(name, self._accept_script)
+            target = {"rtde": self._accept_rtde, "dashboard": self._accept_dashboard}.get(
+                name, self._accept_script
+            )
             threading.Thread(target=self._accept_loop, args=(s, target), daemon=True).start()
         threading.Thread(target=self._cycle, daemon=True).start()
 
@@ -417,7 +496,7 @@ class _Servers:
         while not self.stop.is_set():
             try:
                 conn, _ = s.accept()
-            except socket.timeout:
+            except TimeoutError:
                 continue
             except OSError:
                 return
@@ -439,10 +518,8 @@ class _Servers:
             clients = list(self.rtde_clients)
         for c in clients:
             c.alive = False
-            try:
+            with contextlib.suppress(OSError):
                 c.conn.shutdown(socket.SHUT_RDWR)
-            except OSError:
-                pass
 
     def _accept_script(self, conn: socket.socket) -> None:
         conn.settimeout(0.3)
@@ -452,7 +529,7 @@ class _Servers:
             while not self.stop.is_set():
                 try:
                     chunk = conn.recv(65536)
-                except socket.timeout:
+                except TimeoutError:
                     # a script is complete once the sender pauses after its closing "end"
                     if data and time.monotonic() - idle_since > 0.2:
                         self.ctl.load_script(data.decode(errors="replace"))
@@ -476,7 +553,7 @@ class _Servers:
                 while not self.stop.is_set():
                     try:
                         chunk = conn.recv(4096)
-                    except socket.timeout:
+                    except TimeoutError:
                         continue
                     if not chunk:
                         return
@@ -507,7 +584,9 @@ class _Servers:
             if low == "safetymode":
                 return "Safetymode: " + ("NORMAL" if ctl.safety_mode == SAFETY_NORMAL else "PROTECTIVE_STOP")
             if low == "safetystatus":
-                return "Safetystatus: " + ("NORMAL" if ctl.safety_mode == SAFETY_NORMAL else "PROTECTIVE_STOP")
+                return "Safetystatus: " + (
+                    "NORMAL" if ctl.safety_mode == SAFETY_NORMAL else "PROTECTIVE_STOP"
+                )
             if low == "programstate":
                 return ("PLAYING" if running else "STOPPED") + " <unnamed>"
             if low == "stop":
@@ -592,27 +671,47 @@ def _child(host: str, pipe, options: dict[str, Any]) -> None:
                 pipe.send(("ok", list(ctl.log)))
         elif op == "state":
             with ctl.lock:
-                pipe.send(("ok", {"pose": ctl.pose.tolist(), "program_running": ctl.program_running,
-                                  "force_mode": ctl.force_mode is not None, "safety_mode": ctl.safety_mode,
-                                  "last_force_mode": None if ctl.last_force_mode is None else
-                                  {k: np.asarray(v).tolist() for k, v in ctl.last_force_mode.items()},
-                                  "ft_offset": ctl.ft_offset.tolist()}))
+                pipe.send(
+                    (
+                        "ok",
+                        {
+                            "pose": ctl.pose.tolist(),
+                            "program_running": ctl.program_running,
+                            "force_mode": ctl.force_mode is not None,
+                            "safety_mode": ctl.safety_mode,
+                            "last_force_mode": None
+                            if ctl.last_force_mode is None
+                            else {k: np.asarray(v).tolist() for k, v in ctl.last_force_mode.items()},
+                            "ft_offset": ctl.ft_offset.tolist(),
+                        },
+                    )
+                )
     servers.close()
 
 
 class FakeURController:
     """Parent-side handle of the fake controller process. ``host`` must be a loopback address."""
 
-    def __init__(self, host: str = "127.0.0.1", slip_force_n: float = 25.0, kinetic_ratio: float = 0.8,
-                 stiffness_n_mm: float = 200.0, noise_n: float = 0.0) -> None:
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        slip_force_n: float = 25.0,
+        kinetic_ratio: float = 0.8,
+        stiffness_n_mm: float = 200.0,
+        noise_n: float = 0.0,
+    ) -> None:
         assert host.startswith("127."), "the fake controller serves loopback only"
         self.host = host
-        self.options = dict(slip_force_n=slip_force_n, kinetic_ratio=kinetic_ratio,
-                            stiffness_n_mm=stiffness_n_mm, noise_n=noise_n)
+        self.options = dict(
+            slip_force_n=slip_force_n,
+            kinetic_ratio=kinetic_ratio,
+            stiffness_n_mm=stiffness_n_mm,
+            noise_n=noise_n,
+        )
         self._proc: mp.Process | None = None
         self._pipe = None
 
-    def start(self) -> "FakeURController":
+    def start(self) -> FakeURController:
         ctx = mp.get_context("spawn")
         parent, child = ctx.Pipe()
         self._proc = ctx.Process(target=_child, args=(self.host, child, self.options), daemon=True)
@@ -649,17 +748,15 @@ class FakeURController:
         if self._proc is None:
             return
         if self._pipe is not None:
-            try:
+            with contextlib.suppress(OSError):
                 self._pipe.send(("close", None))
-            except OSError:
-                pass
         self._proc.join(timeout=5)
         if self._proc.is_alive():
             self._proc.kill()
             self._proc.join(timeout=5)
         self._proc = None
 
-    def __enter__(self) -> "FakeURController":
+    def __enter__(self) -> FakeURController:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:

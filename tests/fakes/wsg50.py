@@ -45,7 +45,7 @@ class FakeWSG50:
         while not self._stop.is_set():
             try:
                 conn, _ = self._srv.accept()
-            except socket.timeout:
+            except TimeoutError:
                 continue
             self._client(conn)
 
@@ -57,7 +57,7 @@ class FakeWSG50:
             while not self._stop.is_set():
                 try:
                     chunk = conn.recv(1024)
-                except socket.timeout:
+                except TimeoutError:
                     continue
                 except OSError:
                     break
@@ -85,7 +85,9 @@ class FakeWSG50:
         m = re.fullmatch(r"(\w+)\?", text)
         if m:
             name = m.group(1)
-            value = {"GRIPSTATE": self.state, "POS": f"{self.width:.1f}", "FORCE": f"{self.force:.1f}"}.get(name)
+            value = {"GRIPSTATE": self.state, "POS": f"{self.width:.1f}", "FORCE": f"{self.force:.1f}"}.get(
+                name
+            )
             return f"{name}={value}\n".encode() if value is not None else b"ERR 14\n"
         m = re.fullmatch(r"(\w+)\(([^)]*)\)", text)
         if not m:
@@ -114,7 +116,11 @@ class FakeWSG50:
                 return b"ERR GRIP 13\n"  # E_NOT_ENOUGH_PARAMS
             force, nominal = float(args[0]), float(args[1])
             if self.part_width_mm is None or abs(self.part_width_mm - nominal) > self.CLAMP_TRAVEL_MM:
-                self.width, self.force, self.state = max(0.0, nominal - self.CLAMP_TRAVEL_MM), 0.0, 2  # end of its travel
+                self.width, self.force, self.state = (
+                    max(0.0, nominal - self.CLAMP_TRAVEL_MM),
+                    0.0,
+                    2,
+                )  # end of its travel
             else:
                 self.width, self.force, self.state = self.part_width_mm, force, 4
         elif name == "MOVE":

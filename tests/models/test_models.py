@@ -50,11 +50,16 @@ def test_the_pair_shares_the_encoder_weights():
 def test_unknown_model_and_bad_arguments():
     with pytest.raises(ConfigError, match="model 'vgg': not a registered model"):
         create_model("vgg")
-    with pytest.raises(ConfigError, match=r"model 'snn': widths: Extra inputs are not permitted \(its arguments: input_size, "):
+    with pytest.raises(
+        ConfigError,
+        match=r"model 'snn': widths: Extra inputs are not permitted \(its arguments: input_size, ",
+    ):
         create_model("snn", widths=3)
     with pytest.raises(ConfigError, match=r"model 'snn': encoder.1: Input should be a valid integer"):
         create_model("snn", encoder=[32, "wide"])
-    with pytest.raises(ConfigError, match=r"model 'resnet18': prior: Input should be 'none', 'fg_line' or 'configuration'"):
+    with pytest.raises(
+        ConfigError, match=r"model 'resnet18': prior: Input should be 'none', 'fg_line' or 'configuration'"
+    ):
         create_model("resnet18", prior="line")
     with pytest.raises(ConfigError, match=r"model 'snn': model_args \{'stem': -4\}"):
         create_model("snn", stem=-4)
@@ -84,8 +89,15 @@ def test_configs_take_their_model_names_from_the_registry():
     from gripforce.training.tune import SearchSpace
 
     assert set(list_models()) >= {"snn", "resnet18"}
-    with pytest.raises(ConfigError, match=r"x.yaml: model = 'vgg': not a registered model \(have: resnet18, snn, snn_narrow\)"):
+    with pytest.raises(
+        ConfigError,
+        match=r"x.yaml: model = 'vgg': not a registered model \(have: resnet18, snn, snn_narrow\)",
+    ):
         parse_config(TrainConfig, {"model": "vgg"}, source="x.yaml")
     with pytest.raises(ConfigError, match="not a registered model"):
-        parse_config(SearchSpace, {"model": "vgg", "params": {"lr": {"type": "float", "low": 0.01, "high": 0.1}}}, source="s.yaml")
+        parse_config(
+            SearchSpace,
+            {"model": "vgg", "params": {"lr": {"type": "float", "low": 0.01, "high": 0.1}}},
+            source="s.yaml",
+        )
     assert parse_config(TrainConfig, {"model": "resnet18"}).model == "resnet18"

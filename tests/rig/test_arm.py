@@ -12,8 +12,8 @@ from scipy.spatial.transform import Rotation
 
 from gripforce.experiment.pull import LimitExceeded, PullLimits, StepProfile, run_pull
 from gripforce.rig.arm import UR5e, grip_tcp_pose, probe_arm
-from gripforce.rig.config_arm import UR5eConfig
 from gripforce.rig.base import DeviceError, GripPoseCommand, SafetyState
+from gripforce.rig.config_arm import UR5eConfig
 from tests.fakes.real_rig import REFERENCE, next_host, requires_ur_rtde
 from tests.fakes.ur_controller import FakeURController
 
@@ -29,7 +29,9 @@ def fake():
 
 
 def config(host: str, **kw) -> UR5eConfig:
-    return UR5eConfig(host=host, surfaces={"gear": {"face": REFERENCE}}, move_speed_mm_s=250, approach_mm=10, **kw)
+    return UR5eConfig(
+        host=host, surfaces={"gear": {"face": REFERENCE}}, move_speed_mm_s=250, approach_mm=10, **kw
+    )
 
 
 def test_connect_grip_pose_pull_and_retreat(fake):
@@ -64,7 +66,7 @@ def test_connect_grip_pose_pull_and_retreat(fake):
     lines = fake.log()
     moves = [line.split()[0] for line in lines if line.startswith(("movel", "movej"))]
     assert moves[:2] == ["movej_ik", "movel"]  # free move in joint space, then straight onto the part
-    pull = lines[lines.index("zero_ftsensor"):]
+    pull = lines[lines.index("zero_ftsensor") :]
     assert pull[:4] == ["zero_ftsensor", "rtde_set_watchdog 20 Hz", "force_mode", "end_force_mode"]
     assert "script: stopped (stop script command)" in pull  # the armed watchdog leaves with the script
     assert lines.count("script: started (register offset 0)") == 2  # uploaded again for the retreat
@@ -72,9 +74,11 @@ def test_connect_grip_pose_pull_and_retreat(fake):
 
 
 def test_an_untaught_surface_is_refused_before_moving(fake):
-    with UR5e(config(fake.host)) as arm:
-        with pytest.raises(DeviceError, match="no reference pose taught for gear/lateral"):
-            arm.move_to(GripPoseCommand("gear", "lateral", 0, 0, 0))
+    with (
+        UR5e(config(fake.host)) as arm,
+        pytest.raises(DeviceError, match="no reference pose taught for gear/lateral"),
+    ):
+        arm.move_to(GripPoseCommand("gear", "lateral", 0, 0, 0))
     assert not [line for line in fake.log() if line.startswith(("movel", "movej"))]
 
 
@@ -136,8 +140,12 @@ if __name__ == "__main__":  # the driver's worker process is spawned
 def test_the_watchdog_ends_force_mode_when_the_client_dies(fake, tmp_path):
     script = tmp_path / "client.py"
     script.write_text(_DYING_CLIENT)
-    proc = subprocess.Popen([sys.executable, str(script), fake.host], stdout=subprocess.PIPE, text=True,
-                            cwd=Path(__file__).parents[2])
+    proc = subprocess.Popen(
+        [sys.executable, str(script), fake.host],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=Path(__file__).parents[2],
+    )
     try:
         assert proc.stdout.readline().strip() == "pulling"
         assert fake.state()["force_mode"]
@@ -152,7 +160,9 @@ def test_the_watchdog_ends_force_mode_when_the_client_dies(fake, tmp_path):
 
 
 def test_an_unreachable_controller_is_named():
-    with pytest.raises(DeviceError, match=r"cannot connect over RTDE: UR5e at 127\.0\.19\.9: connect: .*Could not connect"):
+    with pytest.raises(
+        DeviceError, match=r"cannot connect over RTDE: UR5e at 127\.0\.19\.9: connect: .*Could not connect"
+    ):
         UR5e(UR5eConfig(host="127.0.19.9")).connect()
 
 

@@ -19,7 +19,9 @@ def test_grip_pose_moves_in_the_reference_frame_and_turns_about_the_closing_axis
     turned = Rotation.from_rotvec(grip_tcp_pose(REFERENCE, 0, 0, 30.0)[3:])
     ref = Rotation.from_rotvec(REFERENCE[3:])
     assert np.allclose(turned.apply([1, 0, 0]), ref.apply([1, 0, 0]))  # the closing axis stays
-    assert math.isclose(np.degrees(np.arccos(turned.apply([0, 0, 1]) @ ref.apply([0, 0, 1]))), 30.0, abs_tol=1e-6)
+    assert math.isclose(
+        np.degrees(np.arccos(turned.apply([0, 0, 1]) @ ref.apply([0, 0, 1]))), 30.0, abs_tol=1e-6
+    )
 
 
 def test_reference_poses_are_checked():

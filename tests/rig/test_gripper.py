@@ -35,9 +35,11 @@ def test_home_grip_release_bye(fake):
 
 def test_no_part_is_an_error(fake):
     fake.part_width_mm = None
-    with WSG50("127.0.0.1", fake.port, timeout_s=2) as g:
-        with pytest.raises(DeviceError, match="after GRIP the gripper is NO_PART, not HOLDING"):
-            g.grip(30.0, 30.0)
+    with (
+        WSG50("127.0.0.1", fake.port, timeout_s=2) as g,
+        pytest.raises(DeviceError, match="after GRIP the gripper is NO_PART, not HOLDING"),
+    ):
+        g.grip(30.0, 30.0)
 
 
 def test_err_replies_and_fast_stop(fake):
@@ -152,7 +154,9 @@ def test_recover_acknowledges_a_dead_clients_fast_stop_then_homes(fake, shows_er
         found = g.recover()
         assert g.state().state == "IDLE" and g.state().width_mm == 110.0
     assert "fast stop" in found and not fake.fast_stopped
-    sent = [c for c in fake.log[before:] if not c.endswith("?") and c != "BYE()"]  # BYE is logged on the fake's thread
+    sent = [
+        c for c in fake.log[before:] if not c.endswith("?") and c != "BYE()"
+    ]  # BYE is logged on the fake's thread
     assert sent == (["FSACK()", "HOME()"] if shows_error else ["HOME()", "FSACK()", "HOME()"])
 
 

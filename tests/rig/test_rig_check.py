@@ -20,7 +20,9 @@ def test_rig_check_reports_every_device_and_moves_nothing(tmp_path, capsys):
     assert "ok     WSG-50 at 127.0.0.1" in out.out and "state IDLE" in out.out
     assert out.out.count("frame 640x480") == 2
     assert not [c for c in gripper_log if c.split("(")[0] in ("HOME", "GRIP", "RELEASE")]  # nothing moved
-    assert not [line for line in arm_log if line.startswith(("script:", "movel", "movej", "force_mode"))]  # no script, no motion
+    assert not [
+        line for line in arm_log if line.startswith(("script:", "movel", "movej", "force_mode"))
+    ]  # no script, no motion
 
 
 @requires_ur_rtde
@@ -36,8 +38,10 @@ def test_rig_check_reports_a_fast_stopped_gripper_and_acknowledges_nothing(tmp_p
 @requires_ur_rtde
 def test_rig_check_reports_a_missing_device(tmp_path, capsys):
     camp = tmp_path / "real.yaml"
-    camp.write_text("rig: {kind: real, arm: {host: 127.0.19.8}, gripper_host: 127.0.0.1, gripper_port: 9, "
-                    "left_sensor: {source: 'http://127.0.0.1:9/a.mjpg'}, right_sensor: {source: 'http://127.0.0.1:9/b.mjpg'}}\n")
+    camp.write_text(
+        "rig: {kind: real, arm: {host: 127.0.19.8}, gripper_host: 127.0.0.1, gripper_port: 9, "
+        "left_sensor: {source: 'http://127.0.0.1:9/a.mjpg'}, right_sensor: {source: 'http://127.0.0.1:9/b.mjpg'}}\n"
+    )
     assert main(["rig", "check", str(camp)]) == 1
     out = capsys.readouterr()
     assert out.out.count("FAULT") == 4 and "4 device(s) failed the check" in out.err
@@ -54,7 +58,11 @@ def test_rig_snapshot_saves_calibrated_and_raw_frames(tmp_path, capsys):
         doc = yaml.safe_load(camp.read_text())
         doc["rig"]["image_size"] = [320, 240]
         for side in ("left_sensor", "right_sensor"):
-            doc["rig"][side]["calibration"] = {"crop": [0, 0, 320, 480], "flip": "none", "output_size": [320, 240]}
+            doc["rig"][side]["calibration"] = {
+                "crop": [0, 0, 320, 480],
+                "flip": "none",
+                "output_size": [320, 240],
+            }
         camp.write_text(yaml.safe_dump(doc))
         assert main(["rig", "snapshot", str(camp), "--out", str(tmp_path / "cal")]) == 0
         assert main(["rig", "snapshot", str(camp), "--out", str(tmp_path / "raw"), "--raw"]) == 0
@@ -68,9 +76,14 @@ def test_rig_snapshot_saves_calibrated_and_raw_frames(tmp_path, capsys):
 
 def test_output_sizes_must_match_the_recorded_size(tmp_path):
     camp = tmp_path / "real.yaml"
-    camp.write_text("rig: {kind: real, arm: {host: 127.0.19.7}, gripper_host: 127.0.0.1, image_size: [320, 240], "
-                    "left_sensor: {source: '0'}, right_sensor: {source: '1'}}\n")
-    with pytest.raises(ConfigError, match=r"left_sensor.calibration.output_size \[640, 480\] differs from image_size \[320, 240\]"):
+    camp.write_text(
+        "rig: {kind: real, arm: {host: 127.0.19.7}, gripper_host: 127.0.0.1, image_size: [320, 240], "
+        "left_sensor: {source: '0'}, right_sensor: {source: '1'}}\n"
+    )
+    with pytest.raises(
+        ConfigError,
+        match=r"left_sensor.calibration.output_size \[640, 480\] differs from image_size \[320, 240\]",
+    ):
         Campaign.load(camp)
 
 

@@ -30,8 +30,12 @@ def test_frames_arrive_in_order_rgb_and_timestamped(stream):
 
 
 def test_crop_unwarp_and_flip(stream):
-    cal = SensorCalibration(crop=(0, 0, 640, 480), flip="horizontal", output_size=(320, 240),
-                            corners=[(0, 0), (639, 0), (639, 479), (0, 479)])
+    cal = SensorCalibration(
+        crop=(0, 0, 640, 480),
+        flip="horizontal",
+        output_size=(320, 240),
+        corners=[(0, 0), (639, 0), (639, 479), (0, 479)],
+    )
     with GelSightR15(stream.url, cal, warmup_frames=1) as cam:
         img = cam.read().image
     assert img.shape == (240, 320, 3)
@@ -55,4 +59,6 @@ def test_unreachable_source_and_not_connected():
     with pytest.raises(NotConnectedError):
         GelSightR15("0").read()
     with pytest.raises(DeviceError, match="crop .* exceeds"):
-        GelSightR15("0", SensorCalibration(crop=(600, 0, 100, 100))).rectify(np.zeros((480, 640, 3), np.uint8))
+        GelSightR15("0", SensorCalibration(crop=(600, 0, 100, 100))).rectify(
+            np.zeros((480, 640, 3), np.uint8)
+        )

@@ -26,7 +26,8 @@ def _slid(depth_fn, h=CELL_H):
     return depth_fn(WY, WZ + h) - FLAT_GEL
 
 
-def _capacity(depth_fn, material, force=30.0, theta=0.0, cfg=SlipConfig(), h=CELL_H):
+def _capacity(depth_fn, material, force=30.0, theta=0.0, cfg=None, h=CELL_H):
+    cfg = cfg or SlipConfig()
     c = _contact(depth_fn(WY, WZ), force)
     return c, jaw_capacity(c, _slid(depth_fn, h), h, force, material, theta, cfg)
 
@@ -42,7 +43,10 @@ def test_a_flat_surface_wider_than_the_pad_slips_at_exactly_mu_n_plus_tau_a():
 def test_a_flat_punch_adds_the_work_of_its_leading_edge():
     """A 6 x 4 mm punch: uniform penetration p = F / (k A); every slide h loads one row of gel
     cells at its leading edge from 0 to p, so W = k p^2 / 2 times the punch's width."""
-    inside = lambda y, z: np.where((np.abs(y) < 3.0) & (np.abs(z) < 2.0), 0.0, np.inf)
+
+    def inside(y, z):
+        return np.where((np.abs(y) < 3.0) & (np.abs(z) < 2.0), 0.0, np.inf)
+
     c, cap = _capacity(inside, Material(mu=0.2, adhesion_n_per_mm2=0.02))
     p = 30.0 / (K * c.area_mm2)
     width = np.count_nonzero(c.in_contact.any(axis=0)) * 18.88 / 160
@@ -53,13 +57,19 @@ def test_a_flat_punch_adds_the_work_of_its_leading_edge():
 
 def test_a_smooth_cylinder_along_the_pull_has_no_deformation_term_and_across_it_the_rolling_loss():
     R = 12.5
-    along = lambda y, z: R - np.sqrt(np.clip(R**2 - y**2, 0, None))  # axis along the pull (wz)
-    across = lambda y, z: R - np.sqrt(np.clip(R**2 - z**2, 0, None))
+
+    def along(y, z):
+        return R - np.sqrt(np.clip(R**2 - y**2, 0, None))  # axis along the pull (wz)
+
+    def across(y, z):
+        return R - np.sqrt(np.clip(R**2 - z**2, 0, None))
+
     c_along = _contact(along(WY, WZ))
     assert deformation_work(c_along, _slid(along, 0.01), 0.01) == 0.0
     c = _contact(across(WY, WZ))
     p0 = c.indentation_mm
-    # rolling loss: every cell loads from 0 to its penetration as the apex passes, k p0^2 / 2 per mm of contact
+    # rolling loss: every cell loads from 0 to its penetration as the apex passes,
+    # k p0^2 / 2 per mm of contact
     assert deformation_work(c, _slid(across, 0.01), 0.01) == pytest.approx(K * p0**2 / 2 * 18.88, rel=0.03)
 
 
@@ -69,7 +79,10 @@ def test_a_spheres_winkler_contact_matches_the_exact_cap():
     R, F = 2.0, 5.0
     sphere = R - np.sqrt(np.clip(R**2 - WY**2 - WZ**2, 0, None))
     sphere = np.where(WY**2 + WZ**2 < R**2, sphere, np.inf)
-    exact = lambda d: K * (np.pi * (d - R) * (2 * R * d - d * d) + 2 * np.pi / 3 * (R**3 - (R - d) ** 3)) - F
+
+    def exact(d):
+        return K * (np.pi * (d - R) * (2 * R * d - d * d) + 2 * np.pi / 3 * (R**3 - (R - d) ** 3)) - F
+
     d = brentq(exact, 1e-6, R)
     grid = PadGrid(640, 480)  # fine enough for a 2 mm ball
     wy, wz = grid.coords()
@@ -83,7 +96,10 @@ def test_a_spheres_winkler_contact_matches_the_exact_cap():
 
 def test_friction_is_lowest_when_pulling_along_the_lay():
     mat = Material(mu=0.2, lay_anisotropy=0.2, lay_deg=90.0)  # lay along c: the pull's direction at theta = 0
-    flat = lambda y, z: np.zeros_like(y)
+
+    def flat(y, z):
+        return np.zeros_like(y)
+
     _, along = _capacity(flat, mat, 40.0, theta=0.0)
     _, across = _capacity(flat, mat, 40.0, theta=90.0)
     assert along.friction_n == pytest.approx(0.2 * 0.8 * 40.0)
@@ -92,14 +108,22 @@ def test_friction_is_lowest_when_pulling_along_the_lay():
 
 def test_teeth_across_the_pull_resist_more_than_teeth_along_it():
     parts, cfg = builtin_parts(), SimConfig()
-    grip = lambda theta: simulate_grip(parts["gear"], "lateral", GripPose(0, 0, theta), 40.0, cfg, np.random.default_rng(0))
+
+    def grip(theta):
+        return simulate_grip(
+            parts["gear"], "lateral", GripPose(0, 0, theta), 40.0, cfg, np.random.default_rng(0)
+        )
+
     assert grip(0).capacities["left"].deformation_n > 2 * grip(90).capacities["left"].deformation_n
 
 
 def test_the_shared_track_draws_one_prior_for_every_part_and_per_part_keeps_the_catalog():
     parts, shared, per_part = builtin_parts(), SimConfig(), SimConfig(materials="per-part")
     pose = GripPose(0, 30, 0)
-    mats = [simulate_grip(parts["gear"], "face", pose, 40.0, shared, np.random.default_rng(s)).material for s in range(50)]
+    mats = [
+        simulate_grip(parts["gear"], "face", pose, 40.0, shared, np.random.default_rng(s)).material
+        for s in range(50)
+    ]
     lo, hi = shared.prior.mu
     assert all(lo <= m.mu <= hi for m in mats) and np.ptp([m.mu for m in mats]) > 0.5 * (hi - lo)
     g = simulate_grip(parts["gear"], "face", pose, 40.0, per_part, np.random.default_rng(0))
@@ -107,4 +131,7 @@ def test_the_shared_track_draws_one_prior_for_every_part_and_per_part_keeps_the_
     # what no image shows: the drawn material against the expected one
     assert g.expected_slip_force_n != g.slip_force_n
     assert g.shear_stiffness_n_per_mm == pytest.approx(
-        per_part.gel.shear_modulus_mpa * (g.contacts["left"].area_mm2 + g.contacts["right"].area_mm2) / per_part.gel.thickness_mm)
+        per_part.gel.shear_modulus_mpa
+        * (g.contacts["left"].area_mm2 + g.contacts["right"].area_mm2)
+        / per_part.gel.thickness_mm
+    )

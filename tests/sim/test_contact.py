@@ -17,8 +17,12 @@ def grip(part, face, y, z, theta, force, seed=0):
 def test_the_six_parts_of_table_one():
     roles = {name: p.role for name, p in PARTS.items()}
     assert roles == {
-        "gear": "train", "ball_bearing": "train", "axle_long": "train",
-        "gear_1": "validation", "gear_2": "validation", "pinion_shaft": "validation",
+        "gear": "train",
+        "ball_bearing": "train",
+        "axle_long": "train",
+        "gear_1": "validation",
+        "gear_2": "validation",
+        "pinion_shaft": "validation",
     }
 
 
@@ -34,7 +38,7 @@ def test_force_balance_grows_with_grip_force(part, face):
     area = [g.contacts["left"].area_mm2 for g in grips]
     assert ind[0] < ind[1] < ind[2]
     assert area[0] <= area[1] <= area[2] and area[0] < area[2]
-    assert 0.2 < ind[0] and ind[2] < 2.5  # a few tenths of a mm to ~2 mm, as real frames
+    assert ind[0] > 0.2 and ind[2] < 2.5  # a few tenths of a mm to ~2 mm, as real frames
 
 
 @pytest.mark.parametrize("part, face", [(p, f) for p in PARTS for f in PARTS[p].faces])
@@ -48,12 +52,18 @@ def test_every_corner_of_the_pose_range_grips(part, face):
 
 
 def test_more_grip_force_holds_more_on_the_same_spot():
-    means = [np.mean([grip("gear", "face", 0, 30, 0, f, seed=s).slip_force_n for s in range(8)]) for f in (20, 40, 60)]
+    means = [
+        np.mean([grip("gear", "face", 0, 30, 0, f, seed=s).slip_force_n for s in range(8)])
+        for f in (20, 40, 60)
+    ]
     assert means[0] < means[1] < means[2]
 
 
 def test_grip_that_misses_is_a_clear_error():
-    with pytest.raises(GripMissError, match=r"part gear, face, y = 0 mm, z = 80 mm, theta = 0 deg, left jaw: the pad does not touch"):
+    with pytest.raises(
+        GripMissError,
+        match=r"part gear, face, y = 0 mm, z = 80 mm, theta = 0 deg, left jaw: the pad does not touch",
+    ):
         grip("gear", "face", 0, 80, 0, 40)
     with pytest.raises(GripMissError, match="contact area 0.65 mm² is below the 2 mm² a grip needs"):
         grip("gear", "face", 0, 48.7, 0, 40)  # the pad's bottom rows just graze the tooth tips
@@ -62,6 +72,9 @@ def test_grip_that_misses_is_a_clear_error():
 
 
 def test_seeded_grips_are_reproducible():
-    a, b = grip("axle_long", "lateral", 80, 0, 15, 40, seed=3), grip("axle_long", "lateral", 80, 0, 15, 40, seed=3)
+    a, b = (
+        grip("axle_long", "lateral", 80, 0, 15, 40, seed=3),
+        grip("axle_long", "lateral", 80, 0, 15, 40, seed=3),
+    )
     assert a.slip_force_n == b.slip_force_n
     assert grip("axle_long", "lateral", 80, 0, 15, 40, seed=4).slip_force_n != a.slip_force_n

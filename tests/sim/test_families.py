@@ -11,7 +11,14 @@ from gripforce.sim.grip import GripPose, simulate_grip
 
 def test_generated_parts_are_seeded_and_take_turns():
     a, b, other = generate_parts(6, seed=3), generate_parts(6, seed=3), generate_parts(6, seed=4)
-    assert list(a) == ["gen_gear_00", "gen_bearing_01", "gen_shaft_02", "gen_gear_03", "gen_bearing_04", "gen_shaft_05"]
+    assert list(a) == [
+        "gen_gear_00",
+        "gen_bearing_01",
+        "gen_shaft_02",
+        "gen_gear_03",
+        "gen_bearing_04",
+        "gen_shaft_05",
+    ]
     assert [p.model_dump() for p in a.values()] == [p.model_dump() for p in b.values()]
     assert [p.model_dump() for p in a.values()] != [p.model_dump() for p in other.values()]
     assert {p.role for p in a.values()} == {"train"}
@@ -41,10 +48,19 @@ def test_most_generated_grips_can_be_made():
 
 def test_a_campaign_adds_generated_training_parts(tmp_path):
     camp = tmp_path / "c.yaml"
-    camp.write_text("rig: {kind: simulated, generated_parts: {count: 4, seed: 1, kinds: [bearing, shaft]}}\n"
-                    "parts: [{name: gear}, {name: gear_1}]\n")
+    camp.write_text(
+        "rig: {kind: simulated, generated_parts: {count: 4, seed: 1, kinds: [bearing, shaft]}}\n"
+        "parts: [{name: gear}, {name: gear_1}]\n"
+    )
     parts = Campaign.load(camp).resolved_parts()
-    assert list(parts) == ["gear", "gear_1", "gen_bearing_00", "gen_shaft_01", "gen_bearing_02", "gen_shaft_03"]
+    assert list(parts) == [
+        "gear",
+        "gear_1",
+        "gen_bearing_00",
+        "gen_shaft_01",
+        "gen_bearing_02",
+        "gen_shaft_03",
+    ]
     assert parts["gen_shaft_01"].role == "train" and parts["gear_1"].role == "validation"
     camp.write_text("rig: {kind: simulated, generated_parts: {count: 4, kinds: [spring]}}\n")
     with pytest.raises(ConfigError, match="kinds"):

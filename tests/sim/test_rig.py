@@ -4,8 +4,6 @@ import json
 
 import numpy as np
 import pytest
-
-from gripforce.sim.config import SimConfig
 import trimesh
 
 from gripforce.cli import main
@@ -22,7 +20,9 @@ SIZE = (160, 120)
 
 
 def rig(seed=0, noise=0.008, size=SIZE):
-    world = SimWorld(builtin_parts(), SimConfig(optics=OpticsConfig(frame_noise_sigma=noise)), image_size=size, seed=seed)
+    world = SimWorld(
+        builtin_parts(), SimConfig(optics=OpticsConfig(frame_noise_sigma=noise)), image_size=size, seed=seed
+    )
     devices = SimArm(world), SimGripper(world), SimTactile(world, "left"), SimTactile(world, "right")
     for d in devices:
         d.connect()
@@ -106,11 +106,17 @@ def test_parts_from_yaml_and_from_a_mesh(tmp_path):
         "material: {mu: 0.3}\nfaces:\n  face: {y_mm: [-5, 5], z_mm: [-5, 5]}\n"
     )
     part = load_part(tmp_path / "block.yaml")
-    left, right, summary = render_grip(part, "face", 0.0, 0.0, 0.0, 30.0, size=(64, 48), cfg=SimConfig(materials="per-part"))
+    left, right, summary = render_grip(
+        part, "face", 0.0, 0.0, 0.0, 30.0, size=(64, 48), cfg=SimConfig(materials="per-part")
+    )
     assert left.shape == (48, 64, 3)
     assert summary["left"]["contact_area_mm2"] > 100  # a flat block fills most of the pad
-    assert summary["left"]["friction_n"] == pytest.approx(0.3 * 30.0, rel=0.15)  # the part's mu, with its trial spread
-    shared = render_grip(part, "face", 0.0, 0.0, 0.0, 30.0, size=(64, 48))[2]  # the shared track ignores the part's material
+    assert summary["left"]["friction_n"] == pytest.approx(
+        0.3 * 30.0, rel=0.15
+    )  # the part's mu, with its trial spread
+    shared = render_grip(part, "face", 0.0, 0.0, 0.0, 30.0, size=(64, 48))[
+        2
+    ]  # the shared track ignores the part's material
     assert 0.165 * 30.0 <= shared["left"]["friction_n"] <= 0.175 * 30.0
     (tmp_path / "bad.yaml").write_text("name: Bad Name\nshape: {kind: gear}\nfaces: {}\n")
     with pytest.raises(Exception, match=r"bad.yaml: name = 'Bad Name': string should match pattern"):
@@ -119,26 +125,99 @@ def test_parts_from_yaml_and_from_a_mesh(tmp_path):
 
 def test_sim_render_cli(tmp_path, capsys):
     out = tmp_path / "snap"
-    code = main(["sim", "render", "--part", "gear_2", "--surface", "face", "--z", "18", "--grip-force", "35",
-                 "--size", "64x48", "--out", str(out)])
+    code = main(
+        [
+            "sim",
+            "render",
+            "--part",
+            "gear_2",
+            "--surface",
+            "face",
+            "--z",
+            "18",
+            "--grip-force",
+            "35",
+            "--size",
+            "64x48",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     info = json.loads((out / "grip.json").read_text())
     assert info["image_size"] == [64, 48] and info["slip_force_n"] > 0
     assert info["left"]["indentation_mm"] > 0 and info["right"]["contact_area_mm2"] > 0
     assert (out / "left.png").stat().st_size > 0
-    assert main(["sim", "render", "--part", "gear", "--surface", "face", "--grip-force", "35", "--size", "64", "--out", str(out)]) == 1
+    assert (
+        main(
+            [
+                "sim",
+                "render",
+                "--part",
+                "gear",
+                "--surface",
+                "face",
+                "--grip-force",
+                "35",
+                "--size",
+                "64",
+                "--out",
+                str(out),
+            ]
+        )
+        == 1
+    )
     assert "--size '64': must be WIDTHxHEIGHT" in capsys.readouterr().err
 
 
 def test_sim_render_defaults_to_a_pose_that_touches_and_names_the_ranges_outside_it(tmp_path, capsys):
     out = tmp_path / "snap"
-    assert main(["sim", "render", "--part", "gear", "--surface", "face", "--grip-force", "30", "--size", "64x48",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "sim",
+                "render",
+                "--part",
+                "gear",
+                "--surface",
+                "face",
+                "--grip-force",
+                "30",
+                "--size",
+                "64x48",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     info = json.loads((out / "grip.json").read_text())
     assert (info["y_mm"], info["z_mm"]) == (0.0, 29.0) and info["slip_force_n"] > 0
-    assert main(["sim", "render", "--part", "gear", "--surface", "face", "--grip-force", "30", "--z", "5",
-                 "--size", "64x48", "--out", str(out)]) == 1
-    assert "z = 5 mm: outside the pose range (gear face grips at y -8..8 mm, z 22..36 mm" in capsys.readouterr().err
+    assert (
+        main(
+            [
+                "sim",
+                "render",
+                "--part",
+                "gear",
+                "--surface",
+                "face",
+                "--grip-force",
+                "30",
+                "--z",
+                "5",
+                "--size",
+                "64x48",
+                "--out",
+                str(out),
+            ]
+        )
+        == 1
+    )
+    assert (
+        "z = 5 mm: outside the pose range (gear face grips at y -8..8 mm, z 22..36 mm"
+        in capsys.readouterr().err
+    )
 
 
 def test_sim_render_takes_the_frame_size_of_a_dataset(tmp_path):
@@ -147,8 +226,25 @@ def test_sim_render_takes_the_frame_size_of_a_dataset(tmp_path):
 
     Dataset.create(tmp_path / "ds", DatasetMeta(image_width=80, image_height=60)).close()
     out = tmp_path / "snap"
-    assert main(["sim", "render", "--part", "gear", "--surface", "lateral", "--grip-force", "30",
-                 "--data", str(tmp_path / "ds"), "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "sim",
+                "render",
+                "--part",
+                "gear",
+                "--surface",
+                "lateral",
+                "--grip-force",
+                "30",
+                "--data",
+                str(tmp_path / "ds"),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert json.loads((out / "grip.json").read_text())["image_size"] == [80, 60]
 
 
@@ -167,7 +263,27 @@ def test_sim_render_takes_the_frame_size_of_a_run(tiny_run, tmp_path):
     from gripforce.runs import Run
 
     out = tmp_path / "snap"
-    assert main(["sim", "render", "--part", "gear_1", "--surface", "face", "--grip-force", "40",
-                 "--run", str(tiny_run), "--out", str(out)]) == 0
-    assert tuple(json.loads((out / "grip.json").read_text())["image_size"]) == Run.open(tiny_run).record.frame_size
+    assert (
+        main(
+            [
+                "sim",
+                "render",
+                "--part",
+                "gear_1",
+                "--surface",
+                "face",
+                "--grip-force",
+                "40",
+                "--run",
+                str(tiny_run),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert (
+        tuple(json.loads((out / "grip.json").read_text())["image_size"])
+        == Run.open(tiny_run).record.frame_size
+    )
     assert main(["predict", "--run", str(tiny_run), str(out / "left.png"), str(out / "right.png")]) == 0

@@ -15,7 +15,7 @@ def test_part_folds_never_split_a_part_and_balance_trials():
     folds = part_kfold(PARTS, 3, seed=0)
     assert sorted(np.concatenate(folds).tolist()) == list(range(len(PARTS)))
     names = [{PARTS[i] for i in f} for f in folds]
-    assert all(not (x & y) for i, x in enumerate(names) for y in names[i + 1:])  # a part sits in one fold
+    assert all(not (x & y) for i, x in enumerate(names) for y in names[i + 1 :])  # a part sits in one fold
     assert sorted(len(f) for f in folds) == [35, 35, 40]  # greedy: 40 | 25 + 10 | 20 + 10 + 5
     assert [f.tolist() for f in part_kfold(PARTS, 3, seed=0)] == [f.tolist() for f in folds]
     with pytest.raises(ValueError, match="6 parts .* cannot make 7 part-wise folds"):

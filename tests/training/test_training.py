@@ -60,7 +60,9 @@ def test_checkpoint_rebuilds_the_model_alone(learn_data, tmp_path):
 
 
 def test_training_resumes_after_a_crash(learn_data, tmp_path):
-    cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=3, max_trials=40)
+    cfg = TrainConfig(
+        model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=3, max_trials=40
+    )
 
     def crash(report):
         if report.epoch == 1:
@@ -82,41 +84,119 @@ def test_training_resumes_after_a_crash(learn_data, tmp_path):
 
 def test_train_cli(learn_data, tmp_path, capsys):
     config = tmp_path / "train.yaml"
-    config.write_text("model_args: {stem: 16, encoder: [32, 64, 128], decoder: [64, 32, 16, 16]}\nmax_trials: 30\n")
-    code = main(["train", "--data", str(learn_data), "--model", "snn", "--folds", "2", "--epochs", "1",
-                 "--input-size", "64x48", "--bf16", "--lr", "0.05", "--batch-size", "8", "--seed", "3",
-                 "--config", str(config), "--out", str(tmp_path / "run")])
+    config.write_text(
+        "model_args: {stem: 16, encoder: [32, 64, 128], decoder: [64, 32, 16, 16]}\nmax_trials: 30\n"
+    )
+    code = main(
+        [
+            "train",
+            "--data",
+            str(learn_data),
+            "--model",
+            "snn",
+            "--folds",
+            "2",
+            "--epochs",
+            "1",
+            "--input-size",
+            "64x48",
+            "--bf16",
+            "--lr",
+            "0.05",
+            "--batch-size",
+            "8",
+            "--seed",
+            "3",
+            "--config",
+            str(config),
+            "--out",
+            str(tmp_path / "run"),
+        ]
+    )
     out = capsys.readouterr()
     assert code == 0, out.err
     assert "cross-validated over 30 training trials (2 folds)" in out.out
     assert (tmp_path / "run" / "fold-0" / "model.pt").is_file() and (tmp_path / "run" / "cv.json").is_file()
     recorded = json.loads((tmp_path / "run" / "run.json").read_text())["config"]
-    assert recorded["bf16"] is True and (recorded["lr"], recorded["batch_size"], recorded["seed"]) == (0.05, 8, 3)
+    assert recorded["bf16"] is True and (recorded["lr"], recorded["batch_size"], recorded["seed"]) == (
+        0.05,
+        8,
+        3,
+    )
     code = main(["train", "--data", str(learn_data), "--folds", "1", "--out", str(tmp_path / "bad")])
     assert code == 1 and "folds = 1: must be within 2..50" in capsys.readouterr().err
 
 
 def test_bench_train_prints_both_paths(capsys):
-    assert main(["bench", "train", "--input-size", "64x48", "--steps", "1", "--batch", "4", "--model", "resnet18", "--json"]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "train",
+                "--input-size",
+                "64x48",
+                "--steps",
+                "1",
+                "--batch",
+                "4",
+                "--model",
+                "resnet18",
+                "--json",
+            ]
+        )
+        == 0
+    )
     rows = json.loads(capsys.readouterr().out)
-    assert rows[0]["model"] == "resnet18" and rows[0]["loader_samples_per_s"] > 0 and rows[0]["in_memory_samples_per_s"] > 0
+    assert (
+        rows[0]["model"] == "resnet18"
+        and rows[0]["loader_samples_per_s"] > 0
+        and rows[0]["in_memory_samples_per_s"] > 0
+    )
 
 
 @pytest.mark.slow
 def test_two_processes_through_torchrun(learn_data, tmp_path):
-    """The CLI under torchrun, end to end (the DDP arithmetic itself: tests/training/test_ddp.py, default run)."""
+    """The CLI under torchrun, end to end (the DDP arithmetic itself: tests/training/test_ddp.py,
+    default run)."""
     import os
     import subprocess
     import sys
 
     config = tmp_path / "train.yaml"
-    config.write_text("model_args: {stem: 16, encoder: [32, 64, 128], decoder: [64, 32, 16, 16]}\nmax_trials: 32\n")
+    config.write_text(
+        "model_args: {stem: 16, encoder: [32, 64, 128], decoder: [64, 32, 16, 16]}\nmax_trials: 32\n"
+    )
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "OMP_NUM_THREADS": "1"}
     from tests.training.test_ddp import _free_port
 
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", str(_free_port()), "-m", "gripforce.cli",
-           "train", "--data", str(learn_data), "--folds", "2", "--fold", "0", "--epochs", "1", "--input-size", "64x48",
-           "--device", "cpu", "--config", str(config), "--out", str(tmp_path / "run")]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node",
+        "2",
+        "--master_port",
+        str(_free_port()),
+        "-m",
+        "gripforce.cli",
+        "train",
+        "--data",
+        str(learn_data),
+        "--folds",
+        "2",
+        "--fold",
+        "0",
+        "--epochs",
+        "1",
+        "--input-size",
+        "64x48",
+        "--device",
+        "cpu",
+        "--config",
+        str(config),
+        "--out",
+        str(tmp_path / "run"),
+    ]
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert (tmp_path / "run" / "fold-0" / "model.pt").is_file()
@@ -127,7 +207,9 @@ def test_the_kept_epoch_is_chosen_without_the_held_out_fold(learn_data, tmp_path
     no held-out trial is in it, and the kept checkpoint is its minimum (or the last epoch)."""
     from gripforce.runs.checkpoint import load_checkpoint
 
-    cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=3, max_trials=40, seed=1)
+    cfg = TrainConfig(
+        model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=3, max_trials=40, seed=1
+    )
     train_run(learn_data, cfg, tmp_path / "inner", only_folds=[0])
     run = json.loads((tmp_path / "inner" / "run.json").read_text())
     fold = json.loads((tmp_path / "inner" / "fold-0" / "fold.json").read_text())
@@ -155,17 +237,32 @@ def test_a_model_given_the_grip_force_uses_it_and_starts_as_the_line(learn_data,
     from gripforce.models import create_model
     from gripforce.runs.checkpoint import load_checkpoint
 
-    cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=1, max_trials=40,
-                      prior="fg_line", grip_force=True, selection="last", optimizer="adamw", lr=1e-3)
+    cfg = TrainConfig(
+        model="snn",
+        model_args=SMALL_SNN,
+        input_size=(64, 48),
+        folds=2,
+        epochs=1,
+        max_trials=40,
+        prior="fg_line",
+        grip_force=True,
+        selection="last",
+        optimizer="adamw",
+        lr=1e-3,
+    )
     fresh = create_model("snn", **cfg.arch_args()).eval()
     pair, theta = torch.zeros(3, 2, 3, 48, 64), torch.zeros(3)
     force = torch.tensor([20.0, 40.0, 60.0])
     fresh.interpreter.prior.copy_(torch.tensor([0.1, 0.6]))
     line = [0.1 + 0.6 * f / 60 for f in (20, 40, 60)]
     with torch.no_grad():
-        assert fresh(pair, theta, force).numpy() == pytest.approx(line, abs=0.01)  # the head starts tenfold small
+        assert fresh(pair, theta, force).numpy() == pytest.approx(
+            line, abs=0.01
+        )  # the head starts tenfold small
         fresh.interpreter.mlp[-1].weight.zero_()
-        assert fresh(pair, theta, force).numpy() == pytest.approx(line, abs=1e-6)  # no correction: exactly the line
+        assert fresh(pair, theta, force).numpy() == pytest.approx(
+            line, abs=1e-6
+        )  # no correction: exactly the line
     with pytest.raises(ValueError, match="takes grip_force_n"):
         fresh(pair, theta)
     train_run(learn_data, cfg, tmp_path / "fg", only_folds=[0])
@@ -180,13 +277,18 @@ def test_a_model_given_the_grip_force_uses_it_and_starts_as_the_line(learn_data,
     line = fit_predict("fg_line", cache.features(fit), cache.labels[fit], cache.features(fit[:1]))
     coef = model.interpreter.prior.numpy()
     assert coef[0] + coef[1] * cache.grip_force_n[fit[0]] / 60 == pytest.approx(line[0], abs=1e-5)
-    x = torch.from_numpy(np.array(cache.pairs[fit[:1]])).float().permute(0, 1, 4, 2, 3).repeat(3, 1, 1, 1, 1) / 255
+    x = (
+        torch.from_numpy(np.array(cache.pairs[fit[:1]])).float().permute(0, 1, 4, 2, 3).repeat(3, 1, 1, 1, 1)
+        / 255
+    )
     with torch.no_grad():
         out = model.eval()(x, torch.zeros(3), force).numpy()
     assert out[0] < out[1] < out[2]  # the same images, more grip force: more permitted force
 
 
-def test_a_model_correcting_the_configuration_regressor_starts_as_it_and_needs_the_surface(learn_data, tmp_path):
+def test_a_model_correcting_the_configuration_regressor_starts_as_it_and_needs_the_surface(
+    learn_data, tmp_path
+):
     """prior configuration: with no correction the model is exactly the configuration-only
     regressor fitted on its training trials (F_G, surface, theta), so its output moves with
     the surface on one fixed image pair; the trained checkpoint says it takes all three."""
@@ -194,8 +296,18 @@ def test_a_model_correcting_the_configuration_regressor_starts_as_it_and_needs_t
     from gripforce.data.cache import build_cache
     from gripforce.models import create_model
 
-    cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=1, max_trials=40,
-                      prior="configuration", selection="last", optimizer="adamw", lr=1e-3)
+    cfg = TrainConfig(
+        model="snn",
+        model_args=SMALL_SNN,
+        input_size=(64, 48),
+        folds=2,
+        epochs=1,
+        max_trials=40,
+        prior="configuration",
+        selection="last",
+        optimizer="adamw",
+        lr=1e-3,
+    )
     assert cfg.inputs == {"theta": True, "grip_force": True, "surface": True}
     with Dataset.open(learn_data) as ds:
         cache = build_cache(ds, (64, 48))
@@ -205,13 +317,27 @@ def test_a_model_correcting_the_configuration_regressor_starts_as_it_and_needs_t
     feats = GripFeatures(rng.uniform(20, 60, 200), rng.random(200) < 0.5, rng.uniform(-30, 30, 200))
     y = 0.2 + 0.5 * feats.grip_force_n / 60 + 0.15 * feats.lateral - 0.1 * np.abs(feats.theta_deg) / 90
     fresh = create_model("snn", **cfg.arch_args()).eval()
-    fresh.interpreter.prior.copy_(torch.as_tensor(fit_coefficients("configuration", feats, y), dtype=torch.float32))
+    fresh.interpreter.prior.copy_(
+        torch.as_tensor(fit_coefficients("configuration", feats, y), dtype=torch.float32)
+    )
     with torch.no_grad():
         fresh.interpreter.mlp[-1].weight.zero_()
-        test = GripFeatures(np.array([30.0, 30.0, 50.0]), np.array([False, True, True]), np.array([0.0, 0.0, 20.0]))
-        pair = torch.from_numpy(np.array(cache.pairs[rows[:1]])).float().permute(0, 1, 4, 2, 3).repeat(3, 1, 1, 1, 1) / 255
-        out = fresh(pair, torch.tensor(test.theta_deg, dtype=torch.float32), torch.tensor(test.grip_force_n, dtype=torch.float32),
-                    torch.tensor(test.lateral, dtype=torch.float32)).numpy()
+        test = GripFeatures(
+            np.array([30.0, 30.0, 50.0]), np.array([False, True, True]), np.array([0.0, 0.0, 20.0])
+        )
+        pair = (
+            torch.from_numpy(np.array(cache.pairs[rows[:1]]))
+            .float()
+            .permute(0, 1, 4, 2, 3)
+            .repeat(3, 1, 1, 1, 1)
+            / 255
+        )
+        out = fresh(
+            pair,
+            torch.tensor(test.theta_deg, dtype=torch.float32),
+            torch.tensor(test.grip_force_n, dtype=torch.float32),
+            torch.tensor(test.lateral, dtype=torch.float32),
+        ).numpy()
     assert out == pytest.approx(fit_predict("configuration", feats, y, test), abs=1e-5)
     assert out[1] - out[0] == pytest.approx(0.15, abs=1e-4)  # the same images, another surface
     with pytest.raises(ValueError, match="takes lateral"):
@@ -243,12 +369,24 @@ def test_clipping_bounds_the_step_a_huge_gradient_takes():
     opt = make_optimizer(model, 1.0, 0.0, 0.0, False, 0.05)
     training_step(model, opt, lambda: torch.nn.functional.mse_loss(model(x).squeeze(1), y), clip_norm=0.5)
     after = torch.cat([p.detach().flatten() for p in model.parameters()])
-    assert torch.linalg.vector_norm(after - before) == pytest.approx(0.5, rel=1e-4)  # plain SGD: lr x the clipped norm
+    assert torch.linalg.vector_norm(after - before) == pytest.approx(
+        0.5, rel=1e-4
+    )  # plain SGD: lr x the clipped norm
 
 
 def test_the_weight_average_is_what_is_kept(learn_data, tmp_path):
-    cfg = TrainConfig(model="snn", model_args=SMALL_SNN, input_size=(64, 48), folds=2, epochs=2, max_trials=40,
-                      ema_decay=0.9, warmup_epochs=1, grad_clip_norm=1.0, selection="last")
+    cfg = TrainConfig(
+        model="snn",
+        model_args=SMALL_SNN,
+        input_size=(64, 48),
+        folds=2,
+        epochs=2,
+        max_trials=40,
+        ema_decay=0.9,
+        warmup_epochs=1,
+        grad_clip_norm=1.0,
+        selection="last",
+    )
     train_run(learn_data, cfg, tmp_path / "run", only_folds=[0])
     kept, _ = load_checkpoint(tmp_path / "run" / "fold-0" / "model.pt")
     # the fold's last training state holds the raw weights; the kept model is their average, not them
@@ -267,15 +405,30 @@ def test_the_weight_average_is_what_is_kept(learn_data, tmp_path):
     avg = trainer.scored_model.state_dict()
     name = next(k for k in raw if k.endswith("weight") and raw[k].ndim > 1)
     assert not torch.allclose(raw[name], avg[name])
-    assert torch.allclose(kept.state_dict()[name], avg[name])  # same seed, same steps: the run kept the average
+    assert torch.allclose(
+        kept.state_dict()[name], avg[name]
+    )  # same seed, same steps: the run kept the average
 
 
-def test_fine_tuning_starts_from_a_run_and_refuses_another_architecture(tiny_run, learn_data, tmp_path, capsys):
+def test_fine_tuning_starts_from_a_run_and_refuses_another_architecture(
+    tiny_run, learn_data, tmp_path, capsys
+):
     from gripforce.runs import Run
 
     tiny = {"stem": 8, "encoder": [16, 32, 64], "decoder": [32, 16, 8, 8]}
-    cfg = TrainConfig(model="snn", model_args=tiny, input_size=(64, 48), folds=2, epochs=1, max_trials=40, selection="last",
-                      init_run=str(tiny_run), freeze_encoder=True, optimizer="adamw", lr=1e-3)
+    cfg = TrainConfig(
+        model="snn",
+        model_args=tiny,
+        input_size=(64, 48),
+        folds=2,
+        epochs=1,
+        max_trials=40,
+        selection="last",
+        init_run=str(tiny_run),
+        freeze_encoder=True,
+        optimizer="adamw",
+        lr=1e-3,
+    )
     train_run(learn_data, cfg, tmp_path / "ft", only_folds=[1])
     start, _ = load_checkpoint(tiny_run / "fold-1" / "model.pt")
     tuned, info = load_checkpoint(tmp_path / "ft" / "fold-1" / "model.pt")
@@ -287,19 +440,39 @@ def test_fine_tuning_starts_from_a_run_and_refuses_another_architecture(tiny_run
         if ("running_" in name) or name.endswith("num_batches_tracked"):
             continue  # batch-norm statistics follow the new images
         assert torch.equal(a, b), f"{name} moved although the encoder is frozen"
-    assert not all(torch.equal(a, b) for a, b in zip(start.interpreter.parameters(), tuned.interpreter.parameters()))
+    assert not all(
+        torch.equal(a, b) for a, b in zip(start.interpreter.parameters(), tuned.interpreter.parameters())
+    )
     train_run(learn_data, cfg, tmp_path / "ft", only_folds=[1])  # resumed: the finished fold stands
     again, _ = load_checkpoint(tmp_path / "ft" / "fold-1" / "model.pt")
     assert all(torch.equal(a, b) for a, b in zip(tuned.state_dict().values(), again.state_dict().values()))
-    for bad, why in ((cfg.model_copy(update={"model": "resnet18", "model_args": {}}), "a snn run; this config trains resnet18"),
-                     (cfg.model_copy(update={"input_size": (96, 72)}), r"input_size \[64, 48\] there, \[96, 72\] here"),
-                     (cfg.model_copy(update={"prior": "fg_line"}), "prior 'none' there, 'fg_line' here")):
+    for bad, why in (
+        (
+            cfg.model_copy(update={"model": "resnet18", "model_args": {}}),
+            "a snn run; this config trains resnet18",
+        ),
+        (cfg.model_copy(update={"input_size": (96, 72)}), r"input_size \[64, 48\] there, \[96, 72\] here"),
+        (cfg.model_copy(update={"prior": "fg_line"}), "prior 'none' there, 'fg_line' here"),
+    ):
         with pytest.raises(ConfigError, match=why):
             train_run(learn_data, bad, tmp_path / "bad", only_folds=[0])
     with pytest.raises(ConfigError, match="freeze_encoder: needs init_run"):
         train_run(learn_data, cfg.model_copy(update={"init_run": None}), tmp_path / "bad2", only_folds=[0])
     capsys.readouterr()
-    assert main(["train", "--data", str(learn_data), "--init", str(tmp_path / "nowhere"), "--out", str(tmp_path / "y")]) == 1
+    assert (
+        main(
+            [
+                "train",
+                "--data",
+                str(learn_data),
+                "--init",
+                str(tmp_path / "nowhere"),
+                "--out",
+                str(tmp_path / "y"),
+            ]
+        )
+        == 1
+    )
     assert "not a training run" in capsys.readouterr().err
 
 
@@ -311,8 +484,26 @@ def test_train_writes_history_csv_and_tensorboard_curves(learn_data, tmp_path, c
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     out = tmp_path / "run"
-    code = main(["train", "--data", str(learn_data), "--model", "snn_narrow", "--folds", "2", "--epochs", "2",
-                 "--input-size", "64x48", "--max-trials", "30", "--out", str(out), "--tensorboard"])
+    code = main(
+        [
+            "train",
+            "--data",
+            str(learn_data),
+            "--model",
+            "snn_narrow",
+            "--folds",
+            "2",
+            "--epochs",
+            "2",
+            "--input-size",
+            "64x48",
+            "--max-trials",
+            "30",
+            "--out",
+            str(out),
+            "--tensorboard",
+        ]
+    )
     assert code == 0, capsys.readouterr().err
     for k in (0, 1):
         with (out / f"fold-{k}" / "history.csv").open() as f:

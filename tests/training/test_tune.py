@@ -24,15 +24,45 @@ def test_tiny_search_writes_a_config_that_trains(learn_data, tmp_path, capsys):
     space = tmp_path / "space.yaml"
     space.write_text(SPACE)
     storage = f"sqlite:///{tmp_path / 'study.sqlite'}"
-    code = main(["tune", "--data", str(learn_data), "--budget", "3", "--space", str(space), "--storage", storage,
-                 "--study", "tiny", "--seed", "0", "--out", str(tmp_path / "best.yaml")])
+    code = main(
+        [
+            "tune",
+            "--data",
+            str(learn_data),
+            "--budget",
+            "3",
+            "--space",
+            str(space),
+            "--storage",
+            storage,
+            "--study",
+            "tiny",
+            "--seed",
+            "0",
+            "--out",
+            str(tmp_path / "best.yaml"),
+        ]
+    )
     out = capsys.readouterr()
     assert code == 0, out.err
     assert "study tiny: 3 trials" in out.out and "best config ->" in out.out
     summary = json.loads((tmp_path / "best.summary.json").read_text())
     assert summary["complete"] + summary["pruned"] == 3 and summary["best"][0]["cv_rmse_n"] > 0
-    code = main(["train", "--data", str(learn_data), "--config", str(tmp_path / "best.yaml"), "--epochs", "1",
-                 "--fold", "0", "--out", str(tmp_path / "run")])
+    code = main(
+        [
+            "train",
+            "--data",
+            str(learn_data),
+            "--config",
+            str(tmp_path / "best.yaml"),
+            "--epochs",
+            "1",
+            "--fold",
+            "0",
+            "--out",
+            str(tmp_path / "run"),
+        ]
+    )
     assert code == 0, capsys.readouterr().err
     assert (tmp_path / "run" / "fold-0" / "model.pt").is_file()
 
@@ -42,10 +72,32 @@ def test_two_workers_share_one_sqlite_study(learn_data, tmp_path):
     space.write_text(SPACE)
     storage = f"sqlite:///{tmp_path / 'shared.sqlite'}"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "gripforce.cli", "tune", "--data", str(learn_data), "--budget", "2", "--space", str(space),
-           "--storage", storage, "--study", "shared"]
-    workers = [subprocess.Popen(cmd + ["--out", str(tmp_path / f"best-{i}.yaml")], env=env, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True) for i in range(2)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "gripforce.cli",
+        "tune",
+        "--data",
+        str(learn_data),
+        "--budget",
+        "2",
+        "--space",
+        str(space),
+        "--storage",
+        storage,
+        "--study",
+        "shared",
+    ]
+    workers = [
+        subprocess.Popen(
+            cmd + ["--out", str(tmp_path / f"best-{i}.yaml")],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(2)
+    ]
     for w in workers:
         _, err = w.communicate(timeout=300)
         assert w.returncode == 0, err[-2000:]
@@ -63,5 +115,7 @@ def test_a_postgresql_url_gets_psycopg_3_whatever_sqlalchemy_defaults_to():
 
     assert storage_url("postgresql://u:p@db/g") == "postgresql+psycopg://u:p@db/g"
     assert storage_url("postgres://u@db:5433/g") == "postgresql+psycopg://u@db:5433/g"
-    assert storage_url("postgresql+psycopg2://u@db/g") == "postgresql+psycopg2://u@db/g"  # a named driver is kept
+    assert (
+        storage_url("postgresql+psycopg2://u@db/g") == "postgresql+psycopg2://u@db/g"
+    )  # a named driver is kept
     assert storage_url("sqlite:///x.sqlite") == "sqlite:///x.sqlite"

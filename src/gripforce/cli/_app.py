@@ -7,7 +7,14 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 from gripforce import __version__
 
@@ -24,7 +31,7 @@ def _hide_flag_types() -> None:
     if option is None or shown is None or getattr(shown, "_flags_hidden", False):
         return
 
-    def display_type_rich(self, ctx):  # noqa: ANN001 - Typer's signature
+    def display_type_rich(self, ctx):
         return None if getattr(self, "is_flag", False) else shown(self, ctx)
 
     display_type_rich._flags_hidden = True  # type: ignore[attr-defined]
@@ -65,11 +72,15 @@ def _version(value: bool) -> None:
         console.print(f"gripforce {__version__}")
         raise typer.Exit()
 
+
 @app.callback()
 def _root(
-    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")] = False,
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
+    ] = False,
 ) -> None:
     """gripforce: acquire, label, train, evaluate and deploy grip-force models."""
+
 
 def progress_bar(indent: str = "", detail: bool = True, transient: bool = False) -> Progress:
     """The bar of long commands on stderr: description, bar, counts, the task's ``part`` field

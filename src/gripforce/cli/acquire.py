@@ -16,9 +16,17 @@ from gripforce.errors import GripforceError
 def acquire(
     campaign: Annotated[str, typer.Argument(help="Campaign YAML file, or a shipped campaign: quick, paper.")],
     out: Annotated[Path, typer.Option(help="Dataset folder (created, or resumed).")],
-    limit: Annotated[int | None, typer.Option(min=1, help="Run only the first N trials of the plan (of this shard); "
-                                              "rerunning the same command completes exactly those.")] = None,
-    shard: Annotated[str | None, typer.Option(help="Run shard i of n (i/n): every n-th trial of the plan.")] = None,
+    limit: Annotated[
+        int | None,
+        typer.Option(
+            min=1,
+            help="Run only the first N trials of the plan (of this shard); "
+            "rerunning the same command completes exactly those.",
+        ),
+    ] = None,
+    shard: Annotated[
+        str | None, typer.Option(help="Run shard i of n (i/n): every n-th trial of the plan.")
+    ] = None,
 ) -> None:
     """Run a pull campaign (the paper's steps 1-5 per grip configuration); rerun to resume."""
     from gripforce.experiment.campaign import Campaign
@@ -30,7 +38,12 @@ def acquire(
         task = bar.add_task("acquiring", total=None, part="")
 
         def progress(trial, status, k, total):
-            bar.update(task, completed=k, total=total, part=f"{trial.grip.part} {trial.grip.face} F_G={trial.grip.grip_force_n:g} N")
+            bar.update(
+                task,
+                completed=k,
+                total=total,
+                part=f"{trial.grip.part} {trial.grip.face} F_G={trial.grip.grip_force_n:g} N",
+            )
 
         report = run_campaign(cfg, out, limit=limit, shard=shard_i_n, progress=progress)
     rec = report.recorded
@@ -38,7 +51,8 @@ def acquire(
         f"{cfg.name}: {report.planned} trials planned in shard {shard_i_n[0]}/{shard_i_n[1]}"
         f"{f' (the first of {report.shard_total})' if report.planned < report.shard_total else ''}, "
         f"{report.already_done} already recorded; "
-        f"recorded {sum(rec.values())} now: {rec['ok']} ok, {rec['no-slip-before-cap']} censored, {rec['failed']} failed -> {out}"
+        f"recorded {sum(rec.values())} now: {rec['ok']} ok, {rec['no-slip-before-cap']} censored, "
+        f"{rec['failed']} failed -> {out}"
     )
     for line in report.notes:
         console.print(f"  {line}", highlight=False, markup=False)

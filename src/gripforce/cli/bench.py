@@ -16,10 +16,14 @@ from gripforce.cli.options import parse_size
 
 @bench_app.command("sim")
 def bench_sim(
-    size: Annotated[list[str] | None, typer.Option(help="Image sizes WxH (repeatable); default 640x480 and 160x120.")] = None,
+    size: Annotated[
+        list[str] | None, typer.Option(help="Image sizes WxH (repeatable); default 640x480 and 160x120.")
+    ] = None,
     trials: Annotated[int, typer.Option(min=1, help="Trials per setting.")] = 4,
     batch: Annotated[int, typer.Option(min=1, help="Trials per batched taxim call.")] = 8,
-    no_shadow_only: Annotated[bool, typer.Option("--no-shadow-only", help="Skip the (slow) shadow settings.")] = False,
+    no_shadow_only: Annotated[
+        bool, typer.Option("--no-shadow-only", help="Skip the (slow) shadow settings.")
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Simulated trials per second (two images plus the pull), per image size, with and without shadows."""
@@ -33,22 +37,45 @@ def bench_sim(
     if as_json:
         print(json.dumps(rows, indent=2))
         return
-    table = Table("size", "shadow", "grip ms", "render pair ms", "pull ms", "trials/s",
-                  f"render pair ms (batch {batch})", "trials/s batched", title="simulated rig, one CPU process")
+    table = Table(
+        "size",
+        "shadow",
+        "grip ms",
+        "render pair ms",
+        "pull ms",
+        "trials/s",
+        f"render pair ms (batch {batch})",
+        "trials/s batched",
+        title="simulated rig, one CPU process",
+    )
     for r in rows:
-        table.add_row(r["size"], str(r["shadow"]), f"{r['grip_ms']:.1f}", f"{r['render_pair_ms']:.1f}", f"{r['pull_ms']:.1f}",
-                      f"{r['trials_per_s']:.2f}", f"{r['batched_render_pair_ms']:.1f}", f"{r['batched_trials_per_s']:.2f}")
+        table.add_row(
+            r["size"],
+            str(r["shadow"]),
+            f"{r['grip_ms']:.1f}",
+            f"{r['render_pair_ms']:.1f}",
+            f"{r['pull_ms']:.1f}",
+            f"{r['trials_per_s']:.2f}",
+            f"{r['batched_render_pair_ms']:.1f}",
+            f"{r['batched_trials_per_s']:.2f}",
+        )
     console.print(table)
+
 
 @bench_app.command("train")
 def bench_train(
     input_size: Annotated[str, typer.Option(help="Model input WxH.")] = "128x96",
-    model: Annotated[list[str] | None, typer.Option(help="Models (repeatable); default every registered one.")] = None,
+    model: Annotated[
+        list[str] | None, typer.Option(help="Models (repeatable); default every registered one.")
+    ] = None,
     batch: Annotated[int, typer.Option(min=1)] = 16,
     steps: Annotated[int, typer.Option(min=1, help="Batches timed per setting.")] = 4,
     no_sam: Annotated[bool, typer.Option("--no-sam", help="Plain SGD instead of SAM.")] = False,
     bf16: Annotated[bool, typer.Option("--bf16", help="bfloat16 autocast.")] = False,
-    data: Annotated[Path | None, typer.Option(help="A dataset to read (default: a small simulated one, made in a temp dir).")] = None,
+    data: Annotated[
+        Path | None,
+        typer.Option(help="A dataset to read (default: a small simulated one, made in a temp dir)."),
+    ] = None,
     device: Annotated[str, typer.Option(help="cpu or cuda.")] = "cpu",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
@@ -59,27 +86,62 @@ def bench_train(
     models = model or list_models()
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("benchmarking training (models)", total=len(models))
-        rows = run(models, parse_size(input_size, "--input-size"), batch, steps, not no_sam, bf16, data, device,
-                   progress=lambda _: bar.advance(task))
+        rows = run(
+            models,
+            parse_size(input_size, "--input-size"),
+            batch,
+            steps,
+            not no_sam,
+            bf16,
+            data,
+            device,
+            progress=lambda _: bar.advance(task),
+        )
     if as_json:
         print(json.dumps(rows, indent=2))
         return
-    table = Table("model", "size", "batch", "SAM", "bf16", "device", "loader samples/s", "in-memory samples/s", "loader / in-memory",
-                  title="training throughput")
+    table = Table(
+        "model",
+        "size",
+        "batch",
+        "SAM",
+        "bf16",
+        "device",
+        "loader samples/s",
+        "in-memory samples/s",
+        "loader / in-memory",
+        title="training throughput",
+    )
     for r in rows:
-        table.add_row(r["model"], r["size"], str(r["batch"]), str(r["sam"]), str(r["bf16"]), r["device"],
-                      f"{r['loader_samples_per_s']:.1f}", f"{r['in_memory_samples_per_s']:.1f}", f"{r['loader_share']:.2f}")
+        table.add_row(
+            r["model"],
+            r["size"],
+            str(r["batch"]),
+            str(r["sam"]),
+            str(r["bf16"]),
+            r["device"],
+            f"{r['loader_samples_per_s']:.1f}",
+            f"{r['in_memory_samples_per_s']:.1f}",
+            f"{r['loader_share']:.2f}",
+        )
     console.print(table)
+
 
 @bench_app.command("predict")
 def bench_predict(
-    run: Annotated[Path | None, typer.Option(help="A trained run (default: untrained members of --model).")] = None,
+    run: Annotated[
+        Path | None, typer.Option(help="A trained run (default: untrained members of --model).")
+    ] = None,
     model: Annotated[str, typer.Option(help="Model for the untrained default.")] = "resnet18",
     input_size: Annotated[str, typer.Option(help="Model input WxH for the untrained default.")] = "128x96",
     frame_size: Annotated[str, typer.Option(help="Raw frame WxH for the untrained default.")] = "640x480",
-    members: Annotated[list[int] | None, typer.Option(help="Ensemble sizes (repeatable); default 1, 3, 10.")] = None,
+    members: Annotated[
+        list[int] | None, typer.Option(help="Ensemble sizes (repeatable); default 1, 3, 10.")
+    ] = None,
     repeats: Annotated[int, typer.Option(min=5)] = 50,
-    device: Annotated[str, typer.Option(help="Where PyTorch runs: cpu or cuda (ONNX Runtime: the CPU).")] = "cpu",
+    device: Annotated[
+        str, typer.Option(help="Where PyTorch runs: cpu or cuda (ONNX Runtime: the CPU).")
+    ] = "cpu",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Latency (p50, p99) of one decision from two raw frames: PyTorch against ONNX Runtime."""
@@ -87,31 +149,72 @@ def bench_predict(
 
     with progress_bar(detail=False, transient=True) as bar:  # on stderr: --json's stdout stays clean
         task = bar.add_task("benchmarking decisions", total=None)
-        rows = run_bench(model, parse_size(input_size, "--input-size"), members, parse_size(frame_size, "--frame-size"), repeats,
-                         run, device=device, progress=lambda k, n, what: bar.update(task, completed=k, total=n, description=what))
+        rows = run_bench(
+            model,
+            parse_size(input_size, "--input-size"),
+            members,
+            parse_size(frame_size, "--frame-size"),
+            repeats,
+            run,
+            device=device,
+            progress=lambda k, n, what: bar.update(task, completed=k, total=n, description=what),
+        )
     if as_json:
         print(json.dumps(rows, indent=2))
         return
-    table = Table("model", "input", "frames", "members", f"torch ({device}) p50 ms", "torch p99 ms", "onnx p50 ms", "onnx p99 ms",
-                  "torch start s", "onnx start s",
-                  title=f"one decision from two raw frames, {rows[0]['threads']} threads (budget: 16.7 ms, one R1.5 frame); "
-                        f"start: a fresh process's imports, load and first decision")
+    table = Table(
+        "model",
+        "input",
+        "frames",
+        "members",
+        f"torch ({device}) p50 ms",
+        "torch p99 ms",
+        "onnx p50 ms",
+        "onnx p99 ms",
+        "torch start s",
+        "onnx start s",
+        title=f"one decision from two raw frames, {rows[0]['threads']} threads (budget: 16.7 ms, one R1.5 "
+        "frame); "
+        f"start: a fresh process's imports, load and first decision",
+    )
     for r in rows:
-        table.add_row(r["model"], r["input_size"], r["frame_size"], str(r["members"]), f"{r['torch']['p50_ms']:.1f}",
-                      f"{r['torch']['p99_ms']:.1f}", f"{r['onnx']['p50_ms']:.1f}", f"{r['onnx']['p99_ms']:.1f}",
-                      f"{r['torch']['start_s']:.2f}", f"{r['onnx']['start_s']:.2f}")
+        table.add_row(
+            r["model"],
+            r["input_size"],
+            r["frame_size"],
+            str(r["members"]),
+            f"{r['torch']['p50_ms']:.1f}",
+            f"{r['torch']['p99_ms']:.1f}",
+            f"{r['onnx']['p50_ms']:.1f}",
+            f"{r['onnx']['p99_ms']:.1f}",
+            f"{r['torch']['start_s']:.2f}",
+            f"{r['onnx']['start_s']:.2f}",
+        )
     console.print(table)
+
 
 @bench_app.command("learn")
 def bench_learn(
-    data: Annotated[Path, typer.Option(help="Dataset with training parts and unseen parts (split 'validation').")],
+    data: Annotated[
+        Path, typer.Option(help="Dataset with training parts and unseen parts (split 'validation').")
+    ],
     out: Annotated[Path, typer.Option(help="Folder for the runs, learning.json and learning.png.")],
-    model: Annotated[str, typer.Option(help="snn or resnet18: the demo's config for it, unless --config.")] = "snn",
+    model: Annotated[
+        str, typer.Option(help="snn or resnet18: the demo's config for it, unless --config.")
+    ] = "snn",
     config: Annotated[Path | None, typer.Option(help="A training config YAML instead of the demo's.")] = None,
-    sizes: Annotated[list[int] | None, typer.Option("--train-trials", min=2, help="Training-set sizes, in trials (repeatable); default 300, 600, 1200, 2400.")] = None,
+    sizes: Annotated[
+        list[int] | None,
+        typer.Option(
+            "--train-trials",
+            min=2,
+            help="Training-set sizes, in trials (repeatable); default 300, 600, 1200, 2400.",
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
-    """A learning curve: RMSE on the unseen parts at several training-set sizes, beside the baselines and the noise floor."""
+    """A learning curve: RMSE on the unseen parts at several training-set sizes, beside the baselines
+    and the noise floor."""
     from gripforce.config import load_config
     from gripforce.demo import shipped
     from gripforce.errors import ConfigError
@@ -120,7 +223,9 @@ def bench_learn(
 
     demos = ("snn", "resnet18")  # the models with a shipped demo config
     if config is None and model not in demos:
-        raise ConfigError(f"--model {model!r}: no demo config for it (have: {', '.join(demos)}); give --config")
+        raise ConfigError(
+            f"--model {model!r}: no demo config for it (have: {', '.join(demos)}); give --config"
+        )
     cfg = load_config(TrainConfig, config or shipped("gripforce.configs", f"demo-{model}.yaml"))
     todo = sorted(set(sizes or [300, 600, 1200, 2400]))
     with progress_bar(detail=False, transient=True) as bar:
@@ -130,34 +235,58 @@ def bench_learn(
         def on_epoch(r) -> None:
             bar.advance(task)
             if not as_json:
-                bar.console.print(f"      fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: "
-                                  f"held-out A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N", highlight=False)
+                bar.console.print(
+                    f"      fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: "
+                    f"held-out A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N",
+                    highlight=False,
+                )
 
         try:
-            rows = learning_curve(data, cfg, todo, out, say=(lambda _: None) if as_json else bar.console.print,
-                                  on_epoch=on_epoch)
+            rows = learning_curve(
+                data,
+                cfg,
+                todo,
+                out,
+                say=(lambda _: None) if as_json else bar.console.print,
+                on_epoch=on_epoch,
+            )
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
     if as_json:
         print(json.dumps(rows, indent=2))
         return
     names = rows[0]["baseline_names"]
-    table = Table("training trials", f"{cfg.model} RMSE [N]", *(f"{w} [N]" for w in names.values()), "label noise floor [N]",
-                  f"{cfg.model} / line in F_G", title=f"learning curve on {rows[0]['unseen_trials']} unseen-part trials")
+    table = Table(
+        "training trials",
+        f"{cfg.model} RMSE [N]",
+        *(f"{w} [N]" for w in names.values()),
+        "label noise floor [N]",
+        f"{cfg.model} / line in F_G",
+        title=f"learning curve on {rows[0]['unseen_trials']} unseen-part trials",
+    )
     for r in rows:
         floor = r["noise_floor_rmse_n"]
-        table.add_row(str(r["trials"]), f"{r['rmse_n']:.2f}", *(f"{r['baselines'][b]:.2f}" for b in names),
-                      f"{floor:.2f}" if floor is not None else "n/a", f"{r['rmse_n'] / r['baselines']['fg_line']:.2f}")
+        table.add_row(
+            str(r["trials"]),
+            f"{r['rmse_n']:.2f}",
+            *(f"{r['baselines'][b]:.2f}" for b in names),
+            f"{floor:.2f}" if floor is not None else "n/a",
+            f"{r['rmse_n'] / r['baselines']['fg_line']:.2f}",
+        )
     console.print(table)
     console.print(f"plot: {out / 'learning.png'}")
-
 
 
 @bench_app.command("calibrate")
 def bench_calibrate(
     run: Annotated[Path, typer.Option(help="Training run folder.")],
-    data: Annotated[Path, typer.Option(help="Dataset whose unseen parts (split 'validation') are calibrated.")],
-    pulls: Annotated[list[int] | None, typer.Option("--pulls", min=0, help="Calibration pulls K (repeatable); default 0, 3, 10, 30.")] = None,
+    data: Annotated[
+        Path, typer.Option(help="Dataset whose unseen parts (split 'validation') are calibrated.")
+    ],
+    pulls: Annotated[
+        list[int] | None,
+        typer.Option("--pulls", min=0, help="Calibration pulls K (repeatable); default 0, 3, 10, 30."),
+    ] = None,
     draws: Annotated[int, typer.Option(min=1, help="Random sets of K pulls averaged per K.")] = 200,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
@@ -169,8 +298,22 @@ def bench_calibrate(
     if as_json:
         print(json.dumps(rows, indent=2))
         return
-    table = Table("part", "K pulls", "scored pulls", "|A| N", "P N", "scale", title=f"calibration, mean of {draws} draws of K pulls")
+    table = Table(
+        "part",
+        "K pulls",
+        "scored pulls",
+        "|A| N",
+        "P N",
+        "scale",
+        title=f"calibration, mean of {draws} draws of K pulls",
+    )
     for r in rows:
-        table.add_row(r["part"], str(r["pulls"]), str(r["scored_pulls"]), f"{r['abs_accuracy_n']:.2f}", f"{r['precision_n']:.2f}",
-                      f"{r['scale']:.3f}")
+        table.add_row(
+            r["part"],
+            str(r["pulls"]),
+            str(r["scored_pulls"]),
+            f"{r['abs_accuracy_n']:.2f}",
+            f"{r['precision_n']:.2f}",
+            f"{r['scale']:.3f}",
+        )
     console.print(table)

@@ -16,8 +16,12 @@ from gripforce.errors import GripforceError
 @app.command()
 def label(
     dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
-    epsilon: Annotated[float | None, typer.Option(help="Tracking band epsilon in N (default: the dataset's).")] = None,
-    f_max_norm: Annotated[float | None, typer.Option(help="Force that maps to label 1, in N (default: the dataset's).")] = None,
+    epsilon: Annotated[
+        float | None, typer.Option(help="Tracking band epsilon in N (default: the dataset's).")
+    ] = None,
+    f_max_norm: Annotated[
+        float | None, typer.Option(help="Force that maps to label 1, in N (default: the dataset's).")
+    ] = None,
     dry_run: Annotated[bool, typer.Option(help="Report what would change; write nothing.")] = False,
 ) -> None:
     """Recompute every label from the stored force logs; images and logs are not touched."""
@@ -28,7 +32,9 @@ def label(
 
     with Dataset.open(dataset, writable=not dry_run) as ds:
         update = {k: v for k, v in (("epsilon_n", epsilon), ("f_max_norm_n", f_max_norm)) if v is not None}
-        params = parse_config(LabelParams, {**ds.meta.labels.model_dump(), **update}, source="--epsilon/--f-max-norm")
+        params = parse_config(
+            LabelParams, {**ds.meta.labels.model_dump(), **update}, source="--epsilon/--f-max-norm"
+        )
         report = relabel(ds, params, dry_run=dry_run)
     verb = "would change" if dry_run else "changed"
     console.print(
@@ -37,10 +43,13 @@ def label(
         + (f"; {report.skipped_fault} trials without a usable log skipped" if report.skipped_fault else "")
     )
     if report.dz_mm is None:
-        err_console.print("warning: the dataset records no slip threshold dz (limits.dz_mm of its campaign): no pull "
-                          "counts as stopped at dz, so a slip whose last sample re-entered the band stays censored")
+        err_console.print(
+            "warning: the dataset records no slip threshold dz (limits.dz_mm of its campaign): no pull "
+            "counts as stopped at dz, so a slip whose last sample re-entered the band stays censored"
+        )
     for transition, n in sorted(report.transitions.items()):
         console.print(f"  {transition}: {n}")
+
 
 @data_app.command("info")
 def data_info(
@@ -55,13 +64,19 @@ def data_info(
     if as_json:
         print(json.dumps(info, indent=2))
         return
-    console.print(f"[bold]{info['path']}[/]: {info['trials']} trials, {info['rig']} rig, {info['sensor']}, "
-                  f"images {info['image_size'][0]}x{info['image_size'][1]}, schema v{info['schema_version']}")
+    console.print(
+        f"[bold]{info['path']}[/]: {info['trials']} trials, {info['rig']} rig, {info['sensor']}, "
+        f"images {info['image_size'][0]}x{info['image_size'][1]}, schema v{info['schema_version']}"
+    )
     statuses = list(info["by_status"])
     table = Table("part", "role (splits)", *statuses, "total", title="trials per part and status")
     for part, counts in info["by_part"].items():
-        table.add_row(part, ", ".join(info["roles"].get(part, [])) or "none", *(str(counts[s]) for s in statuses),
-                      str(sum(counts.values())))
+        table.add_row(
+            part,
+            ", ".join(info["roles"].get(part, [])) or "none",
+            *(str(counts[s]) for s in statuses),
+            str(sum(counts.values())),
+        )
     table.add_row("[bold]all[/]", "", *(str(info["by_status"][s]) for s in statuses), str(info["trials"]))
     console.print(table)
     if info["by_split"]:
@@ -73,15 +88,23 @@ def data_info(
         console.print("no splits defined")
     rng = info["label_range_n"]
     if rng:
-        console.print(f"F_max of ok trials: {rng['min']:.2f} .. {rng['max']:.2f} N (mean {rng['mean']:.2f} N, n = {rng['n']})")
+        console.print(
+            f"F_max of ok trials: {rng['min']:.2f} .. {rng['max']:.2f} N (mean {rng['mean']:.2f} N, n = "
+            f"{rng['n']})"
+        )
         most = max(b["trials"] for b in info["label_histogram"])
         hist = Table("F_max [N]", "trials", "", title="labels of ok trials", box=None)
         for b in info["label_histogram"]:
-            hist.add_row(f"{b['from_n']:5.1f} .. {b['to_n']:5.1f}", str(b["trials"]), "█" * max(1, round(40 * b["trials"] / most)))
+            hist.add_row(
+                f"{b['from_n']:5.1f} .. {b['to_n']:5.1f}",
+                str(b["trials"]),
+                "█" * max(1, round(40 * b["trials"] / most)),
+            )
         console.print(hist)
     else:
         console.print("no labelled trials")
     console.print(f"fingerprint {info['fingerprint'][:16]}")
+
 
 @data_app.command("verify")
 def data_verify(dataset: Annotated[Path, typer.Argument(help="Dataset folder.")]) -> None:
@@ -98,6 +121,7 @@ def data_verify(dataset: Annotated[Path, typer.Argument(help="Dataset folder.")]
         raise GripforceError(f"{dataset}: {len(problems)} problems in {n} trials")
     console.print(f"{dataset}: all files of {n} trials match their checksums, and every label its pull log")
 
+
 @data_app.command("merge")
 def data_merge(
     out: Annotated[Path, typer.Argument(help="New dataset folder.")],
@@ -113,6 +137,7 @@ def data_merge(
         n = merge_datasets(out, shards, progress=lambda k: bar.advance(task, k))
     console.print(f"merged {len(shards)} shards: {n} trials -> {out}")
 
+
 @data_app.command("show")
 def data_show(
     dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
@@ -126,12 +151,18 @@ def data_show(
     with Dataset.open(dataset) as ds:
         row = ds.trial(trial_id)
         g, o = row.grip, row.outcome
-        console.print(f"trial {row.id}: {g.part} {g.face}, y {g.y_mm:g} mm, z {g.z_mm:g} mm, theta {g.theta_deg:g}°, "
-                      f"F_G {g.grip_force_n:g} N (repeat {g.repeat}); splits {', '.join(row.splits) or 'none'}", highlight=False)
+        console.print(
+            f"trial {row.id}: {g.part} {g.face}, y {g.y_mm:g} mm, z {g.z_mm:g} mm, theta {g.theta_deg:g}°, "
+            f"F_G {g.grip_force_n:g} N (repeat {g.repeat}); splits {', '.join(row.splits) or 'none'}",
+            highlight=False,
+        )
         label = f"F_max {o.f_max_n:.2f} N (label {o.label:.4f})" if o.label is not None else "no label"
         extra = f"; true slip force {o.true_slip_force_n:.2f} N" if o.true_slip_force_n is not None else ""
-        console.print(f"{o.status.value}: {label}{extra}" + (f"; {o.fault or o.reason}" if (o.fault or o.reason) else ""),
-                      highlight=False)
+        console.print(
+            f"{o.status.value}: {label}{extra}"
+            + (f"; {o.fault or o.reason}" if (o.fault or o.reason) else ""),
+            highlight=False,
+        )
         path = draw(ds, trial_id, out or Path(f"trial-{trial_id}.png"))
     console.print(f"wrote {path}")
 
@@ -141,7 +172,9 @@ def data_gallery(
     dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
     out: Annotated[Path, typer.Option(help="HTML file (self-contained).")] = Path("gallery.html"),
     part: Annotated[str | None, typer.Option(help="Only this part's trials.")] = None,
-    status: Annotated[str | None, typer.Option(help="Only trials of this status: ok, no-slip-before-cap or failed.")] = None,
+    status: Annotated[
+        str | None, typer.Option(help="Only trials of this status: ok, no-slip-before-cap or failed.")
+    ] = None,
     limit: Annotated[int, typer.Option(min=1, help="At most this many trials, in id order.")] = 200,
 ) -> None:
     """The trials' image pairs with their labels on one HTML page, filterable by part, surface and status."""
@@ -155,7 +188,9 @@ def data_gallery(
     with Dataset.open(dataset) as ds:
         parts = sorted(ds.summary()["by_part"])
         if part is not None and part not in parts:
-            raise GripforceError(f"--part {part!r}: {dataset} has no trials of it (parts: {', '.join(parts)})")
+            raise GripforceError(
+                f"--part {part!r}: {dataset} has no trials of it (parts: {', '.join(parts)})"
+            )
         path, n = write_gallery(ds, out, part, status, limit)
     console.print(f"wrote {path}: {n} trials")
 

@@ -12,9 +12,12 @@ from gripforce.cli._app import app, console, progress_bar
 
 @app.command()
 def demo(
-    out: Annotated[Path, typer.Option(help="Folder for the data, the runs and the reports (resumed if it exists).")] = Path("demo-out"),
+    out: Annotated[
+        Path, typer.Option(help="Folder for the data, the runs and the reports (resumed if it exists).")
+    ] = Path("demo-out"),
 ) -> None:
-    """The main job: simulate, train both models, evaluate on unseen parts, report, export; minutes on a laptop."""
+    """The main job: simulate, train both models, evaluate on unseen parts, report, export; minutes on a
+    laptop."""
     import time
 
     from gripforce.demo import run_demo, summary_lines

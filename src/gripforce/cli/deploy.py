@@ -18,12 +18,27 @@ def predict(
     run: Annotated[Path, typer.Option(help="Training run folder.")],
     left: Annotated[Path, typer.Argument(help="Left jaw's frame (PNG).")],
     right: Annotated[Path, typer.Argument(help="Right jaw's frame (PNG).")],
-    theta: Annotated[float | None, typer.Option(help="Grip rotation theta, degrees (for models that take it).")] = None,
-    grip_force: Annotated[float | None, typer.Option(help="Commanded grip force F_G per jaw, N (for models that take it).")] = None,
-    surface: Annotated[str | None, typer.Option(help="The gripped surface, face or lateral (for models that take it).")] = None,
-    part: Annotated[str | None, typer.Option(help="The part gripped: its calibration (gripforce calibrate) is applied when the run has one.")] = None,
-    required_force: Annotated[float | None, typer.Option(help="Force the next step needs, N: gives PROCEED or REGRIP.")] = None,
-    margin: Annotated[float, typer.Option(min=0, max=100, help="Safety margin below the interval's lower end, N.")] = SAFETY_MARGIN_N,
+    theta: Annotated[
+        float | None, typer.Option(help="Grip rotation theta, degrees (for models that take it).")
+    ] = None,
+    grip_force: Annotated[
+        float | None, typer.Option(help="Commanded grip force F_G per jaw, N (for models that take it).")
+    ] = None,
+    surface: Annotated[
+        str | None, typer.Option(help="The gripped surface, face or lateral (for models that take it).")
+    ] = None,
+    part: Annotated[
+        str | None,
+        typer.Option(
+            help="The part gripped: its calibration (gripforce calibrate) is applied when the run has one."
+        ),
+    ] = None,
+    required_force: Annotated[
+        float | None, typer.Option(help="Force the next step needs, N: gives PROCEED or REGRIP.")
+    ] = None,
+    margin: Annotated[
+        float, typer.Option(min=0, max=100, help="Safety margin below the interval's lower end, N.")
+    ] = SAFETY_MARGIN_N,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
@@ -35,22 +50,38 @@ def predict(
     if backend not in ("torch", "onnx", "auto"):
         raise GripforceError(f"--backend {backend!r}: must be torch, onnx or auto")
     pred = Predictor.load(run, backend)  # type: ignore[arg-type]
-    frames = (read_png(left, "left", pred.frame_size, InputError), read_png(right, "right", pred.frame_size, InputError))
+    frames = (
+        read_png(left, "left", pred.frame_size, InputError),
+        read_png(right, "right", pred.frame_size, InputError),
+    )
     p = pred.predict(*frames, theta, grip_force, surface, part)
     out = answer(p, DecisionRule(margin_n=margin), required_force)
     if as_json:
         print(json.dumps(out, indent=2))
         return
-    console.print(f"safe force {out['safe_force_n']:.1f} N (the interval's lower end {p.lower_n:.1f} N less the {margin:g} N margin)")
-    console.print(f"point estimate {p.force_n:.1f} N, interval {p.lower_n:.1f} .. {p.upper_n:.1f} N "
-                  f"({pred.members} members, spread {p.spread_n:.2f} N, {p.backend})")
+    console.print(
+        f"safe force {out['safe_force_n']:.1f} N (the interval's lower end {p.lower_n:.1f} N less the "
+        f"{margin:g} N margin)"
+    )
+    console.print(
+        f"point estimate {p.force_n:.1f} N, interval {p.lower_n:.1f} .. {p.upper_n:.1f} N "
+        f"({pred.members} members, spread {p.spread_n:.2f} N, {p.backend})"
+    )
     if part is not None:
         c = p.calibration
-        console.print(f"part {part}: " + (f"calibrated on {c['pulls']} pulls, scale {c['scale']:.3f} ± {c['scale_sd']:.3f}" if c else
-                                          "uncalibrated (gripforce calibrate --run RUN --data DIR --part NAME)"), highlight=False)
+        console.print(
+            f"part {part}: "
+            + (
+                f"calibrated on {c['pulls']} pulls, scale {c['scale']:.3f} ± {c['scale_sd']:.3f}"
+                if c
+                else "uncalibrated (gripforce calibrate --run RUN --data DIR --part NAME)"
+            ),
+            highlight=False,
+        )
     if "decision" in out:
         d = out["decision"]
         console.print(f"{d['action']}: {d['reason']}")
+
 
 @app.command()
 def export(
@@ -66,17 +97,27 @@ def export(
     path, diff = export_onnx(run, members)
     console.print(f"wrote {path} (largest difference to PyTorch {diff:.1e})")
 
+
 @app.command()
 def serve(
     run: Annotated[Path, typer.Option(help="Training run folder.")],
     host: Annotated[str, typer.Option(help="Address to listen on (loopback by default).")] = "127.0.0.1",
     port: Annotated[int, typer.Option(help="Port.")] = 8000,
-    token: Annotated[str | None, typer.Option(envvar="GRIPFORCE_TOKEN", help="Require this bearer token (or $GRIPFORCE_TOKEN).")] = None,
+    token: Annotated[
+        str | None,
+        typer.Option(envvar="GRIPFORCE_TOKEN", help="Require this bearer token (or $GRIPFORCE_TOKEN)."),
+    ] = None,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
-    members: Annotated[int | None, typer.Option(help="Serve only the first N fold models (torch backend).")] = None,
-    margin: Annotated[float, typer.Option(min=0, max=100, help="Decision safety margin, N.")] = SAFETY_MARGIN_N,
+    members: Annotated[
+        int | None, typer.Option(help="Serve only the first N fold models (torch backend).")
+    ] = None,
+    margin: Annotated[
+        float, typer.Option(min=0, max=100, help="Decision safety margin, N.")
+    ] = SAFETY_MARGIN_N,
     max_body_mb: Annotated[float, typer.Option(min=0.01, max=1024, help="Largest request body, MB.")] = 8.0,
-    timeout: Annotated[float, typer.Option(min=0.1, max=600, help="Request head and body must arrive within this, s.")] = 10.0,
+    timeout: Annotated[
+        float, typer.Option(min=0.1, max=600, help="Request head and body must arrive within this, s.")
+    ] = 10.0,
 ) -> None:
     """Serve grip decisions over HTTP (FastAPI); OpenAPI at /docs."""
     import uvicorn
@@ -86,7 +127,11 @@ def serve(
     from gripforce.deploy.service import create_app, server_config
 
     if host not in ("127.0.0.1", "localhost", "::1") and token is None:
-        err_console.print(f"warning: serving on {host} without a token: anyone who reaches it can query the model")
+        err_console.print(
+            f"warning: serving on {host} without a token: anyone who reaches it can query the model"
+        )
     pred = Predictor.load(run, backend, members=members)  # type: ignore[arg-type]
-    app = create_app(pred, token, int(max_body_mb * 1024 * 1024), DecisionRule(margin_n=margin), body_timeout_s=timeout)
+    app = create_app(
+        pred, token, int(max_body_mb * 1024 * 1024), DecisionRule(margin_n=margin), body_timeout_s=timeout
+    )
     uvicorn.Server(server_config(app, host, port, header_timeout_s=timeout, log_level="info")).run()

@@ -81,7 +81,11 @@ def _cli_type(field: FieldInfo) -> tuple[Any, dict[str, Any]] | None:
 
 def option_fields(model: type[BaseModel], exclude: tuple[str, ...] = ()) -> list[str]:
     """The fields of ``model`` that become flags (scalars, sizes and choices), in declaration order."""
-    return [n for n, f in model.model_fields.items() if n not in exclude and not f.exclude and _cli_type(f) is not None]
+    return [
+        n
+        for n, f in model.model_fields.items()
+        if n not in exclude and not f.exclude and _cli_type(f) is not None
+    ]
 
 
 def _help(field: FieldInfo, name: str) -> str:
@@ -109,9 +113,14 @@ def _convert(field: FieldInfo, name: str, value: Any) -> Any:
     return value
 
 
-def field_options(model: type[BaseModel], *, exclude: tuple[str, ...] = (), panel: str | None = None,
-                  aliases: Mapping[str, tuple[str, ...]] | None = None,
-                  convert: Mapping[str, Callable[[Any], Any]] | None = None) -> Callable[[F], F]:
+def field_options(
+    model: type[BaseModel],
+    *,
+    exclude: tuple[str, ...] = (),
+    panel: str | None = None,
+    aliases: Mapping[str, tuple[str, ...]] | None = None,
+    convert: Mapping[str, Callable[[Any], Any]] | None = None,
+) -> Callable[[F], F]:
     """Add an option per field of ``model`` (but ``exclude``) to a Typer command.
 
     The command declares a parameter ``settings: dict[str, Any]``; it receives the fields whose
@@ -127,16 +136,31 @@ def field_options(model: type[BaseModel], *, exclude: tuple[str, ...] = (), pane
             raise TypeError(f"{command.__name__}: a command with field options takes a 'settings' parameter")
         taken = set(sig.parameters) - {"settings"}
         if taken & set(names):
-            raise TypeError(f"{command.__name__}: parameters {sorted(taken & set(names))} are also fields of {model.__name__}")
+            raise TypeError(
+                f"{command.__name__}: parameters {sorted(taken & set(names))} are also fields of "
+                f"{model.__name__}"
+            )
         params = [p for p in sig.parameters.values() if p.name != "settings"]
         for name in names:
             field = model.model_fields[name]
             kind, extra = _cli_type(field)  # type: ignore[misc]
             flags = (f"{flag_of(name)}/--no-{name.replace('_', '-')}",) if kind is bool else (flag_of(name),)
-            option = typer.Option(*flags, *aliases.get(name, ()), help=_help(field, name), show_default=False,
-                                  rich_help_panel=panel, **extra)
-            params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=None,
-                                            annotation=Annotated[kind | None, option]))
+            option = typer.Option(
+                *flags,
+                *aliases.get(name, ()),
+                help=_help(field, name),
+                show_default=False,
+                rich_help_panel=panel,
+                **extra,
+            )
+            params.append(
+                inspect.Parameter(
+                    name,
+                    inspect.Parameter.KEYWORD_ONLY,
+                    default=None,
+                    annotation=Annotated[kind | None, option],
+                )
+            )
 
         @functools.wraps(command)
         def run(**kwargs: Any) -> Any:

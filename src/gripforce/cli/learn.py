@@ -14,21 +14,38 @@ from gripforce.cli.fields import field_options
 from gripforce.errors import GripforceError
 from gripforce.training.config import TrainConfig
 
-SKIP_LABEL_CHECK_HELP = ("Use the labels in the index as they are, without checking each against its pull log and the "
-                         "label rule (a check remembered per trial, like the checksums).")
+SKIP_LABEL_CHECK_HELP = (
+    "Use the labels in the index as they are, without checking each against its pull log and the "
+    "label rule (a check remembered per trial, like the checksums)."
+)
 
 
 @app.command()
-@field_options(TrainConfig, panel="Training settings (each overrides --config's value)",
-               aliases={"init_run": ("--init",)}, convert={"init_run": lambda v: str(Path(v).resolve())})
+@field_options(
+    TrainConfig,
+    panel="Training settings (each overrides --config's value)",
+    aliases={"init_run": ("--init",)},
+    convert={"init_run": lambda v: str(Path(v).resolve())},
+)
 def train(
     data: Annotated[Path, typer.Option(help="Dataset folder.")],
     out: Annotated[Path, typer.Option(help="Run folder (created, or resumed).")],
     settings: dict[str, Any],
-    config: Annotated[Path | None, typer.Option(help="Training config YAML (the fields below); flags override it.")] = None,
-    fold: Annotated[list[int] | None, typer.Option(help="Train only these folds (repeatable; to spread folds over machines).")] = None,
-    tensorboard: Annotated[bool, typer.Option("--tensorboard", help="Also log each fold's curves for "
-                                              "tensorboard --logdir OUT (pip install 'gripforce\\[tensorboard]').")] = False,
+    config: Annotated[
+        Path | None, typer.Option(help="Training config YAML (the fields below); flags override it.")
+    ] = None,
+    fold: Annotated[
+        list[int] | None,
+        typer.Option(help="Train only these folds (repeatable; to spread folds over machines)."),
+    ] = None,
+    tensorboard: Annotated[
+        bool,
+        typer.Option(
+            "--tensorboard",
+            help="Also log each fold's curves for "
+            "tensorboard --logdir OUT (pip install 'gripforce\\[tensorboard]').",
+        ),
+    ] = False,
     skip_label_check: Annotated[bool, typer.Option("--skip-label-check", help=SKIP_LABEL_CHECK_HELP)] = False,
 ) -> None:
     """Train the SNN or the ResNet-18 with K-fold cross-validation on the training parts.
@@ -65,36 +82,67 @@ def train(
             epochs_done[0] += 1
             mark = " *" if r.best else ""  # the epoch kept so far, chosen without the held-out fold
             select = f"selection MSE {r.select_mse:.4f}, " if r.select_mse is not None else ""
-            bar.console.print(f"fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: train loss {r.train_loss:.4f}, "
-                              f"{select}held-out MSE {r.held_mse:.4f}, A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N{mark}",
-                              highlight=False)
+            bar.console.print(
+                f"fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: train loss "
+                f"{r.train_loss:.4f}, "
+                f"{select}held-out MSE {r.held_mse:.4f}, A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} "
+                f"N{mark}",
+                highlight=False,
+            )
             if board is not None:
                 board(r)
 
         result = train_run(
-            data, cfg, out, only_folds=fold, on_epoch=on_epoch,
-            on_batch=on_batch, on_cache=lambda k, n: bar.update(cache_task, completed=k, total=n),
+            data,
+            cfg,
+            out,
+            only_folds=fold,
+            on_epoch=on_epoch,
+            on_batch=on_batch,
+            on_cache=lambda k, n: bar.update(cache_task, completed=k, total=n),
             check_labels=not skip_label_check,
         )
     if result is not None and result.trials:
         base = ", ".join(f"{b['what']} {b['rmse_n']:.2f} N" for b in result.baselines.values())
-        console.print(f"{cfg.model}: cross-validated over {result.trials} training trials ({len(result.folds_done)} folds): "
-                      f"A ± P = {result.accuracy_n:+.2f} ± {result.precision_n:.2f} N, RMSE {result.rmse_n:.2f} N "
-                      f"(baselines on the same trials: {base}) -> {out}", highlight=False)
+        console.print(
+            f"{cfg.model}: cross-validated over {result.trials} training trials ({len(result.folds_done)} "
+            "folds): "
+            f"A ± P = {result.accuracy_n:+.2f} ± {result.precision_n:.2f} N, RMSE {result.rmse_n:.2f} N "
+            f"(baselines on the same trials: {base}) -> {out}",
+            highlight=False,
+        )
+
 
 @app.command()
 def tune(
     data: Annotated[Path, typer.Option(help="Dataset folder.")],
-    budget: Annotated[int, typer.Option(min=1, help="Search trials (configurations trained) this worker runs.")],
+    budget: Annotated[
+        int, typer.Option(min=1, help="Search trials (configurations trained) this worker runs.")
+    ],
     model: Annotated[str, typer.Option(help="snn or resnet18 (ignored when --space names one).")] = "snn",
-    storage: Annotated[str, typer.Option(help="Optuna storage URL: SQLite (default) or PostgreSQL, shared by every worker.")] = "sqlite:///gripforce-tune.sqlite",
-    study: Annotated[str | None, typer.Option(help="Study name (default: model and dataset fingerprint).")] = None,
-    space: Annotated[Path | None, typer.Option(help="Search space YAML (default: the built-in space, docs/tuning.md).")] = None,
-    out: Annotated[Path | None, typer.Option(help="Best training config YAML (default best-MODEL.yaml).")] = None,
+    storage: Annotated[
+        str, typer.Option(help="Optuna storage URL: SQLite (default) or PostgreSQL, shared by every worker.")
+    ] = "sqlite:///gripforce-tune.sqlite",
+    study: Annotated[
+        str | None, typer.Option(help="Study name (default: model and dataset fingerprint).")
+    ] = None,
+    space: Annotated[
+        Path | None, typer.Option(help="Search space YAML (default: the built-in space, docs/tuning.md).")
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option(help="Best training config YAML (default best-MODEL.yaml).")
+    ] = None,
     seed: Annotated[int | None, typer.Option(help="Sampler seed.")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
-    heartbeat: Annotated[float, typer.Option(min=1, max=3600, help="Seconds between a running trial's heartbeats; a trial "
-                                             "silent for twice as long (its worker killed) is failed and retried once.")] = 60.0,
+    heartbeat: Annotated[
+        float,
+        typer.Option(
+            min=1,
+            max=3600,
+            help="Seconds between a running trial's heartbeats; a trial "
+            "silent for twice as long (its worker killed) is failed and retried once.",
+        ),
+    ] = 60.0,
 ) -> None:
     """Hyperband search over a declared space; writes the best config for gripforce train --config."""
     from gripforce.config import dump_config, load_config
@@ -110,43 +158,70 @@ def tune(
     sp = load_config(SearchSpace, space) if space else default_space(model)
     with Dataset.open(data) as ds:
         name = study or f"{sp.model}-{ds.fingerprint()[:8]}"
-    done = run_search(data, sp, budget, storage, name, device, seed,
-                      on_epoch=lambda n, e, v: err_console.print(f"trial {n} epoch {e}/{sp.max_epochs}: CV RMSE {v:.2f} N"),
-                      heartbeat_s=heartbeat)
+    done = run_search(
+        data,
+        sp,
+        budget,
+        storage,
+        name,
+        device,
+        seed,
+        on_epoch=lambda n, e, v: err_console.print(f"trial {n} epoch {e}/{sp.max_epochs}: CV RMSE {v:.2f} N"),
+        heartbeat_s=heartbeat,
+    )
     summary = summarize_study(done, sp)
     best = summary["best"][0]
     target = out or Path(f"best-{sp.model}.yaml")
     dump_config(config_from_params(best["params"], sp), target)
     (target.with_suffix(".summary.json")).write_text(json.dumps(summary, indent=1))
-    table = Table("trial", "CV RMSE (N)", "parameters", title=f"study {name}: {summary['trials']} trials, "
-                  f"{summary['complete']} complete, {summary['pruned']} pruned, {summary['failed']} failed, "
-                  f"{len(summary['workers'])} workers")
+    table = Table(
+        "trial",
+        "CV RMSE (N)",
+        "parameters",
+        title=f"study {name}: {summary['trials']} trials, "
+        f"{summary['complete']} complete, {summary['pruned']} pruned, {summary['failed']} failed, "
+        f"{len(summary['workers'])} workers",
+    )
     for b in summary["best"]:
-        table.add_row(str(b["number"]), f"{b['cv_rmse_n']:.2f}", ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
-                                                                       for k, v in b["params"].items()))
+        table.add_row(
+            str(b["number"]),
+            f"{b['cv_rmse_n']:.2f}",
+            ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in b["params"].items()),
+        )
     console.print(table)
     if "importance" in summary:
         console.print("importance: " + ", ".join(f"{k} {v:.2f}" for k, v in summary["importance"].items()))
-    console.print(f"best config -> {target} (gripforce train --data {data} --config {target} --out RUN); "
-                  f"summary -> {target.with_suffix('.summary.json')}")
+    console.print(
+        f"best config -> {target} (gripforce train --data {data} --config {target} --out RUN); "
+        f"summary -> {target.with_suffix('.summary.json')}"
+    )
+
 
 @app.command()
 def evaluate(
     run: Annotated[Path, typer.Option(help="Training run folder.")],
-    data: Annotated[Path, typer.Option(help="Dataset: the run's own (held-out folds and unseen parts) or another.")],
+    data: Annotated[
+        Path, typer.Option(help="Dataset: the run's own (held-out folds and unseen parts) or another.")
+    ],
     out: Annotated[Path | None, typer.Option(help="Report folder (default RUN/report).")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
     skip_label_check: Annotated[bool, typer.Option("--skip-label-check", help=SKIP_LABEL_CHECK_HELP)] = False,
 ) -> None:
-    """Evaluate each fold model on its held-out fold and the ensemble on each unseen part; write the report."""
+    """Evaluate each fold model on its held-out fold and the ensemble on each unseen part; write the
+    report."""
     from gripforce.evaluation.evaluate import evaluate_run, verdict
     from gripforce.evaluation.report import write_report
     from gripforce.runs import Run
 
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("evaluating", total=None)
-        ev = evaluate_run(run, data, device, progress=lambda k, n, what: bar.update(task, completed=k, total=n, description=what),
-                          check_labels=not skip_label_check)
+        ev = evaluate_run(
+            run,
+            data,
+            device,
+            progress=lambda k, n, what: bar.update(task, completed=k, total=n, description=what),
+            check_labels=not skip_label_check,
+        )
         bar.update(task, description="writing the report")
         written = write_report(ev, out or Run.open(run).report_dir)
     report = written.summary
@@ -159,19 +234,25 @@ def evaluate(
     for kind, path in written.paths.items():
         console.print(f"  {kind}: {path}")
 
+
 @report_app.command("compare")
 def report_compare(
     runs: Annotated[list[Path], typer.Argument(help="Run folders, each evaluated (RUN/report/report.json).")],
-    out: Annotated[Path | None, typer.Option(help="Also write it to this file: .md (Markdown) or .html (a page).")] = None,
+    out: Annotated[
+        Path | None, typer.Option(help="Also write it to this file: .md (Markdown) or .html (a page).")
+    ] = None,
 ) -> None:
-    """Set evaluated runs side by side: A ± P per unseen part, RMSE, the baselines, the noise floor, config differences."""
+    """Set evaluated runs side by side: A ± P per unseen part, RMSE, the baselines, the noise floor,
+    config differences."""
     from gripforce.evaluation.report import compare_runs
     from gripforce.runs import Run
 
     if out is not None and out.suffix not in (".md", ".html"):
         raise GripforceError(f"--out {out}: must end in .md or .html")
     names = [run.name for run in runs]
-    labels = [n if names.count(n) == 1 else str(run) for n, run in zip(names, runs)]  # two runs of one name: their paths
+    labels = [
+        n if names.count(n) == 1 else str(run) for n, run in zip(names, runs)
+    ]  # two runs of one name: their paths
     cmp = compare_runs([(label, Run.open(run).report()) for label, run in zip(labels, runs)])
     table = Table(*cmp.header, title="runs compared (A ± P and RMSE in N)")
     for r in cmp.rows:
@@ -194,26 +275,35 @@ def calibrate(
     run: Annotated[Path, typer.Option(help="Training run folder: the calibration is stored in it.")],
     data: Annotated[Path | None, typer.Option(help="Dataset with the part's labelled pulls.")] = None,
     part: Annotated[str | None, typer.Option(help="The part to calibrate, as the dataset names it.")] = None,
-    pulls: Annotated[int | None, typer.Option(min=1, help="Use the first K pulls of the part (by trial id; default all).")] = None,
+    pulls: Annotated[
+        int | None, typer.Option(min=1, help="Use the first K pulls of the part (by trial id; default all).")
+    ] = None,
     list_: Annotated[bool, typer.Option("--list", help="List the run's calibrations and stop.")] = False,
     remove: Annotated[str | None, typer.Option(help="Remove this part's calibration and stop.")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
 ) -> None:
-    """Fit a part's scale on the run's predicted force from K labelled pulls, with its uncertainty; predict --part applies it."""
+    """Fit a part's scale on the run's predicted force from K labelled pulls, with its uncertainty;
+    predict --part applies it."""
     from gripforce.runs import Run
 
     folder = Run.open(run)
     if list_:
         have = folder.calibrations()
         for c in have.values():
-            console.print(f"{c.part}: scale {c.scale:.3f} ± {c.scale_sd:.3f} from {c.pulls} pulls of {c.dataset} ({c.created})",
-                          highlight=False)
+            console.print(
+                f"{c.part}: scale {c.scale:.3f} ± {c.scale_sd:.3f} from {c.pulls} pulls of {c.dataset} "
+                f"({c.created})",
+                highlight=False,
+            )
         if not have:
             console.print(f"{run}: no part is calibrated")
         return
     if remove is not None:
         gone = folder.remove_calibration(remove)
-        console.print(f"removed the calibration of {gone.part} (scale {gone.scale:.3f} from {gone.pulls} pulls)", highlight=False)
+        console.print(
+            f"removed the calibration of {gone.part} (scale {gone.scale:.3f} from {gone.pulls} pulls)",
+            highlight=False,
+        )
         return
     if data is None or part is None:
         raise typer.BadParameter("give --data and --part (or --list, or --remove PART)")
@@ -221,5 +311,8 @@ def calibrate(
 
     with console.status(f"predicting the pulls of {part}"):
         cal = calibrate_part(run, data, part, pulls, device)
-    console.print(f"{part}: scale {cal.scale:.3f} ± {cal.scale_sd:.3f} from {cal.pulls} pulls, stored in {run} "
-                  f"(gripforce predict --run {run} --part {part} ...)", highlight=False)
+    console.print(
+        f"{part}: scale {cal.scale:.3f} ± {cal.scale_sd:.3f} from {cal.pulls} pulls, stored in {run} "
+        f"(gripforce predict --run {run} --part {part} ...)",
+        highlight=False,
+    )

@@ -12,14 +12,18 @@ from gripforce.errors import ConfigError, GripforceError
 __all__ = ["parse_size", "parse_shard", "campaign_path"]
 
 
-def parse_size(text: str, flag: str, low: tuple[int, int] = (1, 1), high: tuple[int, int] = (4096, 4096)) -> tuple[int, int]:
+def parse_size(
+    text: str, flag: str, low: tuple[int, int] = (1, 1), high: tuple[int, int] = (4096, 4096)
+) -> tuple[int, int]:
     """``"640x480"`` -> (640, 480); the error names ``flag`` and the bounds broken."""
     size = parse_wxh(text)
     if size is None:
         raise ConfigError(f"{flag} {text!r}: must be WIDTHxHEIGHT, for example 640x480")
     w, h = size
     if not (low[0] <= w <= high[0] and low[1] <= h <= high[1]):
-        raise ConfigError(f"{flag} {text!r}: width must be within {low[0]}..{high[0]} and height within {low[1]}..{high[1]}")
+        raise ConfigError(
+            f"{flag} {text!r}: width must be within {low[0]}..{high[0]} and height within {low[1]}..{high[1]}"
+        )
     return w, h
 
 
@@ -42,10 +46,18 @@ def campaign_path(name: str) -> Path:
     if path.is_file():
         return path
     if path.is_dir():
-        raise ConfigError(f"campaign {name!r}: is a folder, not a campaign file (a campaign is one YAML file; "
-                          "the dataset it records goes to --out)")
+        raise ConfigError(
+            f"campaign {name!r}: is a folder, not a campaign file (a campaign is one YAML file; "
+            "the dataset it records goes to --out)"
+        )
     shipped = resources.files("gripforce.campaigns") / f"{name}.yaml"
     if shipped.is_file():
         return Path(str(shipped))
-    names = sorted(p.name.removesuffix(".yaml") for p in resources.files("gripforce.campaigns").iterdir() if p.name.endswith(".yaml"))
-    raise GripforceError(f"campaign {name!r}: no such file, and no shipped campaign of that name (shipped: {', '.join(names)})")
+    names = sorted(
+        p.name.removesuffix(".yaml")
+        for p in resources.files("gripforce.campaigns").iterdir()
+        if p.name.endswith(".yaml")
+    )
+    raise GripforceError(
+        f"campaign {name!r}: no such file, and no shipped campaign of that name (shipped: {', '.join(names)})"
+    )

@@ -13,7 +13,9 @@ from gripforce.errors import GripforceError
 
 
 @rig_app.command("check")
-def rig_check(campaign: Annotated[str, typer.Argument(help="Campaign YAML file (or a shipped campaign).")]) -> None:
+def rig_check(
+    campaign: Annotated[str, typer.Argument(help="Campaign YAML file (or a shipped campaign).")],
+) -> None:
     """Connect to every device of a campaign and report what is found; moves nothing."""
     from gripforce.experiment.campaign import Campaign
     from gripforce.experiment.rigcheck import check_rig
@@ -24,11 +26,14 @@ def rig_check(campaign: Annotated[str, typer.Argument(help="Campaign YAML file (
     if any(not r.ok for r in reports):
         raise GripforceError(f"{sum(not r.ok for r in reports)} device(s) failed the check")
 
+
 @rig_app.command("snapshot")
 def rig_snapshot(
     campaign: Annotated[str, typer.Argument(help="Real-rig campaign YAML file.")],
     out: Annotated[Path, typer.Option(help="Folder for left.png and right.png.")],
-    raw: Annotated[bool, typer.Option(help="As the camera delivers it: to read the calibration's crop and corners.")] = False,
+    raw: Annotated[
+        bool, typer.Option(help="As the camera delivers it: to read the calibration's crop and corners.")
+    ] = False,
 ) -> None:
     """Save one frame from each GelSight of a campaign, calibrated or raw; moves nothing."""
     from gripforce.experiment.campaign import Campaign

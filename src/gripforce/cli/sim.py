@@ -36,11 +36,20 @@ def sim_render(
     grip_force: Annotated[float, typer.Option(help="Grip force F_G per jaw, N.")],
     part: Annotated[str | None, typer.Option(help="Built-in part name, or a part YAML file.")] = None,
     mesh: Annotated[Path | None, typer.Option(help="A mesh file (STL, OBJ) instead of --part.")] = None,
-    y: Annotated[float | None, typer.Option(help="Grip position y, mm (default: the middle of the surface's range).")] = None,
-    z: Annotated[float | None, typer.Option(help="Grip position z, mm (default: the middle of the surface's range).")] = None,
+    y: Annotated[
+        float | None, typer.Option(help="Grip position y, mm (default: the middle of the surface's range).")
+    ] = None,
+    z: Annotated[
+        float | None, typer.Option(help="Grip position z, mm (default: the middle of the surface's range).")
+    ] = None,
     theta: Annotated[float, typer.Option(help="Grip rotation theta, degrees.")] = 0.0,
-    size: Annotated[str | None, typer.Option(help="Image size WxH (default: the --run's or --data's frames, else 640x480).")] = None,
-    run: Annotated[Path | None, typer.Option(help="Render at the frame size this trained run predicts from.")] = None,
+    size: Annotated[
+        str | None,
+        typer.Option(help="Image size WxH (default: the --run's or --data's frames, else 640x480)."),
+    ] = None,
+    run: Annotated[
+        Path | None, typer.Option(help="Render at the frame size this trained run predicts from.")
+    ] = None,
     data: Annotated[Path | None, typer.Option(help="Render at this dataset's image size.")] = None,
     seed: Annotated[int, typer.Option(help="Rig seed.")] = 0,
     shadow: Annotated[bool, typer.Option(help="Render taxim's shadows.")] = False,
@@ -53,41 +62,72 @@ def sim_render(
         raise GripforceError("give exactly one of --part NAME|FILE.yaml and --mesh FILE")
     spec = resolve_part(part, mesh)
     cfg = SimConfig(optics=OpticsConfig(shadow=shadow))
-    left, right, summary = render_grip(spec, surface, y, z, theta, grip_force, _render_size(size, run, data), seed, cfg)
+    left, right, summary = render_grip(
+        spec, surface, y, z, theta, grip_force, _render_size(size, run, data), seed, cfg
+    )
     paths = write_snapshot(out, left, right, summary)
     console.print(
-        f"{spec.name} {surface} y={summary['y_mm']:g} z={summary['z_mm']:g} theta={theta:g} F_G={grip_force:g} N: "
+        f"{spec.name} {surface} y={summary['y_mm']:g} z={summary['z_mm']:g} theta={theta:g} "
+        f"F_G={grip_force:g} N: "
         f"indentation {summary['left']['indentation_mm']:.2f} / {summary['right']['indentation_mm']:.2f} mm, "
-        f"contact {summary['left']['contact_area_mm2']:.1f} / {summary['right']['contact_area_mm2']:.1f} mm² (left / right), "
+        f"contact {summary['left']['contact_area_mm2']:.1f} / {summary['right']['contact_area_mm2']:.1f} mm² "
+        "(left / right), "
         f"true slip force {summary['slip_force_n']:.2f} N"
     )
     for path in paths:
         console.print(f"  wrote {path}")
 
+
 def _census_row(r: dict) -> list[str]:
     q, e, m = r["f_max_percentiles_n"], r["label_error_vs_truth_n"], r["truth_vs_expected_material_n"]
     b = r["blind_oracle_vs_truth_n"]
     ok, censored = r["by_status"]["ok"], r["by_status"]["no-slip-before-cap"]
-    return [str(r["trials"]), str(ok), str(censored + r["by_status"]["failed"]),
-            f"{q['5']:.1f}-{q['95']:.1f}" if q else "-",
-            f"{100 * r['within_label_range']:.0f}%", f"{e['mean']:+.2f}±{e['std']:.2f}" if e else "-",
-            f"{m['std']:.2f}" if m else "-", f"{b['mean']:+.2f}±{b['std']:.2f}" if b else "-",
-            f"{r['fg_line_residual_n']:.2f}",
-            f"{100 * r['deformation_share']:.0f}%", f"{r['stick_travel_p95_mm']:.2f}"]
+    return [
+        str(r["trials"]),
+        str(ok),
+        str(censored + r["by_status"]["failed"]),
+        f"{q['5']:.1f}-{q['95']:.1f}" if q else "-",
+        f"{100 * r['within_label_range']:.0f}%",
+        f"{e['mean']:+.2f}±{e['std']:.2f}" if e else "-",
+        f"{m['std']:.2f}" if m else "-",
+        f"{b['mean']:+.2f}±{b['std']:.2f}" if b else "-",
+        f"{r['fg_line_residual_n']:.2f}",
+        f"{100 * r['deformation_share']:.0f}%",
+        f"{r['stick_travel_p95_mm']:.2f}",
+    ]
 
 
-_CENSUS_COLUMNS = ("trials", "ok", "cens./failed", "F_max p5-p95", "in 0..35", "label-truth", "unseen", "blind oracle",
-                   "F_G line", "deform.", "stick p95")
+_CENSUS_COLUMNS = (
+    "trials",
+    "ok",
+    "cens./failed",
+    "F_max p5-p95",
+    "in 0..35",
+    "label-truth",
+    "unseen",
+    "blind oracle",
+    "F_G line",
+    "deform.",
+    "stick p95",
+)
 
 
 @sim_app.command("census")
 def sim_census(
-    per_surface: Annotated[int, typer.Option(min=1, help="Random grid poses per part surface (each at 9 grip forces).")] = 30,
+    per_surface: Annotated[
+        int, typer.Option(min=1, help="Random grid poses per part surface (each at 9 grip forces).")
+    ] = 30,
     seed: Annotated[int, typer.Option(help="Rig seed.")] = 0,
-    materials: Annotated[str, typer.Option(help="Material track: shared (one prior for every part) or per-part.")] = "shared",
-    vary: Annotated[str | None, typer.Option(
-        help="NAME=v1,v2,...: rerun the census over all parts once per value of one simulator constant "
-             "(a dotted SimConfig field, e.g. slip.hysteresis_alpha=0,0.1,0.2).")] = None,
+    materials: Annotated[
+        str, typer.Option(help="Material track: shared (one prior for every part) or per-part.")
+    ] = "shared",
+    vary: Annotated[
+        str | None,
+        typer.Option(
+            help="NAME=v1,v2,...: rerun the census over all parts once per value of one simulator constant "
+            "(a dotted SimConfig field, e.g. slip.hysteresis_alpha=0,0.1,0.2)."
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """The distribution of labels per part over the paper's grid (no images rendered), beside
@@ -96,7 +136,8 @@ def sim_census(
 
     from gripforce.config import parse_config
     from gripforce.errors import ConfigError
-    from gripforce.experiment.census import FORCES, census, vary as vary_census
+    from gripforce.experiment.census import FORCES, census
+    from gripforce.experiment.census import vary as vary_census
     from gripforce.sim.config import SimConfig
     from gripforce.sim.parts import builtin_parts
 
@@ -107,7 +148,9 @@ def sim_census(
         name, _, raw = vary.partition("=")
         values = [v.strip() for v in raw.split(",") if v.strip()]
         if not name or not values:
-            raise ConfigError(f"--vary {vary!r}: expected NAME=v1,v2,... (e.g. slip.hysteresis_alpha=0,0.1,0.2)")
+            raise ConfigError(
+                f"--vary {vary!r}: expected NAME=v1,v2,... (e.g. slip.hysteresis_alpha=0,0.1,0.2)"
+            )
     with Progress(console=err_console, transient=True) as bar:
         task = bar.add_task("pulling", total=per_pass * (len(values) if vary is not None else 1))
         step = lambda n: bar.advance(task, n)  # noqa: E731
@@ -119,11 +162,15 @@ def sim_census(
         print(json.dumps(result, indent=2))
         return
     if vary is not None:
-        table = Table(name, *_CENSUS_COLUMNS, title=f"sensitivity to {name}, all parts, {materials} materials")
+        table = Table(
+            name, *_CENSUS_COLUMNS, title=f"sensitivity to {name}, all parts, {materials} materials"
+        )
         for value, r in result.items():
             table.add_row(value, *_census_row(r))
     else:
-        table = Table("part", "role", *_CENSUS_COLUMNS, title=f"labels per part, simulated rig, {materials} materials")
+        table = Table(
+            "part", "role", *_CENSUS_COLUMNS, title=f"labels per part, simulated rig, {materials} materials"
+        )
         for part, r in result.items():
             table.add_row(part, r["role"], *_census_row(r))
     console.print(table)
@@ -131,7 +178,9 @@ def sim_census(
 
 @sim_app.command("gallery")
 def sim_gallery(
-    out: Annotated[Path, typer.Option(help="PNG file to write (default: gallery.png in the working folder).")] = Path("gallery.png"),
+    out: Annotated[
+        Path, typer.Option(help="PNG file to write (default: gallery.png in the working folder).")
+    ] = Path("gallery.png"),
     grip_force: Annotated[float, typer.Option(help="Grip force F_G per jaw, N.")] = 40.0,
     size: Annotated[str, typer.Option(help="Image size WxH.")] = "640x480",
 ) -> None:
@@ -144,7 +193,9 @@ def sim_gallery(
 
 @sim_app.command("validate")
 def sim_validate(
-    frames: Annotated[str | None, typer.Option(help="Comma-separated press indices 0..47 (default: all 48).")] = None,
+    frames: Annotated[
+        str | None, typer.Option(help="Comma-separated press indices 0..47 (default: all 48).")
+    ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the rendered frames' noise.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
@@ -160,21 +211,47 @@ def sim_validate(
         try:
             chosen = [int(v) for v in frames.split(",") if v.strip()]
         except ValueError:
-            raise ConfigError(f"--frames {frames!r}: expected comma-separated integers, e.g. 0,8,16") from None
+            raise ConfigError(
+                f"--frames {frames!r}: expected comma-separated integers, e.g. 0,8,16"
+            ) from None
     with progress_bar(detail=False, transient=True) as bar:
-        task = bar.add_task("rendering taxim's ball presses", total=len(chosen) if chosen is not None else None)
+        task = bar.add_task(
+            "rendering taxim's ball presses", total=len(chosen) if chosen is not None else None
+        )
         checks = validate(chosen, seed=seed, progress=lambda k, n: bar.update(task, completed=k, total=n))
     s = summary(checks)
     if as_json:
         print(json.dumps({"frames": [asdict(c) for c in checks], "summary": s}, indent=2))
         return
-    table = Table("frame", "annotated r (px)", "r real", "r rendered", "r error", "halo real", "halo rendered",
-                  "noise real", "noise rendered", title="taxim's real ball presses against their rendering")
+    table = Table(
+        "frame",
+        "annotated r (px)",
+        "r real",
+        "r rendered",
+        "r error",
+        "halo real",
+        "halo rendered",
+        "noise real",
+        "noise rendered",
+        title="taxim's real ball presses against their rendering",
+    )
     for c in checks:
-        table.add_row(str(c.index), f"{c.annotated_radius_px:.0f}", f"{c.real.radius_px:.0f}", f"{c.rendered.radius_px:.0f}",
-                      f"{100 * c.radius_error:+.1f} %", f"{c.real.halo:.1f}", f"{c.rendered.halo:.1f}",
-                      f"{c.real.noise:.2f}", f"{c.rendered.noise:.2f}")
+        table.add_row(
+            str(c.index),
+            f"{c.annotated_radius_px:.0f}",
+            f"{c.real.radius_px:.0f}",
+            f"{c.rendered.radius_px:.0f}",
+            f"{100 * c.radius_error:+.1f} %",
+            f"{c.real.halo:.1f}",
+            f"{c.rendered.halo:.1f}",
+            f"{c.real.noise:.2f}",
+            f"{c.rendered.noise:.2f}",
+        )
     console.print(table)
-    console.print(f"{s['frames']} frames: contact radius {100 * s['radius_error_mean']:+.1f} % ± {100 * s['radius_error_std']:.1f} % "
-                  f"(goal within 5 %), halo {100 * s['halo_error_mean']:+.0f} %, background noise {s['noise_rendered']:.2f} "
-                  f"against {s['noise_real']:.2f} grey levels ({100 * s['noise_error_mean']:+.0f} %, goal within 20 %)")
+    console.print(
+        f"{s['frames']} frames: contact radius {100 * s['radius_error_mean']:+.1f} % ± "
+        f"{100 * s['radius_error_std']:.1f} % "
+        f"(goal within 5 %), halo {100 * s['halo_error_mean']:+.0f} %, background noise "
+        f"{s['noise_rendered']:.2f} "
+        f"against {s['noise_real']:.2f} grey levels ({100 * s['noise_error_mean']:+.0f} %, goal within 20 %)"
+    )

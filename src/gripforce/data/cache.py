@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gripforce.data.preprocess import resize_pair
 from gripforce.baselines import GripFeatures
+from gripforce.data.preprocess import resize_pair
 from gripforce.data.relabel import check_labels as check_trial_labels
 from gripforce.data.store import Dataset
 from gripforce.labels import TrialStatus
@@ -54,7 +54,9 @@ class PairCache:
         """Row indices of the trials in ``split``."""
         return np.array([i for i, s in enumerate(self.splits) if split in s], dtype=np.int64)
 
-    def channel_stats(self, rows: np.ndarray, sample: int = 256, seed: int = 0) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    def channel_stats(
+        self, rows: np.ndarray, sample: int = 256, seed: int = 0
+    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Per-channel mean and std of x/255 over (a sample of) ``rows``."""
         rng = np.random.default_rng(seed)
         pick = rows if rows.size <= sample else np.sort(rng.choice(rows, sample, replace=False))
@@ -64,8 +66,12 @@ class PairCache:
         return tuple(float(v) for v in mean), tuple(float(v) for v in std)
 
 
-def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int], None] | None = None,
-                check_labels: bool = True) -> PairCache:
+def build_cache(
+    ds: Dataset,
+    size: tuple[int, int],
+    progress: Callable[[int, int], None] | None = None,
+    check_labels: bool = True,
+) -> PairCache:
     """The cache of ``ds`` at ``size`` (w, h), built if missing or stale; ok trials only.
 
     The trials' files are checked against the index's sha256 first, cache or no cache
@@ -86,7 +92,9 @@ def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int
         folder.mkdir(exist_ok=True)
         rows = ds.trials(status=TrialStatus.OK)
         tmp = folder / f".{stem}.{os.getpid()}.npy"
-        arr = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=(len(rows), 2, size[1], size[0], 3))
+        arr = np.lib.format.open_memmap(
+            tmp, mode="w+", dtype=np.uint8, shape=(len(rows), 2, size[1], size[0], 3)
+        )
         scale = ds.meta.labels.scale_n
         for k, row in enumerate(rows):
             arr[k] = resize_pair(*ds.images(row.id), size)
@@ -103,7 +111,8 @@ def build_cache(ds: Dataset, size: tuple[int, int], progress: Callable[[int, int
             "parts": [r.part for r in rows],
             "splits": [list(r.splits) for r in rows],
             "true_labels": [
-                None if r.outcome.true_slip_force_n is None
+                None
+                if r.outcome.true_slip_force_n is None
                 else min(max((r.outcome.true_slip_force_n - ds.meta.labels.f_min_n) / scale, 0.0), 1.0)
                 for r in rows
             ],

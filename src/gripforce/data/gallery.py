@@ -59,34 +59,46 @@ images stays a few tens of MB."""
 def _img(image: np.ndarray, alt: str) -> str:
     h, w = image.shape[:2]
     if w > THUMB_WIDTH:
-        image = cv2.resize(image, (THUMB_WIDTH, max(1, round(h * THUMB_WIDTH / w))), interpolation=cv2.INTER_AREA)
+        image = cv2.resize(
+            image, (THUMB_WIDTH, max(1, round(h * THUMB_WIDTH / w))), interpolation=cv2.INTER_AREA
+        )
     data = base64.b64encode(encode_png(image)).decode()
     return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
 
 
 def _card(ds: Dataset, row: TrialRow) -> str:
     g, o = row.grip, row.outcome
-    images = ("".join(_img(img, f"trial {row.id} {side} jaw") for side, img in zip(("left", "right"), ds.images(row.id)))
-              if "left.png" in row.files and "right.png" in row.files else "<p>no images (the trial ended before them)</p>")
+    images = (
+        "".join(
+            _img(img, f"trial {row.id} {side} jaw") for side, img in zip(("left", "right"), ds.images(row.id))
+        )
+        if "left.png" in row.files and "right.png" in row.files
+        else "<p>no images (the trial ended before them)</p>"
+    )
     label = f"F_max {o.f_max_n:.2f} N" if o.f_max_n is not None else "no label"
     why = f" ({html.escape(o.fault or o.reason)})" if o.status.value != "ok" and (o.fault or o.reason) else ""
-    return (f'<div class="trial" data-part="{html.escape(g.part)}" data-surface="{html.escape(g.face)}" '
-            f'data-status="{o.status.value}"><div>{images}</div>'
-            f'<div class="label">#{row.id}: {label}</div>'
-            f'<div class="meta">{html.escape(g.part)}, {html.escape(g.face)}; y {g.y_mm:g} mm, z {g.z_mm:g} mm, '
-            f'θ {g.theta_deg:g}°, F_G {g.grip_force_n:g} N<br>'
-            f'<span class="status-{o.status.value}">{o.status.value}</span>{why}; '
-            f'splits: {html.escape(", ".join(row.splits) or "none")}</div></div>')
+    return (
+        f'<div class="trial" data-part="{html.escape(g.part)}" data-surface="{html.escape(g.face)}" '
+        f'data-status="{o.status.value}"><div>{images}</div>'
+        f'<div class="label">#{row.id}: {label}</div>'
+        f'<div class="meta">{html.escape(g.part)}, {html.escape(g.face)}; y {g.y_mm:g} mm, z {g.z_mm:g} mm, '
+        f"θ {g.theta_deg:g}°, F_G {g.grip_force_n:g} N<br>"
+        f'<span class="status-{o.status.value}">{o.status.value}</span>{why}; '
+        f"splits: {html.escape(', '.join(row.splits) or 'none')}</div></div>"
+    )
 
 
 def _select(name: str, values: list[str], chosen: str | None) -> str:
     options = [f'<option value="">every {name}</option>'] + [
-        f'<option value="{html.escape(v)}"{" selected" if v == chosen else ""}>{html.escape(v)}</option>' for v in values]
+        f'<option value="{html.escape(v)}"{" selected" if v == chosen else ""}>{html.escape(v)}</option>'
+        for v in values
+    ]
     return f'<label>{name} <select id="{name}">{"".join(options)}</select></label>'
 
 
-def write_gallery(ds: Dataset, out: Path, part: str | None = None, status: str | None = None,
-                  limit: int | None = 200) -> tuple[Path, int]:
+def write_gallery(
+    ds: Dataset, out: Path, part: str | None = None, status: str | None = None, limit: int | None = 200
+) -> tuple[Path, int]:
     """Write the trials of ``ds`` (those of ``part`` and ``status`` only, where given; at most
     ``limit`` of them, in id order) to ``out``; returns the path and the number of trials on it.
     The page embeds its images and needs nothing else."""
@@ -103,7 +115,8 @@ def write_gallery(ds: Dataset, out: Path, part: str | None = None, status: str |
 <body><h1>{html.escape(title)}</h1>
 <p>{html.escape(str(ds.root))}: {ds.meta.rig} rig, images {ds.meta.image_width}x{ds.meta.image_height} px,
 labels by the rule of docs/dataset.md (ε = {ds.meta.labels.epsilon_n:g} N).</p>
-<div class="controls">{_select("part", parts, part)}{_select("surface", surfaces, None)}{_select("status", statuses, status)}
+<div class="controls">{_select("part", parts, part)}{_select("surface", surfaces, None)}
+{_select("status", statuses, status)}
 <span id="count"></span></div>
 <div class="grid">{"".join(_card(ds, r) for r in rows)}</div>
 <script>{_SCRIPT}</script>

@@ -17,8 +17,12 @@ MAX_PIXELS = 4096 * 4096
 _COLOUR_TYPES = {0: "grayscale", 2: "RGB", 3: "palette", 4: "grayscale with alpha", 6: "RGBA"}
 
 
-def check_rgb(image: np.ndarray, where: str, size: tuple[int, int] | None = None,
-              error: type[Exception] = TrialDataError) -> np.ndarray:
+def check_rgb(
+    image: np.ndarray,
+    where: str,
+    size: tuple[int, int] | None = None,
+    error: type[Exception] = TrialDataError,
+) -> np.ndarray:
     """Check that ``image`` is an HxWx3 uint8 RGB array, of ``size`` = (width, height) if given;
     raise ``error`` naming ``where`` and the rule otherwise."""
     if not isinstance(image, np.ndarray):
@@ -28,20 +32,26 @@ def check_rgb(image: np.ndarray, where: str, size: tuple[int, int] | None = None
     if image.ndim != 3 or image.shape[2] != 3:
         raise error(f"{where}: shape {image.shape}: must be height x width x 3 (RGB)")
     if size is not None and (image.shape[1], image.shape[0]) != tuple(size):
-        raise error(f"{where}: image is {image.shape[1]}x{image.shape[0]} px: must be {size[0]}x{size[1]} px (width x height)")
+        raise error(
+            f"{where}: image is {image.shape[1]}x{image.shape[0]} px: must be {size[0]}x{size[1]} px (width "
+            "x height)"
+        )
     return image
 
 
 def encode_png(image: np.ndarray, compression: int = 1) -> bytes:
     """PNG bytes of an RGB image. Level 1: about as small as 9 on sensor frames, many times faster."""
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, compression])
+    ok, buf = cv2.imencode(
+        ".png", cv2.cvtColor(image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, compression]
+    )
     if not ok:
         raise TrialDataError("PNG encoding failed")
     return buf.tobytes()
 
 
-def decode_png(data: bytes, where: str, size: tuple[int, int] | None = None,
-               error: type[Exception] = TrialDataError) -> np.ndarray:
+def decode_png(
+    data: bytes, where: str, size: tuple[int, int] | None = None, error: type[Exception] = TrialDataError
+) -> np.ndarray:
     """An 8-bit RGB PNG's pixels as H x W x 3 uint8 RGB; nothing else is converted or accepted.
 
     The header (IHDR) is read first: its width and height must be ``size`` = (w, h) where given
@@ -59,18 +69,25 @@ def decode_png(data: bytes, where: str, size: tuple[int, int] | None = None,
     if width * height > MAX_PIXELS or width == 0 or height == 0:
         raise error(f"{where}: image is {width}x{height} px: must be 1..{MAX_PIXELS:,} pixels")
     if depth != 8 or colour != 2:
-        raise error(f"{where}: PNG is {depth}-bit {_COLOUR_TYPES.get(colour, f'colour type {colour}')}: must be 8-bit RGB "
-                    "(as the GelSight delivers it); it is not converted")
+        raise error(
+            f"{where}: PNG is {depth}-bit {_COLOUR_TYPES.get(colour, f'colour type {colour}')}: must be "
+            "8-bit RGB "
+            "(as the GelSight delivers it); it is not converted"
+        )
     image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     if image is None or image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
         raise error(f"{where}: corrupt PNG (cannot be decoded)")
     return check_rgb(cv2.cvtColor(image, cv2.COLOR_BGR2RGB), where, size, error=error)
 
 
-def read_png(path: Path, where: str, size: tuple[int, int] | None = None,
-             error: type[Exception] = TrialDataError) -> np.ndarray:
+def read_png(
+    path: Path, where: str, size: tuple[int, int] | None = None, error: type[Exception] = TrialDataError
+) -> np.ndarray:
     """Read an RGB PNG file (see :func:`decode_png`); errors name ``where`` (the trial, or the
     image's role) and the file once."""
     if not path.is_file():
-        raise error(f"{where}: {path.name}: {not_a_file(path)}" + ("" if path.parent == Path(".") else f" in {path.parent}"))
+        raise error(
+            f"{where}: {path.name}: {not_a_file(path)}"
+            + ("" if path.parent == Path(".") else f" in {path.parent}")
+        )
     return decode_png(path.read_bytes(), f"{where}: {path.name}", size, error)

@@ -35,15 +35,21 @@ def merge_datasets(out: Path, shards: Sequence[Path], progress: Callable[[int], 
             ):
                 if a != b:
                     shown = "its constants differ" if what == "simulator" else f"{b} vs {a}"
-                    raise DatasetError(f"data merge: {ds.root}: {what} differs from {opened[0].root}'s ({shown})")
-            for key in ds.keys():
+                    raise DatasetError(
+                        f"data merge: {ds.root}: {what} differs from {opened[0].root}'s ({shown})"
+                    )
+            for key in ds:
                 if key in seen:
-                    raise DatasetError(f"data merge: {ds.root} and {seen[key]} both hold trial {key}: overlapping shards")
+                    raise DatasetError(
+                        f"data merge: {ds.root} and {seen[key]} both hold trial {key}: overlapping shards"
+                    )
                 seen[key] = ds.root
         with Dataset.create(out, first) as merged:
             for ds in opened:
                 for row in ds.trials():
-                    merged.append_files(row.grip, row.outcome, ds.read_files(row.id), row.splits, row.label_epsilon_n)
+                    merged.append_files(
+                        row.grip, row.outcome, ds.read_files(row.id), row.splits, row.label_epsilon_n
+                    )
                     if progress is not None:
                         progress(1)
             return len(merged)

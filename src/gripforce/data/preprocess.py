@@ -19,16 +19,26 @@ __all__ = ["PreprocessSpec", "resize_pair", "normalize_batch", "normalization_te
 class PreprocessSpec(ConfigModel):
     """What a checkpoint stores about its input."""
 
-    input_size: tuple[positive(int), positive(int)] = Field((160, 120), description="Model input (width, height), px.")
-    mean: tuple[float, float, float] = Field((0.5, 0.5, 0.5), description="Per-channel mean of x/255 over training images.")
-    std: tuple[float, float, float] = Field((0.25, 0.25, 0.25), description="Per-channel std of x/255 over training images.")
+    input_size: tuple[positive(int), positive(int)] = Field(
+        (160, 120), description="Model input (width, height), px."
+    )
+    mean: tuple[float, float, float] = Field(
+        (0.5, 0.5, 0.5), description="Per-channel mean of x/255 over training images."
+    )
+    std: tuple[float, float, float] = Field(
+        (0.25, 0.25, 0.25), description="Per-channel std of x/255 over training images."
+    )
 
 
 def resize_pair(left: np.ndarray, right: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     """Two RGB frames -> uint8 array (2, h, w, 3) at ``size`` = (w, h)."""
     out = []
     for img in (left, right):
-        out.append(img if (img.shape[1], img.shape[0]) == tuple(size) else cv2.resize(img, tuple(size), interpolation=cv2.INTER_AREA))
+        out.append(
+            img
+            if (img.shape[1], img.shape[0]) == tuple(size)
+            else cv2.resize(img, tuple(size), interpolation=cv2.INTER_AREA)
+        )
     return np.stack(out)
 
 
@@ -42,8 +52,10 @@ def normalization_tensors(spec: PreprocessSpec, device=None):  # -> mean, std, e
     """The spec's per-channel mean and std, shaped to broadcast over (B, 2, 3, h, w)."""
     import torch
 
-    return (torch.tensor(spec.mean, dtype=torch.float32, device=device).view(1, 1, 3, 1, 1),
-            torch.tensor(spec.std, dtype=torch.float32, device=device).view(1, 1, 3, 1, 1))
+    return (
+        torch.tensor(spec.mean, dtype=torch.float32, device=device).view(1, 1, 3, 1, 1),
+        torch.tensor(spec.std, dtype=torch.float32, device=device).view(1, 1, 3, 1, 1),
+    )
 
 
 def normalize_pairs(pairs, mean, std):  # (B, 2, h, w, 3) uint8 -> (B, 2, 3, h, w) float32

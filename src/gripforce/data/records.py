@@ -71,7 +71,10 @@ class TrialOutcome:
 
     def __post_init__(self) -> None:
         if (self.status is TrialStatus.OK) != (self.label is not None):
-            raise DatasetError(f"trial outcome: status {self.status.value} with label {self.label}: only ok trials carry a label")
+            raise DatasetError(
+                f"trial outcome: status {self.status.value} with label {self.label}: only ok trials carry a "
+                "label"
+            )
         if self.label is not None and not 0.0 <= self.label <= 1.0:
             raise DatasetError(f"trial outcome: label = {self.label}: must be within 0..1")
         if self.fault is not None and self.status is not TrialStatus.FAILED:
@@ -100,7 +103,10 @@ class PullLog:
             object.__setattr__(self, name, arr)
             lengths[name] = arr.size
         if len(set(lengths.values())) != 1:
-            raise DatasetError("pull log: arrays must have equal length, got " + ", ".join(f"{k}={v}" for k, v in lengths.items()))
+            raise DatasetError(
+                "pull log: arrays must have equal length, got "
+                + ", ".join(f"{k}={v}" for k, v in lengths.items())
+            )
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -113,7 +119,7 @@ class PullLog:
         return buf.getvalue()
 
     @classmethod
-    def read(cls, path: Path, where: str) -> "PullLog":
+    def read(cls, path: Path, where: str) -> PullLog:
         """Read ``pull.npz``; ``where`` names the trial in errors."""
         if not path.is_file():
             raise TrialDataError(f"{where}: {path.name}: file is missing ({path})")
@@ -129,7 +135,9 @@ class PullLog:
         except DatasetError as exc:
             raise TrialDataError(f"{where}: {path.name}: {exc}") from None
         except Exception as exc:  # zipfile/numpy raise many kinds on a corrupt file
-            raise TrialDataError(f"{where}: {path.name}: not a readable force log (corrupt?): {exc}") from None
+            raise TrialDataError(
+                f"{where}: {path.name}: not a readable force log (corrupt?): {exc}"
+            ) from None
 
 
 @dataclass(frozen=True)

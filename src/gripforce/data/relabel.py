@@ -46,8 +46,13 @@ def _same(a: float | None, b: float | None, tol: float = 1e-9) -> bool:
     return abs(a - b) <= tol
 
 
-def _differences(ds: Dataset, params: LabelParams, report: RelabelReport | None = None, skip_unreadable: bool = False,
-                 rows: Iterable[TrialRow] | None = None):
+def _differences(
+    ds: Dataset,
+    params: LabelParams,
+    report: RelabelReport | None = None,
+    skip_unreadable: bool = False,
+    rows: Iterable[TrialRow] | None = None,
+):
     """(row, new label) for every trial (of ``rows``, default all) whose stored label differs
     from what its log gives."""
     dz_mm = stored_dz_mm(ds)
@@ -67,8 +72,12 @@ def _differences(ds: Dataset, params: LabelParams, report: RelabelReport | None 
         passed = dz_mm is not None and bool(log.z.size) and bool(log.z[-1] > dz_mm)
         new = label_pull(log.t, log.f_des, log.f_z, params, passed_dz=passed)
         old = row.outcome
-        if not (new.status is old.status and _same(new.f_max_n, old.f_max_n) and _same(new.t_slip_s, old.t_slip_s)
-                and _same(new.label, old.label)):
+        if not (
+            new.status is old.status
+            and _same(new.f_max_n, old.f_max_n)
+            and _same(new.t_slip_s, old.t_slip_s)
+            and _same(new.label, old.label)
+        ):
             yield row, new
 
 
@@ -90,30 +99,50 @@ def relabel(ds: Dataset, params: LabelParams, dry_run: bool = False) -> RelabelR
     return report
 
 
-def label_problems(ds: Dataset, rows: Iterable[TrialRow] | None = None, skip_unreadable: bool = True) -> list[str]:
+def label_problems(
+    ds: Dataset, rows: Iterable[TrialRow] | None = None, skip_unreadable: bool = True
+) -> list[str]:
     """One line per trial (of ``rows``, default all) whose label in the index is not what its
     stored pull log and the dataset's label rule give (a label edited in the index, or a log
     replaced)."""
-    return [_disagreement(ds, row, new) for row, new in _differences(ds, ds.meta.labels, skip_unreadable=skip_unreadable,
-                                                                      rows=rows)]
+    return [
+        _disagreement(ds, row, new)
+        for row, new in _differences(ds, ds.meta.labels, skip_unreadable=skip_unreadable, rows=rows)
+    ]
 
 
 def _disagreement(ds: Dataset, row: TrialRow, new: PullLabel) -> str:
     def show(status: TrialStatus, label: float | None, f_max: float | None) -> str:
-        return f"{status.value}" + (f", label {label:.4f}" if label is not None else "") + (
-            f", F_max {f_max:.2f} N" if f_max is not None else "")
+        return (
+            f"{status.value}"
+            + (f", label {label:.4f}" if label is not None else "")
+            + (f", F_max {f_max:.2f} N" if f_max is not None else "")
+        )
 
-    return (f"trial {row.id}: pull.npz: the index says {show(row.outcome.status, row.outcome.label, row.outcome.f_max_n)}, "
-            f"but the log and the label rule (epsilon {ds.meta.labels.epsilon_n:g} N) give "
-            f"{show(new.status, new.label, new.f_max_n)} ({ds.trial_dir(row.id) / 'pull.npz'})")
+    return (
+        f"trial {row.id}: pull.npz: the index says "
+        f"{show(row.outcome.status, row.outcome.label, row.outcome.f_max_n)}, "
+        f"but the log and the label rule (epsilon {ds.meta.labels.epsilon_n:g} N) give "
+        f"{show(new.status, new.label, new.f_max_n)} ({ds.trial_dir(row.id) / 'pull.npz'})"
+    )
 
 
 def _label_key(ds: Dataset, row: TrialRow) -> str:
     """What a trial's checked label depends on: its log's checksum, its outcome in the index, the
     label rule and the slip threshold."""
     o = row.outcome
-    text = "|".join(str(v) for v in (row.files.get("pull.npz"), o.status.value, o.label, o.f_max_n, o.t_slip_s,
-                                     ds.meta.labels.model_dump_json(), stored_dz_mm(ds)))
+    text = "|".join(
+        str(v)
+        for v in (
+            row.files.get("pull.npz"),
+            o.status.value,
+            o.label,
+            o.f_max_n,
+            o.t_slip_s,
+            ds.meta.labels.model_dump_json(),
+            stored_dz_mm(ds),
+        )
+    )
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -138,11 +167,20 @@ def check_labels(ds: Dataset) -> None:
         memo.save()
     problems = [_disagreement(ds, row, new) for row, new in wrong]
     if problems:
-        more = f"\n  (and {len(problems) - 5} more; gripforce data verify {ds.root} lists them)" if len(problems) > 5 else ""
+        more = (
+            f"\n  (and {len(problems) - 5} more; gripforce data verify {ds.root} lists them)"
+            if len(problems) > 5
+            else ""
+        )
         raise DatasetError(
-            f"{ds.root}: the labels of {len(problems)} trials in {ds.root / 'index.sqlite'} disagree with their pull logs and "
-            f"the label rule:\n  " + "\n  ".join(problems[:5]) + more + f"\n  gripforce label {ds.root} recomputes them from "
-            "the logs (the old labels kept in the label history); --skip-label-check uses them as they are")
+            f"{ds.root}: the labels of {len(problems)} trials in {ds.root / 'index.sqlite'} disagree with "
+            "their pull logs and "
+            f"the label rule:\n  "
+            + "\n  ".join(problems[:5])
+            + more
+            + f"\n  gripforce label {ds.root} recomputes them from "
+            "the logs (the old labels kept in the label history); --skip-label-check uses them as they are"
+        )
 
 
 class _CheckedLabels:

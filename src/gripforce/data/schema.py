@@ -23,13 +23,19 @@ class DatasetMeta(ConfigModel):
 
     name: str = Field("dataset", description="A person's name for the dataset.")
     rig: Literal["simulated", "real"] = Field("simulated", description="Which rig recorded it.")
-    rig_description: dict[str, Any] = Field(default_factory=dict, description="Devices, addresses, simulator version and constants.")
+    rig_description: dict[str, Any] = Field(
+        default_factory=dict, description="Devices, addresses, simulator version and constants."
+    )
     sensor: str = Field("GelSight R1.5", description="Tactile sensor model.")
     image_width: positive(int) = Field(640, description="Width of every stored tactile image, px.")
     image_height: positive(int) = Field(480, description="Height of every stored tactile image, px.")
     logging_rate_hz: positive() = Field(500.0, description="Rate of the pull logs, Hz.")
-    labels: LabelParams = Field(default_factory=LabelParams, description="The rule the stored labels were computed with.")
-    campaign: dict[str, Any] = Field(default_factory=dict, description="The campaign config that produced the trials.")
+    labels: LabelParams = Field(
+        default_factory=LabelParams, description="The rule the stored labels were computed with."
+    )
+    campaign: dict[str, Any] = Field(
+        default_factory=dict, description="The campaign config that produced the trials."
+    )
     units: dict[str, str] = Field(
         default_factory=lambda: {
             "y_mm": "mm",

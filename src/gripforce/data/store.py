@@ -94,8 +94,13 @@ class _CheckedFiles:
         try:
             (root / CHECKED).parent.mkdir(exist_ok=True)
             self.conn = sqlite3.connect(root / CHECKED, timeout=30.0, isolation_level=None)
-            self.conn.execute("CREATE TABLE IF NOT EXISTS checked (path TEXT PRIMARY KEY, size INTEGER, mtime_ns INTEGER, sha256 TEXT)")
-            self.known = {r[0]: r[1:] for r in self.conn.execute("SELECT path, size, mtime_ns, sha256 FROM checked")}
+            self.conn.execute(
+                "CREATE TABLE IF NOT EXISTS checked (path TEXT PRIMARY KEY, size INTEGER, mtime_ns INTEGER, "
+                "sha256 TEXT)"
+            )
+            self.known = {
+                r[0]: r[1:] for r in self.conn.execute("SELECT path, size, mtime_ns, sha256 FROM checked")
+            }
         except (OSError, sqlite3.Error):  # a read-only dataset: check everything, remember nothing
             self.conn, self.known = None, {}
         self.new: list[tuple[str, int, int, str]] = []
@@ -135,7 +140,9 @@ class LabelChange:
 class Dataset:
     """A dataset folder. Use :meth:`create` or :meth:`open`; close it, or use it as a context manager."""
 
-    def __init__(self, root: Path, conn: sqlite3.Connection, meta: DatasetMeta, writable: bool, lock: Any) -> None:
+    def __init__(
+        self, root: Path, conn: sqlite3.Connection, meta: DatasetMeta, writable: bool, lock: Any
+    ) -> None:
         self.root = root
         self._conn = conn
         self.meta = meta
@@ -155,7 +162,7 @@ class Dataset:
 
     @staticmethod
     def _take_lock(root: Path) -> Any:
-        handle = open(root / ".writer.lock", "a+")
+        handle = open(root / ".writer.lock", "a+")  # noqa: SIM115 - the lock lives as long as the handle
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -170,7 +177,7 @@ class Dataset:
         return handle
 
     @classmethod
-    def create(cls, root: str | Path, meta: DatasetMeta | None = None) -> "Dataset":
+    def create(cls, root: str | Path, meta: DatasetMeta | None = None) -> Dataset:
         """Create a new, empty dataset at ``root`` (which must not hold one) and open it for writing."""
         root = Path(root)
         meta = meta or DatasetMeta()
@@ -206,7 +213,7 @@ class Dataset:
         return (Path(root) / INDEX).is_file()
 
     @classmethod
-    def open(cls, root: str | Path, writable: bool = False) -> "Dataset":
+    def open(cls, root: str | Path, writable: bool = False) -> Dataset:
         """Open an existing dataset; the schema version must be this release's."""
         root = Path(root)
         index = root / INDEX
@@ -245,7 +252,7 @@ class Dataset:
             self._lock.close()
             self._lock = None
 
-    def __enter__(self) -> "Dataset":
+    def __enter__(self) -> Dataset:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -281,7 +288,9 @@ class Dataset:
         for entry in sorted(trials.iterdir()):
             if entry.name == ".orphans":
                 continue
-            uncommitted = entry.name.startswith(".tmp-") or not (entry.name.isdigit() and int(entry.name) in known)
+            uncommitted = entry.name.startswith(".tmp-") or not (
+                entry.name.isdigit() and int(entry.name) in known
+            )
             if entry.is_dir() and uncommitted:
                 moved.append(self._quarantine(entry))
         return moved
@@ -346,7 +355,10 @@ class Dataset:
             raise TrialDataError(f"{where}: unknown files {sorted(unknown)}")
         if outcome.status is not TrialStatus.FAILED and len(payload) != len(FILES):
             missing = [f for f in FILES if f not in payload]
-            raise TrialDataError(f"{where}: status {outcome.status.value} needs both images and the pull log; missing {missing}")
+            raise TrialDataError(
+                f"{where}: status {outcome.status.value} needs both images and the pull log; missing "
+                f"{missing}"
+            )
         if self.has_key(grip.key):
             raise DuplicateTrialError(f"{where}: already recorded in {self.root}")
 
@@ -361,15 +373,32 @@ class Dataset:
             _fsync_dir(tmp)
             with self._transaction() as conn:
                 cur = conn.execute(
-                    """INSERT INTO trials (config_key, part, face, y_mm, z_mm, theta_deg, grip_force_n, repeat,
-                           status, reason, fault, f_max_n, t_slip_s, label, label_epsilon_n, seed,
+                    """INSERT INTO trials (config_key, part, face, y_mm, z_mm, theta_deg, grip_force_n,
+                           repeat, status, reason, fault, f_max_n, t_slip_s, label, label_epsilon_n, seed,
                            true_slip_force_n, left_sha256, right_sha256, pull_sha256, created_at)
                        VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
                     (
-                        grip.key, grip.part, grip.face, grip.y_mm, grip.z_mm, grip.theta_deg, grip.grip_force_n,
-                        grip.repeat, outcome.status.value, outcome.reason, outcome.fault, outcome.f_max_n,
-                        outcome.t_slip_s, outcome.label, label_epsilon_n, outcome.seed, outcome.true_slip_force_n,
-                        hashes.get("left_sha256"), hashes.get("right_sha256"), hashes.get("pull_sha256"), _now(),
+                        grip.key,
+                        grip.part,
+                        grip.face,
+                        grip.y_mm,
+                        grip.z_mm,
+                        grip.theta_deg,
+                        grip.grip_force_n,
+                        grip.repeat,
+                        outcome.status.value,
+                        outcome.reason,
+                        outcome.fault,
+                        outcome.f_max_n,
+                        outcome.t_slip_s,
+                        outcome.label,
+                        label_epsilon_n,
+                        outcome.seed,
+                        outcome.true_slip_force_n,
+                        hashes.get("left_sha256"),
+                        hashes.get("right_sha256"),
+                        hashes.get("pull_sha256"),
+                        _now(),
                     ),
                 )
                 trial_id = int(cur.lastrowid)
@@ -383,7 +412,9 @@ class Dataset:
         except BaseException:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
-            elif trial_id is not None and self.trial_dir(trial_id).exists() and not self._row_exists(trial_id):
+            elif (
+                trial_id is not None and self.trial_dir(trial_id).exists() and not self._row_exists(trial_id)
+            ):
                 self._quarantine(self.trial_dir(trial_id))
             raise
         return self.trial(trial_id)
@@ -398,7 +429,9 @@ class Dataset:
                 raise TrialDataError(f"{self.root}: trial {trial_id}: {name}: file is missing ({path})")
             data = path.read_bytes()
             if hashlib.sha256(data).hexdigest() != digest:
-                raise TrialDataError(f"{self.root}: trial {trial_id}: {name}: content differs from the recorded checksum")
+                raise TrialDataError(
+                    f"{self.root}: trial {trial_id}: {name}: content differs from the recorded checksum"
+                )
             out[name] = data
         return out
 
@@ -412,7 +445,10 @@ class Dataset:
         with self._transaction() as conn:
             exists = conn.execute("SELECT COUNT(*) FROM splits WHERE name = ?", (name,)).fetchone()[0]
             if exists and not replace:
-                raise DatasetError(f"{self.root}: split '{name}' already exists ({exists} trials); pass replace=True to redefine it")
+                raise DatasetError(
+                    f"{self.root}: split '{name}' already exists ({exists} trials); pass replace=True to "
+                    "redefine it"
+                )
             unknown = [i for i in ids if not self._row_exists(i)]
             if unknown:
                 raise DatasetError(f"{self.root}: split '{name}': unknown trial ids {unknown[:10]}")
@@ -433,18 +469,20 @@ class Dataset:
         with self._transaction() as conn:
             for c in changes:
                 conn.execute(
-                    """INSERT INTO label_history (trial_id, replaced_at, status, reason, f_max_n, t_slip_s, label,
-                           label_epsilon_n)
+                    """INSERT INTO label_history (trial_id, replaced_at, status, reason, f_max_n, t_slip_s,
+                           label, label_epsilon_n)
                        SELECT id, ?, status, reason, f_max_n, t_slip_s, label, label_epsilon_n FROM trials
                        WHERE id = ? AND fault IS NULL""",
                     (now, c.trial_id),
                 )
                 conn.execute(
-                    "UPDATE trials SET status = ?, reason = ?, f_max_n = ?, t_slip_s = ?, label = ? WHERE id = ? AND fault IS NULL",
+                    "UPDATE trials SET status = ?, reason = ?, f_max_n = ?, t_slip_s = ?, label = ? WHERE id "
+                    "= ? AND fault IS NULL",
                     (c.status.value, c.reason, c.f_max_n, c.t_slip_s, c.label, c.trial_id),
                 )
             conn.execute(
-                "UPDATE trials SET label_epsilon_n = ? WHERE fault IS NULL AND pull_sha256 IS NOT NULL", (epsilon_n,)
+                "UPDATE trials SET label_epsilon_n = ? WHERE fault IS NULL AND pull_sha256 IS NOT NULL",
+                (epsilon_n,),
             )
         return len(changes)
 
@@ -459,7 +497,10 @@ class Dataset:
 
     def has_key(self, config_key: str) -> bool:
         """Whether a trial with this grip configuration key is recorded."""
-        return self.conn.execute("SELECT 1 FROM trials WHERE config_key = ?", (config_key,)).fetchone() is not None
+        return (
+            self.conn.execute("SELECT 1 FROM trials WHERE config_key = ?", (config_key,)).fetchone()
+            is not None
+        )
 
     def keys(self) -> set[str]:
         """The configuration keys of every recorded trial."""
@@ -469,10 +510,18 @@ class Dataset:
         return int(self.conn.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
 
     def _row(self, r: sqlite3.Row, splits: tuple[str, ...]) -> TrialRow:
-        grip = GripConfig(r["part"], r["face"], r["y_mm"], r["z_mm"], r["theta_deg"], r["grip_force_n"], r["repeat"])
+        grip = GripConfig(
+            r["part"], r["face"], r["y_mm"], r["z_mm"], r["theta_deg"], r["grip_force_n"], r["repeat"]
+        )
         outcome = TrialOutcome(
-            status=TrialStatus(r["status"]), f_max_n=r["f_max_n"], t_slip_s=r["t_slip_s"], label=r["label"],
-            reason=r["reason"], fault=r["fault"], seed=r["seed"], true_slip_force_n=r["true_slip_force_n"],
+            status=TrialStatus(r["status"]),
+            f_max_n=r["f_max_n"],
+            t_slip_s=r["t_slip_s"],
+            label=r["label"],
+            reason=r["reason"],
+            fault=r["fault"],
+            seed=r["seed"],
+            true_slip_force_n=r["true_slip_force_n"],
         )
         files = {name: r[col] for name, col in _HASH_COLUMNS.items() if r[col] is not None}
         return TrialRow(r["id"], grip, outcome, r["created_at"], r["label_epsilon_n"], files, splits)
@@ -508,18 +557,32 @@ class Dataset:
         r = self.conn.execute("SELECT * FROM trials WHERE id = ?", (trial_id,)).fetchone()
         if r is None:
             raise DatasetError(f"{self.root}: no trial with id {trial_id}")
-        names = tuple(n for (n,) in self.conn.execute("SELECT name FROM splits WHERE trial_id = ? ORDER BY name", (trial_id,)))
+        names = tuple(
+            n
+            for (n,) in self.conn.execute(
+                "SELECT name FROM splits WHERE trial_id = ? ORDER BY name", (trial_id,)
+            )
+        )
         return self._row(r, names)
 
     def splits(self) -> dict[str, int]:
         """Split name -> number of trials."""
-        return dict(self.conn.execute("SELECT name, COUNT(*) FROM splits GROUP BY name ORDER BY name").fetchall())
+        return dict(
+            self.conn.execute("SELECT name, COUNT(*) FROM splits GROUP BY name ORDER BY name").fetchall()
+        )
 
     def split_ids(self, name: str) -> list[int]:
         """Ids of the trials in split ``name``."""
-        ids = [r[0] for r in self.conn.execute("SELECT trial_id FROM splits WHERE name = ? ORDER BY trial_id", (name,))]
+        ids = [
+            r[0]
+            for r in self.conn.execute(
+                "SELECT trial_id FROM splits WHERE name = ? ORDER BY trial_id", (name,)
+            )
+        ]
         if not ids and name not in self.splits():
-            raise DatasetError(f"{self.root}: no split named '{name}' (have: {', '.join(self.splits()) or 'none'})")
+            raise DatasetError(
+                f"{self.root}: no split named '{name}' (have: {', '.join(self.splits()) or 'none'})"
+            )
         return ids
 
     def images(self, trial_id: int) -> tuple[np.ndarray, np.ndarray]:
@@ -533,8 +596,12 @@ class Dataset:
         """The trial's pull log."""
         return PullLog.read(self.trial_dir(trial_id) / "pull.npz", f"{self.root}: trial {trial_id}")
 
-    def _file_problems(self, rows: Iterable[TrialRow], memo: _CheckedFiles | None,
-                       progress: Callable[[int, int], None] | None = None) -> list[str]:
+    def _file_problems(
+        self,
+        rows: Iterable[TrialRow],
+        memo: _CheckedFiles | None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> list[str]:
         rows = list(rows)
         problems = []
         for k, row in enumerate(rows):
@@ -549,16 +616,19 @@ class Dataset:
                 if memo is not None and memo.matches(key, st, digest):
                     continue
                 if _sha256_file(path) != digest:
-                    problems.append(f"trial {row.id}: {name}: content differs from the recorded checksum (the sha256 "
-                                    f"in {INDEX}): changed, swapped, re-encoded or corrupt ({path})")
+                    problems.append(
+                        f"trial {row.id}: {name}: content differs from the recorded checksum (the sha256 "
+                        f"in {INDEX}): changed, swapped, re-encoded or corrupt ({path})"
+                    )
                 elif memo is not None:
                     memo.add(key, st, digest)
             if progress is not None:
                 progress(k + 1, len(rows))
         return problems
 
-    def check_files(self, rows: Iterable[TrialRow] | None = None,
-                    progress: Callable[[int, int], None] | None = None) -> None:
+    def check_files(
+        self, rows: Iterable[TrialRow] | None = None, progress: Callable[[int, int], None] | None = None
+    ) -> None:
         """Check the files of ``rows`` (default: every trial) against the index's sha256.
 
         Files that matched before, unchanged since (size and modification time), are not read
@@ -571,9 +641,16 @@ class Dataset:
         finally:
             memo.save()
         if problems:
-            more = f" (and {len(problems) - 5} more; gripforce data verify {self.root} lists them)" if len(problems) > 5 else ""
-            raise TrialDataError(f"{self.root}: {len(problems)} stored files do not match the index:\n  "
-                                 + "\n  ".join(problems[:5]) + more)
+            more = (
+                f" (and {len(problems) - 5} more; gripforce data verify {self.root} lists them)"
+                if len(problems) > 5
+                else ""
+            )
+            raise TrialDataError(
+                f"{self.root}: {len(problems)} stored files do not match the index:\n  "
+                + "\n  ".join(problems[:5])
+                + more
+            )
 
     def verify(self) -> list[str]:
         """Read every stored file again and check it against the sha256 in the index (no memo);
@@ -584,7 +661,8 @@ class Dataset:
         """A sha256 over every trial's key, label and file checksums: equal data, equal fingerprint."""
         h = hashlib.sha256(f"schema {SCHEMA_VERSION}\n".encode())
         for r in self.conn.execute(
-            "SELECT config_key, status, label, left_sha256, right_sha256, pull_sha256 FROM trials ORDER BY config_key"
+            "SELECT config_key, status, label, left_sha256, right_sha256, pull_sha256 FROM trials ORDER BY "
+            "config_key"
         ):
             h.update(("|".join("" if v is None else str(v) for v in r) + "\n").encode())
         return h.hexdigest()
@@ -593,7 +671,9 @@ class Dataset:
         """Counts per part, status and split, each part's splits (its role), the label range and
         histogram in N (what ``data info`` prints)."""
         parts: dict[str, Counter[str]] = {}
-        for part, status, n in self.conn.execute("SELECT part, status, COUNT(*) FROM trials GROUP BY part, status"):
+        for part, status, n in self.conn.execute(
+            "SELECT part, status, COUNT(*) FROM trials GROUP BY part, status"
+        ):
             parts.setdefault(part, Counter())[status] = n
         statuses = Counter({s.value: 0 for s in TrialStatus})
         for c in parts.values():
@@ -603,11 +683,19 @@ class Dataset:
         ).fetchone()
         roles: dict[str, list[str]] = {}
         for part, split in self.conn.execute(
-                "SELECT DISTINCT t.part, s.name FROM trials t JOIN splits s ON s.trial_id = t.id ORDER BY t.part, s.name"):
+            "SELECT DISTINCT t.part, s.name FROM trials t JOIN splits s ON s.trial_id = t.id ORDER BY "
+            "t.part, s.name"
+        ):
             roles.setdefault(part, []).append(split)
         width = LABEL_BIN_N
-        bins = [{"from_n": b * width, "to_n": (b + 1) * width, "trials": n} for b, n in self.conn.execute(
-            "SELECT CAST(f_max_n / ? AS INTEGER) AS b, COUNT(*) FROM trials WHERE status = 'ok' GROUP BY b ORDER BY b", (width,))]
+        bins = [
+            {"from_n": b * width, "to_n": (b + 1) * width, "trials": n}
+            for b, n in self.conn.execute(
+                "SELECT CAST(f_max_n / ? AS INTEGER) AS b, COUNT(*) FROM trials WHERE status = 'ok' GROUP BY "
+                "b ORDER BY b",
+                (width,),
+            )
+        ]
         return {
             "path": str(self.root),
             "schema_version": SCHEMA_VERSION,
@@ -616,7 +704,9 @@ class Dataset:
             "image_size": [self.meta.image_width, self.meta.image_height],
             "trials": len(self),
             "by_status": dict(statuses),
-            "by_part": {p: {s.value: c.get(s.value, 0) for s in TrialStatus} for p, c in sorted(parts.items())},
+            "by_part": {
+                p: {s.value: c.get(s.value, 0) for s in TrialStatus} for p, c in sorted(parts.items())
+            },
             "by_split": self.splits(),
             "label_range_n": None if n_ok == 0 else {"min": lo, "max": hi, "mean": mean, "n": n_ok},
             "label_histogram": bins,

@@ -27,14 +27,25 @@ from gripforce.runs.checkpoint import checkpoint_info, save_checkpoint
 __all__ = ["bench_predict", "synthetic_run"]
 
 
-def synthetic_run(root: Path, model: str, input_size: tuple[int, int], members: int, frame_size: tuple[int, int],
-                  model_args: dict[str, Any] | None = None) -> Path:
+def synthetic_run(
+    root: Path,
+    model: str,
+    input_size: tuple[int, int],
+    members: int,
+    frame_size: tuple[int, int],
+    model_args: dict[str, Any] | None = None,
+) -> Path:
     """A run folder of untrained members (latency does not depend on the weights)."""
     run = Run(root)
     spec = PreprocessSpec(input_size=input_size)
     args = {"input_size": list(input_size), "theta": False, **(model_args or {})}
-    run.write_record(RunRecord(config={"model": model, "input_size": list(input_size)}, image_size=frame_size,
-                               preprocess=spec.model_dump(mode="json")))
+    run.write_record(
+        RunRecord(
+            config={"model": model, "input_size": list(input_size)},
+            image_size=frame_size,
+            preprocess=spec.model_dump(mode="json"),
+        )
+    )
     for k in range(members):
         torch.manual_seed(k)
         net = create_model(model, **args)
@@ -69,13 +80,24 @@ def _time(pred: Predictor, frames: tuple[np.ndarray, np.ndarray], n: int) -> dic
         decide(pred.predict(*frames, theta, 40.0, "face"), 10.0)
         times.append(time.perf_counter() - t0)
     ms = np.array(times) * 1e3
-    return {"p50_ms": float(np.percentile(ms, 50)), "p99_ms": float(np.percentile(ms, 99)), "mean_ms": float(ms.mean())}
+    return {
+        "p50_ms": float(np.percentile(ms, 50)),
+        "p99_ms": float(np.percentile(ms, 99)),
+        "mean_ms": float(ms.mean()),
+    }
 
 
-def bench_predict(model: str = "resnet18", input_size: tuple[int, int] = (128, 96), members: list[int] | None = None,
-                  frame_size: tuple[int, int] = (640, 480), repeats: int = 50, run: Path | None = None,
-                  model_args: dict[str, Any] | None = None, device: str = "cpu",
-                  progress: Callable[[int, int, str], None] | None = None) -> list[dict[str, Any]]:
+def bench_predict(
+    model: str = "resnet18",
+    input_size: tuple[int, int] = (128, 96),
+    members: list[int] | None = None,
+    frame_size: tuple[int, int] = (640, 480),
+    repeats: int = 50,
+    run: Path | None = None,
+    model_args: dict[str, Any] | None = None,
+    device: str = "cpu",
+    progress: Callable[[int, int, str], None] | None = None,
+) -> list[dict[str, Any]]:
     """Per ensemble size: one decision's latency on PyTorch (on ``device``) and on ONNX Runtime
     (CPU), and a fresh process's start-up on each; ``progress(done, total, what)`` hears of
     each ensemble size as it starts and ends."""
@@ -89,30 +111,47 @@ def bench_predict(model: str = "resnet18", input_size: tuple[int, int] = (128, 9
         for i, m in enumerate(sizes):
             if progress is not None:
                 progress(i, len(sizes), f"{m} member{'s' if m > 1 else ''}: export, time, start-up")
-            folder = (_scratch_copy(run, Path(tmp) / f"m{m}") if run is not None
-                      else synthetic_run(Path(tmp) / f"m{m}", model, input_size, m, frame_size, model_args))
+            folder = (
+                _scratch_copy(run, Path(tmp) / f"m{m}")
+                if run is not None
+                else synthetic_run(Path(tmp) / f"m{m}", model, input_size, m, frame_size, model_args)
+            )
             torch_pred = Predictor.load(folder, "torch", members=m, device=device)
-            frames = tuple(rng.integers(0, 256, (torch_pred.frame_size[1], torch_pred.frame_size[0], 3), dtype=np.uint8)
-                           for _ in range(2))
+            frames = tuple(
+                rng.integers(0, 256, (torch_pred.frame_size[1], torch_pred.frame_size[0], 3), dtype=np.uint8)
+                for _ in range(2)
+            )
             onnx_file = Path(tmp) / f"m{m}.onnx"
             export_onnx(folder, m, out=onnx_file)
             onnx_file.rename(Run(folder).onnx_path)  # a scratch folder: the user's run is never written
             onnx_pred = Predictor.load(folder, "onnx")
             t = _time(torch_pred, frames, repeats)
             o = _time(onnx_pred, frames, repeats)
-            rows.append({"model": torch_pred.info["arch"], "input_size": f"{torch_pred.spec.input_size[0]}x{torch_pred.spec.input_size[1]}",
-                         "frame_size": f"{torch_pred.frame_size[0]}x{torch_pred.frame_size[1]}", "members": m,
-                         "device": device, "torch": {**t, "start_s": start_up_s(folder, "torch")}, "onnx": {**o, "start_s": start_up_s(folder, "onnx")},
-                         "threads": torch.get_num_threads()})
+            rows.append(
+                {
+                    "model": torch_pred.info["arch"],
+                    "input_size": f"{torch_pred.spec.input_size[0]}x{torch_pred.spec.input_size[1]}",
+                    "frame_size": f"{torch_pred.frame_size[0]}x{torch_pred.frame_size[1]}",
+                    "members": m,
+                    "device": device,
+                    "torch": {**t, "start_s": start_up_s(folder, "torch")},
+                    "onnx": {**o, "start_s": start_up_s(folder, "onnx")},
+                    "threads": torch.get_num_threads(),
+                }
+            )
     return rows
 
 
 def start_up_s(run: Path, backend: str) -> float:
     """Seconds a fresh Python process takes to import the predictor, load ``run`` on
     ``backend`` and make its first decision: what a rig PC waits for after a restart."""
-    code = ("import sys, numpy as np; from gripforce.deploy.predictor import Predictor; "
-            "p = Predictor.load(sys.argv[1], sys.argv[2]); w, h = p.frame_size; "
-            "f = np.zeros((h, w, 3), np.uint8); p.predict(f, f, 0.0 if p.theta else None, 40.0, 'face')")
+    code = (
+        "import sys, numpy as np; from gripforce.deploy.predictor import Predictor; "
+        "p = Predictor.load(sys.argv[1], sys.argv[2]); w, h = p.frame_size; "
+        "f = np.zeros((h, w, 3), np.uint8); p.predict(f, f, 0.0 if p.theta else None, 40.0, 'face')"
+    )
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", code, str(run), backend], check=True, timeout=300, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-c", code, str(run), backend], check=True, timeout=300, capture_output=True
+    )
     return time.perf_counter() - t0

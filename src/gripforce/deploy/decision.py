@@ -19,8 +19,12 @@ class DecisionRule(ConfigModel):
     """PROCEED only when the *lower* end of the prediction's interval, less a safety margin,
     still covers the force the next step needs."""
 
-    margin_n: within(0, 100) = Field(SAFETY_MARGIN_N, description="Safety margin kept below the interval's lower end, N.")
-    max_spread_n: within(0, 100) = Field(5.0, description="Regrip whenever the fold models disagree by more (std), N.")
+    margin_n: within(0, 100) = Field(
+        SAFETY_MARGIN_N, description="Safety margin kept below the interval's lower end, N."
+    )
+    max_spread_n: within(0, 100) = Field(
+        5.0, description="Regrip whenever the fold models disagree by more (std), N."
+    )
 
 
 @dataclass(frozen=True)
@@ -43,18 +47,42 @@ def decide(pred: Prediction, required_force_n: float, rule: DecisionRule | None 
         InputError: ``required_force_n`` is not a finite number >= 0.
     """
     rule = rule or DecisionRule()
-    if not (isinstance(required_force_n, (int, float)) and math.isfinite(required_force_n) and required_force_n >= 0):
+    if not (
+        isinstance(required_force_n, (int, float))
+        and math.isfinite(required_force_n)
+        and required_force_n >= 0
+    ):
         raise InputError(f"required_force_n = {required_force_n}: must be a finite force >= 0 N")
     interval = (pred.lower_n, pred.upper_n)
     if pred.spread_n > rule.max_spread_n:
-        return Decision("REGRIP", required_force_n, pred.force_n, interval, rule.margin_n,
-                        f"the fold models disagree: spread {pred.spread_n:.1f} N > {rule.max_spread_n:g} N")
+        return Decision(
+            "REGRIP",
+            required_force_n,
+            pred.force_n,
+            interval,
+            rule.margin_n,
+            f"the fold models disagree: spread {pred.spread_n:.1f} N > {rule.max_spread_n:g} N",
+        )
     usable = pred.lower_n - rule.margin_n
     if usable >= required_force_n:
-        return Decision("PROCEED", required_force_n, pred.force_n, interval, rule.margin_n,
-                        f"lower bound {pred.lower_n:.1f} N - margin {rule.margin_n:g} N = {usable:.1f} N >= {required_force_n:g} N")
-    return Decision("REGRIP", required_force_n, pred.force_n, interval, rule.margin_n,
-                    f"lower bound {pred.lower_n:.1f} N - margin {rule.margin_n:g} N = {usable:.1f} N < {required_force_n:g} N")
+        return Decision(
+            "PROCEED",
+            required_force_n,
+            pred.force_n,
+            interval,
+            rule.margin_n,
+            f"lower bound {pred.lower_n:.1f} N - margin {rule.margin_n:g} N = {usable:.1f} N >= "
+            f"{required_force_n:g} N",
+        )
+    return Decision(
+        "REGRIP",
+        required_force_n,
+        pred.force_n,
+        interval,
+        rule.margin_n,
+        f"lower bound {pred.lower_n:.1f} N - margin {rule.margin_n:g} N = {usable:.1f} N < "
+        f"{required_force_n:g} N",
+    )
 
 
 def safe_force(pred: Prediction, rule: DecisionRule | None = None) -> float:
@@ -67,7 +95,11 @@ def safe_force(pred: Prediction, rule: DecisionRule | None = None) -> float:
 def answer(pred: Prediction, rule: DecisionRule, required_force_n: float | None = None) -> dict[str, Any]:
     """What ``gripforce predict --json`` and the service return, the safe force first: a
     robot that reads one number should read that one, not the point estimate."""
-    out: dict[str, Any] = {"safe_force_n": safe_force(pred, rule), "margin_n": rule.margin_n, "prediction": pred.to_dict()}
+    out: dict[str, Any] = {
+        "safe_force_n": safe_force(pred, rule),
+        "margin_n": rule.margin_n,
+        "prediction": pred.to_dict(),
+    }
     if required_force_n is not None:
         out["decision"] = decide(pred, required_force_n, rule).to_dict()
     return out

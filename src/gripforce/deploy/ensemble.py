@@ -20,8 +20,9 @@ class Ensemble(nn.Module):
         self.register_buffer("mean", mean)
         self.register_buffer("std", std)
 
-    def forward(self, pairs: torch.Tensor, theta_deg: torch.Tensor, grip_force_n: torch.Tensor,
-                lateral: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, pairs: torch.Tensor, theta_deg: torch.Tensor, grip_force_n: torch.Tensor, lateral: torch.Tensor
+    ) -> torch.Tensor:
         # pairs (B, 2, h, w, 3) uint8, theta_deg (B,), grip_force_n (B,), lateral (B,) 1 for a lateral grip
         # -> (B, members) in [0, 1]; a member ignores the grip parameters it does not take
         x = normalize_pairs(pairs, self.mean, self.std)

@@ -16,7 +16,9 @@ from gripforce.runs import Run
 __all__ = ["export_onnx"]
 
 
-def export_onnx(run: Path, members: int | None = None, out: Path | None = None, tolerance: float = 1e-5) -> tuple[Path, float]:
+def export_onnx(
+    run: Path, members: int | None = None, out: Path | None = None, tolerance: float = 1e-5
+) -> tuple[Path, float]:
     """Export and verify; returns the file and the largest difference to PyTorch's outputs."""
     import onnx
     import onnxruntime as ort
@@ -28,10 +30,16 @@ def export_onnx(run: Path, members: int | None = None, out: Path | None = None, 
     theta, force, lateral = torch.zeros(1), torch.full((1,), 40.0), torch.ones(1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        torch.onnx.export(ensemble, (pairs, theta, force, lateral), str(out), input_names=list(ONNX_INPUTS),
-                          output_names=["members"],
-                          dynamic_axes={**{name: {0: "batch"} for name in ONNX_INPUTS}, "members": {0: "batch"}},
-                          dynamo=False, opset_version=17)
+        torch.onnx.export(
+            ensemble,
+            (pairs, theta, force, lateral),
+            str(out),
+            input_names=list(ONNX_INPUTS),
+            output_names=["members"],
+            dynamic_axes={**{name: {0: "batch"} for name in ONNX_INPUTS}, "members": {0: "batch"}},
+            dynamo=False,
+            opset_version=17,
+        )
     model = onnx.load(str(out))
     for key, value in (("members", str(len(ensemble.members))), ("gripforce_info", json.dumps(info))):
         entry = model.metadata_props.add()

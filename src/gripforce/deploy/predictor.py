@@ -92,8 +92,19 @@ def check_frame(image: Any, name: str, size: tuple[int, int]) -> np.ndarray:
 class Predictor:
     """Load with :meth:`load`; call :meth:`predict`. Safe to call from several threads."""
 
-    def __init__(self, run: Path, spec: PreprocessSpec, frame_size: tuple[int, int], theta: bool, info: dict[str, Any],
-                 backend: str, runner: Any, members: int, cv_precision_n: float, k_sigma: float) -> None:
+    def __init__(
+        self,
+        run: Path,
+        spec: PreprocessSpec,
+        frame_size: tuple[int, int],
+        theta: bool,
+        info: dict[str, Any],
+        backend: str,
+        runner: Any,
+        members: int,
+        cv_precision_n: float,
+        k_sigma: float,
+    ) -> None:
         self.run, self.spec, self.frame_size, self.theta, self.info = run, spec, frame_size, theta, info
         self.grip_force = bool(info.get("grip_force", False))
         """The model takes the commanded grip force F_G as an input."""
@@ -109,8 +120,14 @@ class Predictor:
         self._lock = threading.Lock()
 
     @classmethod
-    def load(cls, run: str | Path, backend: Literal["torch", "onnx", "auto"] = "auto", members: int | None = None,
-             k_sigma: float = INTERVAL_K_SIGMA, device: str = "cpu") -> "Predictor":
+    def load(
+        cls,
+        run: str | Path,
+        backend: Literal["torch", "onnx", "auto"] = "auto",
+        members: int | None = None,
+        k_sigma: float = INTERVAL_K_SIGMA,
+        device: str = "cpu",
+    ) -> Predictor:
         """The run's fold models (the first ``members`` of them) on ``backend``; ``auto`` takes
         ONNX Runtime when the run has been exported. ``device`` (torch backend only): ``cpu``
         or ``cuda``."""
@@ -124,22 +141,33 @@ class Predictor:
             backend = "onnx" if onnx_path.is_file() else "torch"
         if backend == "onnx":
             if not onnx_path.is_file():
-                raise GripforceError(f"{run}: no {onnx_path.name}; run 'gripforce export --run {run} --format onnx' first")
+                raise GripforceError(
+                    f"{run}: no {onnx_path.name}; run 'gripforce export --run {run} --format onnx' first"
+                )
             import onnx
             import onnxruntime as ort
 
             try:
-                props = {p.key: p.value for p in onnx.load(str(onnx_path), load_external_data=False).metadata_props}
+                props = {
+                    p.key: p.value for p in onnx.load(str(onnx_path), load_external_data=False).metadata_props
+                }
                 info = json.loads(props["gripforce_info"])
                 n = int(props["members"])
                 spec = PreprocessSpec.model_validate(info["preprocess"])
-                session = ort.InferenceSession(str(onnx_path), ort.SessionOptions(), providers=["CPUExecutionProvider"])
-            except Exception as exc:  # noqa: BLE001 - onnx and onnxruntime raise many kinds for a bad file
-                raise GripforceError(f"{onnx_path}: not a readable gripforce ONNX export (truncated, corrupt or from "
-                                     f"elsewhere: {type(exc).__name__}: {str(exc)[:200]}); export it again with "
-                                     f"'gripforce export --run {run}'") from None
+                session = ort.InferenceSession(
+                    str(onnx_path), ort.SessionOptions(), providers=["CPUExecutionProvider"]
+                )
+            except Exception as exc:
+                raise GripforceError(
+                    f"{onnx_path}: not a readable gripforce ONNX export (truncated, corrupt or from "
+                    f"elsewhere: {type(exc).__name__}: {str(exc)[:200]}); export it again with "
+                    f"'gripforce export --run {run}'"
+                ) from None
             if members is not None and members != n:
-                raise GripforceError(f"{onnx_path}: exported with {n} members, not {members}; export it again with {members} members")
+                raise GripforceError(
+                    f"{onnx_path}: exported with {n} members, not {members}; export it again with {members} "
+                    "members"
+                )
             return cls(run, spec, frame_size, info["theta"], info, "onnx", session, n, cv_precision, k_sigma)
         if device not in ("cpu", "cuda"):
             raise GripforceError(f"device {device!r}: must be cpu or cuda")
@@ -152,7 +180,18 @@ class Predictor:
             ensemble = ensemble.to("cuda")
         spec = PreprocessSpec.model_validate(info["preprocess"])
         backend_name = "torch" if device == "cpu" else "torch-cuda"
-        return cls(run, spec, frame_size, info["theta"], info, backend_name, ensemble, len(ensemble.members), cv_precision, k_sigma)
+        return cls(
+            run,
+            spec,
+            frame_size,
+            info["theta"],
+            info,
+            backend_name,
+            ensemble,
+            len(ensemble.members),
+            cv_precision,
+            k_sigma,
+        )
 
     def _members(self, pair: np.ndarray, theta: float, force: float, lateral: bool) -> np.ndarray:
         inputs = (pair[None], *(np.array([v], dtype=np.float32) for v in (theta, force, float(lateral))))
@@ -164,8 +203,15 @@ class Predictor:
         with self._lock, torch.inference_mode():
             return self._runner(*(torch.from_numpy(v).to(device) for v in inputs))[0].cpu().numpy()
 
-    def predict(self, left: np.ndarray, right: np.ndarray, theta_deg: float | None = None,
-                grip_force_n: float | None = None, surface: str | None = None, part: str | None = None) -> Prediction:
+    def predict(
+        self,
+        left: np.ndarray,
+        right: np.ndarray,
+        theta_deg: float | None = None,
+        grip_force_n: float | None = None,
+        surface: str | None = None,
+        part: str | None = None,
+    ) -> Prediction:
         """The permitted force for two raw frames (and theta, the commanded grip force F_G and
         the gripped surface, for models that take them). With ``part``, that part's calibration
         (``gripforce calibrate``) is applied when the run has one; the prediction says whether."""
@@ -174,55 +220,99 @@ class Predictor:
         if self.theta and theta_deg is None:
             raise InputError("theta_deg: this model takes the grip rotation theta as an input; give it")
         if not self.theta and theta_deg is not None:
-            raise InputError(f"theta_deg = {theta_deg}: this model was trained without theta and would ignore it; leave it out")
+            raise InputError(
+                f"theta_deg = {theta_deg}: this model was trained without theta and would ignore it; leave "
+                "it out"
+            )
         theta = float(theta_deg or 0.0)
         if not (math.isfinite(theta) and -180.0 <= theta <= 180.0):
             raise InputError(f"theta_deg = {theta_deg}: must be within -180..180")
         if self.grip_force and grip_force_n is None:
-            raise InputError("grip_force_n: this model takes the commanded grip force F_G as an input; give it")
+            raise InputError(
+                "grip_force_n: this model takes the commanded grip force F_G as an input; give it"
+            )
         force = float(grip_force_n if grip_force_n is not None else 0.0)
         if not (math.isfinite(force) and 0.0 <= force <= MAX_GRIP_FORCE_N):
-            raise InputError(f"grip_force_n = {grip_force_n}: must be within 0..{MAX_GRIP_FORCE_N:g} N (the WSG-50's range)")
+            raise InputError(
+                f"grip_force_n = {grip_force_n}: must be within 0..{MAX_GRIP_FORCE_N:g} N (the WSG-50's "
+                "range)"
+            )
         if self.surface and surface is None:
-            raise InputError(f"surface: this model takes the gripped surface ({' or '.join(SURFACES)}) as an input; give it")
+            raise InputError(
+                f"surface: this model takes the gripped surface ({' or '.join(SURFACES)}) as an input; give "
+                "it"
+            )
         if surface is not None and surface not in SURFACES:
             raise InputError(f"surface = {surface!r}: must be one of {', '.join(SURFACES)}")
         pair = resize_pair(left, right, tuple(self.spec.input_size))
-        out = self._members(pair, theta, force, surface == "lateral").astype(np.float64) * self.scale + self.offset
+        out = (
+            self._members(pair, theta, force, surface == "lateral").astype(np.float64) * self.scale
+            + self.offset
+        )
         mean = float(out.mean())
         spread = float(out.std()) if out.size > 1 else 0.0
         cal = self.calibrations.get(part) if part is not None else None
         if cal is None:
             half = float(interval_half_width(spread, self.cv_precision_n, self.k_sigma))
-            return Prediction(mean, spread, self.cv_precision_n, mean - half, mean + half, self.k_sigma,
-                              [float(v) for v in out], self.backend, part)
+            return Prediction(
+                mean,
+                spread,
+                self.cv_precision_n,
+                mean - half,
+                mean + half,
+                self.k_sigma,
+                [float(v) for v in out],
+                self.backend,
+                part,
+            )
         half = calibrated_half_width(mean, spread, self.cv_precision_n, cal.scale, cal.scale_sd, self.k_sigma)
         mean, out = cal.scale * mean, cal.scale * out
-        return Prediction(mean, cal.scale * spread, self.cv_precision_n, mean - half, mean + half, self.k_sigma,
-                          [float(v) for v in out], self.backend, part,
-                          {"scale": cal.scale, "scale_sd": cal.scale_sd, "pulls": cal.pulls})
+        return Prediction(
+            mean,
+            cal.scale * spread,
+            self.cv_precision_n,
+            mean - half,
+            mean + half,
+            self.k_sigma,
+            [float(v) for v in out],
+            self.backend,
+            part,
+            {"scale": cal.scale, "scale_sd": cal.scale_sd, "pulls": cal.pulls},
+        )
 
     def describe(self) -> dict[str, Any]:
         """What the service's model-info endpoint tells."""
         return {
-            "run": str(self.run), "model": self.info["arch"], "arch_args": self.info["arch_args"], "theta": self.theta,
-            "grip_force": self.grip_force, "surface": self.surface,
-            "members": self.members, "backend": self.backend, "frame_size": list(self.frame_size),
-            "input_size": list(self.spec.input_size), "data_fingerprint": self.info["data_fingerprint"],
-            "label_scale_n": self.scale, "cv_precision_n": self.cv_precision_n, "k_sigma": self.k_sigma,
+            "run": str(self.run),
+            "model": self.info["arch"],
+            "arch_args": self.info["arch_args"],
+            "theta": self.theta,
+            "grip_force": self.grip_force,
+            "surface": self.surface,
+            "members": self.members,
+            "backend": self.backend,
+            "frame_size": list(self.frame_size),
+            "input_size": list(self.spec.input_size),
+            "data_fingerprint": self.info["data_fingerprint"],
+            "label_scale_n": self.scale,
+            "cv_precision_n": self.cv_precision_n,
+            "k_sigma": self.k_sigma,
             "calibrated_parts": sorted(self.calibrations),
             "gripforce": self.info["gripforce"],
         }
 
 
 def build_ensemble(run: Path, members: int | None = None) -> tuple[Any, dict[str, Any]]:
-    """The run's first ``members`` fold models as one :class:`~gripforce.deploy.ensemble.Ensemble` (eval mode)."""
+    """The run's first ``members`` fold models as one :class:`~gripforce.deploy.ensemble.Ensemble` (eval
+    mode)."""
     from gripforce.deploy.ensemble import Ensemble
 
     models, infos = Run.open(run).load_models()
     if members is not None:
         if not 1 <= members <= len(models):
-            raise GripforceError(f"members = {members}: the run has {len(models)} fold models (1..{len(models)})")
+            raise GripforceError(
+                f"members = {members}: the run has {len(models)} fold models (1..{len(models)})"
+            )
         models, infos = models[:members], infos[:members]
     info = infos[0]
     ensemble = Ensemble(models, PreprocessSpec.model_validate(info["preprocess"])).eval()

@@ -2,17 +2,20 @@
 
     GET  /health            liveness, no token needed
     GET  /v1/model          what is being served
-    POST /v1/predict        multipart: files ``left``, ``right`` (PNG); form ``theta_deg``, ``grip_force_n``, ``surface``, ``part``, ``required_force_n``
-    POST /v1/predict/raw    JSON: ``left``/``right`` = {"shape": [h, w, 3], "data": base64 of the uint8 RGB bytes}, ...
+    POST /v1/predict        multipart: files ``left``, ``right`` (PNG); form ``theta_deg``,
+                            ``grip_force_n``, ``surface``, ``part``, ``required_force_n``
+    POST /v1/predict/raw    JSON: ``left``/``right`` = {"shape": [h, w, 3], "data": base64 of the
+                            uint8 RGB bytes}, ...
     GET  /openapi.json, /docs
 
 It takes what ``gripforce predict`` takes and nothing else: 8-bit RGB PNGs (or raw RGB bytes)
 of the model's frame size, the size read from the PNG header before anything is decoded; finite
 numbers within their ranges. Every refusal is ``{"detail": "<field>: <rule>"}``: 401 without the
-token, 400 for a body that cannot be parsed at all, 408 for a body slower than ``body_timeout_s``, 413 for a body over the limit however it
-is sent (Content-Length or chunked), 422 for a bad image or value. Every status is declared in
-the OpenAPI with that schema. :func:`server_config` adds a header timeout: a client that opens
-a connection and sends no complete request head within ``header_timeout_s`` is dropped.
+token, 400 for a body that cannot be parsed at all, 408 for a body slower than ``body_timeout_s``,
+413 for a body over the limit however it is sent (Content-Length or chunked), 422 for a bad image
+or value. Every status is declared in the OpenAPI with that schema. :func:`server_config` adds a
+header timeout: a client that opens a connection and sends no complete request head within
+``header_timeout_s`` is dropped.
 """
 
 from __future__ import annotations
@@ -59,20 +62,61 @@ def _raw_models(width: int, height: int) -> tuple[type[BaseModel], type[BaseMode
     chars, pad = 4 * ((n + 2) // 3), (3 - n % 3) % 3
     image = create_model(
         "RawImage",
-        shape=(tuple[Literal[height], Literal[width], Literal[3]], Field(description="[height, width, 3] of the served frames")),
-        data=(str, Field(min_length=chars, max_length=chars, pattern=rf"^[A-Za-z0-9+/]{{{chars - pad}}}={{{pad}}}$",
-                         description="base64 of the uint8 RGB bytes, row-major")),
+        shape=(
+            tuple[Literal[height], Literal[width], Literal[3]],
+            Field(description="[height, width, 3] of the served frames"),
+        ),
+        data=(
+            str,
+            Field(
+                min_length=chars,
+                max_length=chars,
+                pattern=rf"^[A-Za-z0-9+/]{{{chars - pad}}}={{{pad}}}$",
+                description="base64 of the uint8 RGB bytes, row-major",
+            ),
+        ),
     )
     request = create_model(
         "RawRequest",
-        left=(image, ...), right=(image, ...),
-        theta_deg=(Annotated[float, Strict()] | None, Field(None, ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees.")),
-        grip_force_n=(Annotated[float, Strict()] | None, Field(None, ge=0, le=MAX_GRIP_FORCE_N, allow_inf_nan=False,
-                                          description="Commanded grip force F_G per jaw, N (for models that take it).")),
-        surface=(Literal[SURFACES] | None, Field(None, description="The gripped surface, face or lateral (for models that take it).")),
-        part=(str | None, Field(None, min_length=1, max_length=200, description="The part gripped: its calibration is applied when the run has one.")),
-        required_force_n=(Annotated[float, Strict()] | None, Field(None, ge=0, le=MAX_FORCE_N, allow_inf_nan=False,
-                                              description="Force the next process step needs, N; gives a decision.")),
+        left=(image, ...),
+        right=(image, ...),
+        theta_deg=(
+            Annotated[float, Strict()] | None,
+            Field(None, ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees."),
+        ),
+        grip_force_n=(
+            Annotated[float, Strict()] | None,
+            Field(
+                None,
+                ge=0,
+                le=MAX_GRIP_FORCE_N,
+                allow_inf_nan=False,
+                description="Commanded grip force F_G per jaw, N (for models that take it).",
+            ),
+        ),
+        surface=(
+            Literal[SURFACES] | None,
+            Field(None, description="The gripped surface, face or lateral (for models that take it)."),
+        ),
+        part=(
+            str | None,
+            Field(
+                None,
+                min_length=1,
+                max_length=200,
+                description="The part gripped: its calibration is applied when the run has one.",
+            ),
+        ),
+        required_force_n=(
+            Annotated[float, Strict()] | None,
+            Field(
+                None,
+                ge=0,
+                le=MAX_FORCE_N,
+                allow_inf_nan=False,
+                description="Force the next process step needs, N; gives a decision.",
+            ),
+        ),
     )
     return image, request
 
@@ -100,9 +144,17 @@ class BodyLimit:
     @staticmethod
     async def _refuse(send: Any, status: int, detail: str) -> None:
         body = json.dumps({"detail": detail}).encode()
-        await send({"type": "http.response.start", "status": status,
-                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
-                                (b"connection", b"close")]})
+        await send(
+            {
+                "type": "http.response.start",
+                "status": status,
+                "headers": [
+                    (b"content-type", b"application/json"),
+                    (b"content-length", str(len(body)).encode()),
+                    (b"connection", b"close"),
+                ],
+            }
+        )
         await send({"type": "http.response.body", "body": body})
 
     async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
@@ -111,7 +163,9 @@ class BodyLimit:
             return
         length = dict(scope.get("headers", [])).get(b"content-length")
         if length is not None and length.isdigit() and int(length) > self.limit:
-            await self._refuse(send, 413, f"body: {int(length)} bytes: exceeds the limit of {self.limit} bytes")
+            await self._refuse(
+                send, 413, f"body: {int(length)} bytes: exceeds the limit of {self.limit} bytes"
+            )
             return
         body = bytearray()
         deadline = asyncio.get_running_loop().time() + self.timeout_s
@@ -175,15 +229,24 @@ class _HeaderDeadline(H11Protocol):
         super().connection_lost(exc)
 
 
-def server_config(app: FastAPI, host: str, port: int, header_timeout_s: float = 10.0, **kwargs: Any) -> uvicorn.Config:
+def server_config(
+    app: FastAPI, host: str, port: int, header_timeout_s: float = 10.0, **kwargs: Any
+) -> uvicorn.Config:
     """The uvicorn config gripforce serves with: the app behind the header timeout."""
     protocol = type("HeaderDeadline", (_HeaderDeadline,), {"header_timeout_s": header_timeout_s})
     return uvicorn.Config(app, host=host, port=port, http=protocol, **kwargs)
 
 
-_ERRORS = {status: {"model": ErrorBody, "description": text} for status, text in (
-    (400, "a body that cannot be parsed at all (not JSON, not multipart)"), (401, "missing or wrong bearer token"), (408, "body not received in time"), (413, "body over the limit"),
-    (422, "a bad image or value, named"))}
+_ERRORS = {
+    status: {"model": ErrorBody, "description": text}
+    for status, text in (
+        (400, "a body that cannot be parsed at all (not JSON, not multipart)"),
+        (401, "missing or wrong bearer token"),
+        (408, "body not received in time"),
+        (413, "body over the limit"),
+        (422, "a bad image or value, named"),
+    )
+}
 
 
 def _validation_detail(exc: RequestValidationError) -> str:
@@ -194,12 +257,20 @@ def _validation_detail(exc: RequestValidationError) -> str:
     return "; ".join(parts)
 
 
-def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: int = 8 * 1024 * 1024,
-               rule: DecisionRule | None = None, body_timeout_s: float = 10.0) -> FastAPI:
+def create_app(
+    predictor: Predictor,
+    token: str | None = None,
+    max_body_bytes: int = 8 * 1024 * 1024,
+    rule: DecisionRule | None = None,
+    body_timeout_s: float = 10.0,
+) -> FastAPI:
     """The service's app for ``predictor``; serve it with :func:`server_config`."""
     rule = rule or DecisionRule()
-    app = FastAPI(title="gripforce", version=__version__,
-                  description="Permitted process force of a grip from two GelSight frames, and PROCEED or REGRIP.")
+    app = FastAPI(
+        title="gripforce",
+        version=__version__,
+        description="Permitted process force of a grip from two GelSight frames, and PROCEED or REGRIP.",
+    )
 
     app.add_middleware(BodyLimit, limit=max_body_bytes, timeout_s=body_timeout_s)
     _, raw_request = _raw_models(*predictor.frame_size)
@@ -215,11 +286,20 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
         if not hmac.compare_digest(given.encode(), f"Bearer {token}".encode()):
             raise HTTPException(401, "missing or wrong bearer token", headers={"WWW-Authenticate": "Bearer"})
 
-    def answer(left: np.ndarray, right: np.ndarray, theta: float | None, grip_force: float | None, surface: str | None,
-               part: str | None, required: float | None) -> dict[str, Any]:
+    def answer(
+        left: np.ndarray,
+        right: np.ndarray,
+        theta: float | None,
+        grip_force: float | None,
+        surface: str | None,
+        part: str | None,
+        required: float | None,
+    ) -> dict[str, Any]:
         t0 = time.perf_counter()
         try:
-            out = decision_answer(predictor.predict(left, right, theta, grip_force, surface, part), rule, required)
+            out = decision_answer(
+                predictor.predict(left, right, theta, grip_force, surface, part), rule, required
+            )
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
         out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
@@ -235,19 +315,48 @@ def create_app(predictor: Predictor, token: str | None = None, max_body_bytes: i
 
     @app.post("/v1/predict", dependencies=[Depends(authorized)], responses=_ERRORS)
     def predict(
-        left: Annotated[UploadFile, File(description="Left jaw's frame: an 8-bit RGB PNG of the model's frame size")],
+        left: Annotated[
+            UploadFile, File(description="Left jaw's frame: an 8-bit RGB PNG of the model's frame size")
+        ],
         right: Annotated[UploadFile, File(description="Right jaw's frame, likewise")],
-        theta_deg: Annotated[float, Form(ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees")] = None,
-        grip_force_n: Annotated[float, Form(ge=0, le=MAX_GRIP_FORCE_N, allow_inf_nan=False,
-                                            description="Commanded grip force F_G per jaw, N (for models that take it)")] = None,
-        surface: Annotated[Literal[SURFACES], Form(description="The gripped surface (for models that take it)")] = None,
-        part: Annotated[str, Form(min_length=1, max_length=200, description="The part gripped: its calibration is applied when the run has one")] = None,
-        required_force_n: Annotated[float, Form(ge=0, le=MAX_FORCE_N, allow_inf_nan=False,
-                                                description="Force the next step needs, N; gives a decision")] = None,
+        theta_deg: Annotated[
+            float, Form(ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees")
+        ] = None,
+        grip_force_n: Annotated[
+            float,
+            Form(
+                ge=0,
+                le=MAX_GRIP_FORCE_N,
+                allow_inf_nan=False,
+                description="Commanded grip force F_G per jaw, N (for models that take it)",
+            ),
+        ] = None,
+        surface: Annotated[
+            Literal[SURFACES], Form(description="The gripped surface (for models that take it)")
+        ] = None,
+        part: Annotated[
+            str,
+            Form(
+                min_length=1,
+                max_length=200,
+                description="The part gripped: its calibration is applied when the run has one",
+            ),
+        ] = None,
+        required_force_n: Annotated[
+            float,
+            Form(
+                ge=0,
+                le=MAX_FORCE_N,
+                allow_inf_nan=False,
+                description="Force the next step needs, N; gives a decision",
+            ),
+        ] = None,
     ) -> dict[str, Any]:
         try:
-            images = (decode_png(left.file.read(), "left", predictor.frame_size, InputError),
-                      decode_png(right.file.read(), "right", predictor.frame_size, InputError))
+            images = (
+                decode_png(left.file.read(), "left", predictor.frame_size, InputError),
+                decode_png(right.file.read(), "right", predictor.frame_size, InputError),
+            )
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
         return answer(*images, theta_deg, grip_force_n, surface, part, required_force_n)

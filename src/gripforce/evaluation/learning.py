@@ -21,9 +21,14 @@ __all__ = ["learning_curve"]
 UNSEEN = "unseen parts (ensemble)"
 
 
-def learning_curve(data: Path, cfg: TrainConfig, sizes: list[int], out: Path,
-                   say: Callable[[str], None] = lambda _: None,
-                   on_epoch: Callable[[EpochReport], None] | None = None) -> list[dict[str, Any]]:
+def learning_curve(
+    data: Path,
+    cfg: TrainConfig,
+    sizes: list[int],
+    out: Path,
+    say: Callable[[str], None] = lambda _: None,
+    on_epoch: Callable[[EpochReport], None] | None = None,
+) -> list[dict[str, Any]]:
     """Train ``cfg`` with ``max_trials`` = each of ``sizes`` into ``out/trials-<n>`` (resumable),
     evaluate each on the unseen parts; writes ``learning.json`` and ``learning.png``.
     ``on_epoch`` is called after every epoch of every run (progress)."""
@@ -37,14 +42,21 @@ def learning_curve(data: Path, cfg: TrainConfig, sizes: list[int], out: Path,
         unseen = summarize(evaluate_run(run, data))["splits"].get(UNSEEN)
         if unseen is None:
             raise ValueError(f"{data}: no trials of split 'validation' to draw a learning curve on")
-        rows.append({
-            "trials": int(cv.trials if cv is not None and cv.trials is not None else n), "model": cfg.model, "rmse_n": unseen["rmse_n"],
-            "baselines": {b: v["rmse_n"] for b, v in unseen["baselines"].items()},
-            "baseline_names": {b: v["what"] for b, v in unseen["baselines"].items()},
-            "noise_floor_rmse_n": unseen.get("label_noise_floor", {}).get("rmse_n"),
-            "unseen_trials": unseen["trials"], "run": str(run),
-        })
+        rows.append(
+            {
+                "trials": int(cv.trials if cv is not None and cv.trials is not None else n),
+                "model": cfg.model,
+                "rmse_n": unseen["rmse_n"],
+                "baselines": {b: v["rmse_n"] for b, v in unseen["baselines"].items()},
+                "baseline_names": {b: v["what"] for b, v in unseen["baselines"].items()},
+                "noise_floor_rmse_n": unseen.get("label_noise_floor", {}).get("rmse_n"),
+                "unseen_trials": unseen["trials"],
+                "run": str(run),
+            }
+        )
     out.mkdir(parents=True, exist_ok=True)
     (out / "learning.json").write_text(json.dumps(rows, indent=1))
-    learning_plot(rows, f"{cfg.model}: RMSE on the unseen parts against training trials", out / "learning.png")
+    learning_plot(
+        rows, f"{cfg.model}: RMSE on the unseen parts against training trials", out / "learning.png"
+    )
     return rows

@@ -22,8 +22,16 @@ def _plt():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    plt.rcParams.update({"font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "legend.fontsize": 10,
-                         "xtick.labelsize": 10, "ytick.labelsize": 10})
+    plt.rcParams.update(
+        {
+            "font.size": 11,
+            "axes.titlesize": 11,
+            "axes.labelsize": 11,
+            "legend.fontsize": 10,
+            "xtick.labelsize": 10,
+            "ytick.labelsize": 10,
+        }
+    )
     return plt
 
 
@@ -37,8 +45,12 @@ def histogram(labels: np.ndarray, predictions: np.ndarray, scale: float, title: 
     ax.hist(d, bins=bins, density=True, color="tab:blue", alpha=0.6, label="l - p")
     if sd > 0:
         x = np.linspace(d.min(), d.max(), 200)
-        ax.plot(x, np.exp(-0.5 * ((x - mu) / sd) ** 2) / (sd * np.sqrt(2 * np.pi)), color="tab:red",
-                label=f"Gaussian: {mu:.2f} ± {sd:.2f} N")
+        ax.plot(
+            x,
+            np.exp(-0.5 * ((x - mu) / sd) ** 2) / (sd * np.sqrt(2 * np.pi)),
+            color="tab:red",
+            label=f"Gaussian: {mu:.2f} ± {sd:.2f} N",
+        )
     ax.set_xlabel("label - prediction (N)")
     ax.set_ylabel("density")
     ax.set_title(title)
@@ -49,7 +61,9 @@ def histogram(labels: np.ndarray, predictions: np.ndarray, scale: float, title: 
     return out
 
 
-def scatter(labels: np.ndarray, predictions: np.ndarray, parts: list[str], scale: float, title: str, out: Path) -> Path:
+def scatter(
+    labels: np.ndarray, predictions: np.ndarray, parts: list[str], scale: float, title: str, out: Path
+) -> Path:
     """Prediction against label in N, one colour per part, with the identity line. Labels at
     the top of the label range (F_max at or above the force that maps to label 1, where labels
     are clipped: the grip holds at least that much) are drawn as crosses and counted in the legend."""
@@ -60,8 +74,14 @@ def scatter(labels: np.ndarray, predictions: np.ndarray, parts: list[str], scale
         m = np.array([p == part for p in parts]) & ~capped
         ax.scatter(labels[m] * scale, predictions[m] * scale, s=10, alpha=0.6, label=part)
     if capped.any():
-        ax.scatter(labels[capped] * scale, predictions[capped] * scale, s=30, marker="x", color="black",
-                   label=f"label at the {scale:g} N cap ({int(capped.sum())})")
+        ax.scatter(
+            labels[capped] * scale,
+            predictions[capped] * scale,
+            s=30,
+            marker="x",
+            color="black",
+            label=f"label at the {scale:g} N cap ({int(capped.sum())})",
+        )
     lo, hi = 0.0, scale * 1.02
     ax.plot([lo, hi], [lo, hi], color="gray", lw=1)
     ax.set_xlim(lo, hi)
@@ -117,11 +137,23 @@ def training_curves(histories: dict[int, list[dict]], title: str, out: Path) -> 
         colour = f"C{k % 10}"
         epochs = [r["epoch"] + 1 for r in rows]
         loss_ax.plot(epochs, [r["train_loss"] for r in rows], "-", color=colour, label=f"fold {fold}")
-        err_ax.plot(epochs, [r.get("rmse_n", float("nan")) for r in rows], "o-", color=colour, ms=3, label=f"fold {fold} held-out")
+        err_ax.plot(
+            epochs,
+            [r.get("rmse_n", float("nan")) for r in rows],
+            "o-",
+            color=colour,
+            ms=3,
+            label=f"fold {fold} held-out",
+        )
         inner = [r.get("select_rmse_n") for r in rows]
         if any(v is not None for v in inner):
-            err_ax.plot(epochs, [float("nan") if v is None else v for v in inner], "--", color=colour,
-                        label=f"fold {fold} inner validation")
+            err_ax.plot(
+                epochs,
+                [float("nan") if v is None else v for v in inner],
+                "--",
+                color=colour,
+                label=f"fold {fold} inner validation",
+            )
         lr_ax.plot(epochs, [r.get("lr", float("nan")) for r in rows], "-", color=colour, label=f"fold {fold}")
     loss_ax.set(xlabel="epoch", ylabel="training loss (MSE, labels)")
     err_ax.set(xlabel="epoch", ylabel="RMSE [N]")
@@ -138,4 +170,3 @@ def training_curves(histories: dict[int, list[dict]], title: str, out: Path) -> 
     fig.savefig(out, dpi=DPI)
     plt.close(fig)
     return out
-

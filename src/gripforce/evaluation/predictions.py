@@ -14,8 +14,20 @@ from gripforce.metrics import INTERVAL_K_SIGMA, interval_half_width
 
 __all__ = ["COLUMNS", "write_predictions"]
 
-COLUMNS = ("split", "trial_id", "part", "surface", "grip_force_n", "label_n", "prediction_n", "error_n",
-           "lower_n", "upper_n", "inside_interval", "truth_n")
+COLUMNS = (
+    "split",
+    "trial_id",
+    "part",
+    "surface",
+    "grip_force_n",
+    "label_n",
+    "prediction_n",
+    "error_n",
+    "lower_n",
+    "upper_n",
+    "inside_interval",
+    "truth_n",
+)
 """The file's columns. error_n is label - prediction (A and P of a split are its mean and
 standard deviation); lower_n, upper_n and inside_interval are the interval the predictor gives
 (mean ± k sqrt(spread² + P_cv²)), empty where one model predicts each trial (held-out folds);
@@ -34,13 +46,24 @@ def write_predictions(ev: Evaluation, path: Path, k_sigma: float = INTERVAL_K_SI
         out.writerow(COLUMNS)
         for s in ev.splits:
             label, pred, truth = newtons(s.labels), newtons(s.predictions), newtons(s.truths)
-            half = (interval_half_width(s.spread * ev.scale, cv_precision, k_sigma)
-                    if s.spread is not None and cv_precision is not None else None)
+            half = (
+                interval_half_width(s.spread * ev.scale, cv_precision, k_sigma)
+                if s.spread is not None and cv_precision is not None
+                else None
+            )
             forces = s.grip_force_n if s.grip_force_n is not None else np.full(label.size, np.nan)
             surfaces = s.surfaces or [""] * label.size
             for i in range(label.size):
-                row = [s.name, s.ids[i], s.parts[i], surfaces[i], _num(forces[i]), _num(label[i]), _num(pred[i]),
-                       _num(label[i] - pred[i])]
+                row = [
+                    s.name,
+                    s.ids[i],
+                    s.parts[i],
+                    surfaces[i],
+                    _num(forces[i]),
+                    _num(label[i]),
+                    _num(pred[i]),
+                    _num(label[i] - pred[i]),
+                ]
                 if half is not None:
                     lo, hi = pred[i] - half[i], pred[i] + half[i]
                     row += [_num(lo), _num(hi), int(lo <= label[i] <= hi)]

@@ -32,31 +32,49 @@ __all__ = ["SimulatedRigConfig", "RealRigConfig", "PartChoice", "GripGrid", "Cam
 class GeneratedParts(ConfigModel):
     """Seeded generated training parts (gripforce.sim.families), added to a simulated campaign."""
 
-    count: within(1, 200, int) = Field(description="How many parts; the kinds take turns (gear, bearing, shaft, gear, ...).")
+    count: within(1, 200, int) = Field(
+        description="How many parts; the kinds take turns (gear, bearing, shaft, gear, ...)."
+    )
     seed: Seed = Field(0, description="Seed of the draw; another seed gives other parts.")
     kinds: list[Literal["gear", "bearing", "shaft"]] = Field(
-        default_factory=lambda: ["gear", "bearing", "shaft"], min_length=1, description="Which kinds take turns.")
+        default_factory=lambda: ["gear", "bearing", "shaft"],
+        min_length=1,
+        description="Which kinds take turns.",
+    )
 
 
 class SimulatedRigConfig(ConfigModel):
     """The simulated rig (the default)."""
 
     kind: Literal["simulated"] = "simulated"
-    seed: Seed = Field(0, description="Rig seed; every trial's randomness derives from it and the grip configuration.")
-    image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field((640, 480), description="Rendered image size (w, h), px.")
+    seed: Seed = Field(
+        0, description="Rig seed; every trial's randomness derives from it and the grip configuration."
+    )
+    image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field(
+        (640, 480), description="Rendered image size (w, h), px."
+    )
     part_files: list[Path] = Field(
-        default_factory=list, description="Extra parts (YAML files, relative to the campaign file; docs/simulator.md for the form).")
-    sim: dict[str, Any] = Field(default_factory=dict, description="Overrides of the simulator's constants (SimConfig fields).")
+        default_factory=list,
+        description="Extra parts (YAML files, relative to the campaign file; docs/simulator.md for the "
+        "form).",
+    )
+    sim: dict[str, Any] = Field(
+        default_factory=dict, description="Overrides of the simulator's constants (SimConfig fields)."
+    )
     generated_parts: GeneratedParts | None = Field(
-        None, description="Also pull on this many generated training parts (docs/simulator.md, 'Generated parts').")
+        None,
+        description="Also pull on this many generated training parts (docs/simulator.md, 'Generated parts').",
+    )
 
 
 class SensorSource(ConfigModel):
     """One GelSight R1.5: where it streams from, and its image calibration."""
 
     source: str = Field(description="A device index, a /dev/v4l/by-id path or an MJPEG URL.")
-    calibration: SensorCalibration = Field(default_factory=SensorCalibration,
-                                           description="Crop, unwarp and flip (docs/rig.md, 'Sensor calibration').")
+    calibration: SensorCalibration = Field(
+        default_factory=SensorCalibration,
+        description="Crop, unwarp and flip (docs/rig.md, 'Sensor calibration').",
+    )
 
 
 class RealRigConfig(ConfigModel):
@@ -65,28 +83,39 @@ class RealRigConfig(ConfigModel):
     kind: Literal["real"] = "real"
     arm: UR5eConfig
     part_files: list[Path] = Field(
-        default_factory=list, description="Extra parts (YAML files, relative to the campaign file): name, role and surfaces "
-                                          "with their pose ranges; the real rig needs no shape or material.")
+        default_factory=list,
+        description="Extra parts (YAML files, relative to the campaign file): name, role and surfaces "
+        "with their pose ranges; the real rig needs no shape or material.",
+    )
     gripper_host: str = Field(description="WSG-50 address.")
     gripper_port: within(1, 65535, int) = 1000
     left_sensor: SensorSource
     right_sensor: SensorSource
     image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field(
-        (640, 480), description="The images recorded (w, h), px; each sensor's calibration.output_size must match.")
+        (640, 480),
+        description="The images recorded (w, h), px; each sensor's calibration.output_size must match.",
+    )
     grip_widths_mm: dict[str, dict[str, within(0.5, 110)]] = Field(
         default_factory=dict,
-        description="Per part and surface, the part's nominal width between the jaws, mm: what the WSG-50's GRIP "
-                    "command takes (it closes fast to just outside it, then slowly onto the part).")
+        description="Per part and surface, the part's nominal width between the jaws, mm: what the WSG-50's "
+        "GRIP "
+        "command takes (it closes fast to just outside it, then slowly onto the part).",
+    )
     width_tolerance_mm: within(0.1, 20) = Field(
-        3.0, description="The opening the gripper reports after GRIP may differ from the nominal width by this much, mm; "
-                         "beyond it the grip is a fault (wrong part, wrong surface, a part not seated).")
+        3.0,
+        description="The opening the gripper reports after GRIP may differ from the nominal width by this "
+        "much, mm; "
+        "beyond it the grip is a fault (wrong part, wrong surface, a part not seated).",
+    )
 
     @model_validator(mode="after")
-    def _sizes_match(self) -> "RealRigConfig":
+    def _sizes_match(self) -> RealRigConfig:
         for side, sensor in (("left_sensor", self.left_sensor), ("right_sensor", self.right_sensor)):
             if tuple(sensor.calibration.output_size) != tuple(self.image_size):
-                raise ValueError(f"{side}.calibration.output_size {list(sensor.calibration.output_size)} differs from "
-                                 f"image_size {list(self.image_size)}")
+                raise ValueError(
+                    f"{side}.calibration.output_size {list(sensor.calibration.output_size)} differs from "
+                    f"image_size {list(self.image_size)}"
+                )
         return self
 
 
@@ -98,8 +127,11 @@ def _rig_kind(value: Any) -> str:
 
 RigConfig = Annotated[
     Annotated[SimulatedRigConfig, Tag("simulated")] | Annotated[RealRigConfig, Tag("real")],
-    Discriminator(_rig_kind, custom_error_type="rig_kind",
-                  custom_error_message="rig.kind must be 'simulated' (the default) or 'real'"),
+    Discriminator(
+        _rig_kind,
+        custom_error_type="rig_kind",
+        custom_error_message="rig.kind must be 'simulated' (the default) or 'real'",
+    ),
 ]
 
 MAX_PLAN_TRIALS = 1_000_000
@@ -110,21 +142,28 @@ class PartChoice(ConfigModel):
     """One part of the campaign, by name (built-in or from ``rig.part_files``)."""
 
     name: str
-    role: Literal["train", "validation"] | None = Field(None, description="Override the part's default split.")
+    role: Literal["train", "validation"] | None = Field(
+        None, description="Override the part's default split."
+    )
     surfaces: list[str] | None = Field(None, description="A subset of the part's surfaces (default: all).")
-    poses: dict[str, dict[str, Any]] = Field(default_factory=dict, description="Per surface, overrides of its pose range fields.")
+    poses: dict[str, dict[str, Any]] = Field(
+        default_factory=dict, description="Per surface, overrides of its pose range fields."
+    )
 
 
 class GripGrid(ConfigModel):
     """The grip forces of the grid and the gripper's motion."""
 
     forces_n: list[within(20, 60)] = Field(
-        default_factory=lambda: [float(f) for f in range(20, 61, 5)], min_length=1,
+        default_factory=lambda: [float(f) for f in range(20, 61, 5)],
+        min_length=1,
         description="Grip forces F_G per jaw, N (the paper: 20..60 N in 5 N steps).",
     )
     opening_mm: within(1, 110) = Field(
-        110.0, description="The jaws are opened to this (GCL MOVE) before every approach, mm; it must exceed every "
-                           "part's nominal width (rig.grip_widths_mm) with room to spare.")
+        110.0,
+        description="The jaws are opened to this (GCL MOVE) before every approach, mm; it must exceed every "
+        "part's nominal width (rig.grip_widths_mm) with room to spare.",
+    )
     speed_mm_s: within(1, 420) = Field(50.0, description="Closing speed, mm/s.")
 
 
@@ -134,7 +173,10 @@ class Campaign(ConfigModel):
     name: str = "campaign"
     rig: RigConfig = Field(default_factory=SimulatedRigConfig)
     parts: list[PartChoice] = Field(
-        default_factory=lambda: [PartChoice(name=n) for n in ("gear", "ball_bearing", "axle_long", "gear_1", "gear_2", "pinion_shaft")],
+        default_factory=lambda: [
+            PartChoice(name=n)
+            for n in ("gear", "ball_bearing", "axle_long", "gear_1", "gear_2", "pinion_shaft")
+        ],
         min_length=1,
     )
     grip: GripGrid = Field(default_factory=GripGrid)
@@ -143,17 +185,20 @@ class Campaign(ConfigModel):
     limits: PullLimits = Field(default_factory=PullLimits)
     labels: LabelParams = Field(default_factory=LabelParams)
     sample: dict[Literal["train", "validation"], positive(int)] = Field(
-        default_factory=dict, description="Draw this many configurations per role from the grid (seeded); default: the whole grid."
+        default_factory=dict,
+        description="Draw this many configurations per role from the grid (seeded); default: the whole grid.",
     )
     sample_seed: Seed = Field(0, description="Seed of the draw that ``sample`` makes.")
-    on_fault: Literal["continue", "stop"] = Field("continue", description="After a device fault: record it and go on, or stop.")
+    on_fault: Literal["continue", "stop"] = Field(
+        "continue", description="After a device fault: record it and go on, or stop."
+    )
 
     source: Path | None = Field(None, exclude=True, description="The file it was loaded from (set by load).")
     _resolved: tuple[str, dict[str, Part]] | None = PrivateAttr(None)
-    _simulated: tuple[str, dict[str, "PartSpec"]] | None = PrivateAttr(None)
+    _simulated: tuple[str, dict[str, PartSpec]] | None = PrivateAttr(None)
 
     @model_validator(mode="after")
-    def _unique_parts(self) -> "Campaign":
+    def _unique_parts(self) -> Campaign:
         names = [p.name for p in self.parts]
         dupes = sorted({n for n in names if names.count(n) > 1})
         if dupes:
@@ -161,7 +206,7 @@ class Campaign(ConfigModel):
         return self
 
     @classmethod
-    def load(cls, path: str | Path) -> "Campaign":
+    def load(cls, path: str | Path) -> Campaign:
         from gripforce.config import load_config
 
         campaign = load_config(cls, path)
@@ -183,10 +228,18 @@ class Campaign(ConfigModel):
 
             validate_part(SimConfig, self.rig.sim, self.source, ("rig", "sim"))
             self.simulated_parts()
-        size = sum(pr.count() for part in parts.values() for pr in part.faces.values()) * len(self.grip.forces_n) * self.repeats
+        size = (
+            sum(pr.count() for part in parts.values() for pr in part.faces.values())
+            * len(self.grip.forces_n)
+            * self.repeats
+        )
         if size > MAX_PLAN_TRIALS:
-            raise ConfigError(f"{self.source.name if self.source else 'campaign'}: the grid expands to {size:,} trials, more "
-                              f"than the {MAX_PLAN_TRIALS:,} a campaign may hold (coarser *_step_* fields, fewer parts or forces)")
+            raise ConfigError(
+                f"{self.source.name if self.source else 'campaign'}: the grid expands to {size:,} trials, "
+                "more "
+                f"than the {MAX_PLAN_TRIALS:,} a campaign may hold (coarser *_step_* fields, fewer parts or "
+                "forces)"
+            )
         return parts
 
     def fingerprint(self) -> str:
@@ -220,14 +273,19 @@ class Campaign(ConfigModel):
         """What the resolved parts depend on: the file they are relative to, ``parts`` and ``rig``."""
         return f"{self.source}|{self.model_dump_json(include={'parts', 'rig'})}"
 
-    def simulated_parts(self) -> dict[str, "PartSpec"]:
+    def simulated_parts(self) -> dict[str, PartSpec]:
         """The resolved parts as the simulator sees them, shapes and materials validated (the
         simulated rig only; the sim layer is imported here alone)."""
         from gripforce.sim.parts import PartSpec
 
         key = self._parts_key()
-        if self._simulated is None or self._simulated[0] != key:  # validated once: at load, then the rig reuses it
-            self._simulated = (key, {name: PartSpec.from_part(part) for name, part in self.resolved_parts().items()})
+        if (
+            self._simulated is None or self._simulated[0] != key
+        ):  # validated once: at load, then the rig reuses it
+            self._simulated = (
+                key,
+                {name: PartSpec.from_part(part) for name, part in self.resolved_parts().items()},
+            )
         return dict(self._simulated[1])
 
     def _resolve_parts(self) -> dict[str, Part]:
@@ -239,19 +297,29 @@ class Campaign(ConfigModel):
         out = {}
         for i, choice in enumerate(self.parts):
             if choice.name not in available:
-                raise ConfigError(f"parts: no part named '{choice.name}' (have: {', '.join(sorted(available))})")
+                raise ConfigError(
+                    f"parts: no part named '{choice.name}' (have: {', '.join(sorted(available))})"
+                )
             part = available[choice.name]
             faces = dict(part.faces)
             if choice.surfaces is not None:
                 unknown = set(choice.surfaces) - set(faces)
                 if unknown:
-                    raise ConfigError(f"parts: {choice.name}: unknown surfaces {sorted(unknown)} (has: {', '.join(faces)})")
+                    raise ConfigError(
+                        f"parts: {choice.name}: unknown surfaces {sorted(unknown)} (has: {', '.join(faces)})"
+                    )
                 faces = {f: faces[f] for f in choice.surfaces}
             for face, override in choice.poses.items():
                 if face not in faces:
-                    raise ConfigError(f"parts: {choice.name}: poses for unknown surface '{face}' (has: {', '.join(faces)})")
-                faces[face] = validate_part(PoseRange, {**faces[face].model_dump(), **override}, self.source,
-                                            ("parts", i, "poses", face))
+                    raise ConfigError(
+                        f"parts: {choice.name}: poses for unknown surface '{face}' (has: {', '.join(faces)})"
+                    )
+                faces[face] = validate_part(
+                    PoseRange,
+                    {**faces[face].model_dump(), **override},
+                    self.source,
+                    ("parts", i, "poses", face),
+                )
             out[part.name] = part.model_copy(update={"faces": faces, "role": choice.role or part.role})
         if isinstance(self.rig, SimulatedRigConfig) and self.rig.generated_parts is not None:
             from gripforce.sim.families import generate_parts
@@ -259,11 +327,14 @@ class Campaign(ConfigModel):
             gen = self.rig.generated_parts
             for name, spec in generate_parts(gen.count, gen.seed, tuple(gen.kinds)).items():
                 if name in out:
-                    raise ConfigError(f"parts: '{name}' is listed and also a generated part (rig.generated_parts); rename it")
+                    raise ConfigError(
+                        f"parts: '{name}' is listed and also a generated part (rig.generated_parts); rename "
+                        "it"
+                    )
                 out[name] = spec.as_part()
         return out
 
-    def plan(self) -> list["PlannedTrial"]:
+    def plan(self) -> list[PlannedTrial]:
         """Every trial of the campaign in a fixed order (part, surface, pose, force, repeat)."""
         parts = self.check()
         by_role: dict[str, list[PlannedTrial]] = {"train": [], "validation": []}
@@ -275,7 +346,9 @@ class Campaign(ConfigModel):
                         for t in ts:
                             for f in self.grip.forces_n:
                                 for r in range(self.repeats):
-                                    grip = GripConfig(part.name, face, float(y), float(z), float(t), float(f), r)
+                                    grip = GripConfig(
+                                        part.name, face, float(y), float(z), float(t), float(f), r
+                                    )
                                     by_role[part.role].append(PlannedTrial(grip, part.role))
         plan = []
         rng = np.random.default_rng(self.sample_seed)
@@ -283,7 +356,9 @@ class Campaign(ConfigModel):
             want = self.sample.get(role)
             if want is not None:
                 if want > len(trials):
-                    raise ConfigError(f"sample.{role} = {want}: the grid has only {len(trials)} {role} configurations")
+                    raise ConfigError(
+                        f"sample.{role} = {want}: the grid has only {len(trials)} {role} configurations"
+                    )
                 keep = np.sort(rng.choice(len(trials), size=want, replace=False))
                 trials = [trials[i] for i in keep]
             plan.extend(trials)

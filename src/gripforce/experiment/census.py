@@ -26,7 +26,17 @@ from gripforce.sim.parts import Material, PartSpec
 from gripforce.sim.pull import stick_travel_mm
 from gripforce.sim.rig import SimArm, SimGripper, SimWorld
 
-__all__ = ["FORCES", "CensusTrial", "blind_material", "census_trials", "census", "summarize", "line_residual", "vary", "with_value"]
+__all__ = [
+    "FORCES",
+    "CensusTrial",
+    "blind_material",
+    "census_trials",
+    "census",
+    "summarize",
+    "line_residual",
+    "vary",
+    "with_value",
+]
 
 FORCES = tuple(float(f) for f in range(20, 61, 5))
 
@@ -49,8 +59,13 @@ class CensusTrial:
 
 
 def census_trials(
-    parts: dict[str, PartSpec], per_surface: int = 30, seed: int = 0, cfg: SimConfig | None = None,
-    profile: StepProfile | None = None, limits: PullLimits | None = None, labels: LabelParams | None = None,
+    parts: dict[str, PartSpec],
+    per_surface: int = 30,
+    seed: int = 0,
+    cfg: SimConfig | None = None,
+    profile: StepProfile | None = None,
+    limits: PullLimits | None = None,
+    labels: LabelParams | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[CensusTrial]:
     """Pull ``per_surface`` random grid poses of every surface at every grip force of the
@@ -76,14 +91,26 @@ def census_trials(
                         continue
                     grip = world.grip
                     pulled = run_pull(arm, profile, limits)
-                    lab = label_pull(pulled.log.t, pulled.log.f_des, pulled.log.f_z, labels,
-                                     passed_dz=pulled.stopped_by == "displacement")
-                    out.append(CensusTrial(
-                        name, force, lab.status, lab.f_max_n, grip.slip_force_n, grip.expected_slip_force_n,
-                        grip.slip_force_with(blind),
-                        stick_travel_mm(grip.slip_force_n, grip.shear_stiffness_n_per_mm),
-                        sum(c.deformation_n for c in grip.capacities.values()),
-                    ))
+                    lab = label_pull(
+                        pulled.log.t,
+                        pulled.log.f_des,
+                        pulled.log.f_z,
+                        labels,
+                        passed_dz=pulled.stopped_by == "displacement",
+                    )
+                    out.append(
+                        CensusTrial(
+                            name,
+                            force,
+                            lab.status,
+                            lab.f_max_n,
+                            grip.slip_force_n,
+                            grip.expected_slip_force_n,
+                            grip.slip_force_with(blind),
+                            stick_travel_mm(grip.slip_force_n, grip.shear_stiffness_n_per_mm),
+                            sum(c.deformation_n for c in grip.capacities.values()),
+                        )
+                    )
                     gripper.release()
                 if progress:
                     progress(len(FORCES))
@@ -96,9 +123,13 @@ def blind_material(parts: dict[str, PartSpec], cfg: SimConfig) -> Material:
     if cfg.materials == "shared":
         return cfg.prior.midpoint()
     train = [p.material for p in parts.values() if p.role == "train"] or [p.material for p in parts.values()]
-    return Material(name="mean of the training parts", mu=float(np.mean([m.mu for m in train])),
-                    adhesion_n_per_mm2=float(np.mean([m.adhesion_n_per_mm2 for m in train])),
-                    kinetic_ratio=float(np.mean([m.kinetic_ratio for m in train])), trial_sigma=0.0)
+    return Material(
+        name="mean of the training parts",
+        mu=float(np.mean([m.mu for m in train])),
+        adhesion_n_per_mm2=float(np.mean([m.adhesion_n_per_mm2 for m in train])),
+        kinetic_ratio=float(np.mean([m.kinetic_ratio for m in train])),
+        trial_sigma=0.0,
+    )
 
 
 def line_residual(force: np.ndarray, f_max: np.ndarray) -> float:
@@ -130,8 +161,12 @@ def summarize(trials: list[CensusTrial], dz_mm: float, labels: LabelParams | Non
     return {
         "trials": len(trials),
         "by_status": {s.value: sum(t.status is s for t in trials) for s in TrialStatus},
-        "f_max_percentiles_n": {str(q): float(np.percentile(fm, q)) for q in (5, 25, 50, 75, 95)} if fm.size else {},
-        "within_label_range": float(np.mean((fm >= labels.f_min_n) & (fm <= labels.f_max_norm_n))) if fm.size else 0.0,
+        "f_max_percentiles_n": {str(q): float(np.percentile(fm, q)) for q in (5, 25, 50, 75, 95)}
+        if fm.size
+        else {},
+        "within_label_range": float(np.mean((fm >= labels.f_min_n) & (fm <= labels.f_max_norm_n)))
+        if fm.size
+        else 0.0,
         "label_error_vs_truth_n": _mean_std(fm - truth),
         "truth_vs_expected_material_n": _mean_std(truth - expected),
         "blind_oracle_vs_truth_n": _mean_std(blind - truth),
@@ -143,8 +178,13 @@ def summarize(trials: list[CensusTrial], dz_mm: float, labels: LabelParams | Non
 
 
 def census(
-    parts: dict[str, PartSpec], per_surface: int = 30, seed: int = 0, cfg: SimConfig | None = None,
-    profile: StepProfile | None = None, limits: PullLimits | None = None, labels: LabelParams | None = None,
+    parts: dict[str, PartSpec],
+    per_surface: int = 30,
+    seed: int = 0,
+    cfg: SimConfig | None = None,
+    profile: StepProfile | None = None,
+    limits: PullLimits | None = None,
+    labels: LabelParams | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """:func:`census_trials`, summarised per part (with its role) and over all parts ("all")."""
@@ -152,7 +192,10 @@ def census(
     trials = census_trials(parts, per_surface, seed, cfg, profile, limits, labels, progress)
     out: dict[str, dict[str, Any]] = {}
     for name, part in parts.items():
-        out[name] = {"role": part.role, **summarize([t for t in trials if t.part == name], limits.dz_mm, labels)}
+        out[name] = {
+            "role": part.role,
+            **summarize([t for t in trials if t.part == name], limits.dz_mm, labels),
+        }
     out["all"] = {"role": "", **summarize(trials, limits.dz_mm, labels)}
     return out
 
@@ -172,19 +215,31 @@ def with_value(cfg: SimConfig, name: str, value: str) -> SimConfig:
         if not isinstance(node, dict):
             break
     if not isinstance(node, dict) or keys[-1] not in node:
-        raise ConfigError(f"simulator constant '{name}': no such field of the simulator's config (e.g. "
-                          "slip.hysteresis_alpha, gel.shear_modulus_mpa, pull.noise_n)")
+        raise ConfigError(
+            f"simulator constant '{name}': no such field of the simulator's config (e.g. "
+            "slip.hysteresis_alpha, gel.shear_modulus_mpa, pull.noise_n)"
+        )
     node[keys[-1]] = parse_yaml_value(value)
     return parse_config(SimConfig, data, source=f"simulator constant {name} = {value}")
 
 
 def vary(
-    parts: dict[str, PartSpec], name: str, values: list[str], per_surface: int = 10, seed: int = 0,
-    cfg: SimConfig | None = None, limits: PullLimits | None = None, labels: LabelParams | None = None,
+    parts: dict[str, PartSpec],
+    name: str,
+    values: list[str],
+    per_surface: int = 10,
+    seed: int = 0,
+    cfg: SimConfig | None = None,
+    limits: PullLimits | None = None,
+    labels: LabelParams | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """The census over all parts once per value of one simulator constant (its sensitivity)."""
     cfg, limits = cfg or SimConfig(), limits or PullLimits()
     configs = {v: with_value(cfg, name, v) for v in values}  # every value checked before the first pull
-    return {v: summarize(census_trials(parts, per_surface, seed, c, None, limits, labels, progress), limits.dz_mm, labels)
-            for v, c in configs.items()}
+    return {
+        v: summarize(
+            census_trials(parts, per_surface, seed, c, None, limits, labels, progress), limits.dz_mm, labels
+        )
+        for v, c in configs.items()
+    }

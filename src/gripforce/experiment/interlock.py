@@ -20,8 +20,11 @@ __all__ = ["ClampedError", "Interlock", "OPEN_STATES"]
 OPEN_STATES = frozenset({"IDLE"})
 """GRIPSTATE values that mean open jaws with nothing held (what RELEASE, HOME and MOVE end in)."""
 
-OPERATOR = ("nothing will move: open the gripper by hand (WSG-50 web interface or its jog buttons), make sure the arm "
-            "is clear of the part, then rerun the same command to resume")
+OPERATOR = (
+    "nothing will move: open the gripper by hand (WSG-50 web interface or its jog buttons), make sure the "
+    "arm "
+    "is clear of the part, then rerun the same command to resume"
+)
 
 
 class ClampedError(GripforceError):
@@ -35,7 +38,9 @@ class ClampedError(GripforceError):
 class Interlock:
     """Gates the arm's motions on the gripper's confirmed-open state."""
 
-    def __init__(self, arm: Arm, gripper: Gripper, opening_mm: float = 110.0, speed_mm_s: float = 50.0) -> None:
+    def __init__(
+        self, arm: Arm, gripper: Gripper, opening_mm: float = 110.0, speed_mm_s: float = 50.0
+    ) -> None:
         self.arm, self.gripper = arm, gripper
         self.opening_mm, self.speed_mm_s = opening_mm, speed_mm_s
         self.open = False
@@ -55,10 +60,14 @@ class Interlock:
 
     def _check_open(self, state: GripperState, after: str, part_width_mm: float | None) -> GripperState:
         if state.state not in OPEN_STATES:
-            raise ClampedError(f"after {after} the gripper reads {state.state} (opening {state.width_mm:.1f} mm), not open")
+            raise ClampedError(
+                f"after {after} the gripper reads {state.state} (opening {state.width_mm:.1f} mm), not open"
+            )
         if part_width_mm is not None and state.width_mm <= part_width_mm:
-            raise ClampedError(f"after {after} the jaws are {state.width_mm:.1f} mm apart, not wider than the part "
-                               f"({part_width_mm:.1f} mm)")
+            raise ClampedError(
+                f"after {after} the jaws are {state.width_mm:.1f} mm apart, not wider than the part "
+                f"({part_width_mm:.1f} mm)"
+            )
         self.open = True
         return state
 
@@ -76,7 +85,9 @@ class Interlock:
             try:
                 self.gripper.open_to(self.opening_mm, self.speed_mm_s)
             except GripforceError as exc:
-                raise ClampedError(f"opening the jaws to {self.opening_mm:g} mm after RELEASE failed ({exc})") from None
+                raise ClampedError(
+                    f"opening the jaws to {self.opening_mm:g} mm after RELEASE failed ({exc})"
+                ) from None
             state = self._read("RELEASE")
         self._check_open(state, "RELEASE", part_width_mm)
 

@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-
-import numpy as np
 from typing import Literal
 
+import numpy as np
 from pydantic import Field, model_validator
 
 from gripforce.config import ConfigModel, within
@@ -22,15 +21,25 @@ from gripforce.data.records import PullLog
 from gripforce.labels import force_signal_problem
 from gripforce.rig.base import Arm, DeviceError, ForceModeLimits, SafetyState
 
-__all__ = ["StepProfile", "PullLimits", "SafetyGuard", "LimitExceeded", "ForceSignalFault", "PullResult", "run_pull",
-           "check_force_signal"]
+__all__ = [
+    "StepProfile",
+    "PullLimits",
+    "SafetyGuard",
+    "LimitExceeded",
+    "ForceSignalFault",
+    "PullResult",
+    "run_pull",
+    "check_force_signal",
+]
 
 
 class StepProfile(ConfigModel):
     """F_des(t) = F0 + i dF for t in [i dt, (i+1) dt) (paper, section "Experimental Procedure")."""
 
     f0_n: within(0, 100) = Field(2.0, description="F0: the first step, N.")
-    df_n: within(0.01, 20) = Field(1.0, description="dF: the increment, N. Below epsilon, so the force can settle into the band.")
+    df_n: within(0.01, 20) = Field(
+        1.0, description="dF: the increment, N. Below epsilon, so the force can settle into the band."
+    )
     dt_s: within(0.01, 10) = Field(0.2, description="dt: the time between increments, s.")
 
     def at(self, t: float) -> float:
@@ -43,15 +52,21 @@ class PullLimits(ConfigModel):
     force_cap_n: within(1, 200) = Field(50.0, description="F_des never exceeds this, N.")
     abort_force_n: within(1, 300) = Field(70.0, description="A measured |F_z| above this aborts the pull, N.")
     dz_mm: within(0.05, 20) = Field(2.0, description="The slip threshold: stop once z exceeds it, mm.")
-    abort_z_mm: within(0.1, 50) = Field(5.0, description="A displacement beyond this aborts (the stop failed), mm.")
-    hold_at_cap_s: within(0.1, 60) = Field(1.0, description="How long to hold the cap without slip before stopping, s.")
+    abort_z_mm: within(0.1, 50) = Field(
+        5.0, description="A displacement beyond this aborts (the stop failed), mm."
+    )
+    hold_at_cap_s: within(0.1, 60) = Field(
+        1.0, description="How long to hold the cap without slip before stopping, s."
+    )
     max_duration_s: within(1, 3600) = Field(120.0, description="No pull lasts longer, s.")
     speed_limit_mm_s: within(0.1, 250) = Field(50.0, description="Force mode's speed limit along z, mm/s.")
 
     @model_validator(mode="after")
-    def _ordered(self) -> "PullLimits":
+    def _ordered(self) -> PullLimits:
         if self.abort_force_n <= self.force_cap_n:
-            raise ValueError(f"abort_force_n ({self.abort_force_n:g}) must exceed force_cap_n ({self.force_cap_n:g})")
+            raise ValueError(
+                f"abort_force_n ({self.abort_force_n:g}) must exceed force_cap_n ({self.force_cap_n:g})"
+            )
         if self.abort_z_mm <= self.dz_mm:
             raise ValueError(f"abort_z_mm ({self.abort_z_mm:g}) must exceed dz_mm ({self.dz_mm:g})")
         return self
@@ -90,9 +105,13 @@ class SafetyGuard:
         if safety is not SafetyState.NORMAL:
             raise LimitExceeded(f"arm safety state {safety.value}")
         if not math.isfinite(f_z) or abs(f_z) > self.limits.abort_force_n:
-            raise LimitExceeded(f"measured force {f_z:.1f} N beyond the abort limit {self.limits.abort_force_n:g} N")
+            raise LimitExceeded(
+                f"measured force {f_z:.1f} N beyond the abort limit {self.limits.abort_force_n:g} N"
+            )
         if not math.isfinite(z_mm) or abs(z_mm) > self.limits.abort_z_mm:
-            raise LimitExceeded(f"displacement {z_mm:.2f} mm beyond the abort limit {self.limits.abort_z_mm:g} mm")
+            raise LimitExceeded(
+                f"displacement {z_mm:.2f} mm beyond the abort limit {self.limits.abort_z_mm:g} mm"
+            )
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-
 from pathlib import Path
 
 from gripforce.errors import ConfigError, GripforceError
@@ -25,8 +24,14 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
     rig = campaign.rig
     if not isinstance(rig, RealRigConfig):
         parts = campaign.resolved_parts()
-        return [DeviceReport("simulated rig", True, f"{len(parts)} parts: {', '.join(parts)}; images "
-                             f"{rig.image_size[0]}x{rig.image_size[1]}, seed {rig.seed}")]
+        return [
+            DeviceReport(
+                "simulated rig",
+                True,
+                f"{len(parts)} parts: {', '.join(parts)}; images "
+                f"{rig.image_size[0]}x{rig.image_size[1]}, seed {rig.seed}",
+            )
+        ]
     from gripforce.rig.arm import probe_arm
     from gripforce.rig.gripper import WSG50
     from gripforce.rig.tactile import GelSightR15
@@ -36,8 +41,11 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
             s = g.state()
         text = f"state {s.state}, opening {s.width_mm:.1f} mm, force {s.force_n:.1f} N"
         if s.state == "ERROR":  # left so: acknowledging here would be a decision rig check must not take
-            text += ("; fast-stopped or faulted (a client that left without BYE?): acquire acknowledges it and homes "
-                     "once the arm is still")
+            text += (
+                "; fast-stopped or faulted (a client that left without BYE?): acquire acknowledges it and "
+                "homes "
+                "once the arm is still"
+            )
         elif s.state == "HOLDING":
             text += "; it holds a part: acquire homes it open before the arm moves"
         return text
@@ -47,10 +55,12 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
             f = cam.read()
         return f"frame {f.image.shape[1]}x{f.image.shape[0]}, mean level {f.image.mean():.0f}"
 
-    checks = [(f"UR5e at {rig.arm.host}", lambda: probe_arm(rig.arm)),
-              (f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}", gripper),
-              (f"GelSight left ({rig.left_sensor.source})", lambda: sensor(rig.left_sensor)),
-              (f"GelSight right ({rig.right_sensor.source})", lambda: sensor(rig.right_sensor))]
+    checks = [
+        (f"UR5e at {rig.arm.host}", lambda: probe_arm(rig.arm)),
+        (f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}", gripper),
+        (f"GelSight left ({rig.left_sensor.source})", lambda: sensor(rig.left_sensor)),
+        (f"GelSight right ({rig.right_sensor.source})", lambda: sensor(rig.right_sensor)),
+    ]
     reports = []
     for device, check in checks:
         try:
@@ -66,7 +76,9 @@ def snapshot(campaign: Campaign, out: Path, raw: bool = False) -> list[Path]:
     (RGB, uncropped, unflipped: to read the calibration's crop and corners from)."""
     rig = campaign.rig
     if not isinstance(rig, RealRigConfig):
-        raise ConfigError("rig snapshot: the campaign's rig is simulated; use 'gripforce sim render' for its images")
+        raise ConfigError(
+            "rig snapshot: the campaign's rig is simulated; use 'gripforce sim render' for its images"
+        )
     from gripforce.data.images import encode_png
     from gripforce.rig.tactile import GelSightR15
 

@@ -27,7 +27,7 @@ class Rig:
     """The simulated scene, on the simulated rig (None on the real one)."""
     _stack: ExitStack = field(default_factory=ExitStack)
 
-    def __enter__(self) -> "Rig":
+    def __enter__(self) -> Rig:
         for dev in (self.arm, self.gripper, self.left, self.right):
             self._stack.enter_context(dev)
         return self
@@ -44,12 +44,23 @@ def open_rig(campaign: Campaign) -> Rig:
         from gripforce.sim.rig import SimArm, SimGripper, SimTactile, SimWorld
 
         cfg = validate_part(SimConfig, campaign.rig.sim, campaign.source, ("rig", "sim"))
-        world = SimWorld(campaign.simulated_parts(), cfg, image_size=tuple(campaign.rig.image_size), seed=campaign.rig.seed)
+        world = SimWorld(
+            campaign.simulated_parts(), cfg, image_size=tuple(campaign.rig.image_size), seed=campaign.rig.seed
+        )
         description = {
-            "kind": "simulated", "simulator": f"gripforce {__version__}", "seed": campaign.rig.seed,
+            "kind": "simulated",
+            "simulator": f"gripforce {__version__}",
+            "seed": campaign.rig.seed,
             "sim": cfg.model_dump(mode="json"),
         }
-        return Rig(SimArm(world), SimGripper(world), SimTactile(world, "left"), SimTactile(world, "right"), description, world)
+        return Rig(
+            SimArm(world),
+            SimGripper(world),
+            SimTactile(world, "left"),
+            SimTactile(world, "right"),
+            description,
+            world,
+        )
     return _real_rig(campaign)
 
 
@@ -64,27 +75,42 @@ def _real_rig(campaign: Campaign) -> Rig:
     surfaces = [(name, face) for name, part in campaign.resolved_parts().items() for face in part.faces]
     missing = [f"{name}/{face}" for name, face in surfaces if face not in rig.arm.surfaces.get(name, {})]
     if missing:
-        raise ConfigError(f"rig.arm.surfaces: no reference pose taught for {', '.join(missing)} "
-                          "(docs/rig.md, 'Teaching the reference poses')")
+        raise ConfigError(
+            f"rig.arm.surfaces: no reference pose taught for {', '.join(missing)} "
+            "(docs/rig.md, 'Teaching the reference poses')"
+        )
     missing = [f"{name}/{face}" for name, face in surfaces if face not in rig.grip_widths_mm.get(name, {})]
     if missing:
-        raise ConfigError(f"rig.grip_widths_mm: no nominal width for {', '.join(missing)} (the WSG-50's GRIP "
-                          "takes the part's width between the jaws; docs/rig.md, 'WSG-50')")
-    too_wide = [f"{name}/{face} ({rig.grip_widths_mm[name][face]:g} mm)" for name, face in surfaces
-                if rig.grip_widths_mm[name][face] + 2.0 > campaign.grip.opening_mm]
+        raise ConfigError(
+            f"rig.grip_widths_mm: no nominal width for {', '.join(missing)} (the WSG-50's GRIP "
+            "takes the part's width between the jaws; docs/rig.md, 'WSG-50')"
+        )
+    too_wide = [
+        f"{name}/{face} ({rig.grip_widths_mm[name][face]:g} mm)"
+        for name, face in surfaces
+        if rig.grip_widths_mm[name][face] + 2.0 > campaign.grip.opening_mm
+    ]
     if too_wide:
-        raise ConfigError(f"grip.opening_mm = {campaign.grip.opening_mm:g}: the jaws would not clear "
-                          f"{', '.join(too_wide)}; open at least 2 mm wider than every part")
+        raise ConfigError(
+            f"grip.opening_mm = {campaign.grip.opening_mm:g}: the jaws would not clear "
+            f"{', '.join(too_wide)}; open at least 2 mm wider than every part"
+        )
     try:
         ur_rtde = version("ur_rtde")
     except PackageNotFoundError:
         ur_rtde = "not installed"
     description = {
-        "kind": "real", "arm": f"UR5e at {rig.arm.host} (ur_rtde {ur_rtde})",
+        "kind": "real",
+        "arm": f"UR5e at {rig.arm.host} (ur_rtde {ur_rtde})",
         "gripper": f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}",
-        "left_sensor": rig.left_sensor.model_dump(mode="json"), "right_sensor": rig.right_sensor.model_dump(mode="json"),
+        "left_sensor": rig.left_sensor.model_dump(mode="json"),
+        "right_sensor": rig.right_sensor.model_dump(mode="json"),
         "arm_config": rig.arm.model_dump(mode="json"),
     }
-    return Rig(UR5e(rig.arm), WSG50(rig.gripper_host, rig.gripper_port),
-               GelSightR15(rig.left_sensor.source, rig.left_sensor.calibration),
-               GelSightR15(rig.right_sensor.source, rig.right_sensor.calibration), description)
+    return Rig(
+        UR5e(rig.arm),
+        WSG50(rig.gripper_host, rig.gripper_port),
+        GelSightR15(rig.left_sensor.source, rig.left_sensor.calibration),
+        GelSightR15(rig.right_sensor.source, rig.right_sensor.calibration),
+        description,
+    )

@@ -76,28 +76,43 @@ def open_campaign_dataset(out: Path, campaign: Campaign, rig: Rig) -> Dataset:
             name = ds.meta.campaign.get("name", "?")
             ds.close()
             raise DatasetError(
-                f"{out}: holds trials of another campaign ('{name}', fingerprint {str(stored)[:12]}); this one is "
-                f"'{campaign.name}' ({fingerprint[:12]}). Record into another folder, or use the campaign file that made it."
+                f"{out}: holds trials of another campaign ('{name}', fingerprint {str(stored)[:12]}); this "
+                "one is "
+                f"'{campaign.name}' ({fingerprint[:12]}). Record into another folder, or use the campaign "
+                "file that made it."
             )
         changed = _simulator_changes(ds.meta.rig_description.get("sim"), rig.description.get("sim"))
         if changed:
             ds.close()
             raise DatasetError(
-                f"{out}: its trials come from a simulator with other constants ({', '.join(changed)}); resuming would mix "
-                "two simulators in one dataset. Record into another folder (or remove this one to record it again)."
+                f"{out}: its trials come from a simulator with other constants ({', '.join(changed)}); "
+                "resuming would mix "
+                "two simulators in one dataset. Record into another folder (or remove this one to record it "
+                "again)."
             )
         return ds
     w, h = (campaign.rig.image_size[0], campaign.rig.image_size[1])
     meta = DatasetMeta(
-        name=campaign.name, rig=campaign.rig.kind, rig_description=rig.description, image_width=w, image_height=h,
-        logging_rate_hz=1.0 / rig.arm.period_s, labels=campaign.labels,
-        campaign={"name": campaign.name, "fingerprint": fingerprint, "gripforce": __version__,
-                  "config": campaign.model_dump(mode="json")},
+        name=campaign.name,
+        rig=campaign.rig.kind,
+        rig_description=rig.description,
+        image_width=w,
+        image_height=h,
+        logging_rate_hz=1.0 / rig.arm.period_s,
+        labels=campaign.labels,
+        campaign={
+            "name": campaign.name,
+            "fingerprint": fingerprint,
+            "gripforce": __version__,
+            "config": campaign.model_dump(mode="json"),
+        },
     )
     return Dataset.create(out, meta)
 
 
-def _one_trial(rig: Rig, lock: Interlock, trial: PlannedTrial, campaign: Campaign, ds: Dataset) -> TrialStatus:
+def _one_trial(
+    rig: Rig, lock: Interlock, trial: PlannedTrial, campaign: Campaign, ds: Dataset
+) -> TrialStatus:
     """One trial, recorded; raises _Fault (recorded failed, rig safe) or _Stop (the campaign must end)."""
     g = trial.grip
     nominal = campaign.nominal_width_mm(g.part, g.face)
@@ -111,8 +126,10 @@ def _one_trial(rig: Rig, lock: Interlock, trial: PlannedTrial, campaign: Campaig
         if state.state != "HOLDING":
             raise DeviceError(f"gripper reports {state.state} after the grip, not HOLDING")
         if nominal is not None and abs(state.width_mm - nominal) > campaign.rig.width_tolerance_mm:
-            raise DeviceError(f"the gripper closed at {state.width_mm:.1f} mm on a part of nominal width {nominal:.1f} mm "
-                              f"(tolerance {campaign.rig.width_tolerance_mm:g} mm): wrong part or surface, or not seated?")
+            raise DeviceError(
+                f"the gripper closed at {state.width_mm:.1f} mm on a part of nominal width {nominal:.1f} mm "
+                f"(tolerance {campaign.rig.width_tolerance_mm:g} mm): wrong part or surface, or not seated?"
+            )
         images = rig.left.read().image, rig.right.read().image
         result = run_pull(rig.arm, campaign.profile, campaign.limits)
     except ClampedError as exc:  # the interlock refused a motion: nothing moved
@@ -124,24 +141,49 @@ def _one_trial(rig: Rig, lock: Interlock, trial: PlannedTrial, campaign: Campaig
         raise
     world = rig.world
     seed = getattr(world, "current_seed", None)
-    true_slip = world.grip.slip_force_n if world is not None and world.grip is not None and fault is None else None
+    true_slip = (
+        world.grip.slip_force_n if world is not None and world.grip is not None and fault is None else None
+    )
     left, right = images if images is not None else (None, None)
     try:
         halted = _make_safe(rig, lock, nominal)
     except ClampedError as unsafe:
         reason = unsafe.why if fault is None else f"{type(fault).__name__}: {fault}; then {unsafe.why}"
-        ds.append(g, TrialOutcome(TrialStatus.FAILED, fault=reason, seed=seed), left, right, None, splits=(trial.role,))
-        raise _Stop(f"trial {g.key}: {unsafe}", recorded=TrialStatus.FAILED,
-                    fault=None if fault is None else f"{g.key}: {fault}") from None
+        ds.append(
+            g,
+            TrialOutcome(TrialStatus.FAILED, fault=reason, seed=seed),
+            left,
+            right,
+            None,
+            splits=(trial.role,),
+        )
+        raise _Stop(
+            f"trial {g.key}: {unsafe}",
+            recorded=TrialStatus.FAILED,
+            fault=None if fault is None else f"{g.key}: {fault}",
+        ) from None
     if fault is not None:
-        ds.append(g, TrialOutcome(TrialStatus.FAILED, fault=f"{type(fault).__name__}: {fault}", seed=seed), left, right,
-                  None, splits=(trial.role,))
+        ds.append(
+            g,
+            TrialOutcome(TrialStatus.FAILED, fault=f"{type(fault).__name__}: {fault}", seed=seed),
+            left,
+            right,
+            None,
+            splits=(trial.role,),
+        )
         if halted:
             raise _Stop(halted, recorded=TrialStatus.FAILED, fault=f"{g.key}: {fault}")
         raise _Fault(str(fault)) from fault
-    lab = label_pull(result.log.t, result.log.f_des, result.log.f_z, campaign.labels,
-                     passed_dz=result.stopped_by == "displacement")
-    outcome = TrialOutcome(lab.status, lab.f_max_n, lab.t_slip_s, lab.label, lab.reason, seed=seed, true_slip_force_n=true_slip)
+    lab = label_pull(
+        result.log.t,
+        result.log.f_des,
+        result.log.f_z,
+        campaign.labels,
+        passed_dz=result.stopped_by == "displacement",
+    )
+    outcome = TrialOutcome(
+        lab.status, lab.f_max_n, lab.t_slip_s, lab.label, lab.reason, seed=seed, true_slip_force_n=true_slip
+    )
     ds.append(g, outcome, images[0], images[1], result.log, splits=(trial.role,))
     if halted:
         raise _Stop(halted, recorded=lab.status)
@@ -167,19 +209,29 @@ def _make_safe(rig: Rig, lock: Interlock, part_width_mm: float | None) -> str | 
     try:
         rig.arm.stop_force_mode()
     except GripforceError as exc:  # releasing now could let force mode drive the arm off freely
-        raise ClampedError(f"force mode could not be confirmed off ({exc}), so the jaws were not opened") from None
+        raise ClampedError(
+            f"force mode could not be confirmed off ({exc}), so the jaws were not opened"
+        ) from None
     lock.release(part_width_mm)
     try:
         safety = rig.arm.safety()
     except GripforceError as exc:
-        return f"the arm's safety state cannot be read ({exc}); the gripper is open. Check the arm, then rerun to resume"
+        return (
+            f"the arm's safety state cannot be read ({exc}); the gripper is open. "
+            "Check the arm, then rerun to resume"
+        )
     if safety is not SafetyState.NORMAL:
-        return (f"the arm is in {safety.value}; the gripper is open. Clear the stop on the pendant, then rerun the same "
-                "command to resume")
+        return (
+            f"the arm is in {safety.value}; the gripper is open. "
+            "Clear the stop on the pendant, then rerun the same command to resume"
+        )
     try:
         lock.retreat()
     except GripforceError as exc:
-        return f"the arm could not retreat ({exc}); the gripper is open. Move the arm clear, then rerun to resume"
+        return (
+            f"the arm could not retreat ({exc}); the gripper is open. "
+            "Move the arm clear, then rerun to resume"
+        )
     return None
 
 
@@ -188,7 +240,7 @@ def _leave_still(rig: Rig, lock: Interlock, part_width_mm: float | None) -> None
     try:
         rig.arm.stop_force_mode()
         lock.release(part_width_mm)
-    except Exception:  # noqa: BLE001 - already leaving; the next run's start-up recovers the gripper
+    except Exception:
         pass
 
 
@@ -198,8 +250,10 @@ def _start(rig: Rig, lock: Interlock) -> str | None:
     rig.arm.stop_force_mode()
     safety = rig.arm.safety()
     if safety is not SafetyState.NORMAL:
-        raise _Stop(f"the arm is in {safety.value} before the first trial: nothing moved. Clear it on the pendant, "
-                    "then rerun the same command")
+        raise _Stop(
+            f"the arm is in {safety.value} before the first trial: nothing moved. Clear it on the pendant, "
+            "then rerun the same command"
+        )
     try:
         return lock.recover()
     except ClampedError as exc:

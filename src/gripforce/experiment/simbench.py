@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -18,13 +17,22 @@ from gripforce.sim.rig import SimArm, SimGripper, SimTactile, SimWorld
 
 __all__ = ["bench_sim"]
 
-_CASES = [("gear", "face", 0.0, 30.0), ("ball_bearing", "lateral", 0.0, 0.0), ("axle_long", "lateral", 60.0, 0.0)]
+_CASES = [
+    ("gear", "face", 0.0, 30.0),
+    ("ball_bearing", "lateral", 0.0, 0.0),
+    ("axle_long", "lateral", 60.0, 0.0),
+]
 
 
 def _one_setting(size: tuple[int, int], shadow: bool, trials: int, batch: int) -> dict[str, Any]:
     cfg = SimConfig(optics=OpticsConfig(shadow=shadow))
     world = SimWorld(builtin_parts(), cfg, image_size=size, seed=0)
-    arm, gripper, left, right = SimArm(world), SimGripper(world), SimTactile(world, "left"), SimTactile(world, "right")
+    arm, gripper, left, right = (
+        SimArm(world),
+        SimGripper(world),
+        SimTactile(world, "left"),
+        SimTactile(world, "right"),
+    )
     for dev in (arm, gripper, left, right):
         dev.connect()
     t_grip = t_render = t_pull = 0.0
@@ -45,8 +53,12 @@ def _one_setting(size: tuple[int, int], shadow: bool, trials: int, batch: int) -
             t_grip, t_render, t_pull = t_grip + t1 - t0, t_render + t2 - t1, t_pull + t3 - t2
     per_trial = (t_grip + t_render + t_pull) / trials
     out: dict[str, Any] = {
-        "size": f"{size[0]}x{size[1]}", "shadow": shadow, "trials": trials,
-        "grip_ms": 1e3 * t_grip / trials, "render_pair_ms": 1e3 * t_render / trials, "pull_ms": 1e3 * t_pull / trials,
+        "size": f"{size[0]}x{size[1]}",
+        "shadow": shadow,
+        "trials": trials,
+        "grip_ms": 1e3 * t_grip / trials,
+        "render_pair_ms": 1e3 * t_render / trials,
+        "pull_ms": 1e3 * t_pull / trials,
         "trials_per_s": 1.0 / per_trial,
     }
     # the same images rendered `batch` trials at a time (2 * batch maps per taxim call)
@@ -63,8 +75,13 @@ def _one_setting(size: tuple[int, int], shadow: bool, trials: int, batch: int) -
     return out
 
 
-def bench_sim(sizes: list[tuple[int, int]], trials: int = 4, batch: int = 8, shadows: tuple[bool, ...] = (False, True),
-              progress: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+def bench_sim(
+    sizes: list[tuple[int, int]],
+    trials: int = 4,
+    batch: int = 8,
+    shadows: tuple[bool, ...] = (False, True),
+    progress: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
     """Measure every (size, shadow) setting; returns one row per setting, each also given to
     ``progress`` as it is measured."""
     rows = []

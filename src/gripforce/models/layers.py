@@ -59,8 +59,15 @@ class Interpreter(nn.Module):
     prediction time, "fg_line" needs F_G.
     """
 
-    def __init__(self, in_features: int, units: tuple[int, ...] = (512, 256, 128, 64), dropout: float = 0.5,
-                 theta: bool = False, grip_force: bool = False, prior: str = "none") -> None:
+    def __init__(
+        self,
+        in_features: int,
+        units: tuple[int, ...] = (512, 256, 128, 64),
+        dropout: float = 0.5,
+        theta: bool = False,
+        grip_force: bool = False,
+        prior: str = "none",
+    ) -> None:
         super().__init__()
         if prior not in PRIORS:
             raise ValueError(f"prior '{prior}': must be one of {', '.join(PRIORS)}")
@@ -73,7 +80,9 @@ class Interpreter(nn.Module):
                 layers.append(nn.Dropout(dropout))
             width = n
         head = nn.Linear(width, 1)
-        if prior != "none":  # start near the baseline, with gradients flowing (an all-zero head would block them)
+        if (
+            prior != "none"
+        ):  # start near the baseline, with gradients flowing (an all-zero head would block them)
             with torch.no_grad():
                 head.weight.mul_(0.1)
                 head.bias.zero_()
@@ -81,7 +90,9 @@ class Interpreter(nn.Module):
         self.mlp = nn.Sequential(*layers)
         if prior != "none":  # only then: checkpoints of models without it load as they were saved
             k = len(design_columns(prior, torch.zeros(1), torch.zeros(1), torch.zeros(1)))
-            self.register_buffer("prior", torch.cat([torch.tensor([0.5]), torch.zeros(k - 1)]))  # normalised labels
+            self.register_buffer(
+                "prior", torch.cat([torch.tensor([0.5]), torch.zeros(k - 1)])
+            )  # normalised labels
 
     @property
     def needs_theta(self) -> bool:
@@ -95,11 +106,20 @@ class Interpreter(nn.Module):
     def needs_surface(self) -> bool:
         return self.prior_name == "configuration"
 
-    def forward(self, features: torch.Tensor, theta_deg: torch.Tensor | None = None,
-                grip_force_n: torch.Tensor | None = None, lateral: torch.Tensor | None = None) -> torch.Tensor:
-        # features (B, F), theta_deg (B,), grip_force_n (B,), lateral (B,) 1 for a lateral grip -> (B,) in [0, 1]
-        for needed, given, name in ((self.needs_theta, theta_deg, "theta_deg"), (self.needs_grip_force, grip_force_n, "grip_force_n"),
-                                    (self.needs_surface, lateral, "lateral")):
+    def forward(
+        self,
+        features: torch.Tensor,
+        theta_deg: torch.Tensor | None = None,
+        grip_force_n: torch.Tensor | None = None,
+        lateral: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        # features (B, F), theta_deg (B,), grip_force_n (B,), lateral (B,) 1 for a lateral grip
+        # -> (B,) in [0, 1]
+        for needed, given, name in (
+            (self.needs_theta, theta_deg, "theta_deg"),
+            (self.needs_grip_force, grip_force_n, "grip_force_n"),
+            (self.needs_surface, lateral, "lateral"),
+        ):
             if needed and given is None:
                 raise ValueError(f"this model takes {name} as an input; pass it")
         if self.theta:
@@ -108,9 +128,12 @@ class Interpreter(nn.Module):
             features = torch.cat([features, (grip_force_n.to(features.dtype) / 60.0)[:, None]], dim=1)
         z = self.mlp(features).squeeze(1)
         if self.prior_name != "none":
-            cols = design_columns(self.prior_name, grip_force_n.to(z.dtype),
-                                  lateral.to(z.dtype) if lateral is not None else None,
-                                  theta_deg.to(z.dtype) if theta_deg is not None else None)
+            cols = design_columns(
+                self.prior_name,
+                grip_force_n.to(z.dtype),
+                lateral.to(z.dtype) if lateral is not None else None,
+                theta_deg.to(z.dtype) if theta_deg is not None else None,
+            )
             base = (torch.stack(cols, dim=1) @ self.prior.to(z.dtype)).clamp(0.01, 0.99)
             z = z + torch.log(base / (1.0 - base))
         return torch.sigmoid(z)

@@ -47,10 +47,18 @@ def create_model(name: str, **args: Any) -> nn.Module:
         typed = _arguments(name).model_validate(args)
     except pydantic.ValidationError as exc:
         rules = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
-        raise ConfigError(f"model '{name}': {rules} (its arguments: {', '.join(_arguments(name).model_fields)})") from None
+        raise ConfigError(
+            f"model '{name}': {rules} (its arguments: {', '.join(_arguments(name).model_fields)})"
+        ) from None
     try:
         return _REGISTRY[name](**{k: getattr(typed, k) for k in args})
-    except (TypeError, ValueError, RuntimeError, OverflowError, IndexError) as exc:  # widths too small for the input
+    except (
+        TypeError,
+        ValueError,
+        RuntimeError,
+        OverflowError,
+        IndexError,
+    ) as exc:  # widths too small for the input
         shown = {k: v for k, v in args.items() if k not in ("input_size", "theta", "grip_force", "prior")}
         raise ConfigError(f"model '{name}': model_args {shown}: {exc}") from None
 
@@ -61,9 +69,14 @@ def _arguments(name: str) -> type[pydantic.BaseModel]:
     factory = _REGISTRY[name]
     target = factory.__init__ if isinstance(factory, type) else factory
     hints = typing.get_type_hints(target)
-    fields = {p.name: (hints.get(p.name, Any), p.default if p.default is not inspect.Parameter.empty else ...)
-              for p in inspect.signature(target).parameters.values() if p.name != "self"}
-    return pydantic.create_model(f"{name}_arguments", __config__=pydantic.ConfigDict(extra="forbid"), **fields)
+    fields = {
+        p.name: (hints.get(p.name, Any), p.default if p.default is not inspect.Parameter.empty else ...)
+        for p in inspect.signature(target).parameters.values()
+        if p.name != "self"
+    }
+    return pydantic.create_model(
+        f"{name}_arguments", __config__=pydantic.ConfigDict(extra="forbid"), **fields
+    )
 
 
 def model_arguments(name: str) -> dict[str, Any]:

@@ -37,8 +37,13 @@ class ResNet18Pair(nn.Module):
         self.trunk = trunk
         self.interpreter = Interpreter(2 * 512, tuple(dense), dropout, theta, grip_force, prior)
 
-    def forward(self, pair: torch.Tensor, theta_deg: torch.Tensor | None = None,
-                grip_force_n: torch.Tensor | None = None, lateral: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self,
+        pair: torch.Tensor,
+        theta_deg: torch.Tensor | None = None,
+        grip_force_n: torch.Tensor | None = None,
+        lateral: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         b = pair.shape[0]
         feats = self.trunk(pair.flatten(0, 1)).view(b, 2 * 512)
         return self.interpreter(feats, theta_deg, grip_force_n, lateral)

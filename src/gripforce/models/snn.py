@@ -84,8 +84,13 @@ class StabilityNet(nn.Module):
         left, right = both.view(b, 2, *both.shape[1:]).unbind(1)
         return self.decoder(torch.cat([left, right], dim=1)).flatten(1)
 
-    def forward(self, pair: torch.Tensor, theta_deg: torch.Tensor | None = None,
-                grip_force_n: torch.Tensor | None = None, lateral: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self,
+        pair: torch.Tensor,
+        theta_deg: torch.Tensor | None = None,
+        grip_force_n: torch.Tensor | None = None,
+        lateral: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         return self.interpreter(self._features(pair), theta_deg, grip_force_n, lateral)
 
 
@@ -100,6 +105,14 @@ def snn_narrow(
 ) -> StabilityNet:
     """The demo's SNN: the paper's architecture with a quarter of its filters (16..128 instead of
     64..512) and its dense head; minutes per fold on a 2-core CPU at 64 x 48."""
-    return StabilityNet(input_size, theta, grip_force, prior, stem=16, encoder=(32, 64, 128), decoder=(64, 32, 16, 16),
-                        dense=dense, dropout=dropout)
-
+    return StabilityNet(
+        input_size,
+        theta,
+        grip_force,
+        prior,
+        stem=16,
+        encoder=(32, 64, 128),
+        decoder=(64, 32, 16, 16),
+        dense=dense,
+        dropout=dropout,
+    )

@@ -38,14 +38,18 @@ class PoseRange(ConfigModel):
     theta_step_deg: positive() = 15.0
 
     @model_validator(mode="after")
-    def _ordered(self) -> "PoseRange":
+    def _ordered(self) -> PoseRange:
         check_ordered(self, "y_mm", "z_mm", "theta_deg")
         return self
 
     def count(self) -> int:
         """How many grid points :meth:`grid` gives, without building them."""
         n = 1
-        for (lo, hi), step in ((self.y_mm, self.y_step_mm), (self.z_mm, self.z_step_mm), (self.theta_deg, self.theta_step_deg)):
+        for (lo, hi), step in (
+            (self.y_mm, self.y_step_mm),
+            (self.z_mm, self.z_step_mm),
+            (self.theta_deg, self.theta_step_deg),
+        ):
             n *= int(math.floor((hi - lo) / step + 1e-9)) + 1
         return n
 
@@ -77,16 +81,27 @@ class Part(ConfigModel):
 
     name: str = Field(pattern=r"^[a-z0-9_]+$", description="Identifier, as stored in the dataset.")
     title: str = ""
-    role: Literal["train", "validation"] = Field("train", description="The part's default split (the paper's Table I).")
-    faces: dict[str, PoseRange] = Field(description="Grippable surfaces ('face', 'lateral') and their pose ranges.")
+    role: Literal["train", "validation"] = Field(
+        "train", description="The part's default split (the paper's Table I)."
+    )
+    faces: dict[str, PoseRange] = Field(
+        description="Grippable surfaces ('face', 'lateral') and their pose ranges."
+    )
     shape: dict[str, Any] | None = Field(
-        None, description="The simulator's model of its shape (docs/simulator.md); a part only the real rig grips needs none.")
+        None,
+        description="The simulator's model of its shape (docs/simulator.md); a part only the real rig grips "
+        "needs none.",
+    )
     material: dict[str, Any] | None = Field(
-        None, description="The simulator's model of its surface (docs/simulator.md); None: the default material.")
-    source: Path | None = Field(None, exclude=True, description="The YAML file it was read from (set by load_part).")
+        None,
+        description="The simulator's model of its surface (docs/simulator.md); None: the default material.",
+    )
+    source: Path | None = Field(
+        None, exclude=True, description="The YAML file it was read from (set by load_part)."
+    )
 
     @model_validator(mode="after")
-    def _faces_known(self) -> "Part":
+    def _faces_known(self) -> Part:
         check_surfaces(self.faces)
         return self
 

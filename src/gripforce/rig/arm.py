@@ -23,12 +23,14 @@ stop is read every cycle; every exit path stops force mode.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+
 from gripforce.errors import MissingPackageError
 from gripforce.rig.base import (
     Device,
@@ -51,7 +53,9 @@ Pose = tuple[float, float, float, float, float, float]
 # RTDE safety_status_bits (RTDE guide).
 _BIT_PROTECTIVE = 1 << 2
 _BITS_EMERGENCY = (1 << 5) | (1 << 6) | (1 << 7)
-_BITS_FAULT = (1 << 4) | (1 << 8) | (1 << 9) | (1 << 10)  # safeguard stop, violation, fault, stopped by safety
+_BITS_FAULT = (
+    (1 << 4) | (1 << 8) | (1 << 9) | (1 << 10)
+)  # safeguard stop, violation, fault, stopped by safety
 _ROBOT_MODE_RUNNING = 7
 _FLIP_X = (0.0, 0.0, 0.0, math.pi, 0.0, 0.0)  # a half turn about x
 
@@ -112,7 +116,9 @@ class UR5e(Device):
         if self._pipe is None:
             raise NotConnectedError(f"UR5e at {self.config.host}: not connected")
         if self._lost:
-            raise DeviceError(f"UR5e at {self.config.host}: the RTDE connection was lost; check the network and rerun")
+            raise DeviceError(
+                f"UR5e at {self.config.host}: the RTDE connection was lost; check the network and rerun"
+            )
         what = str(req[2] if req[0] == "call" else req[0])
         try:
             self._pipe.send(req)
@@ -122,7 +128,9 @@ class UR5e(Device):
             status, value = self._pipe.recv()
         except (EOFError, OSError):
             self._lost = True
-            raise DeviceError(f"UR5e at {self.config.host}: the ur_rtde worker ended (the RTDE link broke)") from None
+            raise DeviceError(
+                f"UR5e at {self.config.host}: the ur_rtde worker ended (the RTDE link broke)"
+            ) from None
         if status != "ok":
             raise DeviceError(f"UR5e at {self.config.host}: {what}: {value}")
         return value
@@ -153,17 +161,20 @@ class UR5e(Device):
 
         self._proc, self._pipe = start_worker()
         try:
-            self._sample = self._request("connect", self.config.host, self.config.frequency_hz, control,
-                                         timeout_s=30.0 + self.config.script_timeout_s)
+            self._sample = self._request(
+                "connect",
+                self.config.host,
+                self.config.frequency_hz,
+                control,
+                timeout_s=30.0 + self.config.script_timeout_s,
+            )
         except DeviceError as exc:
             raise DeviceError(f"cannot connect over RTDE: {exc}") from exc
 
     def _end_worker(self) -> None:
         if not self._lost:
-            try:
+            with contextlib.suppress(DeviceError):  # closing goes on whatever happened
                 self._request("close")
-            except DeviceError:
-                pass  # closing goes on whatever happened
         self._pipe.close()
         self._proc.join(timeout=0.0 if self._lost else 5.0)  # a worker of a broken link may hang in ur_rtde
         if self._proc.is_alive():
@@ -190,8 +201,10 @@ class UR5e(Device):
             self._call("reuploadScript", timeout_s=self.config.script_timeout_s)
         while not self._state()["program_running"]:
             if time.monotonic() > deadline:
-                raise DeviceTimeout(f"UR5e at {self.config.host}: the control script did not start within "
-                                    f"{self.config.script_timeout_s:g} s")
+                raise DeviceTimeout(
+                    f"UR5e at {self.config.host}: the control script did not start within "
+                    f"{self.config.script_timeout_s:g} s"
+                )
             time.sleep(0.01)
         self._watchdog_armed = False
 
@@ -210,24 +223,37 @@ class UR5e(Device):
         self._check_safe("refusing to move")
         if speed_mm_s is None:
             cfg = self.config
-            ok = self._call("moveJ_IK", list(pose), math.radians(cfg.joint_speed_deg_s),
-                            math.radians(cfg.joint_acceleration_deg_s2), timeout_s=120.0)
+            ok = self._call(
+                "moveJ_IK",
+                list(pose),
+                math.radians(cfg.joint_speed_deg_s),
+                math.radians(cfg.joint_acceleration_deg_s2),
+                timeout_s=120.0,
+            )
         else:
             here = np.asarray(self._sample["pose"][:3])
             duration = float(np.linalg.norm(np.asarray(pose[:3]) - here)) * 1000.0 / speed_mm_s
-            ok = self._call("moveL", list(pose), speed_mm_s / 1000.0, self.config.acceleration_mm_s2 / 1000.0,
-                            timeout_s=2.0 * duration + 10.0)
+            ok = self._call(
+                "moveL",
+                list(pose),
+                speed_mm_s / 1000.0,
+                self.config.acceleration_mm_s2 / 1000.0,
+                timeout_s=2.0 * duration + 10.0,
+            )
         if not ok:
             self.safety()
-            raise DeviceError(f"UR5e at {self.config.host}: {'moveJ' if speed_mm_s is None else 'moveL'} to {_fmt(pose)} "
-                              f"did not complete ({self.fault_detail or 'refused by the controller'})")
+            raise DeviceError(
+                f"UR5e at {self.config.host}: {'moveJ' if speed_mm_s is None else 'moveL'} to {_fmt(pose)} "
+                f"did not complete ({self.fault_detail or 'refused by the controller'})"
+            )
 
     def move_to(self, pose: GripPoseCommand) -> None:
         try:
             reference = self.config.surfaces[pose.part][pose.face]
         except KeyError:
-            raise DeviceError(f"UR5e: no reference pose taught for {pose.part}/{pose.face} "
-                              f"(campaign rig.arm.surfaces)") from None
+            raise DeviceError(
+                f"UR5e: no reference pose taught for {pose.part}/{pose.face} (campaign rig.arm.surfaces)"
+            ) from None
         target = grip_tcp_pose(reference, pose.y_mm, pose.z_mm, pose.theta_deg)
         approach = pose_mul(target, (0.0, 0.0, -self.config.approach_mm / 1000.0, 0.0, 0.0, 0.0))
         self._move(approach)  # joint space: from wherever the last trial left the arm
@@ -236,7 +262,10 @@ class UR5e(Device):
     def retreat(self) -> None:
         self.stop_force_mode()
         here = self._state()["pose"]
-        self._move(pose_mul(here, (0.0, 0.0, -self.config.retreat_mm / 1000.0, 0.0, 0.0, 0.0)), self.config.move_speed_mm_s)
+        self._move(
+            pose_mul(here, (0.0, 0.0, -self.config.retreat_mm / 1000.0, 0.0, 0.0, 0.0)),
+            self.config.move_speed_mm_s,
+        )
 
     # -- the pull -------------------------------------------------------------------------
     def zero_ft_sensor(self) -> None:
@@ -258,12 +287,21 @@ class UR5e(Device):
             raise DeviceError("UR5e: force mode before zero_ft_sensor() fixed the pull's frame")
         dev = limits.deviation_mm / 1000.0
         # limits: the compliant axis (z) gets its speed, the others their allowed deviation (m, rad)
-        ok = self._call("forceMode", list(self._task_frame), [0, 0, 1, 0, 0, 0], [float(w) for w in wrench], 2,
-                        [dev, dev, limits.speed_mm_s / 1000.0, 0.17, 0.17, 0.17])
+        ok = self._call(
+            "forceMode",
+            list(self._task_frame),
+            [0, 0, 1, 0, 0, 0],
+            [float(w) for w in wrench],
+            2,
+            [dev, dev, limits.speed_mm_s / 1000.0, 0.17, 0.17, 0.17],
+        )
         self._in_force_mode = True
         if not ok:
             self.safety()
-            raise DeviceError(f"UR5e at {self.config.host}: force mode refused ({self.fault_detail or 'script not running'})")
+            raise DeviceError(
+                f"UR5e at {self.config.host}: force mode refused "
+                f"({self.fault_detail or 'script not running'})"
+            )
 
     def stop_force_mode(self) -> None:
         """Leave force mode; never raises. With the RTDE link in doubt, the dashboard server's
@@ -276,7 +314,9 @@ class UR5e(Device):
             if running and self._in_force_mode and not self._call("forceModeStop"):
                 raise DeviceError("forceModeStop failed")
             if running and self._watchdog_armed:
-                self._call("stopScript")  # the watchdog cannot be disarmed: the next motion uploads the script again
+                self._call(
+                    "stopScript"
+                )  # the watchdog cannot be disarmed: the next motion uploads the script again
             ended = True
         except DeviceError:
             pass
@@ -291,8 +331,10 @@ class UR5e(Device):
         self._sample, self._sample_fresh = sample, True
         if not sample["linked"] or not sample["fresh"]:
             self._lost = True
-            raise DeviceTimeout(f"UR5e at {self.config.host}: no new RTDE data for {self.config.stale_after_s:g} s "
-                                f"({'connection lost' if not sample['linked'] else 'stream stalled'})")
+            raise DeviceTimeout(
+                f"UR5e at {self.config.host}: no new RTDE data for {self.config.stale_after_s:g} s "
+                f"({'connection lost' if not sample['linked'] else 'stream stalled'})"
+            )
         return sample["timestamp"]
 
     def _task(self) -> Rotation:
@@ -327,7 +369,10 @@ def _safety_of(s: dict | None, lost: bool, in_force_mode: bool) -> tuple[SafetyS
         return SafetyState.FAULT, "RTDE connection lost"
     bits, mode = s["safety_bits"], s["robot_mode"]
     if bits & _BIT_PROTECTIVE:
-        return SafetyState.PROTECTIVE_STOP, "protective stop: clear it on the pendant (or dashboard 'unlock protective stop')"
+        return (
+            SafetyState.PROTECTIVE_STOP,
+            "protective stop: clear it on the pendant (or dashboard 'unlock protective stop')",
+        )
     if bits & _BITS_EMERGENCY:
         return SafetyState.EMERGENCY_STOP, "emergency stop"
     if bits & _BITS_FAULT:
@@ -379,12 +424,17 @@ def probe_arm(config: UR5eConfig) -> str:
         detail = f" ({detail})" if detail else ""
         version, remote = dashboard(config.host, ["PolyscopeVersion", "is in remote control"])
         if remote.lower() == "false":
-            raise DeviceError(f"UR5e at {config.host}: not in remote control ({version}): switch the pendant to "
-                              "Remote (Settings > System > Remote Control) so that ur_rtde may upload its script")
+            raise DeviceError(
+                f"UR5e at {config.host}: not in remote control ({version}): switch the pendant to "
+                "Remote (Settings > System > Remote Control) so that ur_rtde may upload its script"
+            )
         if state is not SafetyState.NORMAL:
             raise DeviceError(f"UR5e at {config.host}: safety {state.value}{detail}")
-        return (f"safety {state.value}{detail}, robot mode {s['robot_mode']}, TCP {_fmt(s['pose'])}, "
-                f"F/T force [{', '.join(f'{v:.1f}' for v in s['force'][:3])}] N; {version}, remote control {remote}")
+        return (
+            f"safety {state.value}{detail}, robot mode {s['robot_mode']}, TCP {_fmt(s['pose'])}, "
+            f"F/T force [{', '.join(f'{v:.1f}' for v in s['force'][:3])}] N; {version}, remote control "
+            f"{remote}"
+        )
     finally:
         if arm._pipe is not None:
             arm._end_worker()

@@ -15,9 +15,19 @@ __all__ = ["SensorCalibration"]
 class SensorCalibration(ConfigModel):
     """Per-sensor image geometry (docs/rig.md, "Sensor calibration")."""
 
-    crop: tuple[int, int, int, int] | None = Field(None, description="x, y, width, height of the gel in the raw frame, px.")
+    crop: tuple[int, int, int, int] | None = Field(
+        None, description="x, y, width, height of the gel in the raw frame, px."
+    )
     corners: list[tuple[float, float]] | None = Field(
-        None, min_length=4, max_length=4,
-        description="The gel's corners in the (cropped) frame: top-left, top-right, bottom-right, bottom-left, px.")
-    flip: Literal["none", "horizontal", "vertical", "both"] = Field("horizontal", description="Removes the mirror's flip.")
-    output_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field((640, 480), description="Delivered (w, h), px.")
+        None,
+        min_length=4,
+        max_length=4,
+        description="The gel's corners in the (cropped) frame: top-left, top-right, bottom-right, "
+        "bottom-left, px.",
+    )
+    flip: Literal["none", "horizontal", "vertical", "both"] = Field(
+        "horizontal", description="Removes the mirror's flip."
+    )
+    output_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field(
+        (640, 480), description="Delivered (w, h), px."
+    )

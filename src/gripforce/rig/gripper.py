@@ -25,7 +25,16 @@ from gripforce.rig.base import Device, DeviceError, DeviceTimeout, GripperState,
 __all__ = ["WSG50", "GripperRefused", "GRIP_STATES"]
 
 # GRIPSTATE codes of the GCL manual.
-GRIP_STATES = {0: "IDLE", 1: "GRIPPING", 2: "NO_PART", 3: "LOST", 4: "HOLDING", 5: "RELEASING", 6: "POSITIONING", 7: "ERROR"}
+GRIP_STATES = {
+    0: "IDLE",
+    1: "GRIPPING",
+    2: "NO_PART",
+    3: "LOST",
+    4: "HOLDING",
+    5: "RELEASING",
+    6: "POSITIONING",
+    7: "ERROR",
+}
 E_ACCESS_DENIED = "16"  # Weiss status code: what a fast-stopped gripper answers to motion
 
 
@@ -40,7 +49,9 @@ class GripperRefused(DeviceError):
 class WSG50(Device):
     """A WSG-50 on ``host:port``; a context manager."""
 
-    def __init__(self, host: str, port: int = 1000, timeout_s: float = 5.0, motion_timeout_s: float = 15.0) -> None:
+    def __init__(
+        self, host: str, port: int = 1000, timeout_s: float = 5.0, motion_timeout_s: float = 15.0
+    ) -> None:
         self.host, self.port = host, port
         self.timeout_s, self.motion_timeout_s = timeout_s, motion_timeout_s
         self._sock: socket.socket | None = None
@@ -85,12 +96,14 @@ class WSG50(Device):
             self._sock.settimeout(left)
             try:
                 chunk = self._sock.recv(4096)
-            except socket.timeout:
+            except TimeoutError:
                 raise DeviceTimeout(f"WSG-50: no reply to {waiting_for} within its timeout") from None
             except OSError as exc:
                 raise DeviceError(f"WSG-50: connection lost waiting for {waiting_for}: {exc}") from None
             if not chunk:
-                raise DeviceError(f"WSG-50: the gripper closed the connection while {waiting_for} was pending")
+                raise DeviceError(
+                    f"WSG-50: the gripper closed the connection while {waiting_for} was pending"
+                )
             self._buffer += chunk
         line, self._buffer = self._buffer.split(b"\n", 1)
         return line.decode("ascii", errors="replace").strip()
@@ -168,8 +181,11 @@ class WSG50(Device):
         self.command(f"GRIP({force_n:.1f},{width_mm:.1f},{speed_mm_s:.1f})", self.motion_timeout_s)
         state = self.state()
         if state.state != "HOLDING":
-            raise DeviceError(f"WSG-50: after GRIP the gripper is {state.state}, not HOLDING (width {state.width_mm:.1f} mm, "
-                              f"nominal {width_mm:.1f} mm)")
+            raise DeviceError(
+                f"WSG-50: after GRIP the gripper is {state.state}, not HOLDING (width {state.width_mm:.1f} "
+                "mm, "
+                f"nominal {width_mm:.1f} mm)"
+            )
         return state
 
     def release(self, pull_back_mm: float = 10.0, speed_mm_s: float = 50.0) -> None:

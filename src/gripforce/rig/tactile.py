@@ -14,8 +14,8 @@ import time
 import cv2
 import numpy as np
 
-from gripforce.rig.config_tactile import SensorCalibration
 from gripforce.rig.base import Device, DeviceError, DeviceTimeout, Frame, NotConnectedError
+from gripforce.rig.config_tactile import SensorCalibration
 
 __all__ = ["GelSightR15"]
 
@@ -26,8 +26,14 @@ _FLIP = {"horizontal": 1, "vertical": 0, "both": -1}
 class GelSightR15(Device):
     """One R1.5 (a TactileSensor); a context manager."""
 
-    def __init__(self, source: str, calibration: SensorCalibration | None = None, warmup_frames: int = 5,
-                 timeout_s: float = 2.0, reopen_attempts: int = 3) -> None:
+    def __init__(
+        self,
+        source: str,
+        calibration: SensorCalibration | None = None,
+        warmup_frames: int = 5,
+        timeout_s: float = 2.0,
+        reopen_attempts: int = 3,
+    ) -> None:
         self.source, self.calibration = source, calibration or SensorCalibration()
         self.warmup_frames, self.timeout_s, self.reopen_attempts = warmup_frames, timeout_s, reopen_attempts
         self._cap: cv2.VideoCapture | None = None
@@ -44,7 +50,9 @@ class GelSightR15(Device):
         for _ in range(self.warmup_frames):  # exposure and white balance settle in the first frames
             if not cap.read()[0]:
                 cap.release()
-                raise DeviceTimeout(f"GelSight {self.source}: no frame within {self.timeout_s:g} s after opening")
+                raise DeviceTimeout(
+                    f"GelSight {self.source}: no frame within {self.timeout_s:g} s after opening"
+                )
         return cap
 
     def connect(self) -> None:
@@ -88,7 +96,9 @@ class GelSightR15(Device):
         if cal.crop is not None:
             x, y, w, h = cal.crop
             if x + w > img.shape[1] or y + h > img.shape[0]:
-                raise DeviceError(f"GelSight {self.source}: crop {cal.crop} exceeds the {img.shape[1]}x{img.shape[0]} frame")
+                raise DeviceError(
+                    f"GelSight {self.source}: crop {cal.crop} exceeds the {img.shape[1]}x{img.shape[0]} frame"
+                )
             img = img[y : y + h, x : x + w]
         out_w, out_h = cal.output_size
         if cal.corners is not None:

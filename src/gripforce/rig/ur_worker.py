@@ -15,19 +15,31 @@ RTDE watchdog armed for a pull stops the control script.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import time
 from typing import Any
 
-RECEIVED = ["timestamp", "actual_TCP_pose", "actual_TCP_force", "robot_mode", "safety_mode", "safety_status_bits",
-            "runtime_state", "robot_status_bits"]
+RECEIVED = [
+    "timestamp",
+    "actual_TCP_pose",
+    "actual_TCP_force",
+    "robot_mode",
+    "safety_mode",
+    "safety_status_bits",
+    "runtime_state",
+    "robot_status_bits",
+]
 
 
 def _sample(c: Any, r: Any) -> dict[str, Any]:
     return {
-        "timestamp": float(r.getTimestamp()), "pose": list(r.getActualTCPPose()), "force": list(r.getActualTCPForce()),
-        "safety_bits": int(r.getSafetyStatusBits()), "robot_mode": int(r.getRobotMode()),
+        "timestamp": float(r.getTimestamp()),
+        "pose": list(r.getActualTCPPose()),
+        "force": list(r.getActualTCPForce()),
+        "safety_bits": int(r.getSafetyStatusBits()),
+        "robot_mode": int(r.getRobotMode()),
         "program_running": bool(c.isProgramRunning()) if c is not None else None,
         "linked": bool(r.isConnected() and (c is None or c.isConnected())),
     }
@@ -77,17 +89,15 @@ def serve(conn: Any) -> None:
             else:
                 raise ValueError(f"unknown request {op!r}")
             conn.send(("ok", value))
-        except Exception as exc:  # noqa: BLE001 - every failure goes back to the driver as text
+        except Exception as exc:
             try:
                 conn.send(("err", f"{type(exc).__name__}: {exc}"))
             except OSError:
                 break
     for iface in (c, r):
         if iface is not None:
-            try:
+            with contextlib.suppress(Exception):
                 iface.disconnect()
-            except Exception:  # noqa: BLE001 - leaving anyway
-                pass
     os._exit(0)  # skip ur_rtde's destructors at interpreter exit: they are what can crash
 
 

@@ -25,16 +25,35 @@ __all__ = ["CHECKPOINT_FORMAT", "checkpoint_info", "save_checkpoint", "load_chec
 CHECKPOINT_FORMAT = 1
 
 
-def checkpoint_info(arch: str, arch_args: dict[str, Any], preprocess: PreprocessSpec, theta: bool, labels: LabelParams,
-                    data_fingerprint: str, train_config: dict[str, Any], fold: int | None, metrics: dict[str, Any],
-                    grip_force: bool = False, surface: bool = False) -> dict[str, Any]:
+def checkpoint_info(
+    arch: str,
+    arch_args: dict[str, Any],
+    preprocess: PreprocessSpec,
+    theta: bool,
+    labels: LabelParams,
+    data_fingerprint: str,
+    train_config: dict[str, Any],
+    fold: int | None,
+    metrics: dict[str, Any],
+    grip_force: bool = False,
+    surface: bool = False,
+) -> dict[str, Any]:
     """The self-description of a checkpoint; ``theta``, ``grip_force`` and ``surface`` say
     which inputs beside the image pair the model takes."""
     return {
-        "format": CHECKPOINT_FORMAT, "gripforce": __version__, "arch": arch, "arch_args": arch_args,
-        "preprocess": preprocess.model_dump(mode="json"), "theta": theta, "grip_force": grip_force,
-        "surface": surface,        "labels": labels.model_dump(mode="json"),
-        "data_fingerprint": data_fingerprint, "train_config": train_config, "fold": fold, "metrics": metrics,
+        "format": CHECKPOINT_FORMAT,
+        "gripforce": __version__,
+        "arch": arch,
+        "arch_args": arch_args,
+        "preprocess": preprocess.model_dump(mode="json"),
+        "theta": theta,
+        "grip_force": grip_force,
+        "surface": surface,
+        "labels": labels.model_dump(mode="json"),
+        "data_fingerprint": data_fingerprint,
+        "train_config": train_config,
+        "fold": fold,
+        "metrics": metrics,
     }
 
 

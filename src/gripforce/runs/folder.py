@@ -39,10 +39,14 @@ class RunRecord(BaseModel):
     dataset: str = Field("", description="The dataset folder, resolved.")
     data_fingerprint: str = Field("", description="The training cache's fingerprint (images, labels, rows).")
     config: dict[str, Any] = Field(description="The TrainConfig, as JSON.")
-    preprocess: dict[str, Any] = Field(default_factory=dict, description="The PreprocessSpec (input size, normalisation).")
+    preprocess: dict[str, Any] = Field(
+        default_factory=dict, description="The PreprocessSpec (input size, normalisation)."
+    )
     labels: dict[str, Any] = Field(default_factory=dict, description="The label normalisation (LabelParams).")
     image_size: tuple[int, int] | None = Field(None, description="The raw frames' (width, height), px.")
-    fold_trials: list[list[int]] = Field(default_factory=list, description="Trial ids of each fold's held-out part.")
+    fold_trials: list[list[int]] = Field(
+        default_factory=list, description="Trial ids of each fold's held-out part."
+    )
 
     @property
     def frame_size(self) -> tuple[int, int]:
@@ -62,16 +66,24 @@ class CVSummary(BaseModel):
     folds: int = Field(description="K of the run.")
     folds_done: list[int] = Field(default_factory=list, description="The folds that had a kept model.")
     baseline_coefficients: dict[str, list[float]] = Field(
-        default_factory=dict, description="Each baseline fitted on all the run's training trials (what evaluate scores "
-        "another dataset with).")
+        default_factory=dict,
+        description="Each baseline fitted on all the run's training trials (what evaluate scores "
+        "another dataset with).",
+    )
     trials: int | None = Field(None, description="Trials predicted; None before any fold finished.")
     accuracy_n: float | None = None
-    precision_n: float | None = Field(None, description="The CV precision, N: what the predictor sizes its interval with.")
+    precision_n: float | None = Field(
+        None, description="The CV precision, N: what the predictor sizes its interval with."
+    )
     rmse_n: float | None = None
-    baselines: dict[str, dict[str, Any]] = Field(default_factory=dict, description="Each baseline's A, P and RMSE on the same trials.")
+    baselines: dict[str, dict[str, Any]] = Field(
+        default_factory=dict, description="Each baseline's A, P and RMSE on the same trials."
+    )
     residual_sd: tuple[float, float] | None = Field(
-        None, description="(a, b) of sd = a + b F, N: a held-out pull's noise about its part's own scale "
-        "(gripforce.calibration.residual_sd_line); what a part's calibration weighs its pulls by.")
+        None,
+        description="(a, b) of sd = a + b F, N: a held-out pull's noise about its part's own scale "
+        "(gripforce.calibration.residual_sd_line); what a part's calibration weighs its pulls by.",
+    )
 
 
 class PartCalibration(BaseModel):
@@ -80,12 +92,18 @@ class PartCalibration(BaseModel):
     model_config = ConfigDict(extra="ignore")
 
     part: str = Field(description="The part's name, as the dataset and `predict --part` spell it.")
-    scale: float = Field(description="Posterior mean of the scale on the predicted force (gripforce.calibration).")
-    scale_sd: float = Field(description="Its posterior standard deviation: it widens the calibrated interval.")
+    scale: float = Field(
+        description="Posterior mean of the scale on the predicted force (gripforce.calibration)."
+    )
+    scale_sd: float = Field(
+        description="Its posterior standard deviation: it widens the calibrated interval."
+    )
     pulls: int = Field(description="Labelled pulls it was fitted on.")
     trial_ids: list[int] = Field(default_factory=list, description="Those pulls' trial ids in `dataset`.")
     dataset: str = Field("", description="The dataset the pulls came from.")
-    data_fingerprint: str = Field("", description="That dataset's fingerprint when the calibration was fitted.")
+    data_fingerprint: str = Field(
+        "", description="That dataset's fingerprint when the calibration was fitted."
+    )
     created: str = Field("", description="When it was fitted (UTC, ISO 8601).")
 
 
@@ -142,7 +160,7 @@ class Run:
         self.root = Path(root)
 
     @classmethod
-    def open(cls, root: str | Path) -> "Run":
+    def open(cls, root: str | Path) -> Run:
         """An existing run; a clear error when ``root`` is not one."""
         run = cls(root)
         if not (run.root / cls.RECORD).is_file():
@@ -171,15 +189,23 @@ class Run:
         path = self.root / self.RECORD
         if path.is_file():
             old = self.record
-            fields = sorted(k for k in old.config.keys() | record.config.keys() if old.config.get(k) != record.config.get(k))
+            fields = sorted(
+                k
+                for k in old.config.keys() | record.config.keys()
+                if old.config.get(k) != record.config.get(k)
+            )
             if fields:
                 changed = ", ".join(f"{k} {old.config.get(k)!r} -> {record.config.get(k)!r}" for k in fields)
-                raise GripforceError(f"{self.root}: holds a run with another config ({changed}); "
-                                     "use another output folder to start anew, or the config that made it")
+                raise GripforceError(
+                    f"{self.root}: holds a run with another config ({changed}); "
+                    "use another output folder to start anew, or the config that made it"
+                )
             for key in ("data_fingerprint", "fold_trials"):
                 if getattr(old, key) != getattr(record, key):
-                    raise GripforceError(f"{self.root}: holds a run with another {key.replace('_', ' ')}; "
-                                         f"use another output folder to start anew")
+                    raise GripforceError(
+                        f"{self.root}: holds a run with another {key.replace('_', ' ')}; "
+                        f"use another output folder to start anew"
+                    )
             return  # the same run, resumed: what is recorded stands
         _write_json(path, record.model_dump(mode="json"))
 
@@ -198,7 +224,9 @@ class Run:
         if not path.is_file():
             return {}
         try:
-            return {name: PartCalibration.model_validate(c) for name, c in json.loads(path.read_text()).items()}
+            return {
+                name: PartCalibration.model_validate(c) for name, c in json.loads(path.read_text()).items()
+            }
         except ValueError as exc:
             raise GripforceError(f"{path}: not a readable calibrations file: {str(exc)[:300]}") from None
 
@@ -206,8 +234,11 @@ class Run:
         """Store a part's calibration; one already there is never replaced silently."""
         have = self.calibrations()
         if calibration.part in have:
-            raise GripforceError(f"{self.root}: part '{calibration.part}' is calibrated already (on {have[calibration.part].pulls} "
-                                 f"pulls); remove that calibration first to fit a new one")
+            raise GripforceError(
+                f"{self.root}: part '{calibration.part}' is calibrated already (on "
+                f"{have[calibration.part].pulls} "
+                f"pulls); remove that calibration first to fit a new one"
+            )
         have[calibration.part] = calibration
         self._write_calibrations(have)
 
@@ -215,13 +246,17 @@ class Run:
         """Remove a part's calibration and return it."""
         have = self.calibrations()
         if part not in have:
-            raise GripforceError(f"{self.root}: part '{part}' has no calibration (calibrated: {', '.join(have) or 'none'})")
+            raise GripforceError(
+                f"{self.root}: part '{part}' has no calibration (calibrated: {', '.join(have) or 'none'})"
+            )
         gone = have.pop(part)
         self._write_calibrations(have)
         return gone
 
     def _write_calibrations(self, have: dict[str, PartCalibration]) -> None:
-        _write_json(self.root / self.CALIBRATIONS, {k: v.model_dump(mode="json") for k, v in sorted(have.items())})
+        _write_json(
+            self.root / self.CALIBRATIONS, {k: v.model_dump(mode="json") for k, v in sorted(have.items())}
+        )
 
     # folds
     def fold(self, k: int) -> FoldFiles:
@@ -255,7 +290,9 @@ class Run:
         """``report/report.json``, as ``gripforce evaluate`` wrote it."""
         path = self.report_dir / self.REPORT_JSON
         if not path.is_file():
-            raise GripforceError(f"{self.root}: no report yet; run 'gripforce evaluate --run {self.root}' first")
+            raise GripforceError(
+                f"{self.root}: no report yet; run 'gripforce evaluate --run {self.root}' first"
+            )
         return json.loads(path.read_text())
 
 

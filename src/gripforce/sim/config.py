@@ -7,7 +7,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from gripforce.config import ConfigModel, check_ordered, StrictBool, positive, within
+from gripforce.config import ConfigModel, StrictBool, check_ordered, positive, within
 from gripforce.sim.parts import Material
 
 __all__ = ["GelConfig", "SlipConfig", "PullConfig", "OpticsConfig", "MaterialPrior", "SimConfig"]
@@ -16,11 +16,19 @@ __all__ = ["GelConfig", "SlipConfig", "PullConfig", "OpticsConfig", "MaterialPri
 class GelConfig(ConfigModel):
     """The gel pad's normal contact (contact.py)."""
 
-    stiffness_n_per_mm3: positive() = Field(1.0, description="Winkler foundation modulus k: pressure per mm of penetration.")
-    physics_grid: tuple[positive(int), positive(int)] = Field((320, 240), description="Cells (w, h) the contact is solved on.")
+    stiffness_n_per_mm3: positive() = Field(
+        1.0, description="Winkler foundation modulus k: pressure per mm of penetration."
+    )
+    physics_grid: tuple[positive(int), positive(int)] = Field(
+        (320, 240), description="Cells (w, h) the contact is solved on."
+    )
     min_contact_mm2: positive() = Field(2.0, description="Smaller contacts are a missed grip.")
-    max_indentation_mm: positive() = Field(2.5, description="Deeper penetration would bottom out the gel: a missed grip.")
-    shear_modulus_mpa: within(0.01, 5) = Field(0.5, description="G of the gel; with its thickness it sets the stick stiffness k_t = G A / h.")
+    max_indentation_mm: positive() = Field(
+        2.5, description="Deeper penetration would bottom out the gel: a missed grip."
+    )
+    shear_modulus_mpa: within(0.01, 5) = Field(
+        0.5, description="G of the gel; with its thickness it sets the stick stiffness k_t = G A / h."
+    )
     thickness_mm: within(0.2, 10) = Field(2.0, description="h, the gel's thickness over the sensor's window.")
 
 
@@ -28,73 +36,123 @@ class SlipConfig(ConfigModel):
     """The tangential capacity of a jaw (slip.py)."""
 
     hysteresis_alpha: within(0, 1) = Field(
-        0.2, description="alpha: the share of the elastic work put into the gel while sliding that it does not return (deformation friction).")
-    slide_mm: within(0.001, 1) = Field(0.06, description="h of eq. (5): the virtual slide that measures the work, about one physics cell.")
+        0.2,
+        description="alpha: the share of the elastic work put into the gel while sliding that it does not "
+        "return (deformation friction).",
+    )
+    slide_mm: within(0.001, 1) = Field(
+        0.06, description="h of eq. (5): the virtual slide that measures the work, about one physics cell."
+    )
 
 
 class PullConfig(ConfigModel):
     """The UR5e in force mode pulling against the gripped, fixed part (pull.py)."""
 
     rate_hz: positive() = Field(500.0, description="Control and logging rate (UR5e RTDE: 500 Hz).")
-    gain_mm_per_s_per_n: positive() = Field(0.5, description="Force-mode admittance: commanded speed per N of force error.")
-    actuator_lag_s: positive() = Field(0.035, description="Time constant of the arm following the commanded speed.")
-    delay_s: within(0, 0.5) = Field(0.024, description="Reaction delay of the force controller (12 cycles at 500 Hz).")
+    gain_mm_per_s_per_n: positive() = Field(
+        0.5, description="Force-mode admittance: commanded speed per N of force error."
+    )
+    actuator_lag_s: positive() = Field(
+        0.035, description="Time constant of the arm following the commanded speed."
+    )
+    delay_s: within(0, 0.5) = Field(
+        0.024, description="Reaction delay of the force controller (12 cycles at 500 Hz)."
+    )
     speed_limit_mm_s: positive() = Field(50.0, description="Force mode's speed limit along z.")
     noise_n: within(0, 10) = Field(
-        1.17, description="Std of the F/T reading: the UR5e datasheet's force precision, 3.5 N, taken as 3 sigma.")
-    noise_corr_s: within(0, 1) = Field(0.004, description="Correlation time of the sensor noise (the controller's low-pass filter).")
-    velocity_strengthening_n_s_per_mm: within(0, 5) = Field(0.2, description="Kinetic friction's growth with sliding speed.")
+        1.17,
+        description="Std of the F/T reading: the UR5e datasheet's force precision, 3.5 N, taken as 3 sigma.",
+    )
+    noise_corr_s: within(0, 1) = Field(
+        0.004, description="Correlation time of the sensor noise (the controller's low-pass filter)."
+    )
+    velocity_strengthening_n_s_per_mm: within(0, 5) = Field(
+        0.2, description="Kinetic friction's growth with sliding speed."
+    )
 
 
 class OpticsConfig(ConfigModel):
     """Rendering with taxim (render.py)."""
 
     shadow: StrictBool = Field(False, description="Render taxim's shadows (slower; about 3x on CPU).")
-    jaw_offset_sigma: within(0, 0.2) = Field(0.02, description="Std of each jaw's fixed RGB offset of the background (0..1 scale).")
+    jaw_offset_sigma: within(0, 0.2) = Field(
+        0.02, description="Std of each jaw's fixed RGB offset of the background (0..1 scale)."
+    )
     frame_noise_sigma: within(0, 0.1) = Field(
-        0.009, description="Std of per-frame pixel noise (0..1 scale); 0.009 matches the real frames' background, see gripforce sim validate.")
+        0.009,
+        description="Std of per-frame pixel noise (0..1 scale); 0.009 matches the real frames' background, "
+        "see gripforce sim validate.",
+    )
     backend: str = Field("jax", description="taxim backend: jax (CPU or GPU) or torch.")
     contact_scale: within(0, 1) = Field(
-        0.0, description="taxim's contact_scale: the share of the press depth below which the gel is blurred, not held to the part "
-        "(taxim ships 0.4; 0 matches the contact radii of its real ball presses, see gripforce sim validate).")
+        0.0,
+        description="taxim's contact_scale: the share of the press depth below which the gel is blurred, not "
+        "held to the part "
+        "(taxim ships 0.4; 0 matches the contact radii of its real ball presses, see gripforce sim "
+        "validate).",
+    )
     deform_blur_scale: within(0.25, 4) = Field(
-        2.0, description="Scale of taxim's gel-deformation blur pyramid (taxim ships 1; 2 matches its real ball presses).")
+        2.0,
+        description="Scale of taxim's gel-deformation blur pyramid (taxim ships 1; 2 matches its real ball "
+        "presses).",
+    )
 
 
 class MaterialPrior(ConfigModel):
     """The shared track's material: every part's friction and adhesion drawn per trial,
     uniformly, from these ranges (sources in docs/simulator.md)."""
 
-    mu: tuple[within(0.01, 1.0), within(0.01, 1.0)] = Field((0.165, 0.175), description="Static friction coefficient range.")
+    mu: tuple[within(0.01, 1.0), within(0.01, 1.0)] = Field(
+        (0.165, 0.175), description="Static friction coefficient range."
+    )
     adhesion_n_per_mm2: tuple[within(0.0, 0.2), within(0.0, 0.2)] = Field(
-        (0.032, 0.038), description="Adhesive shear strength range, N/mm² (MPa).")
-    kinetic_ratio: tuple[within(0.1, 1.0), within(0.1, 1.0)] = Field((0.7, 0.8), description="Kinetic over static friction range.")
+        (0.032, 0.038), description="Adhesive shear strength range, N/mm² (MPa)."
+    )
+    kinetic_ratio: tuple[within(0.1, 1.0), within(0.1, 1.0)] = Field(
+        (0.7, 0.8), description="Kinetic over static friction range."
+    )
 
     @model_validator(mode="after")
-    def _ordered(self) -> "MaterialPrior":
+    def _ordered(self) -> MaterialPrior:
         check_ordered(self, "mu", "adhesion_n_per_mm2", "kinetic_ratio")
         return self
 
     def draw(self, rng: np.random.Generator) -> Material:
         """One trial's material."""
         u = rng.random(3)
-        pick = [lo + (hi - lo) * x for (lo, hi), x in zip((self.mu, self.adhesion_n_per_mm2, self.kinetic_ratio), u)]
-        return Material(name="machined steel (shared prior)", mu=pick[0], adhesion_n_per_mm2=pick[1], kinetic_ratio=pick[2],
-                        trial_sigma=0.0)
+        pick = [
+            lo + (hi - lo) * x
+            for (lo, hi), x in zip((self.mu, self.adhesion_n_per_mm2, self.kinetic_ratio), u)
+        ]
+        return Material(
+            name="machined steel (shared prior)",
+            mu=pick[0],
+            adhesion_n_per_mm2=pick[1],
+            kinetic_ratio=pick[2],
+            trial_sigma=0.0,
+        )
 
     def midpoint(self) -> Material:
         """The prior's centre: what a model that cannot see the material should expect."""
         mid = [(lo + hi) / 2 for lo, hi in (self.mu, self.adhesion_n_per_mm2, self.kinetic_ratio)]
-        return Material(name="machined steel (shared prior, midpoint)", mu=mid[0], adhesion_n_per_mm2=mid[1],
-                        kinetic_ratio=mid[2], trial_sigma=0.0)
+        return Material(
+            name="machined steel (shared prior, midpoint)",
+            mu=mid[0],
+            adhesion_n_per_mm2=mid[1],
+            kinetic_ratio=mid[2],
+            trial_sigma=0.0,
+        )
 
 
 class SimConfig(ConfigModel):
     """The simulated rig."""
 
     materials: Literal["shared", "per-part"] = Field(
-        "shared", description="shared: every part's material drawn per trial from `prior` (the benchmark of the paper's claim); "
-        "per-part: each catalog part's own material (the material-shift track).")
+        "shared",
+        description="shared: every part's material drawn per trial from `prior` (the benchmark of the "
+        "paper's claim); "
+        "per-part: each catalog part's own material (the material-shift track).",
+    )
     prior: MaterialPrior = Field(default_factory=MaterialPrior)
     gel: GelConfig = Field(default_factory=GelConfig)
     slip: SlipConfig = Field(default_factory=SlipConfig)

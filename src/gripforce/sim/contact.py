@@ -90,7 +90,11 @@ def gel_dome(width: int, height: int) -> np.ndarray:
 
     raw = np.load(CALIB_GELSIGHT / "gelmap.npy").astype(np.float64) * MM_PER_PX  # stored in px
     raw -= raw.max()
-    dome = cv2.resize(raw, (width, height), interpolation=cv2.INTER_AREA) if (width, height) != raw.shape[::-1] else raw
+    dome = (
+        cv2.resize(raw, (width, height), interpolation=cv2.INTER_AREA)
+        if (width, height) != raw.shape[::-1]
+        else raw
+    )
     dome.setflags(write=False)
     return dome
 
@@ -164,12 +168,14 @@ def solve_contact(
     contact = Contact(approach, penetration, material, stiffness, cell_area_mm2)
     if contact.area_mm2 < min_area_mm2:
         raise GripMissError(
-            f"{where}: contact area {contact.area_mm2:.2f} mm² is below the {min_area_mm2:g} mm² a grip needs "
+            f"{where}: contact area {contact.area_mm2:.2f} mm² is below the {min_area_mm2:g} mm² a grip "
+            "needs "
             "(the pad barely touches the part)"
         )
     if contact.indentation_mm > max_indentation_mm:
         raise GripMissError(
-            f"{where}: indentation {contact.indentation_mm:.2f} mm exceeds the gel's {max_indentation_mm:g} mm "
+            f"{where}: indentation {contact.indentation_mm:.2f} mm exceeds the gel's {max_indentation_mm:g} "
+            "mm "
             "(the pad would bottom out on a contact this small)"
         )
     return contact

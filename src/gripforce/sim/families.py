@@ -49,8 +49,15 @@ def _gear(rng: np.random.Generator, name: str) -> PartSpec:
     face_width = _r(rng.uniform(8, 24))
     bore = _r(pitch * rng.uniform(0.2, 0.35))
     style = rng.choice(["web", "disc", "holes"])
-    shape: dict = dict(module_mm=module, teeth=teeth, face_width_mm=face_width, bore_mm=bore, keyway_mm=_r(bore / 4),
-                       chamfer_mm=_r(rng.uniform(0.3, 1.0), 0.1), phase_deg=_r(rng.uniform(0, 360 / teeth), 0.25))
+    shape: dict = dict(
+        module_mm=module,
+        teeth=teeth,
+        face_width_mm=face_width,
+        bore_mm=bore,
+        keyway_mm=_r(bore / 4),
+        chamfer_mm=_r(rng.uniform(0.3, 1.0), 0.1),
+        phase_deg=_r(rng.uniform(0, 360 / teeth), 0.25),
+    )
     root_r = tip_r - 2.25 * module
     if style == "web":
         hub = _r(bore + (root_r - bore / 2) * rng.uniform(0.35, 0.6))
@@ -65,10 +72,19 @@ def _gear(rng: np.random.Generator, name: str) -> PartSpec:
         if hole >= 4:
             shape.update(holes=n, hole_mm=hole, hole_circle_mm=circle)
     z_lo = _r(bore / 2 + 0.35 * (tip_r - bore / 2))
-    faces = {"face": PoseRange(y_mm=(-8, 8), z_mm=(z_lo, max(z_lo, _r(tip_r - 6))), theta_deg=_THETA, y_step_mm=2, z_step_mm=2),
-             "lateral": _lateral(face_width / 2 - 2)}
-    return PartSpec(name=name, title=f"generated gear m{module:g} z{teeth} ({style})", role="train",
-                    shape=GearShape(**shape), faces=faces)
+    faces = {
+        "face": PoseRange(
+            y_mm=(-8, 8), z_mm=(z_lo, max(z_lo, _r(tip_r - 6))), theta_deg=_THETA, y_step_mm=2, z_step_mm=2
+        ),
+        "lateral": _lateral(face_width / 2 - 2),
+    }
+    return PartSpec(
+        name=name,
+        title=f"generated gear m{module:g} z{teeth} ({style})",
+        role="train",
+        shape=GearShape(**shape),
+        faces=faces,
+    )
 
 
 def _bearing(rng: np.random.Generator, name: str) -> PartSpec:
@@ -76,13 +92,29 @@ def _bearing(rng: np.random.Generator, name: str) -> PartSpec:
     bore = _r(outer * rng.uniform(0.4, 0.55), 1)
     radial = (outer - bore) / 2
     width = _r(rng.uniform(0.25, 0.35) * outer + 2, 1)
-    shape = BearingShape(outer_mm=outer, bore_mm=bore, width_mm=width, outer_ring_mm=_r(radial * rng.uniform(0.25, 0.4)),
-                         inner_ring_mm=_r(radial * rng.uniform(0.22, 0.35)), shield_recess_mm=_r(rng.uniform(0.2, 0.6), 0.1),
-                         edge_radius_mm=_r(rng.uniform(0.5, 1.5), 0.1))
+    shape = BearingShape(
+        outer_mm=outer,
+        bore_mm=bore,
+        width_mm=width,
+        outer_ring_mm=_r(radial * rng.uniform(0.25, 0.4)),
+        inner_ring_mm=_r(radial * rng.uniform(0.22, 0.35)),
+        shield_recess_mm=_r(rng.uniform(0.2, 0.6), 0.1),
+        edge_radius_mm=_r(rng.uniform(0.5, 1.5), 0.1),
+    )
     z_lo, z_hi = _r(bore / 2 + 1), _r(outer / 2 - 5)
-    faces = {"face": PoseRange(y_mm=(-8, 8), z_mm=(z_lo, max(z_lo, z_hi)), theta_deg=_THETA, y_step_mm=2, z_step_mm=2),
-             "lateral": _lateral(width / 2 - 3)}
-    return PartSpec(name=name, title=f"generated bearing {outer:g}x{bore:g}x{width:g}", role="train", shape=shape, faces=faces)
+    faces = {
+        "face": PoseRange(
+            y_mm=(-8, 8), z_mm=(z_lo, max(z_lo, z_hi)), theta_deg=_THETA, y_step_mm=2, z_step_mm=2
+        ),
+        "lateral": _lateral(width / 2 - 3),
+    }
+    return PartSpec(
+        name=name,
+        title=f"generated bearing {outer:g}x{bore:g}x{width:g}",
+        role="train",
+        shape=shape,
+        faces=faces,
+    )
 
 
 def _shaft(rng: np.random.Generator, name: str) -> PartSpec:
@@ -93,10 +125,22 @@ def _shaft(rng: np.random.Generator, name: str) -> PartSpec:
         if i == 1 and rng.uniform() < 0.35:  # a pinion: a toothed section
             module = float(rng.choice(_MODULES[:4]))
             teeth = int(rng.integers(10, 20))
-            sections.append(ShaftSection(length_mm=_r(rng.uniform(20, 40)), diameter_mm=module * (teeth + 2), teeth=teeth,
-                                         module_mm=module))
+            sections.append(
+                ShaftSection(
+                    length_mm=_r(rng.uniform(20, 40)),
+                    diameter_mm=module * (teeth + 2),
+                    teeth=teeth,
+                    module_mm=module,
+                )
+            )
         else:
-            sections.append(ShaftSection(length_mm=_r(rng.uniform(25, 80)), diameter_mm=d, chamfer_mm=_r(rng.uniform(0.3, 1.5), 0.1)))
+            sections.append(
+                ShaftSection(
+                    length_mm=_r(rng.uniform(25, 80)),
+                    diameter_mm=d,
+                    chamfer_mm=_r(rng.uniform(0.3, 1.5), 0.1),
+                )
+            )
     total = sum(s.length_mm for s in sections)
     keyways = []
     if rng.uniform() < 0.5:
@@ -105,12 +149,28 @@ def _shaft(rng: np.random.Generator, name: str) -> PartSpec:
         w = _r(s.diameter_mm * 0.28)
         length = _r(min(s.length_mm - 6, rng.uniform(20, 50)))
         if length > 5:
-            keyways.append(Keyway(start_mm=start + (s.length_mm - length) / 2, length_mm=length, width_mm=w,
-                                  depth_mm=_r(w / 2), side=str(rng.choice(["left", "right"]))))
+            keyways.append(
+                Keyway(
+                    start_mm=start + (s.length_mm - length) / 2,
+                    length_mm=length,
+                    width_mm=w,
+                    depth_mm=_r(w / 2),
+                    side=str(rng.choice(["left", "right"])),
+                )
+            )
     margin = 10.0
-    faces = {"lateral": PoseRange(y_mm=(margin, _r(total - margin)), z_mm=(-4, 4), theta_deg=_THETA, y_step_mm=4, z_step_mm=2)}
-    return PartSpec(name=name, title=f"generated shaft, {n} sections", role="train",
-                    shape=ShaftShape(sections=sections, keyways=keyways), faces=faces)
+    faces = {
+        "lateral": PoseRange(
+            y_mm=(margin, _r(total - margin)), z_mm=(-4, 4), theta_deg=_THETA, y_step_mm=4, z_step_mm=2
+        )
+    }
+    return PartSpec(
+        name=name,
+        title=f"generated shaft, {n} sections",
+        role="train",
+        shape=ShaftShape(sections=sections, keyways=keyways),
+        faces=faces,
+    )
 
 
 def _lateral(half_y: float) -> PoseRange:

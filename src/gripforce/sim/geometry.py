@@ -54,7 +54,9 @@ def gear_material(r: np.ndarray, phi: np.ndarray, module: float, teeth: int, pha
     return (r <= r_f) | ((r <= r_a) & in_tooth)
 
 
-def gear_lateral_extent(c: np.ndarray, module: float, teeth: int, phase: float, samples: int = 64) -> np.ndarray:
+def gear_lateral_extent(
+    c: np.ndarray, module: float, teeth: int, phase: float, samples: int = 64
+) -> np.ndarray:
     """Outermost x of a spur gear's outline at height ``c`` (mm) across its axis, the jaw lying
     along +x: the profile a flat jaw pressed on the teeth meets. ``-inf`` beyond the tip circle.
 
@@ -68,7 +70,9 @@ def gear_lateral_extent(c: np.ndarray, module: float, teeth: int, phase: float, 
 
 
 @lru_cache(maxsize=64)
-def _gear_extent_table(module: float, teeth: int, phase: float, samples: int) -> tuple[np.ndarray, np.ndarray]:
+def _gear_extent_table(
+    module: float, teeth: int, phase: float, samples: int
+) -> tuple[np.ndarray, np.ndarray]:
     r_p = module * teeth / 2.0
     r_f = r_p - 1.25 * module
     r_a = r_p + module

@@ -67,7 +67,9 @@ class SimulatedGrip:
     def slip_force_with(self, material: Material) -> float:
         """The slip force this grip would have with another material (an oracle that knows
         the geometry exactly but not the material)."""
-        caps = _capacities(self.contacts, self.slid_clearance, self.grip_force_n, material, self.pose.theta_deg, self.cfg)
+        caps = _capacities(
+            self.contacts, self.slid_clearance, self.grip_force_n, material, self.pose.theta_deg, self.cfg
+        )
         return slip_force(caps["left"], caps["right"])
 
     def summary(self) -> dict[str, float | dict[str, float]]:
@@ -103,7 +105,9 @@ def simulate_grip(
     dome = gel_dome(grid.width, grid.height)
     h = cfg.slip.slide_mm
     t = np.deg2rad(pose.theta_deg)
-    slid_pose = GripPose(pose.y_mm - h * np.sin(t), pose.z_mm + h * np.cos(t), pose.theta_deg)  # the pad moved h along +z
+    slid_pose = GripPose(
+        pose.y_mm - h * np.sin(t), pose.z_mm + h * np.cos(t), pose.theta_deg
+    )  # the pad moved h along +z
     contacts, slid = {}, {}
     for side in SIDES:
         depth = part.depth(face, side, *surface_coords(pose, side, grid))
@@ -112,8 +116,14 @@ def simulate_grip(
             f"theta = {pose.theta_deg:g} deg, {side} jaw"
         )
         contacts[side] = solve_contact(
-            depth, dome, grip_force_n, cfg.gel.stiffness_n_per_mm3, grid.cell_area_mm2,
-            cfg.gel.min_contact_mm2, cfg.gel.max_indentation_mm, where,
+            depth,
+            dome,
+            grip_force_n,
+            cfg.gel.stiffness_n_per_mm3,
+            grid.cell_area_mm2,
+            cfg.gel.min_contact_mm2,
+            cfg.gel.max_indentation_mm,
+            where,
         )
         slid[side] = part.depth(face, side, *surface_coords(slid_pose, side, grid)) - dome
 
@@ -121,14 +131,36 @@ def simulate_grip(
     caps = _capacities(contacts, slid, grip_force_n, material, pose.theta_deg, cfg)
     expected = _capacities(contacts, slid, grip_force_n, expected_material(part, cfg), pose.theta_deg, cfg)
     k_t = cfg.gel.shear_modulus_mpa * sum(c.area_mm2 for c in contacts.values()) / cfg.gel.thickness_mm
-    return SimulatedGrip(part, face, pose, grip_force_n, contacts, caps, slip_force(caps["left"], caps["right"]), material,
-                         slip_force(expected["left"], expected["right"]), k_t, slid, cfg)
+    return SimulatedGrip(
+        part,
+        face,
+        pose,
+        grip_force_n,
+        contacts,
+        caps,
+        slip_force(caps["left"], caps["right"]),
+        material,
+        slip_force(expected["left"], expected["right"]),
+        k_t,
+        slid,
+        cfg,
+    )
 
 
-def _capacities(contacts: dict[Side, Contact], slid: dict[Side, np.ndarray], grip_force_n: float, material: Material,
-                theta_deg: float, cfg: SimConfig) -> dict[Side, JawCapacity]:
-    return {side: jaw_capacity(contacts[side], slid[side], cfg.slip.slide_mm, grip_force_n, material, theta_deg, cfg.slip)
-            for side in SIDES}
+def _capacities(
+    contacts: dict[Side, Contact],
+    slid: dict[Side, np.ndarray],
+    grip_force_n: float,
+    material: Material,
+    theta_deg: float,
+    cfg: SimConfig,
+) -> dict[Side, JawCapacity]:
+    return {
+        side: jaw_capacity(
+            contacts[side], slid[side], cfg.slip.slide_mm, grip_force_n, material, theta_deg, cfg.slip
+        )
+        for side in SIDES
+    }
 
 
 def height_map(grip: SimulatedGrip, side: Side, width: int, height: int) -> np.ndarray:

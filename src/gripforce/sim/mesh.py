@@ -32,21 +32,32 @@ class MeshShape(ConfigModel):
     """A part from a triangle mesh file."""
 
     kind: Literal["mesh"] = "mesh"
-    path: Path = Field(description="STL, OBJ, PLY or any format trimesh reads; relative paths from the current folder.")
+    path: Path = Field(
+        description="STL, OBJ, PLY or any format trimesh reads; relative paths from the current folder."
+    )
     scale_to_mm: positive() = Field(1.0, description="Multiply the mesh's coordinates by this to get mm.")
     view: Literal["x", "y", "z"] = Field("x", description="The mesh axis the jaws close along.")
     resolution_mm: within(0.005, 1.0) = Field(0.03, description="Cell size of the rasterised depth map.")
 
     def depth(self, face: str, side: str, a: np.ndarray, c: np.ndarray) -> np.ndarray:
-        atlas, origin = depth_atlas(str(Path(self.path).resolve()), self.scale_to_mm, self.view, side, self.resolution_mm)
+        atlas, origin = depth_atlas(
+            str(Path(self.path).resolve()), self.scale_to_mm, self.view, side, self.resolution_mm
+        )
         map_x = ((a - origin[0]) / self.resolution_mm).astype(np.float32)
         map_y = ((c - origin[1]) / self.resolution_mm).astype(np.float32)
-        out = cv2.remap(atlas, map_x, map_y, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+        out = cv2.remap(
+            atlas,
+            map_x,
+            map_y,
+            interpolation=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=np.nan,
+        )
         return np.where(np.isfinite(out), out, np.inf).astype(np.float64)
 
 
 @lru_cache(maxsize=16)
-def load_mesh(path: str) -> "trimesh.Trimesh":
+def load_mesh(path: str) -> trimesh.Trimesh:
     """The triangle mesh in the file at ``path``, checked: readable, at least one triangle, every
     vertex finite, an extent in each axis. Read once per process.
 
@@ -59,21 +70,27 @@ def load_mesh(path: str) -> "trimesh.Trimesh":
         raise ConfigError(f"{path}: mesh file: {not_a_file(Path(path))}")
     try:
         mesh = trimesh.load(path, force="mesh")
-    except Exception as exc:  # noqa: BLE001 - trimesh raises many kinds on a bad file
+    except Exception as exc:
         raise ConfigError(f"{path}: cannot read mesh: {exc}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise ConfigError(f"{path}: no triangles in the mesh (not a mesh file trimesh reads, or an empty one)")
+        raise ConfigError(
+            f"{path}: no triangles in the mesh (not a mesh file trimesh reads, or an empty one)"
+        )
     verts = np.asarray(mesh.vertices, dtype=np.float64)
     if not np.isfinite(verts).all():
         raise ConfigError(f"{path}: the mesh has vertices that are not finite numbers (NaN or inf)")
     extent = verts.max(0) - verts.min(0)
     if not (extent > 0).all():
-        raise ConfigError(f"{path}: the mesh is flat (extent {extent.round(3).tolist()} in x, y, z): a part needs volume")
+        raise ConfigError(
+            f"{path}: the mesh is flat (extent {extent.round(3).tolist()} in x, y, z): a part needs volume"
+        )
     return mesh
 
 
 @lru_cache(maxsize=16)
-def depth_atlas(path: str, scale: float, view: str, side: str, res: float) -> tuple[np.ndarray, tuple[float, float]]:
+def depth_atlas(
+    path: str, scale: float, view: str, side: str, res: float
+) -> tuple[np.ndarray, tuple[float, float]]:
     """The mesh's depth behind its outermost plane on ``side``, over its extent in the two other
     axes, at ``res`` mm per cell. NaN where no triangle projects. Returns (atlas, (a0, c0))."""
     mesh = load_mesh(path)

@@ -21,7 +21,17 @@ from gripforce.parts.catalog import Part, PoseRange
 from gripforce.sim import geometry as geo
 from gripforce.sim.mesh import MeshShape, load_mesh
 
-__all__ = ["Material", "PartSpec", "GearShape", "BearingShape", "ShaftShape", "Side", "builtin_parts", "load_part", "part_from_mesh"]
+__all__ = [
+    "Material",
+    "PartSpec",
+    "GearShape",
+    "BearingShape",
+    "ShaftShape",
+    "Side",
+    "builtin_parts",
+    "load_part",
+    "part_from_mesh",
+]
 
 Side = Literal["left", "right"]
 
@@ -36,11 +46,20 @@ class Material(ConfigModel):
     name: str = Field("steel", description="A person's name for material and finish.")
     mu: within(0.01, 1.0) = Field(0.2, description="Static friction coefficient of the gel on this surface.")
     kinetic_ratio: within(0.1, 1.0) = Field(0.75, description="Kinetic over static friction.")
-    adhesion_n_per_mm2: within(0.0, 0.2) = Field(0.02, description="Adhesive shear strength per mm² of contact (Bowden-Tabor).")
+    adhesion_n_per_mm2: within(0.0, 0.2) = Field(
+        0.02, description="Adhesive shear strength per mm² of contact (Bowden-Tabor)."
+    )
     lay_anisotropy: within(0.0, 0.5) = Field(
-        0.0, description="a_lay: relative drop of mu when pulling along the machining lay, mu (1 - a_lay cos 2(phi_pull - phi_lay)).")
-    lay_deg: within(-180, 180) = Field(0.0, description="phi_lay: direction of the machining lay in the surface's (a, c) frame, degrees.")
-    trial_sigma: within(0.0, 0.3) = Field(0.04, description="Log-normal spread of mu and tau from trial to trial (wear, contamination).")
+        0.0,
+        description="a_lay: relative drop of mu when pulling along the machining lay, mu (1 - a_lay cos "
+        "2(phi_pull - phi_lay)).",
+    )
+    lay_deg: within(-180, 180) = Field(
+        0.0, description="phi_lay: direction of the machining lay in the surface's (a, c) frame, degrees."
+    )
+    trial_sigma: within(0.0, 0.3) = Field(
+        0.04, description="Log-normal spread of mu and tau from trial to trial (wear, contamination)."
+    )
 
 
 class GearShape(ConfigModel):
@@ -51,9 +70,13 @@ class GearShape(ConfigModel):
     teeth: within(8, 200, int) = 30
     face_width_mm: within(3, 60) = 15.0
     bore_mm: positive() = 20.0
-    keyway_mm: within(0, 20) = Field(0.0, description="Keyway width in the bore (0: none); depth is half the width.")
+    keyway_mm: within(0, 20) = Field(
+        0.0, description="Keyway width in the bore (0: none); depth is half the width."
+    )
     hub_mm: within(0, 400) = Field(0.0, description="Hub diameter; 0 for a plain disc gear.")
-    rim_inner_mm: within(0, 400) = Field(0.0, description="Inner diameter of the rim; the web lies between hub and rim.")
+    rim_inner_mm: within(0, 400) = Field(
+        0.0, description="Inner diameter of the rim; the web lies between hub and rim."
+    )
     web_recess_mm: within(0, 10) = Field(0.0, description="How far the web lies behind hub and rim faces.")
     holes: within(0, 12, int) = Field(0, description="Number of lightening holes in the web.")
     hole_mm: within(0, 100) = 0.0
@@ -73,7 +96,9 @@ class GearShape(ConfigModel):
     def _face(self, a: np.ndarray, c: np.ndarray) -> np.ndarray:
         r = np.hypot(a, c)
         phi = np.arctan2(c, a)
-        m = geo.gear_material(r, phi, self.module_mm, self.teeth, np.deg2rad(self.phase_deg)) & (r >= self.bore_mm / 2)
+        m = geo.gear_material(r, phi, self.module_mm, self.teeth, np.deg2rad(self.phase_deg)) & (
+            r >= self.bore_mm / 2
+        )
         if self.keyway_mm > 0:
             m &= ~((np.abs(c) < self.keyway_mm / 2) & (a > 0) & (a < self.bore_mm / 2 + self.keyway_mm / 2))
         for k in range(self.holes):
@@ -83,7 +108,11 @@ class GearShape(ConfigModel):
         depth = np.zeros_like(r)
         if self.web_recess_mm > 0:
             depth = np.where((r > self.hub_mm / 2) & (r < self.rim_inner_mm / 2), self.web_recess_mm, depth)
-        depth = depth + geo.chamfer_drop(self.tip_radius - r, self.chamfer_mm) + geo.chamfer_drop(r - self.bore_mm / 2, self.chamfer_mm)
+        depth = (
+            depth
+            + geo.chamfer_drop(self.tip_radius - r, self.chamfer_mm)
+            + geo.chamfer_drop(r - self.bore_mm / 2, self.chamfer_mm)
+        )
         return np.where(m, depth, geo.NO_MATERIAL)
 
     def _lateral(self, side: Side, a: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -166,7 +195,9 @@ class ShaftShape(ConfigModel):
 
     @property
     def max_radius(self) -> float:
-        return max(s.diameter_mm / 2 if not s.teeth else s.module_mm * (s.teeth / 2 + 1) for s in self.sections)
+        return max(
+            s.diameter_mm / 2 if not s.teeth else s.module_mm * (s.teeth / 2 + 1) for s in self.sections
+        )
 
     def depth(self, face: str, side: Side, a: np.ndarray, c: np.ndarray) -> np.ndarray:
         if face == "face":  # the end face at a = 0, seen along the axis
@@ -214,18 +245,22 @@ class PartSpec(ConfigModel):
 
     name: str = Field(pattern=r"^[a-z0-9_]+$", description="Identifier, as stored in the dataset.")
     title: str = ""
-    role: Literal["train", "validation"] = Field("train", description="The part's default split (the paper's Table I).")
+    role: Literal["train", "validation"] = Field(
+        "train", description="The part's default split (the paper's Table I)."
+    )
     shape: Shape
     material: Material = Field(default_factory=Material)
-    faces: dict[str, PoseRange] = Field(description="Grippable surfaces ('face', 'lateral') and their pose ranges.")
+    faces: dict[str, PoseRange] = Field(
+        description="Grippable surfaces ('face', 'lateral') and their pose ranges."
+    )
 
     @model_validator(mode="after")
-    def _faces_known(self) -> "PartSpec":
+    def _faces_known(self) -> PartSpec:
         catalog.check_surfaces(self.faces)
         return self
 
     @classmethod
-    def from_part(cls, part: Part) -> "PartSpec":
+    def from_part(cls, part: Part) -> PartSpec:
         """The simulator's view of a catalog part; a mesh path is taken relative to the part's file.
 
         Raises:
@@ -234,7 +269,9 @@ class PartSpec(ConfigModel):
         """
         where = part.source.name if part.source else f"part {part.name}"
         if part.shape is None:
-            raise ConfigError(f"{where}: part {part.name} has no shape; the simulated rig needs one (docs/simulator.md)")
+            raise ConfigError(
+                f"{where}: part {part.name} has no shape; the simulated rig needs one (docs/simulator.md)"
+            )
         shape = validate_part(_ShapeField, {"shape": part.shape}, part.source, ()).shape
         material = validate_part(Material, part.material or {}, part.source, ("material",))
         if isinstance(shape, MeshShape):
@@ -246,7 +283,9 @@ class PartSpec(ConfigModel):
                 why = str(exc).removeprefix(f"{shape.path}: ")
                 line = line_in_file(part.source, ("shape", "path"))
                 raise ConfigError(f"{where}: shape.path = {shape.path}: {why}{line}") from None
-        return cls(name=part.name, title=part.title, role=part.role, shape=shape, material=material, faces=part.faces)
+        return cls(
+            name=part.name, title=part.title, role=part.role, shape=shape, material=material, faces=part.faces
+        )
 
     def as_part(self) -> Part:
         """The catalog part of this part (a generated part's, for the plan)."""
@@ -275,7 +314,9 @@ def part_from_mesh(mesh: str | Path, name: str | None = None, view: str = "x") -
     bounds = load_mesh(str(shape.path)).bounds
     k = "xyz".index(view)
     i, j = [ax for ax in range(3) if ax != k]
-    rng = PoseRange(y_mm=(float(bounds[0][i]), float(bounds[1][i])), z_mm=(float(bounds[0][j]), float(bounds[1][j])))
+    rng = PoseRange(
+        y_mm=(float(bounds[0][i]), float(bounds[1][i])), z_mm=(float(bounds[0][j]), float(bounds[1][j]))
+    )
     clean = "".join(ch if ch.isalnum() else "_" for ch in (name or mesh.stem).lower())
     return PartSpec(name=clean, title=mesh.name, shape=shape, faces={"face": rng})
 

@@ -49,8 +49,14 @@ class PullPhysics:
     """Steps eqs. (6)-(9) one control cycle at a time (plain floats: this runs 500 times per
     simulated second of every trial)."""
 
-    def __init__(self, slip_force_n: float, kinetic_ratio: float, shear_stiffness_n_per_mm: float, cfg: PullConfig,
-                 rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        slip_force_n: float,
+        kinetic_ratio: float,
+        shear_stiffness_n_per_mm: float,
+        cfg: PullConfig,
+        rng: np.random.Generator,
+    ) -> None:
         self.cfg = cfg
         self.k_t = float(shear_stiffness_n_per_mm)
         self.dt = 1.0 / cfg.rate_hz

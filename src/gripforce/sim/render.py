@@ -38,7 +38,9 @@ def _taxim(cfg: OpticsConfig) -> Any:
 @lru_cache(maxsize=4)
 def _taxim_for(backend: str, contact_scale: float, blur_scale: float) -> Any:
     """One taxim instance per backend, optics and process: its JIT cache is per instance."""
-    params = taxim_params(OpticsConfig(backend=backend, contact_scale=contact_scale, deform_blur_scale=blur_scale))
+    params = taxim_params(
+        OpticsConfig(backend=backend, contact_scale=contact_scale, deform_blur_scale=blur_scale)
+    )
     try:
         from taxim import Taxim
     except ImportError as exc:  # pragma: no cover - taxim is a dependency
@@ -64,8 +66,13 @@ class TaximRenderer:
             self._taxim = _taxim(self.cfg)
         return self._taxim
 
-    def render(self, height_maps: np.ndarray, jaw_offsets: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """``height_maps`` (n, h, w) float32 mm and ``jaw_offsets`` (n, 3) in 0..1 -> (n, h, w, 3) uint8 RGB."""
-        raw = np.asarray(self._backend().render(height_maps, with_shadow=self.cfg.shadow))  # (n, h, w, 3) in 0..1
+    def render(
+        self, height_maps: np.ndarray, jaw_offsets: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        """``height_maps`` (n, h, w) float32 mm and ``jaw_offsets`` (n, 3) in 0..1 -> (n, h, w, 3) uint8
+        RGB."""
+        raw = np.asarray(
+            self._backend().render(height_maps, with_shadow=self.cfg.shadow)
+        )  # (n, h, w, 3) in 0..1
         noisy = raw + jaw_offsets[:, None, None, :] + rng.normal(0.0, self.cfg.frame_noise_sigma, raw.shape)
         return np.clip(np.rint(noisy * 255.0), 0, 255).astype(np.uint8)

@@ -43,8 +43,13 @@ def trial_seed(rig_seed: int, part: str, face: str, y: float, z: float, theta: f
 class SimWorld:
     """The simulated scene shared by the simulated devices."""
 
-    def __init__(self, parts: dict[str, PartSpec], cfg: SimConfig | None = None, image_size: tuple[int, int] = (640, 480),
-                 seed: int = 0) -> None:
+    def __init__(
+        self,
+        parts: dict[str, PartSpec],
+        cfg: SimConfig | None = None,
+        image_size: tuple[int, int] = (640, 480),
+        seed: int = 0,
+    ) -> None:
         self.parts = parts
         self.cfg = cfg or SimConfig()
         self.image_size = image_size
@@ -62,10 +67,15 @@ class SimWorld:
 
     def move_to(self, pose: GripPoseCommand) -> None:
         if pose.part not in self.parts:
-            raise DeviceError(f"simulated rig: no part '{pose.part}' on the board (have: {', '.join(sorted(self.parts))})")
+            raise DeviceError(
+                f"simulated rig: no part '{pose.part}' on the board (have: {', '.join(sorted(self.parts))})"
+            )
         part = self.parts[pose.part]
         if pose.face not in part.faces:
-            raise DeviceError(f"simulated rig: part {pose.part} has no surface '{pose.face}' (it has: {', '.join(part.faces)})")
+            raise DeviceError(
+                f"simulated rig: part {pose.part} has no surface '{pose.face}' (it has: "
+                f"{', '.join(part.faces)})"
+            )
         self.release()
         self.pose = pose
         self.clock = 0.0  # each trial on its own clock: its log does not depend on what ran before
@@ -76,7 +86,9 @@ class SimWorld:
         p = self.pose
         self.current_seed = trial_seed(self.seed, p.part, p.face, p.y_mm, p.z_mm, p.theta_deg, force_n)
         self.rng = np.random.default_rng(self.current_seed)
-        self.grip = simulate_grip(self.parts[p.part], p.face, GripPose(p.y_mm, p.z_mm, p.theta_deg), force_n, self.cfg, self.rng)
+        self.grip = simulate_grip(
+            self.parts[p.part], p.face, GripPose(p.y_mm, p.z_mm, p.theta_deg), force_n, self.cfg, self.rng
+        )
         self._frames = {}
         return self.grip
 
@@ -153,8 +165,13 @@ class SimArm(_Device):
             raise DeviceError("simulated arm: force mode with nothing gripped")
         if self.world.physics is None:
             grip = self.world.grip
-            self.world.physics = PullPhysics(grip.slip_force_n, grip.material.kinetic_ratio, grip.shear_stiffness_n_per_mm,
-                                             self.world.cfg.pull, self.world.rng)
+            self.world.physics = PullPhysics(
+                grip.slip_force_n,
+                grip.material.kinetic_ratio,
+                grip.shear_stiffness_n_per_mm,
+                self.world.cfg.pull,
+                self.world.rng,
+            )
         self._wrench_z = float(wrench[2])
         self._in_force_mode = True
 

@@ -39,7 +39,14 @@ from gripforce.sim.config import SimConfig, SlipConfig
 from gripforce.sim.contact import Contact
 from gripforce.sim.parts import Material, PartSpec
 
-__all__ = ["JawCapacity", "jaw_capacity", "deformation_work", "trial_material", "expected_material", "slip_force"]
+__all__ = [
+    "JawCapacity",
+    "jaw_capacity",
+    "deformation_work",
+    "trial_material",
+    "expected_material",
+    "slip_force",
+]
 
 
 @dataclass(frozen=True)
@@ -64,12 +71,21 @@ def deformation_work(contact: Contact, slid_clearance: np.ndarray, slide_mm: flo
     return float(0.5 * contact.stiffness * loading.sum() * contact.cell_area_mm2 / slide_mm)
 
 
-def jaw_capacity(contact: Contact, slid_clearance: np.ndarray, slide_mm: float, grip_force_n: float, material: Material,
-                 theta_deg: float, cfg: SlipConfig) -> JawCapacity:
+def jaw_capacity(
+    contact: Contact,
+    slid_clearance: np.ndarray,
+    slide_mm: float,
+    grip_force_n: float,
+    material: Material,
+    theta_deg: float,
+    cfg: SlipConfig,
+) -> JawCapacity:
     """Eq. (3)-(5) for one jaw. The pull runs along the pad's +z (image up); in the part's
     surface it points at 90 + theta degrees."""
     phi_pull = np.deg2rad(90.0 + theta_deg)
-    mu = material.mu * (1.0 - material.lay_anisotropy * np.cos(2.0 * (phi_pull - np.deg2rad(material.lay_deg))))
+    mu = material.mu * (
+        1.0 - material.lay_anisotropy * np.cos(2.0 * (phi_pull - np.deg2rad(material.lay_deg)))
+    )
     return JawCapacity(
         friction_n=float(mu * grip_force_n),
         adhesion_n=float(material.adhesion_n_per_mm2 * contact.area_mm2),
@@ -98,4 +114,3 @@ def trial_material(part: PartSpec, cfg: SimConfig, rng: np.random.Generator) -> 
 def slip_force(left: JawCapacity, right: JawCapacity) -> float:
     """F_slip: the pull force at which the part slips, N."""
     return left.total_n + right.total_n
-

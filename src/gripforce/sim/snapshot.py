@@ -31,13 +31,22 @@ def resolve_part(part: str | None, mesh: Path | None) -> PartSpec:
         return load_part(part)
     parts = builtin_parts()
     if part not in parts:
-        raise ConfigError(f"part {part!r}: no such built-in part (have: {', '.join(parts)}); or a part YAML file")
+        raise ConfigError(
+            f"part {part!r}: no such built-in part (have: {', '.join(parts)}); or a part YAML file"
+        )
     return parts[part]
 
 
 def render_grip(
-    part: PartSpec, face: str, y: float | None, z: float | None, theta: float, force: float,
-    size: tuple[int, int] = (640, 480), seed: int = 0, cfg: SimConfig | None = None,
+    part: PartSpec,
+    face: str,
+    y: float | None,
+    z: float | None,
+    theta: float,
+    force: float,
+    size: tuple[int, int] = (640, 480),
+    seed: int = 0,
+    cfg: SimConfig | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Grip ``part`` on the simulated rig and render both jaws: (left, right, summary).
 
@@ -52,9 +61,14 @@ def render_grip(
     pr = part.faces[face]
     y = float(np.mean(pr.y_mm)) if y is None else y
     z = float(np.mean(pr.z_mm)) if z is None else z
-    ranges = f"{part.name} {face} grips at y {pr.y_mm[0]:g}..{pr.y_mm[1]:g} mm, z {pr.z_mm[0]:g}..{pr.z_mm[1]:g} mm"
+    ranges = (
+        f"{part.name} {face} grips at y {pr.y_mm[0]:g}..{pr.y_mm[1]:g} mm, "
+        f"z {pr.z_mm[0]:g}..{pr.z_mm[1]:g} mm"
+    )
     if not (pr.y_mm[0] <= y <= pr.y_mm[1] and pr.z_mm[0] <= z <= pr.z_mm[1]):
-        raise ConfigError(f"y = {y:g} mm, z = {z:g} mm: outside the pose range ({ranges}; leave y, z out for its middle)")
+        raise ConfigError(
+            f"y = {y:g} mm, z = {z:g} mm: outside the pose range ({ranges}; leave y, z out for its middle)"
+        )
     world = SimWorld({part.name: part}, cfg, image_size=size, seed=seed)
     world.move_to(GripPoseCommand(part.name, face, y, z, theta))
     try:
@@ -62,9 +76,18 @@ def render_grip(
     except GripMissError as exc:
         raise ConfigError(f"{exc} ({ranges})") from None
     summary = {
-        "part": part.name, "face": face, "y_mm": y, "z_mm": z, "theta_deg": theta, "grip_force_n": force,
-        "seed": seed, "trial_seed": world.current_seed, "image_size": list(size),
-        "shadow": world.cfg.optics.shadow, "gripforce": __version__, **grip.summary(),
+        "part": part.name,
+        "face": face,
+        "y_mm": y,
+        "z_mm": z,
+        "theta_deg": theta,
+        "grip_force_n": force,
+        "seed": seed,
+        "trial_seed": world.current_seed,
+        "image_size": list(size),
+        "shadow": world.cfg.optics.shadow,
+        "gripforce": __version__,
+        **grip.summary(),
     }
     return world.frame("left"), world.frame("right"), summary
 
@@ -99,11 +122,19 @@ def gallery(out: Path, force: float = 40.0, size: tuple[int, int] = (640, 480), 
             ax.imshow(img)
             ax.set_axis_off()
             s = info[side]
-            ax.set_title(f"{part.name} {face}, {side}: {s['indentation_mm']:.2f} mm, {s['contact_area_mm2']:.0f} mm²",
-                         fontsize=12)
-        axes[row][0].text(0.01, 0.03, f"y={y:g} z={z:g} θ={theta:g}° F_G={force:g} N, slip force {info['slip_force_n']:.1f} N",
-                          transform=axes[row][0].transAxes, fontsize=11, color="white",
-                          bbox={"facecolor": "black", "alpha": 0.5, "pad": 2, "edgecolor": "none"})
+            ax.set_title(
+                f"{part.name} {face}, {side}: {s['indentation_mm']:.2f} mm, {s['contact_area_mm2']:.0f} mm²",
+                fontsize=12,
+            )
+        axes[row][0].text(
+            0.01,
+            0.03,
+            f"y={y:g} z={z:g} θ={theta:g}° F_G={force:g} N, slip force {info['slip_force_n']:.1f} N",
+            transform=axes[row][0].transAxes,
+            fontsize=11,
+            color="white",
+            bbox={"facecolor": "black", "alpha": 0.5, "pad": 2, "edgecolor": "none"},
+        )
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=80)

@@ -27,8 +27,16 @@ from gripforce.sim.config import OpticsConfig
 from gripforce.sim.contact import MM_PER_PX, NO_CONTACT_MM
 from gripforce.sim.render import TaximRenderer
 
-__all__ = ["BALL_RADIUS_MM", "FrameCheck", "PressFrames", "load_presses", "press_height_map", "measure", "validate",
-           "summary"]
+__all__ = [
+    "BALL_RADIUS_MM",
+    "FrameCheck",
+    "PressFrames",
+    "load_presses",
+    "press_height_map",
+    "measure",
+    "validate",
+    "summary",
+]
 
 BALL_RADIUS_MM = 2.0
 """The calibration ball of taxim's R1.5 pack (contact radii 59-67 px, 1.7-2.0 mm)."""
@@ -52,7 +60,9 @@ def load_presses() -> PressFrames:
     path = CALIB_GELSIGHT / "dataPack.npz"
     try:
         pack = np.load(path, allow_pickle=False)
-        return PressFrames(pack["f0"], pack["imgs"], pack["touch_center"].astype(float), pack["touch_radius"].astype(float))
+        return PressFrames(
+            pack["f0"], pack["imgs"], pack["touch_center"].astype(float), pack["touch_radius"].astype(float)
+        )
     except (OSError, KeyError, ValueError) as exc:
         raise GripforceError(f"{path}: not taxim's calibration pack ({exc})") from None
 
@@ -89,7 +99,9 @@ class Measured:
     noise: float
 
 
-def measure(frame: np.ndarray, background: np.ndarray, centre: tuple[float, float], halo_ring_px: float | None = None) -> Measured:
+def measure(
+    frame: np.ndarray, background: np.ndarray, centre: tuple[float, float], halo_ring_px: float | None = None
+) -> Measured:
     """The detector: contact radius, halo and background noise of one frame against its
     background (both uint8, same channel order). The halo ring is placed at ``halo_ring_px``
     (default: this frame's own contact radius)."""
@@ -97,7 +109,7 @@ def measure(frame: np.ndarray, background: np.ndarray, centre: tuple[float, floa
     profile = _profile(np.abs(diff).sum(axis=-1), centre)
     smooth = np.convolve(profile, np.ones(5) / 5, mode="same")
     fall = np.diff(smooth)
-    radius = float(np.argmin(fall[10:_PROFILE_PX - 10]) + 10)
+    radius = float(np.argmin(fall[10 : _PROFILE_PX - 10]) + 10)
     ring = halo_ring_px or radius
     halo = float(profile[int(1.15 * ring) : int(1.6 * ring)].mean())
     h, w = diff.shape[:2]
@@ -128,8 +140,12 @@ class FrameCheck:
         return self.rendered.noise / self.real.noise - 1.0
 
 
-def validate(frames: list[int] | None = None, optics: OpticsConfig | None = None, seed: int = 0,
-             progress: Callable[[int, int], None] | None = None) -> list[FrameCheck]:
+def validate(
+    frames: list[int] | None = None,
+    optics: OpticsConfig | None = None,
+    seed: int = 0,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[FrameCheck]:
     """Render the chosen presses (default: all 48) and measure them beside the real ones; frame
     i's noise is drawn from ``seed + i``, so a frame measures the same alone or among others."""
     from gripforce.sim.contact import gel_dome
@@ -149,7 +165,9 @@ def validate(frames: list[int] | None = None, optics: OpticsConfig | None = None
     for k, i in enumerate(chosen):
         rng = np.random.default_rng(seed + i)
         centre = (float(pack.centres_px[i][0]), float(pack.centres_px[i][1]))
-        maps = np.stack([press_height_map(centre, pack.radii_px[i], gel), np.full((h, w), NO_CONTACT_MM, np.float32)])
+        maps = np.stack(
+            [press_height_map(centre, pack.radii_px[i], gel), np.full((h, w), NO_CONTACT_MM, np.float32)]
+        )
         pressed, background = renderer.render(maps, no_offset, rng)
         real = measure(pack.frames[i], pack.background, centre)
         rendered = measure(pressed, background, centre, halo_ring_px=real.radius_px)

@@ -13,9 +13,16 @@ from gripforce.training.trainer import EpochReport
 
 __all__ = ["TensorBoardLog"]
 
-SCALARS = {"train_loss": "loss/train", "held_mse": "loss/held_out", "select_mse": "loss/inner_validation",
-           "rmse_n": "rmse_n/held_out", "select_rmse_n": "rmse_n/inner_validation", "accuracy_n": "accuracy_n/held_out",
-           "precision_n": "precision_n/held_out", "lr": "lr"}
+SCALARS = {
+    "train_loss": "loss/train",
+    "held_mse": "loss/held_out",
+    "select_mse": "loss/inner_validation",
+    "rmse_n": "rmse_n/held_out",
+    "select_rmse_n": "rmse_n/inner_validation",
+    "accuracy_n": "accuracy_n/held_out",
+    "precision_n": "precision_n/held_out",
+    "lr": "lr",
+}
 """History field -> TensorBoard tag."""
 
 
@@ -27,7 +34,9 @@ class TensorBoardLog:
         try:
             from torch.utils.tensorboard import SummaryWriter
         except ImportError:
-            raise MissingPackageError("TensorBoard logging needs the tensorboard package: pip install 'gripforce[tensorboard]'") from None
+            raise MissingPackageError(
+                "TensorBoard logging needs the tensorboard package: pip install 'gripforce[tensorboard]'"
+            ) from None
         self._writer_class = SummaryWriter
         self.root = Path(run) / "tensorboard"
         self._writers: dict[int, Any] = {}
@@ -47,7 +56,7 @@ class TensorBoardLog:
             writer.close()
         self._writers.clear()
 
-    def __enter__(self) -> "TensorBoardLog":
+    def __enter__(self) -> TensorBoardLog:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -13,18 +13,25 @@ import numpy as np
 
 from gripforce import __version__
 from gripforce.baselines import BASELINES, describe, fit_coefficients, fit_predict
+from gripforce.calibration import residual_sd_line
 from gripforce.data.cache import PairCache, build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError
 from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision, rmse
-from gripforce.calibration import residual_sd_line
 from gripforce.runs import CVSummary, Run, RunRecord
 from gripforce.runs.checkpoint import load_checkpoint
 from gripforce.training.config import TrainConfig
 from gripforce.training.folds import kfold, part_kfold
-from gripforce.training.trainer import EpochReport, distributed, initial_model, predict_rows, resolve_device, train_fold
+from gripforce.training.trainer import (
+    EpochReport,
+    distributed,
+    initial_model,
+    predict_rows,
+    resolve_device,
+    train_fold,
+)
 
 __all__ = ["train_run", "RunPlan", "plan_run"]
 
@@ -32,7 +39,9 @@ __all__ = ["train_run", "RunPlan", "plan_run"]
 class RunPlan:
     """The fixed part of a run: which cache rows train and hold out each fold."""
 
-    def __init__(self, cache: PairCache, rows: np.ndarray, folds: list[np.ndarray], spec: PreprocessSpec) -> None:
+    def __init__(
+        self, cache: PairCache, rows: np.ndarray, folds: list[np.ndarray], spec: PreprocessSpec
+    ) -> None:
         self.cache, self.rows, self.folds, self.spec = cache, rows, folds, spec
 
     def split(self, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -49,12 +58,17 @@ class RunPlan:
         if cfg.selection == "last":
             return train, None
         rng = np.random.default_rng([cfg.seed, k, 17])
-        if cfg.fold_by == "part":  # whole parts, as the folds: the epoch kept is the one that generalises to new parts
+        if (
+            cfg.fold_by == "part"
+        ):  # whole parts, as the folds: the epoch kept is the one that generalises to new parts
             parts = np.asarray([self.cache.parts[r] for r in train])
             names = np.unique(parts)
             if names.size < 3:
-                raise ConfigError(f"fold {k}: fold_by part with 'inner' selection needs at least 3 training parts in the "
-                                  f"fold (has {names.size}: {', '.join(names)}); use more parts, fold_by trial or selection last")
+                raise ConfigError(
+                    f"fold {k}: fold_by part with 'inner' selection needs at least 3 training parts in the "
+                    f"fold (has {names.size}: {', '.join(names)}); use more parts, fold_by trial or "
+                    "selection last"
+                )
             held: list[str] = []
             for name in rng.permutation(names):
                 if np.isin(parts, held).sum() >= cfg.select_share * train.size or len(held) == names.size - 2:
@@ -64,18 +78,27 @@ class RunPlan:
             return np.sort(train[~select]), np.sort(train[select])
         n_select = max(1, int(round(cfg.select_share * train.size)))
         if train.size - n_select < 1:
-            raise ConfigError(f"fold {k}: {train.size} training trials leave none to fit on after holding back "
-                              f"{n_select} for epoch selection (select_share {cfg.select_share:g})")
+            raise ConfigError(
+                f"fold {k}: {train.size} training trials leave none to fit on after holding back "
+                f"{n_select} for epoch selection (select_share {cfg.select_share:g})"
+            )
         pick = rng.permutation(train.size)
         return np.sort(train[pick[n_select:]]), np.sort(train[pick[:n_select]])
 
 
-def plan_run(ds: Dataset, cfg: TrainConfig, progress: Callable[[int, int], None] | None = None,
-             check_labels: bool = True) -> RunPlan:
+def plan_run(
+    ds: Dataset,
+    cfg: TrainConfig,
+    progress: Callable[[int, int], None] | None = None,
+    check_labels: bool = True,
+) -> RunPlan:
     cache = build_cache(ds, tuple(cfg.input_size), progress, check_labels=check_labels)
     rows = cache.rows(cfg.train_split)
     if rows.size == 0:
-        raise ConfigError(f"{ds.root}: no labelled trials in split '{cfg.train_split}' (have: {', '.join(ds.splits()) or 'none'})")
+        raise ConfigError(
+            f"{ds.root}: no labelled trials in split '{cfg.train_split}' (have: "
+            f"{', '.join(ds.splits()) or 'none'})"
+        )
     if cfg.max_trials is not None and rows.size > cfg.max_trials:
         rows = np.sort(np.random.default_rng(cfg.seed).choice(rows, cfg.max_trials, replace=False))
     if rows.size < cfg.folds:
@@ -92,9 +115,14 @@ def plan_run(ds: Dataset, cfg: TrainConfig, progress: Callable[[int, int], None]
 
 
 def train_run(
-    data: Path, cfg: TrainConfig, out: Path, only_folds: list[int] | None = None,
-    on_epoch: Callable[[EpochReport], None] | None = None, on_batch: Callable[[int, int], None] | None = None,
-    on_cache: Callable[[int, int], None] | None = None, check_labels: bool = True,
+    data: Path,
+    cfg: TrainConfig,
+    out: Path,
+    only_folds: list[int] | None = None,
+    on_epoch: Callable[[EpochReport], None] | None = None,
+    on_batch: Callable[[int, int], None] | None = None,
+    on_cache: Callable[[int, int], None] | None = None,
+    check_labels: bool = True,
 ) -> CVSummary | None:
     """Train (or resume) every fold of ``cfg`` on ``data`` into ``out``; returns the
     cross-validated error (None on ranks other than 0 under torchrun). With ``check_labels``
@@ -109,9 +137,13 @@ def train_run(
             plan.spec = PreprocessSpec.model_validate(Run.open(cfg.init_run).record.preprocess)
         labels = ds.meta.labels
         record = RunRecord(
-            gripforce=__version__, dataset=str(Path(data).resolve()), data_fingerprint=plan.cache.fingerprint,
-            config=cfg.model_dump(mode="json"), preprocess=plan.spec.model_dump(mode="json"),
-            labels=labels.model_dump(mode="json"), image_size=(ds.meta.image_width, ds.meta.image_height),
+            gripforce=__version__,
+            dataset=str(Path(data).resolve()),
+            data_fingerprint=plan.cache.fingerprint,
+            config=cfg.model_dump(mode="json"),
+            preprocess=plan.spec.model_dump(mode="json"),
+            labels=labels.model_dump(mode="json"),
+            image_size=(ds.meta.image_width, ds.meta.image_height),
             fold_trials=[plan.cache.ids[plan.rows[f]].tolist() for f in plan.folds],
         )
     run = Run(out)
@@ -125,8 +157,19 @@ def train_run(
     for k in folds:
         _, held_rows = plan.split(k)
         fit_rows, select_rows = plan.selection_split(k, cfg)
-        train_fold(plan.cache, fit_rows, held_rows, cfg, plan.spec, labels, k, run.fold(k), on_epoch, on_batch,
-                   select_rows=select_rows)
+        train_fold(
+            plan.cache,
+            fit_rows,
+            held_rows,
+            cfg,
+            plan.spec,
+            labels,
+            k,
+            run.fold(k),
+            on_epoch,
+            on_batch,
+            select_rows=select_rows,
+        )
     return cross_validation(run, plan, cfg) if rank == 0 else None
 
 
@@ -147,15 +190,22 @@ def cross_validation(run: Run, plan: RunPlan, cfg: TrainConfig) -> CVSummary:
         fit, held = plan.split(k)
         preds.append(predict_rows(model, plan.cache, held, plan.spec, device))
         for b in BASELINES:  # fitted on the fold's training trials, like its model
-            base[b].append(fit_predict(b, plan.cache.features(fit), plan.cache.labels[fit], plan.cache.features(held)))
+            base[b].append(
+                fit_predict(b, plan.cache.features(fit), plan.cache.labels[fit], plan.cache.features(held))
+            )
         labels.append(plan.cache.labels[held])
         ids.append(plan.cache.ids[held])
         parts.append(np.asarray(plan.cache.parts)[held])
         folds_done.append(k)
-    result = CVSummary(folds_done=folds_done, folds=cfg.folds,
-                       # on every training trial of the run: what `evaluate` scores other datasets with
-                       baseline_coefficients={b: fit_coefficients(b, plan.cache.features(plan.rows),
-                                                                  plan.cache.labels[plan.rows]).tolist() for b in BASELINES})
+    result = CVSummary(
+        folds_done=folds_done,
+        folds=cfg.folds,
+        # on every training trial of the run: what `evaluate` scores other datasets with
+        baseline_coefficients={
+            b: fit_coefficients(b, plan.cache.features(plan.rows), plan.cache.labels[plan.rows]).tolist()
+            for b in BASELINES
+        },
+    )
     if preds:
         pred, lab = np.concatenate(preds), np.concatenate(labels)
 
@@ -166,7 +216,8 @@ def cross_validation(run: Run, plan: RunPlan, cfg: TrainConfig) -> CVSummary:
         baselines = {b: {**scored(np.concatenate(v)), "what": describe(b)} for b, v in base.items()}
         f_min = label_params.f_min_n
         line = residual_sd_line(np.concatenate(parts), lab * scale + f_min, pred * scale + f_min)
-        result = result.model_copy(update={"trials": int(lab.size), **scored(pred), "baselines": baselines,
-                                           "residual_sd": line})
+        result = result.model_copy(
+            update={"trials": int(lab.size), **scored(pred), "baselines": baselines, "residual_sd": line}
+        )
     run.write_cv(result)
     return result

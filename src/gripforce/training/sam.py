@@ -16,8 +16,15 @@ from pytorch_optimizer.optimizer.utils import disable_running_stats, enable_runn
 __all__ = ["make_optimizer", "training_step"]
 
 
-def make_optimizer(model: nn.Module, lr: float, momentum: float, weight_decay: float, sam: bool, rho: float,
-                   kind: str = "sgd") -> torch.optim.Optimizer:
+def make_optimizer(
+    model: nn.Module,
+    lr: float,
+    momentum: float,
+    weight_decay: float,
+    sam: bool,
+    rho: float,
+    kind: str = "sgd",
+) -> torch.optim.Optimizer:
     """SGD with momentum (the paper's) or AdamW (``kind``), wrapped in SAM when ``sam``.
     AdamW's steps do not scale with the loss's size, which a correction over a baseline needs:
     its residuals, and so SGD's gradients, are a few hundredths of a label unit."""
@@ -33,8 +40,12 @@ def make_optimizer(model: nn.Module, lr: float, momentum: float, weight_decay: f
     return base(params, **args)
 
 
-def training_step(model: nn.Module, optimizer: torch.optim.Optimizer, loss_fn: Callable[[], torch.Tensor],
-                  clip_norm: float | None = None) -> float:
+def training_step(
+    model: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    loss_fn: Callable[[], torch.Tensor],
+    clip_norm: float | None = None,
+) -> float:
     """One optimisation step; ``loss_fn`` runs the forward pass and returns the loss. With
     ``clip_norm`` the gradient that updates the weights is clipped to that global L2 norm
     (under SAM: the one at the perturbed weights; SAM normalises its ascent step anyway)."""

@@ -3,6 +3,7 @@ the best epoch kept, resumable after a crash. Several GPUs through ``torchrun`` 
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -27,11 +28,21 @@ from gripforce.runs.checkpoint import atomic_torch_save, checkpoint_info, load_c
 from gripforce.training.config import TrainConfig
 from gripforce.training.sam import make_optimizer, training_step
 
-__all__ = ["PairRows", "EpochReport", "FoldTrainer", "lr_factor", "resolve_device", "distributed", "train_fold", "predict_rows"]
+__all__ = [
+    "PairRows",
+    "EpochReport",
+    "FoldTrainer",
+    "lr_factor",
+    "resolve_device",
+    "distributed",
+    "train_fold",
+    "predict_rows",
+]
 
 
 class PairRows(Dataset):
-    """Rows of a :class:`PairCache` as (uint8 pair (2, h, w, 3), theta, grip force, lateral, label) samples."""
+    """Rows of a :class:`PairCache` as (uint8 pair (2, h, w, 3), theta, grip force, lateral, label)
+    samples."""
 
     def __init__(self, cache: PairCache, rows: np.ndarray) -> None:
         self.cache, self.rows = cache, rows
@@ -39,11 +50,17 @@ class PairRows(Dataset):
     def __len__(self) -> int:
         return int(self.rows.size)
 
-    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    def __getitem__(
+        self, i: int
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         r = self.rows[i]
-        return (torch.from_numpy(np.array(self.cache.pairs[r])), torch.tensor(self.cache.theta[r]),
-                torch.tensor(self.cache.grip_force_n[r]), torch.tensor(float(self.cache.lateral[r])),
-                torch.tensor(self.cache.labels[r]))
+        return (
+            torch.from_numpy(np.array(self.cache.pairs[r])),
+            torch.tensor(self.cache.theta[r]),
+            torch.tensor(self.cache.grip_force_n[r]),
+            torch.tensor(float(self.cache.lateral[r])),
+            torch.tensor(self.cache.labels[r]),
+        )
 
 
 @dataclass
@@ -84,8 +101,15 @@ def distributed() -> tuple[int, int, int]:
 
 
 @torch.no_grad()
-def predict_rows(model: nn.Module, cache: PairCache, rows: np.ndarray, spec: PreprocessSpec, device: torch.device,
-                 batch_size: int = 64, bf16: bool = False) -> np.ndarray:
+def predict_rows(
+    model: nn.Module,
+    cache: PairCache,
+    rows: np.ndarray,
+    spec: PreprocessSpec,
+    device: torch.device,
+    batch_size: int = 64,
+    bf16: bool = False,
+) -> np.ndarray:
     """Normalised predictions for cache rows, in order."""
     model.eval()
     out = []
@@ -104,14 +128,32 @@ class FoldTrainer:
     """One fold's model, optimiser and schedule, stepped an epoch at a time (used by
     :func:`train_fold` and by the hyperband search)."""
 
-    def __init__(self, cache: PairCache, train_rows: np.ndarray, held_rows: np.ndarray, cfg: TrainConfig,
-                 spec: PreprocessSpec, labels: LabelParams, fold: int, device: torch.device) -> None:
-        self.cache, self.held_rows, self.cfg, self.spec, self.labels, self.fold = cache, held_rows, cfg, spec, labels, fold
+    def __init__(
+        self,
+        cache: PairCache,
+        train_rows: np.ndarray,
+        held_rows: np.ndarray,
+        cfg: TrainConfig,
+        spec: PreprocessSpec,
+        labels: LabelParams,
+        fold: int,
+        device: torch.device,
+    ) -> None:
+        self.cache, self.held_rows, self.cfg, self.spec, self.labels, self.fold = (
+            cache,
+            held_rows,
+            cfg,
+            spec,
+            labels,
+            fold,
+        )
         self.device = device
         self.rank, self.world, local_rank = distributed()
         torch.manual_seed(cfg.seed * 1000 + fold)
         self.model = create_model(cfg.model, **cfg.arch_args()).to(device)
-        if cfg.init_run is not None:  # fine-tuning: the init run's fold model, checked to be this architecture
+        if (
+            cfg.init_run is not None
+        ):  # fine-tuning: the init run's fold model, checked to be this architecture
             self.model.load_state_dict(initial_model(cfg, fold).state_dict())
             if cfg.freeze_encoder:
                 for name, p in self.model.named_parameters():
@@ -119,20 +161,40 @@ class FoldTrainer:
         if cfg.prior != "none":  # the baseline the model corrects, fitted on the trials it trains on
             coef = fit_coefficients(cfg.prior, cache.features(train_rows), cache.labels[train_rows])
             self.model.interpreter.prior.copy_(torch.as_tensor(coef, dtype=torch.float32))
-        self.optimizer = make_optimizer(self.model, cfg.lr, cfg.momentum, cfg.weight_decay, cfg.sam, cfg.rho, cfg.optimizer)
+        self.optimizer = make_optimizer(
+            self.model, cfg.lr, cfg.momentum, cfg.weight_decay, cfg.sam, cfg.rho, cfg.optimizer
+        )
         self.net: nn.Module = self.model
         if self.world > 1:
-            self.net = nn.parallel.DistributedDataParallel(self.model, device_ids=[local_rank] if device.type == "cuda" else None)
+            self.net = nn.parallel.DistributedDataParallel(
+                self.model, device_ids=[local_rank] if device.type == "cuda" else None
+            )
         self.data = PairRows(cache, train_rows)
-        self.sampler = (DistributedSampler(self.data, num_replicas=self.world, rank=self.rank, shuffle=True, seed=cfg.seed)
-                        if self.world > 1 else None)
+        self.sampler = (
+            DistributedSampler(
+                self.data, num_replicas=self.world, rank=self.rank, shuffle=True, seed=cfg.seed
+            )
+            if self.world > 1
+            else None
+        )
         n = len(self.sampler) if self.sampler is not None else len(self.data)
         self.drop_last = len(self.data) > cfg.batch_size
-        self.steps_per_epoch = max(1, n // cfg.batch_size if self.drop_last else math.ceil(n / cfg.batch_size))
+        self.steps_per_epoch = max(
+            1, n // cfg.batch_size if self.drop_last else math.ceil(n / cfg.batch_size)
+        )
         base = self.optimizer.base_optimizer if hasattr(self.optimizer, "base_optimizer") else self.optimizer
-        self.schedule = torch.optim.lr_scheduler.LambdaLR(base, lambda step: lr_factor(step / self.steps_per_epoch, cfg))
-        self.ema = (torch.optim.swa_utils.AveragedModel(self.model, multi_avg_fn=torch.optim.swa_utils.get_ema_multi_avg_fn(cfg.ema_decay),
-                                                        use_buffers=True) if cfg.ema_decay is not None else None)
+        self.schedule = torch.optim.lr_scheduler.LambdaLR(
+            base, lambda step: lr_factor(step / self.steps_per_epoch, cfg)
+        )
+        self.ema = (
+            torch.optim.swa_utils.AveragedModel(
+                self.model,
+                multi_avg_fn=torch.optim.swa_utils.get_ema_multi_avg_fn(cfg.ema_decay),
+                use_buffers=True,
+            )
+            if cfg.ema_decay is not None
+            else None
+        )
 
     @property
     def scored_model(self) -> nn.Module:
@@ -140,9 +202,13 @@ class FoldTrainer:
         return self.ema.module if self.ema is not None else self.model
 
     def state_dict(self) -> dict[str, Any]:
-        return {"model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
-                "schedule": self.schedule.state_dict(), "torch_rng": torch.get_rng_state(),
-                "ema": self.ema.state_dict() if self.ema is not None else None}
+        return {
+            "model": self.model.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "schedule": self.schedule.state_dict(),
+            "torch_rng": torch.get_rng_state(),
+            "ema": self.ema.state_dict() if self.ema is not None else None,
+        }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.model.load_state_dict(state["model"])
@@ -158,19 +224,22 @@ class FoldTrainer:
         gen = torch.Generator().manual_seed(cfg.seed * 100_003 + self.fold * 1009 + epoch)
         if self.sampler is not None:
             self.sampler.set_epoch(epoch)
-        loader = DataLoader(self.data, batch_size=cfg.batch_size, shuffle=self.sampler is None, sampler=self.sampler,
-                            generator=gen, num_workers=cfg.workers, drop_last=self.drop_last)
+        loader = DataLoader(
+            self.data,
+            batch_size=cfg.batch_size,
+            shuffle=self.sampler is None,
+            sampler=self.sampler,
+            generator=gen,
+            num_workers=cfg.workers,
+            drop_last=self.drop_last,
+        )
         self.net.train()
         losses = []
         for b, (pair, theta, force, lateral, y) in enumerate(loader):
             x = normalize_batch(pair.to(device), self.spec)
             theta, force, lateral, y = theta.to(device), force.to(device), lateral.to(device), y.to(device)
 
-            def loss_fn() -> torch.Tensor:
-                with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.bf16):
-                    p = self.net(x, theta, force, lateral)
-                return nn.functional.mse_loss(p.float(), y)
-
+            loss_fn = functools.partial(self._loss, device, x, theta, force, lateral, y)
             losses.append(training_step(self.net, self.optimizer, loss_fn, cfg.grad_clip_norm))
             self.schedule.step()
             if self.ema is not None:
@@ -178,6 +247,20 @@ class FoldTrainer:
             if on_batch is not None:
                 on_batch(b + 1, len(loader))
         return float(np.mean(losses))
+
+    def _loss(
+        self,
+        device: torch.device,
+        x: torch.Tensor,
+        theta: torch.Tensor,
+        force: torch.Tensor,
+        lateral: torch.Tensor,
+        y: torch.Tensor,
+    ) -> torch.Tensor:
+        """The batch's MSE on the normalised labels (SAM calls it twice a step)."""
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=self.cfg.bf16):
+            p = self.net(x, theta, force, lateral)
+        return nn.functional.mse_loss(p.float(), y)
 
     def evaluate(self, rows: np.ndarray | None = None) -> dict[str, float]:
         """MSE (normalised), A and P and RMSE in N on ``rows`` (default: the held-out rows)."""
@@ -194,7 +277,11 @@ def lr_factor(epoch: float, cfg: TrainConfig) -> float:
     """The learning rate over ``cfg.lr`` at (fractional) ``epoch``: a linear warm-up from 1 %
     over ``warmup_epochs``, times the schedule (constant, or cosine to zero over ``epochs``)."""
     warm = 1.0 if cfg.warmup_epochs <= 0 else min(1.0, 0.01 + 0.99 * epoch / cfg.warmup_epochs)
-    main = 0.5 * (1.0 + math.cos(math.pi * min(epoch, cfg.epochs) / cfg.epochs)) if cfg.lr_schedule == "cosine" else 1.0
+    main = (
+        0.5 * (1.0 + math.cos(math.pi * min(epoch, cfg.epochs) / cfg.epochs))
+        if cfg.lr_schedule == "cosine"
+        else 1.0
+    )
     return warm * main
 
 
@@ -219,9 +306,17 @@ def initial_model(cfg: TrainConfig, fold: int) -> nn.Module:
 
 
 def train_fold(
-    cache: PairCache, train_rows: np.ndarray, held_rows: np.ndarray, cfg: TrainConfig, spec: PreprocessSpec,
-    labels: LabelParams, fold: int, files: FoldFiles, on_epoch: Callable[[EpochReport], None] | None = None,
-    on_batch: Callable[[int, int], None] | None = None, select_rows: np.ndarray | None = None,
+    cache: PairCache,
+    train_rows: np.ndarray,
+    held_rows: np.ndarray,
+    cfg: TrainConfig,
+    spec: PreprocessSpec,
+    labels: LabelParams,
+    fold: int,
+    files: FoldFiles,
+    on_epoch: Callable[[EpochReport], None] | None = None,
+    on_batch: Callable[[int, int], None] | None = None,
+    select_rows: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """Train one fold on ``train_rows`` into ``files`` (the kept epoch's checkpoint, the last
     epoch's state for resume, the history); returns the fold's summary. A finished fold is not trained
@@ -247,33 +342,73 @@ def train_fold(
         state = torch.load(last, map_location=device, weights_only=False)
         trainer.load_state_dict(state)
         history, best, start_epoch = state["history"], state["best"], state["epoch"] + 1
-    info_base = dict(arch=cfg.model, arch_args=cfg.arch_args(), preprocess=spec, **cfg.inputs, labels=labels,
-                     data_fingerprint=cache.fingerprint, train_config=cfg.model_dump(mode="json"), fold=fold)
+    info_base = dict(
+        arch=cfg.model,
+        arch_args=cfg.arch_args(),
+        preprocess=spec,
+        **cfg.inputs,
+        labels=labels,
+        data_fingerprint=cache.fingerprint,
+        train_config=cfg.model_dump(mode="json"),
+        fold=fold,
+    )
     for epoch in range(start_epoch, cfg.epochs):
         loss = trainer.train_epoch(epoch, on_batch)
         if trainer.rank == 0:
             scores = trainer.evaluate()
-            select_mse = trainer.evaluate(select_rows)["held_mse"] if select_rows is not None else -float(epoch)
+            select_mse = (
+                trainer.evaluate(select_rows)["held_mse"] if select_rows is not None else -float(epoch)
+            )
             improved = select_mse < best
             inner = select_mse if select_rows is not None else None
-            record = {"epoch": epoch, "train_loss": loss, **scores, "select_mse": inner,
-                      "select_rmse_n": math.sqrt(inner) * labels.scale_n if inner is not None else None,
-                      "lr": float(trainer.schedule.get_last_lr()[0])}
+            record = {
+                "epoch": epoch,
+                "train_loss": loss,
+                **scores,
+                "select_mse": inner,
+                "select_rmse_n": math.sqrt(inner) * labels.scale_n if inner is not None else None,
+                "lr": float(trainer.schedule.get_last_lr()[0]),
+            }
             history.append(record)
             if improved:
                 best = select_mse
-                save_checkpoint(files.checkpoint, trainer.scored_model, checkpoint_info(**info_base, metrics=record))
-            atomic_torch_save({**trainer.state_dict(), "history": history, "best": best, "epoch": epoch}, last)
+                save_checkpoint(
+                    files.checkpoint, trainer.scored_model, checkpoint_info(**info_base, metrics=record)
+                )
+            atomic_torch_save(
+                {**trainer.state_dict(), "history": history, "best": best, "epoch": epoch}, last
+            )
             files.write_history(history)
             if on_epoch is not None:
-                on_epoch(EpochReport(fold, epoch, cfg.epochs, loss, scores["held_mse"], scores["accuracy_n"],
-                                     scores["precision_n"], improved, record["select_mse"], record))
+                on_epoch(
+                    EpochReport(
+                        fold,
+                        epoch,
+                        cfg.epochs,
+                        loss,
+                        scores["held_mse"],
+                        scores["accuracy_n"],
+                        scores["precision_n"],
+                        improved,
+                        record["select_mse"],
+                        record,
+                    )
+                )
         if world > 1:
             torch.distributed.barrier()
-    kept = (min(history, key=lambda r: r["select_mse"]) if select_rows is not None else history[-1]) if history else {}
-    summary = {"fold": fold, "train_trials": int(train_rows.size), "held_trials": int(held_rows.size),
-               "selection": "inner" if select_rows is not None else "last",
-               "select_trials": cache.ids[select_rows].tolist() if select_rows is not None else [], "best": kept}
+    kept = (
+        (min(history, key=lambda r: r["select_mse"]) if select_rows is not None else history[-1])
+        if history
+        else {}
+    )
+    summary = {
+        "fold": fold,
+        "train_trials": int(train_rows.size),
+        "held_trials": int(held_rows.size),
+        "selection": "inner" if select_rows is not None else "last",
+        "select_trials": cache.ids[select_rows].tolist() if select_rows is not None else [],
+        "best": kept,
+    }
     if trainer.rank == 0:
         summary_path.write_text(json.dumps(summary, indent=1))
         last.unlink(missing_ok=True)

@@ -31,7 +31,15 @@ from gripforce.training.config import ModelName, TrainConfig
 from gripforce.training.run import plan_run
 from gripforce.training.trainer import FoldTrainer, resolve_device
 
-__all__ = ["Param", "SearchSpace", "default_space", "suggest_config", "run_search", "storage_url", "summarize_study"]
+__all__ = [
+    "Param",
+    "SearchSpace",
+    "default_space",
+    "suggest_config",
+    "run_search",
+    "storage_url",
+    "summarize_study",
+]
 
 
 class Param(ConfigModel):
@@ -45,15 +53,21 @@ class Param(ConfigModel):
     choices: list[Any] | None = None
 
     @model_validator(mode="after")
-    def _complete(self) -> "Param":
+    def _complete(self) -> Param:
         if self.type == "categorical":
             if not self.choices:
                 raise FieldError(("choices",), "a categorical parameter needs choices")
             if not all(c is None or isinstance(c, (bool, int, float, str)) for c in self.choices):
                 raise FieldError(("choices",), "choices must be plain values (numbers, strings, booleans)")
-        elif self.low is None or self.high is None or not (math.isfinite(self.low) and math.isfinite(self.high)):
-            raise FieldError(("low" if self.low is None or not math.isfinite(self.low) else "high",),
-                             f"an {self.type} parameter needs finite low and high")
+        elif (
+            self.low is None
+            or self.high is None
+            or not (math.isfinite(self.low) and math.isfinite(self.high))
+        ):
+            raise FieldError(
+                ("low" if self.low is None or not math.isfinite(self.low) else "high",),
+                f"an {self.type} parameter needs finite low and high",
+            )
         elif self.low > self.high:
             raise FieldError(("low",), f"low ({self.low:g}) must not exceed high ({self.high:g})")
         elif self.log and self.low <= 0:
@@ -78,23 +92,36 @@ class SearchSpace(ConfigModel):
     folds: within(2, 20, int) = Field(3, description="Cross-validation folds per trial.")
 
     @model_validator(mode="after")
-    def _consistent(self) -> "SearchSpace":
+    def _consistent(self) -> SearchSpace:
         if not self.params:
             raise FieldError(("params",), "name at least one parameter to search")
         if self.min_epochs > self.max_epochs:
-            raise FieldError(("min_epochs",), f"min_epochs ({self.min_epochs}) must not exceed max_epochs ({self.max_epochs})")
+            raise FieldError(
+                ("min_epochs",),
+                f"min_epochs ({self.min_epochs}) must not exceed max_epochs ({self.max_epochs})",
+            )
         fields = set(TrainConfig.model_fields) - {"model", "model_args", "epochs", "folds"}
         shorthands = {"width", "encoder_blocks", "dense_width"}
         for name, p in self.params.items():
-            if not (name in fields or name in shorthands or (name.startswith("model_args.") and len(name) > 11)):
-                raise FieldError(("params", name), f"not a TrainConfig field, model_args.<arg> or one of {sorted(shorthands)}")
+            if not (
+                name in fields or name in shorthands or (name.startswith("model_args.") and len(name) > 11)
+            ):
+                raise FieldError(
+                    ("params", name),
+                    f"not a TrainConfig field, model_args.<arg> or one of {sorted(shorthands)}",
+                )
             if name == "input_size":
                 for i, c in enumerate(p.choices or []):
                     if not (isinstance(c, str) and parse_wxh(c)):
-                        raise FieldError(("params", name, "choices", i), f"choice {c!r} is not WIDTHxHEIGHT (for example 64x48)")
+                        raise FieldError(
+                            ("params", name, "choices", i),
+                            f"choice {c!r} is not WIDTHxHEIGHT (for example 64x48)",
+                        )
         for name in sorted(set(self.fixed) - set(TrainConfig.model_fields)):
             hint = difflib.get_close_matches(name, list(TrainConfig.model_fields), n=1)
-            raise FieldError(("fixed", name), "not a TrainConfig field" + (f" (did you mean '{hint[0]}'?)" if hint else ""))
+            raise FieldError(
+                ("fixed", name), "not a TrainConfig field" + (f" (did you mean '{hint[0]}'?)" if hint else "")
+            )
         taken = {"model": "model", "epochs": "max_epochs", "folds": "folds"}
         for name in sorted(set(self.fixed) & set(taken)):
             raise FieldError(("fixed", name), f"the space's own '{taken[name]}' sets it; set that instead")
@@ -106,8 +133,11 @@ class SearchSpace(ConfigModel):
                 except ValidationError as exc:
                     err = exc.errors()[0]
                     where = ".".join(str(x) for x in err["loc"])
-                    raise FieldError(("params", name), f"{value!r} (with fixed {self.fixed}) gives a training config that "
-                                     f"breaks {where}: {err['msg']}") from None
+                    raise FieldError(
+                        ("params", name),
+                        f"{value!r} (with fixed {self.fixed}) gives a training config that "
+                        f"breaks {where}: {err['msg']}",
+                    ) from None
                 except (TypeError, ValueError, OverflowError) as exc:  # a width of inf, a size of None, ...
                     raise FieldError(("params", name), f"{value!r}: not usable ({exc})") from None
         return self
@@ -124,10 +154,12 @@ def default_space(model: str) -> SearchSpace:
         "dense_width": Param(type="categorical", choices=[128, 256, 512]),
     }
     if model == "snn":
-        common.update({
-            "width": Param(type="categorical", choices=[8, 16, 32, 64]),
-            "encoder_blocks": Param(type="int", low=2, high=3),
-        })
+        common.update(
+            {
+                "width": Param(type="categorical", choices=[8, 16, 32, 64]),
+                "encoder_blocks": Param(type="int", low=2, high=3),
+            }
+        )
     return SearchSpace(model=model, params=common)  # type: ignore[arg-type]
 
 
@@ -146,7 +178,12 @@ def suggest_config(trial: Any, space: SearchSpace) -> TrainConfig:
 
 def config_from_params(values: dict[str, Any], space: SearchSpace) -> TrainConfig:
     """A TrainConfig from a point of the space (also used to write the best one)."""
-    cfg: dict[str, Any] = {"model": space.model, **space.fixed, "epochs": space.max_epochs, "folds": space.folds}
+    cfg: dict[str, Any] = {
+        "model": space.model,
+        **space.fixed,
+        "epochs": space.max_epochs,
+        "folds": space.folds,
+    }
     args: dict[str, Any] = dict(cfg.pop("model_args", {}))
     width, blocks, dense = values.get("width"), values.get("encoder_blocks"), values.get("dense_width")
     for name, v in values.items():
@@ -160,14 +197,18 @@ def config_from_params(values: dict[str, Any], space: SearchSpace) -> TrainConfi
         n = int(blocks or 3)
         args["stem"] = int(width)
         args["encoder"] = [int(width) * 2 ** (i + 1) for i in range(n)]
-        args["decoder"] = [max(8, int(width) * 2 ** (n - 1) // 2**i) for i in range(4)]  # the paper: 64 -> 256, 128, 64, 32
+        args["decoder"] = [
+            max(8, int(width) * 2 ** (n - 1) // 2**i) for i in range(4)
+        ]  # the paper: 64 -> 256, 128, 64, 32
     if dense is not None:
         args["dense"] = [max(8, int(dense) // 2**i) for i in range(4)]
     cfg["model_args"] = args
     return TrainConfig.model_validate(cfg)
 
 
-def _objective(data: Path, space: SearchSpace, device: str, on_epoch: Callable[[int, int, float], None] | None):
+def _objective(
+    data: Path, space: SearchSpace, device: str, on_epoch: Callable[[int, int, float], None] | None
+):
     import optuna
 
     def objective(trial: Any) -> float:
@@ -209,9 +250,11 @@ def storage_url(url: str) -> str:
     for scheme in ("postgresql://", "postgres://"):
         if url.startswith(scheme):
             if importlib.util.find_spec("psycopg") is None:
-                raise ConfigError(f"storage {scheme}...@{url.split('@')[-1]}: PostgreSQL needs psycopg 3; "
-                                  "pip install 'gripforce[postgres]'")
-            return "postgresql+psycopg://" + url[len(scheme):]
+                raise ConfigError(
+                    f"storage {scheme}...@{url.split('@')[-1]}: PostgreSQL needs psycopg 3; "
+                    "pip install 'gripforce[postgres]'"
+                )
+            return "postgresql+psycopg://" + url[len(scheme) :]
     return url
 
 
@@ -229,13 +272,21 @@ def _open_storage(url: str, heartbeat_s: float | None = None, attempts: int = 8)
     import sqlalchemy.exc
 
     url = storage_url(url)
-    kwargs: dict[str, Any] = {"engine_kwargs": {"connect_args": {"timeout": 60}}} if url.startswith("sqlite") else {}
-    with warnings.catch_warnings():  # heartbeats and retries are stable in use; Optuna still labels them experimental
+    kwargs: dict[str, Any] = (
+        {"engine_kwargs": {"connect_args": {"timeout": 60}}} if url.startswith("sqlite") else {}
+    )
+    with (
+        warnings.catch_warnings()
+    ):  # heartbeats and retries are stable in use; Optuna still labels them experimental
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         if heartbeat_s is not None:
-            kwargs.update(heartbeat_interval=max(1, round(heartbeat_s)), grace_period=max(2, round(2 * heartbeat_s)))
+            kwargs.update(
+                heartbeat_interval=max(1, round(heartbeat_s)), grace_period=max(2, round(2 * heartbeat_s))
+            )
             if hasattr(optuna.storages, "RetryHeartbeatStaleTrialCallback"):  # Optuna >= 4.9 names it so
-                kwargs["heartbeat_stale_trial_callback"] = optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1)
+                kwargs["heartbeat_stale_trial_callback"] = optuna.storages.RetryHeartbeatStaleTrialCallback(
+                    max_retry=1
+                )
             else:
                 kwargs["failed_trial_callback"] = optuna.storages.RetryFailedTrialCallback(max_retry=1)
         for attempt in range(attempts):
@@ -248,9 +299,17 @@ def _open_storage(url: str, heartbeat_s: float | None = None, attempts: int = 8)
     raise AssertionError("unreachable")
 
 
-def run_search(data: Path, space: SearchSpace, trials: int, storage: str, study_name: str, device: str = "auto",
-               seed: int | None = None, on_epoch: Callable[[int, int, float], None] | None = None,
-               heartbeat_s: float | None = 60.0) -> Any:
+def run_search(
+    data: Path,
+    space: SearchSpace,
+    trials: int,
+    storage: str,
+    study_name: str,
+    device: str = "auto",
+    seed: int | None = None,
+    on_epoch: Callable[[int, int, float], None] | None = None,
+    heartbeat_s: float | None = 60.0,
+) -> Any:
     """Run ``trials`` trials in this process on the shared study (created if new); a trial
     of a worker that died is failed and retried once (``heartbeat_s``, see :func:`_open_storage`)."""
     import optuna
@@ -258,8 +317,14 @@ def run_search(data: Path, space: SearchSpace, trials: int, storage: str, study_
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     store = _open_storage(storage, heartbeat_s)
     pruner = optuna.pruners.HyperbandPruner(min_resource=space.min_epochs, max_resource=space.max_epochs)
-    study = optuna.create_study(study_name=study_name, storage=store, direction="minimize", load_if_exists=True,
-                                pruner=pruner, sampler=optuna.samplers.TPESampler(seed=seed))
+    study = optuna.create_study(
+        study_name=study_name,
+        storage=store,
+        direction="minimize",
+        load_if_exists=True,
+        pruner=pruner,
+        sampler=optuna.samplers.TPESampler(seed=seed),
+    )
     study.optimize(_objective(data, space, device, on_epoch), n_trials=trials, catch=(RuntimeError,))
     return study
 
@@ -271,17 +336,27 @@ def summarize_study(study: Any, space: SearchSpace, top: int = 5) -> dict[str, A
     states = [t.state for t in study.trials]
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     out: dict[str, Any] = {
-        "study": study.study_name, "model": space.model, "trials": len(states),
-        "complete": states.count(optuna.trial.TrialState.COMPLETE), "pruned": states.count(optuna.trial.TrialState.PRUNED),
+        "study": study.study_name,
+        "model": space.model,
+        "trials": len(states),
+        "complete": states.count(optuna.trial.TrialState.COMPLETE),
+        "pruned": states.count(optuna.trial.TrialState.PRUNED),
         "failed": states.count(optuna.trial.TrialState.FAIL),
         "workers": sorted({t.user_attrs.get("worker", "?") for t in study.trials}),
-        "best": [{"number": t.number, "cv_rmse_n": t.value, "params": t.params} for t in sorted(done, key=lambda t: t.value)[:top]],
+        "best": [
+            {"number": t.number, "cv_rmse_n": t.value, "params": t.params}
+            for t in sorted(done, key=lambda t: t.value)[:top]
+        ],
     }
     if len(done) >= 2:
         try:
-            out["importance"] = {k: float(v) for k, v in optuna.importance.get_param_importances(study).items()}
+            out["importance"] = {
+                k: float(v) for k, v in optuna.importance.get_param_importances(study).items()
+            }
         except (RuntimeError, ValueError) as exc:
             out["importance_error"] = str(exc)
     if not done:
-        raise ConfigError(f"study '{study.study_name}': no trial completed (all {len(states)} pruned or failed)")
+        raise ConfigError(
+            f"study '{study.study_name}': no trial completed (all {len(states)} pruned or failed)"
+        )
     return out
