@@ -8,7 +8,9 @@ import pytest
 from gripforce.baselines import GripFeatures, design_matrix, fit_predict
 from gripforce.data.cache import build_cache
 from gripforce.data.store import Dataset
-from gripforce.evaluation.evaluate import evaluate_run, summarize, verdict
+from gripforce.evaluation.evaluate import evaluate_run, summarize
+from gripforce.evaluation.render import verdict
+from gripforce.runs import SplitKind
 
 
 def _features(forces, lateral=None, theta=None):
@@ -57,23 +59,23 @@ def test_evaluate_fits_the_baselines_on_the_runs_training_trials_only(tiny_run, 
     row_of = {int(t): r for r, t in enumerate(cache.ids)}
     train = np.array([row_of[t] for fold in run["fold_trials"] for t in fold])
     val = cache.rows("validation")
-    unseen = next(s for s in ev.splits if s.name == "unseen parts (ensemble)")
+    unseen = next(s for s in ev.splits if s.kind is SplitKind.UNSEEN)
     f, y = cache.grip_force_n[train].astype(float), cache.labels[train].astype(float)
     slope, intercept = np.polyfit(f, y, 1)
     assert unseen.baselines["fg_line"] == pytest.approx(intercept + slope * cache.grip_force_n[val], abs=1e-5)
     assert unseen.baselines["constant"] == pytest.approx(np.full(val.size, y.mean()), abs=1e-6)
-    held = next(s for s in ev.splits if s.name == "held-out folds")
+    held = next(s for s in ev.splits if s.kind is SplitKind.HELD_OUT)
     fold0 = np.array([row_of[t] for t in run["fold_trials"][0]])
     fold1 = np.array([row_of[t] for t in run["fold_trials"][1]])
     # the held-out fold 0's constant is fold 1's mean (its training trials), never its own
     assert held.baselines["constant"][: fold0.size] == pytest.approx(
         np.full(fold0.size, cache.labels[fold1].mean()), abs=1e-6
     )
-    s = summarize(ev)["splits"]["unseen parts (ensemble)"]
+    s = summarize(ev).split(SplitKind.UNSEEN)
     rmse = np.sqrt(np.mean((unseen.labels - unseen.baselines["fg_line"]) ** 2)) * ev.scale
-    assert s["baselines"]["fg_line"]["rmse_n"] == pytest.approx(rmse)
-    words = verdict(s, "snn")
-    assert "a line in F_G" in words and ("does NOT beat" in words) == bool(s["loses_to"])
+    assert s.baselines["fg_line"].rmse_n == pytest.approx(rmse)
+    words = str(verdict(s, "snn"))
+    assert "a line in F_G" in words and ("does NOT beat" in words) == bool(s.loses_to)
 
 
 def test_on_another_dataset_the_baselines_are_the_runs_own(tiny_run, small_dataset):
@@ -83,7 +85,7 @@ def test_on_another_dataset_the_baselines_are_the_runs_own(tiny_run, small_datas
 
     stored = json.loads((tiny_run / "cv.json").read_text())["baseline_coefficients"]
     ev = evaluate_run(tiny_run, small_dataset, "cpu")
-    assert [s.name for s in ev.splits] == ["unseen parts (ensemble)", "unseen parts (single model)"]
+    assert [s.kind for s in ev.splits] == [SplitKind.UNSEEN, SplitKind.UNSEEN_SINGLE]
     with Dataset.open(small_dataset) as ds:
         cache = build_cache(ds, (64, 48))
     val = cache.rows("validation")

@@ -5,6 +5,7 @@ from contextlib import contextmanager
 
 from gripforce.demo import run_demo, summary_lines
 from gripforce.deploy.predictor import Predictor
+from gripforce.runs import SplitKind
 
 
 class _Bar:
@@ -47,7 +48,7 @@ def test_demo_end_to_end_scaled_down(tmp_path):
     assert [line[:5] for line in lines if line.startswith("[")] == ["[1/4]", "[2/4]", "[3/4]", "[4/4]"]
     for name in ("snn", "resnet18"):
         report = result.reports[name]
-        assert {"held-out folds", "unseen parts (ensemble)"} <= set(report["splits"])
+        assert {SplitKind.HELD_OUT, SplitKind.UNSEEN} <= set(report.splits)
         assert (result.runs[name] / "report" / "report.html").is_file()
     assert result.onnx.is_file() and Predictor.load(result.served).backend == "onnx"
     text = "\n".join(summary_lines(result))

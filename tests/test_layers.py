@@ -8,6 +8,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "gripforce"
 LAYERS = {  # bottom to top; modules of one layer may import each other, except as FORBIDDEN says
     "errors": 0,
     "config": 0,
+    "legacy": 0,
     "__init__": 0,
     "labels": 1,
     "metrics": 1,

@@ -80,3 +80,49 @@ def test_reading_a_run_imports_no_torch(tmp_path):
         "assert 'torch' not in sys.modules, 'torch imported'"
     )
     subprocess.run([sys.executable, "-c", code, str(tmp_path)], check=True)
+
+
+def test_a_report_of_an_earlier_release_reads_as_typed_records(tmp_path):
+    """report.json keyed its splits by their titles before the records were typed: it still reads."""
+    from gripforce.runs.results import SplitKind, read_report
+
+    errors = {"accuracy_n": 0.5, "precision_n": 1.5, "rmse_n": 1.6}
+    split = {
+        **errors,
+        "trials": 9,
+        "per_part": {"gear_2": {**errors, "trials": 9, "labels_at_cap": 0}},
+        "baselines": {"fg_line": {**errors, "what": "a line in F_G", "per_part": {}}},
+        "loses_to": ["fg_line"],
+        "labels_at_cap": 0,
+    }
+    old = {
+        "info": {"config": {"model": "snn"}},
+        "folds": [],
+        "model": "snn",
+        "splits": {"unseen parts (ensemble)": split, "unseen parts (single model)": {**split, "fold": 1}},
+    }
+    (tmp_path / "report.json").write_text(json.dumps(old))
+    report = read_report(tmp_path / "report.json")
+    assert set(report.splits) == {SplitKind.UNSEEN, SplitKind.UNSEEN_SINGLE}
+    assert report.split(SplitKind.UNSEEN).per_part["gear_2"].precision_n == 1.5
+    assert report.split(SplitKind.UNSEEN_SINGLE).title == "unseen parts (single model: the model of fold 1)"
+    assert report.split(SplitKind.HELD_OUT) is None
+    (tmp_path / "report.json").write_text('{"splits": {"held-out": {"trials": "many"}}}')
+    with pytest.raises(GripforceError, match="report.json: not a readable evaluation report"):
+        read_report(tmp_path / "report.json")
+
+
+def test_no_module_looks_a_result_up_by_a_sentence():
+    """Splits are SplitKinds; their titles are written once, in gripforce.runs.results."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "src" / "gripforce"
+    titles = ('"held-out folds"', '"unseen parts (ensemble)"', '"unseen parts (single model)"')
+    found = [
+        f"{p.relative_to(root)}: {t}"
+        for p in root.rglob("*.py")
+        if p.name != "results.py"
+        for t in titles
+        if t in p.read_text()
+    ]
+    assert found == []

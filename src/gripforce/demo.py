@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from gripforce.config import load_config
+from gripforce.errors import GripforceError
+from gripforce.runs.results import EvaluationReport, SplitKind
 
 __all__ = ["DemoResult", "run_demo", "shipped"]
 
@@ -25,9 +27,11 @@ def shipped(package: str, name: str) -> Path:
 
 @dataclass
 class DemoResult:
+    """What the demo made: the dataset, each model's run and evaluation, the comparison, the served model."""
+
     data: Path
     runs: dict[str, Path]
-    reports: dict[str, dict[str, Any]]
+    reports: dict[str, EvaluationReport]
     compare: Path
     served: Path
     onnx: Path
@@ -106,7 +110,7 @@ def run_demo(
     say("[4/4] evaluating both on the unseen parts, writing the reports, exporting the served model")
     reports = {}
     for name, run in runs.items():
-        reports[name] = write_report(evaluate_run(run, data), Run(run).report_dir).summary
+        reports[name] = write_report(evaluate_run(run, data), Run(run).report_dir).report
     compare = out / "compare.md"
     compare.write_text(compare_runs([(n, r) for n, r in reports.items()]).markdown())
     served = runs["snn"]  # its whole fold ensemble decides within one camera frame (docs/service.md)
@@ -117,32 +121,28 @@ def run_demo(
 def summary_lines(result: DemoResult) -> list[str]:
     """What the demo prints at the end: per model, the held-out folds and the unseen parts,
     each beside the baselines (what the robot knows without the sensor) and the noise floor."""
-    from gripforce.evaluation.evaluate import verdict
+    from gripforce.evaluation.render import ap, verdict
 
     out = []
     for name, rep in result.reports.items():
-        held = rep["splits"].get("held-out folds", {})
-        unseen = rep["splits"]["unseen parts (ensemble)"]
-        floor = unseen.get("label_noise_floor", {}).get("precision_n", float("nan"))
+        held, unseen = rep.split(SplitKind.HELD_OUT), rep.split(SplitKind.UNSEEN)
+        if unseen is None:
+            raise GripforceError(f"{name}: the evaluation has no unseen parts to summarise")
+        floor = unseen.label_noise_floor.precision_n if unseen.label_noise_floor else float("nan")
         per_part = ", ".join(
-            f"{part} {v['accuracy_n']:+.1f} ± {v['precision_n']:.1f}"
-            for part, v in unseen["per_part"].items()
+            f"{part} {v.accuracy_n:+.1f} ± {v.precision_n:.1f}" for part, v in unseen.per_part.items()
         )
-        if held:
-            out.append(
-                f"{name:9s} held-out folds {held['accuracy_n']:+.2f} ± {held['precision_n']:.2f} N; "
-                f"{verdict(held, name)}"
-            )
+        if held is not None:
+            out.append(f"{name:9s} held-out folds {ap(held)} N; {verdict(held, name)}")
         out.append(
-            f"{'':9s} unseen parts {unseen['accuracy_n']:+.2f} ± {unseen['precision_n']:.2f} N "
-            f"(label noise floor ± {floor:.2f} N); {verdict(unseen, name)}"
+            f"{'':9s} unseen parts {ap(unseen)} N (label noise floor ± {floor:.2f} N); "
+            f"{verdict(unseen, name)}"
         )
         out.append(f"{'':9s} per unseen part: {per_part}")
-        cov = unseen.get("coverage")
-        if cov:
+        if unseen.coverage is not None:
             inside = ", ".join(
-                f"{part} {100 * c['inside']:.0f} % (below the safe force {100 * c['below_safe']:.0f} %)"
-                for part, c in cov["per_part"].items()
+                f"{part} {100 * c.inside:.0f} % (below the safe force {100 * c.below_safe:.0f} %)"
+                for part, c in unseen.coverage.per_part.items()
                 if part != "all"
             )
             out.append(f"{'':9s} inside the nominal 95 % interval: {inside}")

@@ -10,16 +10,12 @@ def test_report_holds_every_table_and_plot_and_matches_the_json(tiny_run, learn_
     assert main(["evaluate", "--run", str(tiny_run), "--data", str(learn_data), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     report = json.loads((out / "report.json").read_text())
-    assert set(report["splits"]) == {
-        "held-out folds",
-        "unseen parts (ensemble)",
-        "unseen parts (single model)",
-    }
-    held = report["splits"]["held-out folds"]
+    assert set(report["splits"]) == {"held-out", "unseen", "unseen-single"}  # keyed by SplitKind
+    held = report["splits"]["held-out"]
     assert held["trials"] == 40 and len(report["folds"]) == 2
-    unseen = report["splits"]["unseen parts (ensemble)"]
+    unseen = report["splits"]["unseen"]
     assert list(unseen["per_part"]) == ["gear_2"] and unseen["trials"] == 9
-    assert "label_noise_floor" in unseen and "against_truth" in unseen  # simulated data: the truth is known
+    assert unseen["label_noise_floor"] and unseen["against_truth"]  # simulated data: the truth is known
     md = (out / "report.md").read_text()
     html = (out / "report.html").read_text()
     for name in report["figures"]:
@@ -65,8 +61,8 @@ def test_predictions_csv_agrees_with_the_report(tiny_run, learn_data, tmp_path):
     with (out / "predictions.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert tuple(rows[0]) == COLUMNS
-    for name, entry in report["splits"].items():
-        mine = [r for r in rows if r["split"] == name]
+    for kind, entry in report["splits"].items():
+        mine = [r for r in rows if r["split"] == kind]
         assert len(mine) == entry["trials"]
         err = np.array([float(r["error_n"]) for r in mine])
         assert err.mean() == pytest.approx(entry["accuracy_n"], abs=1e-3)
@@ -80,7 +76,7 @@ def test_predictions_csv_agrees_with_the_report(tiny_run, learn_data, tmp_path):
         )
         at_cap = sum(float(r["label_n"]) >= 35.0 - 1e-3 for r in mine)  # labels are clipped at f_max_norm_n
         assert entry["labels_at_cap"] == at_cap == sum(p["labels_at_cap"] for p in entry["per_part"].values())
-        if "coverage" in entry:  # the interval's share of labels inside it, as the report counts it
+        if entry["coverage"]:  # the interval's share of labels inside it, as the report counts it
             inside = np.mean([int(r["inside_interval"]) for r in mine])
             assert inside == pytest.approx(entry["coverage"]["per_part"]["all"]["inside"])
         else:
@@ -98,7 +94,7 @@ def test_report_compare(tiny_run, learn_data, capsys):
     assert "runs compared" in printed and "gear_2 A ± P" in printed and "noise floor RMSE" in printed
     md = (tiny_run.parent / "cmp.md").read_text()
     report = json.loads((tiny_run / "report" / "report.json").read_text())
-    unseen = report["splits"]["unseen parts (ensemble)"]
+    unseen = report["splits"]["unseen"]
     mine = (
         f"{unseen['accuracy_n']:+.2f} ± {unseen['precision_n']:.2f} | {unseen['rmse_n']:.2f} | "
         f"{unseen['label_noise_floor']['rmse_n']:.2f} |"

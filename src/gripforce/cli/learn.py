@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.table import Table
@@ -13,6 +13,9 @@ from gripforce.cli._app import app, console, err_console, progress_bar, report_a
 from gripforce.cli.fields import field_options
 from gripforce.errors import GripforceError
 from gripforce.training.config import TrainConfig
+
+if TYPE_CHECKING:
+    from gripforce.evaluation.render import Table as RenderTable
 
 SKIP_LABEL_CHECK_HELP = (
     "Use the labels in the index as they are, without checking each against its pull log and the "
@@ -209,7 +212,8 @@ def evaluate(
 ) -> None:
     """Evaluate each fold model on its held-out fold and the ensemble on each unseen part; write the
     report."""
-    from gripforce.evaluation.evaluate import evaluate_run, verdict
+    from gripforce.evaluation.evaluate import evaluate_run
+    from gripforce.evaluation.render import terminal_lines
     from gripforce.evaluation.report import write_report
     from gripforce.runs import Run
 
@@ -224,13 +228,8 @@ def evaluate(
         )
         bar.update(task, description="writing the report")
         written = write_report(ev, out or Run.open(run).report_dir)
-    report = written.summary
-    for name, s in report["splits"].items():
-        line = f"{name}: {s['trials']} trials, A ± P = {s['accuracy_n']:+.2f} ± {s['precision_n']:.2f} N"
-        if "label_noise_floor" in s:
-            line += f", label noise floor ± {s['label_noise_floor']['precision_n']:.2f} N"
-        console.print(line, highlight=False)
-        console.print(f"  {verdict(s)}", highlight=False)
+    for line in terminal_lines(written.report):
+        console.print(line, highlight=False, markup=False)
     for kind, path in written.paths.items():
         console.print(f"  {kind}: {path}")
 
@@ -254,20 +253,22 @@ def report_compare(
         n if names.count(n) == 1 else str(run) for n, run in zip(names, runs)
     ]  # two runs of one name: their paths
     cmp = compare_runs([(label, Run.open(run).report()) for label, run in zip(labels, runs)])
-    table = Table(*cmp.header, title="runs compared (A ± P and RMSE in N)")
-    for r in cmp.rows:
-        table.add_row(*r)
-    console.print(table)
+    console.print(_rich_table(cmp.table, "runs compared (A ± P and RMSE in N)"))
     for v in cmp.verdicts:
-        console.print(f"- {v}", highlight=False)
-    if cmp.config_rows:
-        configs = Table(*cmp.config_header, title="where the runs' configs differ")
-        for r in cmp.config_rows:
-            configs.add_row(*r)
-        console.print(configs)
+        console.print(f"- {v.text}", highlight=False, markup=False)
+    if cmp.configs is not None:
+        console.print(_rich_table(cmp.configs, "where the runs' configs differ"))
     if out is not None:
         out.write_text(cmp.markdown() if out.suffix == ".md" else cmp.html())
         console.print(f"wrote {out}")
+
+
+def _rich_table(table: RenderTable, title: str) -> Table:
+    """A rendered table (gripforce.evaluation.render.Table) on the terminal."""
+    out = Table(*table.header, title=title)
+    for r in table.rows:
+        out.add_row(*r)
+    return out
 
 
 @app.command()

@@ -1,5 +1,9 @@
-"""Evaluating a run: every fold model on its held-out fold, and the fold ensemble on each
-unseen part; errors against the labels and, on simulated data, against the true slip force."""
+"""Evaluating a run: every fold model on its held-out fold, and the fold ensemble on each unseen
+part; errors against the labels and, on simulated data, against the true slip force.
+
+:func:`evaluate_run` predicts (arrays, :class:`Evaluation`); :func:`summarize` scores them into
+the typed records of :mod:`gripforce.runs.results`, which every report format reads.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +17,7 @@ import numpy as np
 
 from gripforce import __version__
 from gripforce.baselines import BASELINES, describe, design_matrix, fit_predict
-from gripforce.data.cache import build_cache
+from gripforce.data.cache import PairCache, build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
 from gripforce.errors import GripforceError
@@ -28,16 +32,27 @@ from gripforce.metrics import (
     rmse,
 )
 from gripforce.runs import Run
+from gripforce.runs.results import (
+    BaselineResult,
+    CoverageResult,
+    Errors,
+    EvaluationReport,
+    FoldResult,
+    PartCoverage,
+    PartResult,
+    SplitKind,
+    SplitResult,
+)
 from gripforce.training.trainer import predict_rows, resolve_device
 
-__all__ = ["Evaluation", "coverage", "evaluate_run", "summarize", "verdict"]
+__all__ = ["Evaluation", "Split", "coverage", "evaluate_run", "summarize"]
 
 
 @dataclass
 class Split:
     """Labels, predictions and (simulated rig) truths of one split, normalised."""
 
-    name: str
+    kind: SplitKind
     labels: np.ndarray
     predictions: np.ndarray
     truths: np.ndarray
@@ -53,11 +68,13 @@ class Split:
     surfaces: list[str] = field(default_factory=list)
     """Each trial's gripped surface."""
     fold: int | None = None
-    """The fold whose model alone predicts this split ("single model"); None for the others."""
+    """The fold whose model alone predicts this split (UNSEEN_SINGLE); None for the others."""
 
 
 @dataclass
 class Evaluation:
+    """A run's predictions on a dataset, before they are scored."""
+
     run: Path
     data: Path
     scale: float
@@ -65,9 +82,27 @@ class Evaluation:
     splits: list[Split] = field(default_factory=list)
     f_min_n: float = 0.0
     """The force of label 0, N: a normalised value v is v * scale + f_min_n newtons."""
-    folds: list[dict[str, Any]] = field(default_factory=list)
+    folds: list[FoldResult] = field(default_factory=list)
     histories: dict[int, list[dict[str, Any]]] = field(default_factory=dict)
     """Each evaluated fold's per-epoch records (its history.json), read once."""
+
+    @property
+    def model_name(self) -> str:
+        """The model as reports name it: its registered name, ' (theta)' where it takes theta."""
+        cfg = self.info["config"]
+        return cfg["model"] + (" (theta)" if cfg.get("theta") else "")
+
+
+class _Steps:
+    """Progress over a fixed number of steps: ``progress(done, total, what)``."""
+
+    def __init__(self, total: int, progress: Callable[[int, int, str], None] | None) -> None:
+        self.done, self.total, self.progress = 0, total, progress
+
+    def __call__(self, what: str) -> None:
+        self.done = min(self.done + 1, self.total)
+        if self.progress is not None:
+            self.progress(self.done, self.total, what)
 
 
 def evaluate_run(
@@ -82,171 +117,172 @@ def evaluate_run(
     With ``check_labels`` (the default), a dataset whose labels disagree with their pull logs is
     refused: a model is never scored against a label its log does not give."""
     folder = Run.open(run)
-    record = folder.record
     models, infos = folder.load_models()
-    steps = [
-        0,
-        1 + 2 * len(models),
-    ]  # the cache, each model on its held-out fold, each model on the unseen parts
-
-    def step(what: str) -> None:
-        steps[0] = min(steps[0] + 1, steps[1])
-        if progress is not None:
-            progress(steps[0], steps[1], what)
-
-    dev = resolve_device(device)
+    step = _Steps(
+        1 + 2 * len(models), progress
+    )  # the cache, each model on its fold, each on the unseen parts
     spec = PreprocessSpec.model_validate(infos[0]["preprocess"])
-    labels_cfg = infos[0]["labels"]
-    label_params = LabelParams.model_validate(labels_cfg)
-    scale = label_params.scale_n
+    label_params = LabelParams.model_validate(infos[0]["labels"])
     with Dataset.open(data) as ds:
         cache = build_cache(ds, tuple(spec.input_size), check_labels=check_labels)
-        fingerprint = cache.fingerprint
         meta = ds.meta
     step("predicting the held-out folds")
     ev = Evaluation(
         run,
         data,
-        scale,
+        label_params.scale_n,
         f_min_n=label_params.f_min_n,
-        info={
-            "gripforce": __version__,
-            "dataset": str(Path(data).resolve()),
-            "data_fingerprint": fingerprint,
-            "run_data_fingerprint": record.data_fingerprint,
-            "config": record.config,
-            "preprocess": spec.model_dump(mode="json"),
-            "rig": meta.rig,
-            "image_size": [meta.image_width, meta.image_height],
-            "folds": [i["fold"] for i in infos],
-        },
+        info=_provenance(folder, data, cache, spec, meta.rig, (meta.image_width, meta.image_height), infos),
+        histories={int(i["fold"]): folder.fold(int(i["fold"])).read_history() for i in infos},
     )
+    dev = resolve_device(device)
     for m in models:
         m.to(dev)
-    ev.histories = {int(i["fold"]): folder.fold(int(i["fold"])).read_history() for i in infos}
-
-    def grip(rows: np.ndarray) -> dict[str, Any]:
-        return {
-            "grip_force_n": cache.grip_force_n[rows].astype(float),
-            "surfaces": ["lateral" if v else "face" for v in cache.lateral[rows]],
-        }
-
-    row_of = {int(t): r for r, t in enumerate(cache.ids)}
-    same_data = fingerprint == record.data_fingerprint
-    # trial ids are the run's dataset's: they name rows of this cache only when it is that dataset
-    fold_rows = (
-        [
-            np.array([row_of[t] for t in trials if t in row_of], dtype=np.int64)
-            for trials in record.fold_trials
-        ]
-        if same_data
-        else []
-    )
-    train_rows = np.concatenate(fold_rows) if fold_rows else np.zeros(0, np.int64)  # what the run trained on
-    cv = folder.cv()
-    # the baselines' coefficients, fitted at training time on all the run's training trials
-    stored = {
-        name: np.asarray(coef, float) for name, coef in (cv.baseline_coefficients if cv else {}).items()
-    }
-    if cv is not None and cv.precision_n is not None:  # what the predictor sizes its interval with
-        ev.info["cv_precision_n"] = cv.precision_n
-        ev.info["cv_fold_by"] = record.fold_by
-
-    def baselines(fit_rows: np.ndarray, rows: np.ndarray) -> dict[str, np.ndarray]:
-        if fit_rows.size:
-            return {
-                b: fit_predict(b, cache.features(fit_rows), cache.labels[fit_rows], cache.features(rows))
-                for b in BASELINES
-            }
-        return {b: design_matrix(b, cache.features(rows)) @ coef for b, coef in stored.items()}
-
-    if train_rows.size:
-        ev.info["train_label_mean"] = float(cache.labels[train_rows].mean())
-    elif "constant" in stored:
-        ev.info["train_label_mean"] = float(stored["constant"][0])
-    else:  # a run from before the baselines were stored, on another dataset: its training split's mean
-        rows = cache.rows(record.config.get("train_split", "train"))
-        ev.info["train_label_mean"] = float(cache.labels[rows].mean() if rows.size else cache.labels.mean())
-
-    if same_data:
-        preds, labs, truths, parts, ids, held_rows = [], [], [], [], [], []
-        base: dict[str, list[np.ndarray]] = {b: [] for b in BASELINES}
-        for model, info in zip(models, infos):
-            k = info["fold"]
-            rows = fold_rows[k]
-            fold_train = np.concatenate([r for j, r in enumerate(fold_rows) if j != k])
-            for b, v in baselines(fold_train, rows).items():
-                base[b].append(v)
-            p = predict_rows(model, cache, rows, spec, dev)
-            step(f"fold {k}: held-out fold predicted")
-            a, prec = accuracy_precision(cache.labels[rows], p, scale)
-            ev.folds.append(
-                {
-                    "fold": k,
-                    "trials": int(rows.size),
-                    "accuracy_n": a,
-                    "precision_n": prec,
-                    **last_epochs_spread(ev.histories[k]),
-                }
-            )
-            preds.append(p)
-            labs.append(cache.labels[rows])
-            truths.append(cache.true_labels[rows])
-            parts += [cache.parts[r] for r in rows]
-            ids += cache.ids[rows].tolist()
-            held_rows.append(rows)
-        ev.splits.append(
-            Split(
-                "held-out folds",
-                np.concatenate(labs),
-                np.concatenate(preds),
-                np.concatenate(truths),
-                parts,
-                ids,
-                {b: np.concatenate(v) for b, v in base.items() if len(v) == len(preds)},
-                **grip(np.concatenate(held_rows)),
-            )
-        )
-    val_rows = cache.rows("validation")
-    if val_rows.size:
-        predicted = []
-        for m, info in zip(models, infos):
-            predicted.append(predict_rows(m, cache, val_rows, spec, dev))
-            step(f"fold {info['fold']}: unseen parts predicted")
-        member = np.stack(predicted)  # (folds, n)
-        unseen_base = baselines(train_rows, val_rows)
-        ev.splits.append(
-            Split(
-                "unseen parts (ensemble)",
-                cache.labels[val_rows],
-                member.mean(0),
-                cache.true_labels[val_rows],
-                [cache.parts[r] for r in val_rows],
-                cache.ids[val_rows].tolist(),
-                unseen_base,
-                spread=member.std(0) if len(models) > 1 else np.zeros(val_rows.size),
-                **grip(val_rows),
-            )
-        )
-        ev.info["ensemble_member_std_n"] = float(member.std(0).mean() * scale)
-        ev.splits.append(
-            Split(
-                "unseen parts (single model)",
-                cache.labels[val_rows],
-                member[0],
-                cache.true_labels[val_rows],
-                [cache.parts[r] for r in val_rows],
-                cache.ids[val_rows].tolist(),
-                unseen_base,
-                **grip(val_rows),
-                fold=int(infos[0]["fold"]),
-            )
-        )
+    scoring = _Scoring(folder, cache, ev)
+    if scoring.same_data:
+        ev.splits.append(scoring.held_out(models, infos, spec, dev, step))
+    if scoring.unseen_rows.size:
+        ev.splits += scoring.unseen(models, infos, spec, dev, step)
     if not ev.splits:
         raise GripforceError(
             f"{data}: neither the run's training data nor any trial of split 'validation' to evaluate"
         )
     return ev
+
+
+def _provenance(
+    folder: Run,
+    data: Path,
+    cache: PairCache,
+    spec: PreprocessSpec,
+    rig: str,
+    image_size: tuple[int, int],
+    infos: list[dict[str, Any]],
+) -> dict[str, Any]:
+    record = folder.record
+    info = {
+        "gripforce": __version__,
+        "dataset": str(Path(data).resolve()),
+        "data_fingerprint": cache.fingerprint,
+        "run_data_fingerprint": record.data_fingerprint,
+        "config": record.config,
+        "preprocess": spec.model_dump(mode="json"),
+        "rig": rig,
+        "image_size": list(image_size),
+        "folds": [i["fold"] for i in infos],
+    }
+    cv = folder.cv()
+    if cv is not None and cv.precision_n is not None:  # what the predictor sizes its interval with
+        info["cv_precision_n"] = cv.precision_n
+        info["cv_fold_by"] = record.fold_by
+    return info
+
+
+class _Scoring:
+    """What a run's splits are predicted from: the cache's rows of each fold (on the run's own
+    dataset), the unseen parts' rows, and the baselines fitted on the same training trials."""
+
+    def __init__(self, folder: Run, cache: PairCache, ev: Evaluation) -> None:
+        record = folder.record
+        self.cache, self.ev = cache, ev
+        self.same_data = cache.fingerprint == record.data_fingerprint
+        row_of = {int(t): r for r, t in enumerate(cache.ids)}
+        # trial ids are the run's dataset's: they name rows of this cache only when it is that dataset
+        self.fold_rows = (
+            [
+                np.array([row_of[t] for t in trials if t in row_of], dtype=np.int64)
+                for trials in record.fold_trials
+            ]
+            if self.same_data
+            else []
+        )
+        self.train_rows = np.concatenate(self.fold_rows) if self.fold_rows else np.zeros(0, np.int64)
+        self.unseen_rows = cache.rows("validation")
+        cv = folder.cv()
+        # the baselines' coefficients, fitted at training time on all the run's training trials
+        self.stored = {n: np.asarray(c, float) for n, c in (cv.baseline_coefficients if cv else {}).items()}
+        ev.info["train_label_mean"] = self._train_label_mean(record.config.get("train_split", "train"))
+
+    def _train_label_mean(self, train_split: str) -> float:
+        if self.train_rows.size:
+            return float(self.cache.labels[self.train_rows].mean())
+        if "constant" in self.stored:
+            return float(self.stored["constant"][0])
+        rows = self.cache.rows(train_split)  # a run from before the baselines were stored, on another dataset
+        return float(self.cache.labels[rows].mean() if rows.size else self.cache.labels.mean())
+
+    def baselines(self, fit_rows: np.ndarray, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """Each baseline's predictions of ``rows``, fitted on ``fit_rows`` (else the stored fit)."""
+        c = self.cache
+        if fit_rows.size:
+            return {
+                b: fit_predict(b, c.features(fit_rows), c.labels[fit_rows], c.features(rows))
+                for b in BASELINES
+            }
+        return {b: design_matrix(b, c.features(rows)) @ coef for b, coef in self.stored.items()}
+
+    def _split(self, kind: SplitKind, rows: np.ndarray, predictions: np.ndarray, **extra: Any) -> Split:
+        c = self.cache
+        return Split(
+            kind,
+            c.labels[rows],
+            predictions,
+            c.true_labels[rows],
+            [c.parts[r] for r in rows],
+            c.ids[rows].tolist(),
+            grip_force_n=c.grip_force_n[rows].astype(float),
+            surfaces=["lateral" if v else "face" for v in c.lateral[rows]],
+            **extra,
+        )
+
+    def held_out(
+        self, models: list, infos: list[dict[str, Any]], spec: PreprocessSpec, dev: Any, step: _Steps
+    ) -> Split:
+        """Each fold's trials predicted by the fold model that did not train on them."""
+        preds, rows_all = [], []
+        base: dict[str, list[np.ndarray]] = {b: [] for b in BASELINES}
+        for model, info in zip(models, infos):
+            k = info["fold"]
+            rows = self.fold_rows[k]
+            fold_train = np.concatenate([r for j, r in enumerate(self.fold_rows) if j != k])
+            for b, v in self.baselines(fold_train, rows).items():
+                base[b].append(v)
+            p = predict_rows(model, self.cache, rows, spec, dev)
+            step(f"fold {k}: held-out fold predicted")
+            a, prec = accuracy_precision(self.cache.labels[rows], p, self.ev.scale)
+            history = self.ev.histories[k]
+            self.ev.folds.append(
+                FoldResult(
+                    fold=k,
+                    trials=int(rows.size),
+                    accuracy_n=a,
+                    precision_n=prec,
+                    **last_epochs_spread(history),
+                )
+            )
+            preds.append(p)
+            rows_all.append(rows)
+        rows = np.concatenate(rows_all)
+        scored = {b: np.concatenate(v) for b, v in base.items() if len(v) == len(preds)}
+        return self._split(SplitKind.HELD_OUT, rows, np.concatenate(preds), baselines=scored)
+
+    def unseen(
+        self, models: list, infos: list[dict[str, Any]], spec: PreprocessSpec, dev: Any, step: _Steps
+    ) -> list[Split]:
+        """The unseen parts, predicted by the ensemble's mean and by the first fold's model alone."""
+        rows = self.unseen_rows
+        predicted = []
+        for m, info in zip(models, infos):
+            predicted.append(predict_rows(m, self.cache, rows, spec, dev))
+            step(f"fold {info['fold']}: unseen parts predicted")
+        member = np.stack(predicted)  # (folds, n)
+        base = self.baselines(self.train_rows, rows)
+        self.ev.info["ensemble_member_std_n"] = float(member.std(0).mean() * self.ev.scale)
+        spread = member.std(0) if len(models) > 1 else np.zeros(rows.size)
+        return [
+            self._split(SplitKind.UNSEEN, rows, member.mean(0), baselines=base, spread=spread),
+            self._split(SplitKind.UNSEEN_SINGLE, rows, member[0], baselines=base, fold=int(infos[0]["fold"])),
+        ]
 
 
 def last_epochs_spread(rows: list[dict[str, Any]], epochs: int = 3) -> dict[str, float]:
@@ -263,80 +299,73 @@ def last_epochs_spread(rows: list[dict[str, Any]], epochs: int = 3) -> dict[str,
     }
 
 
-def verdict(entry: dict[str, Any], who: str = "the model") -> str:
-    """One sentence: the model's RMSE beside each baseline's, and whether it beats them."""
-    parts = [f"{b['what']} {b['rmse_n']:.2f} N" for b in entry["baselines"].values()]
-    head = f"RMSE {entry['rmse_n']:.2f} N against {', '.join(parts)}"
-    if not entry["loses_to"]:
-        return f"{head}: {who} beats every baseline"
-    lost = " and ".join(entry["baselines"][n]["what"] for n in entry["loses_to"])
-    return (
-        f"{head}: {who} does NOT beat {lost}, which the robot knows without the sensor"
-        if any(n != "constant" for n in entry["loses_to"])
-        else f"{head}: {who} does NOT beat {lost}"
-    )
+def _errors(labels: np.ndarray, predictions: np.ndarray, scale: float) -> dict[str, float]:
+    a, p = accuracy_precision(labels, predictions, scale)
+    return {"accuracy_n": a, "precision_n": p, "rmse_n": rmse(labels, predictions, scale)}
 
 
-def summarize(ev: Evaluation) -> dict[str, Any]:
-    """The numbers of the report: per split and per part, A ± P and RMSE in N against the
+def summarize(ev: Evaluation, figures: list[str] | None = None) -> EvaluationReport:
+    """The typed records of the report: per split and per part, A ± P and RMSE in N against the
     labels and (simulated data) against the truth, beside the label noise floor and every
     baseline (:mod:`gripforce.baselines`) scored on the same trials; ``loses_to`` names the
     baselines whose RMSE the model does not beat."""
-    out: dict[str, Any] = {"info": ev.info, "folds": ev.folds, "splits": {}}
-    for s in ev.splits:
-        a, p = accuracy_precision(s.labels, s.predictions, ev.scale)
-        model_rmse = rmse(s.labels, s.predictions, ev.scale)
-        # labels are clipped to 1 (F_max at or above f_max_norm_n): the grip held at least that much
-        capped = Counter(part for part, label in zip(s.parts, s.labels) if label >= 1.0 - 1e-6)
-        base = dict(s.baselines) or {"constant": np.full_like(s.labels, ev.info["train_label_mean"])}
-        scored = {}
-        for name, pred in base.items():
-            ba, bp = accuracy_precision(s.labels, pred, ev.scale)
-            scored[name] = {
-                "accuracy_n": ba,
-                "precision_n": bp,
-                "rmse_n": rmse(s.labels, pred, ev.scale),
-                "what": describe(name),
-                "per_part": {
-                    k: {"accuracy_n": v.accuracy_n, "precision_n": v.precision_n, "rmse_n": v.rmse_n}
-                    for k, v in accuracy_precision_by_group(s.labels, pred, s.parts, ev.scale).items()
-                },
-            }
-        entry: dict[str, Any] = {
-            "trials": int(s.labels.size),
-            "accuracy_n": a,
-            "precision_n": p,
-            "rmse_n": model_rmse,
-            "baselines": scored,
-            "loses_to": [name for name, b in scored.items() if b["rmse_n"] <= model_rmse],
-            "per_part": {
-                k: {
-                    "accuracy_n": v.accuracy_n,
-                    "precision_n": v.precision_n,
-                    "rmse_n": v.rmse_n,
-                    "trials": v.n,
-                    "labels_at_cap": capped.get(k, 0),
-                }
-                for k, v in accuracy_precision_by_group(s.labels, s.predictions, s.parts, ev.scale).items()
+    splits = {s.kind: _score_split(s, ev) for s in ev.splits}
+    return EvaluationReport(
+        model=ev.model_name, info=ev.info, folds=ev.folds, splits=splits, figures=figures or []
+    )
+
+
+def _score_split(s: Split, ev: Evaluation) -> SplitResult:
+    scale = ev.scale
+    model = _errors(s.labels, s.predictions, scale)
+    # labels are clipped to 1 (F_max at or above f_max_norm_n): the grip held at least that much
+    capped = Counter(part for part, label in zip(s.parts, s.labels) if label >= 1.0 - 1e-6)
+    base = dict(s.baselines) or {"constant": np.full_like(s.labels, ev.info["train_label_mean"])}
+    baselines = {
+        name: BaselineResult(
+            what=describe(name),
+            **_errors(s.labels, pred, scale),
+            per_part={
+                k: Errors(accuracy_n=v.accuracy_n, precision_n=v.precision_n, rmse_n=v.rmse_n)
+                for k, v in accuracy_precision_by_group(s.labels, pred, s.parts, scale).items()
             },
-            "labels_at_cap": sum(capped.values()),
-        }
-        if s.fold is not None:
-            entry["fold"] = s.fold
-        known = np.isfinite(s.truths)
-        if known.all() and known.size > 1:
-            ta, tp = accuracy_precision(s.truths, s.predictions, ev.scale)
-            floor_a, floor_p = accuracy_precision(s.truths, s.labels, ev.scale)
-            entry["against_truth"] = {"accuracy_n": ta, "precision_n": tp}
-            entry["label_noise_floor"] = {
-                "accuracy_n": floor_a,
-                "precision_n": floor_p,
-                "rmse_n": rmse(s.truths, s.labels, ev.scale),
-            }
-        if s.spread is not None and "cv_precision_n" in ev.info:
-            entry["coverage"] = coverage(s, ev.scale, ev.info["cv_precision_n"])
-        out["splits"][s.name] = entry
-    return out
+        )
+        for name, pred in base.items()
+    }
+    per_part = {
+        k: PartResult(
+            accuracy_n=v.accuracy_n,
+            precision_n=v.precision_n,
+            rmse_n=v.rmse_n,
+            trials=v.n,
+            labels_at_cap=capped.get(k, 0),
+        )
+        for k, v in accuracy_precision_by_group(s.labels, s.predictions, s.parts, scale).items()
+    }
+    truth, floor = None, None
+    known = np.isfinite(s.truths)
+    if known.all() and known.size > 1:
+        ta, tp = accuracy_precision(s.truths, s.predictions, scale)
+        truth = Errors(accuracy_n=ta, precision_n=tp)
+        floor = Errors(**_errors(s.truths, s.labels, scale))
+    covered = None
+    if s.spread is not None and "cv_precision_n" in ev.info:
+        covered = coverage(s, scale, ev.info["cv_precision_n"])
+    return SplitResult(
+        kind=s.kind,
+        trials=int(s.labels.size),
+        **model,
+        per_part=per_part,
+        baselines=baselines,
+        loses_to=[
+            name for name, b in baselines.items() if b.rmse_n is not None and b.rmse_n <= model["rmse_n"]
+        ],
+        labels_at_cap=sum(capped.values()),
+        fold=s.fold,
+        against_truth=truth,
+        label_noise_floor=floor,
+        coverage=covered,
+    )
 
 
 def coverage(
@@ -345,19 +374,19 @@ def coverage(
     cv_precision_n: float,
     margin_n: float = SAFETY_MARGIN_N,
     k_sigma: float = INTERVAL_K_SIGMA,
-) -> dict[str, Any]:
+) -> CoverageResult:
     """Per part and over all: the share of labels inside the interval the predictor would give
     (mean ± k sqrt(spread² + P_cv²)), below its lower bound, and below the safe force (lower
     bound minus the decision rule's margin)."""
     mean = s.predictions * scale
     half = interval_half_width(s.spread * scale, cv_precision_n, k_sigma)
     groups = coverage_by_group(s.labels * scale, mean - half, mean + half, margin_n, s.parts)
-    return {
-        "k_sigma": k_sigma,
-        "margin_n": margin_n,
-        "cv_precision_n": cv_precision_n,
-        "per_part": {
-            k: {"trials": c.n, "inside": c.inside, "below": c.below, "below_safe": c.below_safe}
+    return CoverageResult(
+        k_sigma=k_sigma,
+        margin_n=margin_n,
+        cv_precision_n=cv_precision_n,
+        per_part={
+            k: PartCoverage(trials=c.n, inside=c.inside, below=c.below, below_safe=c.below_safe)
             for k, c in groups.items()
         },
-    }
+    )

@@ -12,13 +12,12 @@ from typing import Any
 
 from gripforce.evaluation.evaluate import evaluate_run, summarize
 from gripforce.evaluation.plots import learning_plot
+from gripforce.runs.results import SplitKind
 from gripforce.training.config import TrainConfig
 from gripforce.training.run import train_run
 from gripforce.training.trainer import EpochReport
 
 __all__ = ["learning_curve"]
-
-UNSEEN = "unseen parts (ensemble)"
 
 
 def learning_curve(
@@ -39,18 +38,18 @@ def learning_curve(
         run = out / f"trials-{n}"
         say(f"[{i + 1}/{len(todo)}] {cfg.model}: {n} training trials -> {run}")
         cv = train_run(data, cfg.model_copy(update={"max_trials": n}), run, on_epoch=on_epoch)
-        unseen = summarize(evaluate_run(run, data))["splits"].get(UNSEEN)
+        unseen = summarize(evaluate_run(run, data)).split(SplitKind.UNSEEN)
         if unseen is None:
             raise ValueError(f"{data}: no trials of split 'validation' to draw a learning curve on")
         rows.append(
             {
                 "trials": int(cv.trials if cv is not None and cv.trials is not None else n),
                 "model": cfg.model,
-                "rmse_n": unseen["rmse_n"],
-                "baselines": {b: v["rmse_n"] for b, v in unseen["baselines"].items()},
-                "baseline_names": {b: v["what"] for b, v in unseen["baselines"].items()},
-                "noise_floor_rmse_n": unseen.get("label_noise_floor", {}).get("rmse_n"),
-                "unseen_trials": unseen["trials"],
+                "rmse_n": unseen.rmse_n,
+                "baselines": {b: v.rmse_n for b, v in unseen.baselines.items()},
+                "baseline_names": {b: v.what for b, v in unseen.baselines.items()},
+                "noise_floor_rmse_n": unseen.label_noise_floor.rmse_n if unseen.label_noise_floor else None,
+                "unseen_trials": unseen.trials,
                 "run": str(run),
             }
         )

@@ -55,7 +55,7 @@ def write_predictions(ev: Evaluation, path: Path, k_sigma: float = INTERVAL_K_SI
             surfaces = s.surfaces or [""] * label.size
             for i in range(label.size):
                 row = [
-                    s.name,
+                    s.kind.value,
                     s.ids[i],
                     s.parts[i],
                     surfaces[i],

@@ -18,6 +18,7 @@ import pydantic
 import torch.nn as nn
 
 from gripforce.errors import ConfigError
+from gripforce.legacy import migrate_prior
 
 __all__ = ["register_model", "create_model", "list_models", "registered_name", "model_arguments"]
 
@@ -40,9 +41,7 @@ def create_model(name: str, **args: Any) -> nn.Module:
     """Build the registered model ``name`` with its keyword arguments."""
     if name not in _REGISTRY:
         raise ConfigError(f"model '{name}': not a registered model (have: {', '.join(list_models())})")
-    if "fg_prior" in args:  # runs recorded before the prior had a choice: a bool for the F_G line
-        legacy = args.pop("fg_prior")
-        args = {**args, "prior": "fg_line" if legacy else "none"}
+    args = migrate_prior(args)  # runs recorded before the prior had a choice
     try:
         typed = _arguments(name).model_validate(args)
     except pydantic.ValidationError as exc:

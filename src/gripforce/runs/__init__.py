@@ -2,5 +2,15 @@
 self-describing fold checkpoints (:mod:`gripforce.runs.checkpoint`, imported on use: it needs torch)."""
 
 from gripforce.runs.folder import CVSummary, FoldFiles, PartCalibration, Run, RunRecord
+from gripforce.runs.results import EvaluationReport, SplitKind, SplitResult
 
-__all__ = ["CVSummary", "FoldFiles", "PartCalibration", "Run", "RunRecord"]
+__all__ = [
+    "CVSummary",
+    "EvaluationReport",
+    "FoldFiles",
+    "PartCalibration",
+    "Run",
+    "RunRecord",
+    "SplitKind",
+    "SplitResult",
+]

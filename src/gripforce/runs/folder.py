@@ -26,6 +26,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from gripforce.errors import GripforceError
+from gripforce.runs.results import EvaluationReport, read_report
 
 __all__ = ["CVSummary", "FoldFiles", "PartCalibration", "Run", "RunRecord"]
 
@@ -286,14 +287,14 @@ class Run:
     def report_dir(self) -> Path:
         return self.root / self.REPORT
 
-    def report(self) -> dict[str, Any]:
-        """``report/report.json``, as ``gripforce evaluate`` wrote it."""
+    def report(self) -> EvaluationReport:
+        """``report/report.json``, as ``gripforce evaluate`` wrote it (typed records)."""
         path = self.report_dir / self.REPORT_JSON
         if not path.is_file():
             raise GripforceError(
                 f"{self.root}: no report yet; run 'gripforce evaluate --run {self.root}' first"
             )
-        return json.loads(path.read_text())
+        return read_report(path)
 
 
 def _write_json(path: Path, content: dict[str, Any]) -> None:

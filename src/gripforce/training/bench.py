@@ -94,9 +94,7 @@ def bench_train(
             )
             x = torch.randn(batch, 2, 3, size[1], size[0], device=dev)
             y = torch.rand(batch)
-            mem = _steps(
-                model, opt, [(lambda x=x: x, y)] * max(1, len(loader)), dev, bf16
-            )
+            mem = _steps(model, opt, [(lambda x=x: x, y)] * max(1, len(loader)), dev, bf16)
             rows_out.append(
                 {
                     "model": name,

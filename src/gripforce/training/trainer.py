@@ -21,6 +21,7 @@ from gripforce.data.cache import PairCache
 from gripforce.data.preprocess import PreprocessSpec, normalize_batch
 from gripforce.errors import ConfigError
 from gripforce.labels import LabelParams
+from gripforce.legacy import migrate_prior
 from gripforce.metrics import accuracy_precision
 from gripforce.models import create_model
 from gripforce.runs import FoldFiles, Run
@@ -295,9 +296,7 @@ def initial_model(cfg: TrainConfig, fold: int) -> nn.Module:
     model, info = load_checkpoint(source.fold(folds[fold % len(folds)]).checkpoint)
     if info["arch"] != cfg.model:
         raise ConfigError(f"init_run {cfg.init_run}: a {info['arch']} run; this config trains {cfg.model}")
-    have, want = dict(info["arch_args"]), cfg.arch_args()
-    if "fg_prior" in have:  # a run recorded before the prior had a choice
-        have["prior"] = "fg_line" if have.pop("fg_prior") else "none"
+    have, want = migrate_prior(info["arch_args"]), cfg.arch_args()
     differ = sorted(k for k in set(want) | set(have) if want.get(k) != have.get(k))
     if differ:
         shown = "; ".join(f"{k} {have.get(k)!r} there, {want.get(k)!r} here" for k in differ)
