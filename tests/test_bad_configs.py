@@ -9,7 +9,7 @@ from gripforce.config import load_config
 from gripforce.errors import ConfigError
 from gripforce.experiment.campaign import Campaign
 from gripforce.training.config import TrainConfig
-from gripforce.training.tune import SearchSpace
+from gripforce.training.space import SearchSpace
 
 GEAR = "parts:\n  - name: gear\n    surfaces: [face]\n"
 

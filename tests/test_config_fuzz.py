@@ -103,13 +103,13 @@ def _load_part(path: Path) -> None:
 
 def _load_space(path: Path) -> None:
     from gripforce.config import load_config
-    from gripforce.training.tune import SearchSpace
+    from gripforce.training.space import SearchSpace
 
     load_config(SearchSpace, path)
 
 
 def _space_file(tmp: Path) -> Path:
-    from gripforce.training.tune import default_space
+    from gripforce.training.space import default_space
 
     path = tmp / "space.yaml"
     path.write_text(yaml.safe_dump(default_space("snn").model_dump(mode="json", exclude_defaults=False)))

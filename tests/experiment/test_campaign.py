@@ -12,6 +12,7 @@ from gripforce.cli import main
 from gripforce.data import Dataset
 from gripforce.errors import ConfigError, DatasetError
 from gripforce.experiment.campaign import Campaign
+from gripforce.experiment.plan_slice import PlanSlice
 from gripforce.experiment.rigs import Rig, open_rig
 from gripforce.experiment.runner import run_campaign
 from gripforce.sim.rig import SimGripper, SimTactile
@@ -144,7 +145,7 @@ def test_real_rig_fingerprints_did_not_move_with_part_files():
 
 def test_another_campaign_cannot_resume_a_dataset(tmp_path):
     out = tmp_path / "ds"
-    run_campaign(Campaign.load(tiny(tmp_path)), out, limit=2)
+    run_campaign(Campaign.load(tiny(tmp_path)), out, PlanSlice(limit=2))
     other = Campaign.load(tiny(tmp_path, "repeats: 2\n", name="other.yaml"))
     with pytest.raises(DatasetError, match="holds trials of another campaign"):
         run_campaign(other, out)
@@ -158,7 +159,7 @@ def test_a_dataset_of_another_simulator_cannot_be_resumed(tmp_path):
 
     out = tmp_path / "ds"
     camp = Campaign.load(tiny(tmp_path))
-    run_campaign(camp, out, limit=2)
+    run_campaign(camp, out, PlanSlice(limit=2))
     db = sqlite3.connect(out / "index.sqlite")
     meta = json.loads(db.execute("SELECT value FROM meta WHERE key = 'dataset'").fetchone()[0])
     meta["rig_description"]["sim"]["slip"]["hysteresis_alpha"] = 0.05
@@ -175,8 +176,8 @@ def test_a_dataset_of_another_simulator_cannot_be_resumed(tmp_path):
 def test_shards_merge_into_the_single_run(tmp_path):
     camp = Campaign.load(tiny(tmp_path))
     run_campaign(camp, tmp_path / "single")
-    run_campaign(camp, tmp_path / "s0", shard=(0, 2))
-    run_campaign(camp, tmp_path / "s1", shard=(1, 2))
+    run_campaign(camp, tmp_path / "s0", PlanSlice(shard="0/2"))
+    run_campaign(camp, tmp_path / "s1", PlanSlice(shard="1/2"))
     assert main(["data", "merge", str(tmp_path / "merged"), str(tmp_path / "s1"), str(tmp_path / "s0")]) == 0
     with Dataset.open(tmp_path / "single") as a, Dataset.open(tmp_path / "merged") as b:
         assert len(a) == len(b) == 15
@@ -306,9 +307,10 @@ def test_limit_takes_the_first_n_of_the_plan_however_often_interrupted(tmp_path)
 
     for _ in range(2):
         with pytest.raises(KeyboardInterrupt):
-            run_campaign(camp, out, limit=7, progress=interrupt_after_two)
-    report = run_campaign(camp, out, limit=7)
+            run_campaign(camp, out, PlanSlice(limit=7), progress=interrupt_after_two)
+    report = run_campaign(camp, out, PlanSlice(limit=7))
     assert report.planned == 7 and report.already_done == 4 and sum(report.recorded.values()) == 3
-    assert run_campaign(camp, out, limit=7).already_done == 7  # the same command again records nothing
+    again = run_campaign(camp, out, PlanSlice(limit=7))  # the same command again records nothing
+    assert again.already_done == 7
     with Dataset.open(out) as ds:
         assert sorted(ds.keys()) == sorted(first)

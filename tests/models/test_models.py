@@ -86,7 +86,7 @@ def test_configs_take_their_model_names_from_the_registry():
     from gripforce.config import parse_config
     from gripforce.models import list_models
     from gripforce.training.config import TrainConfig
-    from gripforce.training.tune import SearchSpace
+    from gripforce.training.space import SearchSpace
 
     assert set(list_models()) >= {"snn", "resnet18"}
     with pytest.raises(

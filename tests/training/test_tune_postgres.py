@@ -18,7 +18,8 @@ import optuna
 import pytest
 
 from gripforce.config import load_config
-from gripforce.training.tune import SearchSpace, storage_url, summarize_study
+from gripforce.training.space import SearchSpace
+from gripforce.training.tune import storage_url, summarize_study
 from tests.training.test_ddp import _free_port
 from tests.training.test_tune import SPACE
 

@@ -90,6 +90,8 @@ def option_fields(model: type[BaseModel], exclude: tuple[str, ...] = ()) -> list
 
 def _help(field: FieldInfo, name: str) -> str:
     text = (field.description or name.replace("_", " ")).rstrip()
+    if field.is_required():
+        return text
     default = field.get_default(call_default_factory=True)
     if _is_size(_strip(field.annotation)[0]) and isinstance(default, tuple):
         shown = f"{default[0]}x{default[1]}"
@@ -116,6 +118,7 @@ def _convert(field: FieldInfo, name: str, value: Any) -> Any:
 def field_options(
     model: type[BaseModel],
     *,
+    into: str = "settings",
     exclude: tuple[str, ...] = (),
     panel: str | None = None,
     aliases: Mapping[str, tuple[str, ...]] | None = None,
@@ -123,24 +126,25 @@ def field_options(
 ) -> Callable[[F], F]:
     """Add an option per field of ``model`` (but ``exclude``) to a Typer command.
 
-    The command declares a parameter ``settings: dict[str, Any]``; it receives the fields whose
-    flags were given, converted (``convert`` maps a field to a function of its value, for example
-    a path made absolute). ``aliases`` gives a field further flag names (old ones kept working).
+    The command declares a parameter named ``into`` (``settings: dict[str, Any]``); it receives
+    the fields whose flags were given, converted (``convert`` maps a field to a function of its
+    value, for example a path made absolute). A field without a default is a required option.
+    ``aliases`` gives a field further flag names (old ones kept working). Stacked decorators give
+    a command the fields of several models, each into its own parameter.
     """
     names = option_fields(model, exclude)
     aliases, convert = dict(aliases or {}), dict(convert or {})
 
     def decorate(command: F) -> F:
         sig = inspect.signature(command, eval_str=True)
-        if "settings" not in sig.parameters:
-            raise TypeError(f"{command.__name__}: a command with field options takes a 'settings' parameter")
-        taken = set(sig.parameters) - {"settings"}
-        if taken & set(names):
+        if into not in sig.parameters:
+            raise TypeError(f"{command.__name__}: a command with field options takes a {into!r} parameter")
+        clash = (set(sig.parameters) - {into}) & set(names)
+        if clash:
             raise TypeError(
-                f"{command.__name__}: parameters {sorted(taken & set(names))} are also fields of "
-                f"{model.__name__}"
+                f"{command.__name__}: parameters {sorted(clash)} are also fields of {model.__name__}"
             )
-        params = [p for p in sig.parameters.values() if p.name != "settings"]
+        params = [p for p in sig.parameters.values() if p.name != into]
         for name in names:
             field = model.model_fields[name]
             kind, extra = _cli_type(field)  # type: ignore[misc]
@@ -153,28 +157,30 @@ def field_options(
                 rich_help_panel=panel,
                 **extra,
             )
+            required = field.is_required()
             params.append(
                 inspect.Parameter(
                     name,
                     inspect.Parameter.KEYWORD_ONLY,
-                    default=None,
-                    annotation=Annotated[kind | None, option],
+                    default=... if required else None,
+                    annotation=Annotated[kind if required else kind | None, option],
                 )
             )
 
         @functools.wraps(command)
         def run(**kwargs: Any) -> Any:
-            given = {n: kwargs.pop(n) for n in names if n in kwargs}
             settings = {}
-            for name, value in given.items():
+            for name in names:
+                value = kwargs.pop(name, None)
                 if value is None:
                     continue
                 value = _convert(model.model_fields[name], name, value)
                 settings[name] = convert[name](value) if name in convert else value
-            return command(**kwargs, settings=settings)
+            return command(**kwargs, **{into: settings})
 
         run.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
         run.__annotations__ = {p.name: p.annotation for p in params}
+        run.__field_options__ = {**getattr(command, "__field_options__", {}), into: (model, tuple(names))}  # type: ignore[attr-defined]
         return run  # type: ignore[return-value]
 
     return decorate

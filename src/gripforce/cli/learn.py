@@ -13,6 +13,7 @@ from gripforce.cli._app import app, console, err_console, progress_bar, report_a
 from gripforce.cli.fields import field_options
 from gripforce.errors import GripforceError
 from gripforce.training.config import TrainConfig
+from gripforce.training.space import SearchRun, SearchSpace
 
 if TYPE_CHECKING:
     from gripforce.evaluation.render import Table as RenderTable
@@ -117,60 +118,40 @@ def train(
 
 
 @app.command()
+@field_options(SearchSpace, into="space_settings", panel="Search space (each overrides --space's value)")
+@field_options(SearchRun, into="run_settings", panel="This worker", aliases={"heartbeat_s": ("--heartbeat",)})
 def tune(
     data: Annotated[Path, typer.Option(help="Dataset folder.")],
-    budget: Annotated[
-        int, typer.Option(min=1, help="Search trials (configurations trained) this worker runs.")
-    ],
-    model: Annotated[str, typer.Option(help="snn or resnet18 (ignored when --space names one).")] = "snn",
-    storage: Annotated[
-        str, typer.Option(help="Optuna storage URL: SQLite (default) or PostgreSQL, shared by every worker.")
-    ] = "sqlite:///gripforce-tune.sqlite",
-    study: Annotated[
-        str | None, typer.Option(help="Study name (default: model and dataset fingerprint).")
-    ] = None,
+    space_settings: dict[str, Any],
+    run_settings: dict[str, Any],
     space: Annotated[
-        Path | None, typer.Option(help="Search space YAML (default: the built-in space, docs/tuning.md).")
+        Path | None,
+        typer.Option(help="Search space YAML (default: the built-in space of --model, docs/tuning.md)."),
     ] = None,
     out: Annotated[
         Path | None, typer.Option(help="Best training config YAML (default best-MODEL.yaml).")
     ] = None,
-    seed: Annotated[int | None, typer.Option(help="Sampler seed.")] = None,
-    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
-    heartbeat: Annotated[
-        float,
-        typer.Option(
-            min=1,
-            max=3600,
-            help="Seconds between a running trial's heartbeats; a trial "
-            "silent for twice as long (its worker killed) is failed and retried once.",
-        ),
-    ] = 60.0,
 ) -> None:
     """Hyperband search over a declared space; writes the best config for gripforce train --config."""
-    from gripforce.config import dump_config, load_config
+    from gripforce.config import dump_config, load_config, parse_config
     from gripforce.data.store import Dataset
-    from gripforce.training.tune import (
-        SearchSpace,
-        config_from_params,
-        default_space,
-        run_search,
-        summarize_study,
-    )
+    from gripforce.training.space import config_from_params, default_space
+    from gripforce.training.tune import run_search, summarize_study
 
-    sp = load_config(SearchSpace, space) if space else default_space(model)
+    if space is not None:
+        sp = load_config(SearchSpace, space, overrides=space_settings, overrides_source="gripforce tune")
+    else:
+        base = default_space(space_settings.get("model", "snn")).model_dump()
+        sp = parse_config(SearchSpace, {**base, **space_settings}, source="gripforce tune")
+    worker = parse_config(SearchRun, run_settings, source="gripforce tune")
     with Dataset.open(data) as ds:
-        name = study or f"{sp.model}-{ds.fingerprint()[:8]}"
+        name = worker.study or f"{sp.model}-{ds.fingerprint()[:8]}"
     done = run_search(
         data,
         sp,
-        budget,
-        storage,
+        worker,
         name,
-        device,
-        seed,
         on_epoch=lambda n, e, v: err_console.print(f"trial {n} epoch {e}/{sp.max_epochs}: CV RMSE {v:.2f} N"),
-        heartbeat_s=heartbeat,
     )
     summary = summarize_study(done, sp)
     best = summary["best"][0]

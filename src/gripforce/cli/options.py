@@ -1,4 +1,4 @@
-"""Parsers of the CLI's own option forms (WxH sizes, i/n shards, campaign names): the library
+"""Parsers of the CLI's own option forms (WxH sizes, campaign names): the library
 takes the typed values, and its errors speak of those, not of flags."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from pathlib import Path
 from gripforce.config import parse_wxh
 from gripforce.errors import ConfigError, GripforceError
 
-__all__ = ["parse_size", "parse_shard", "campaign_path"]
+__all__ = ["parse_size", "campaign_path"]
 
 
 def parse_size(
@@ -25,19 +25,6 @@ def parse_size(
             f"{flag} {text!r}: width must be within {low[0]}..{high[0]} and height within {low[1]}..{high[1]}"
         )
     return w, h
-
-
-def parse_shard(text: str | None) -> tuple[int, int]:
-    """``--shard "i/n"`` -> (i, n) with 0 <= i < n; ``None`` -> (0, 1)."""
-    if text is None:
-        return 0, 1
-    try:
-        i, n = (int(v) for v in text.split("/"))
-    except ValueError:
-        raise ConfigError(f"--shard {text!r}: must be i/n, for example 0/4") from None
-    if not (n >= 1 and 0 <= i < n):
-        raise ConfigError(f"--shard {text!r}: needs 0 <= i < n")
-    return i, n
 
 
 def campaign_path(name: str) -> Path:

@@ -30,6 +30,7 @@ from gripforce.data.store import Dataset
 from gripforce.errors import DatasetError, GripforceError
 from gripforce.experiment.campaign import Campaign, PlannedTrial
 from gripforce.experiment.interlock import ClampedError, Interlock
+from gripforce.experiment.plan_slice import PlanSlice
 from gripforce.experiment.pull import run_pull
 from gripforce.experiment.rigs import Rig, open_rig
 from gripforce.labels import TrialStatus, label_pull
@@ -263,17 +264,13 @@ def _start(rig: Rig, lock: Interlock) -> str | None:
 def run_campaign(
     campaign: Campaign,
     out: Path,
-    limit: int | None = None,
-    shard: tuple[int, int] = (0, 1),
+    part: PlanSlice | None = None,
     progress: Callable[[PlannedTrial, TrialStatus | None, int, int], None] | None = None,
     rig: Rig | None = None,
 ) -> CampaignReport:
-    """Run (or resume) the first ``limit`` trials of this shard's plan (all without it) into ``out``."""
-    i, n = shard
-    plan = [t for k, t in enumerate(campaign.plan()) if k % n == i]
-    shard_total = len(plan)
-    if limit is not None:  # the first N of the plan, so that reruns after any kill end with exactly N
-        plan = plan[:limit]
+    """Run (or resume) the trials of ``part`` of the plan (its shard, cut to its limit; default
+    all) into ``out``."""
+    plan, shard_total = (part or PlanSlice()).select(campaign.plan())
     report = CampaignReport(planned=len(plan), shard_total=shard_total)
     rig = rig or open_rig(campaign)
     with rig, open_campaign_dataset(out, campaign, rig) as ds:
