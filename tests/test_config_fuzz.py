@@ -96,7 +96,7 @@ def _load_train(path: Path) -> None:
 
 
 def _load_part(path: Path) -> None:
-    from gripforce.sim.parts import load_part
+    from gripforce.sim.shapes import load_part
 
     load_part(path)
 

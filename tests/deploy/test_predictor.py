@@ -62,6 +62,11 @@ def test_onnx_equals_pytorch(tiny_run, frames):
         Predictor.load(tiny_run, "onnx")
 
 
+# The CLI declares train's and tune's flags from these settings models (pydantic and gripforce.config
+# only, no torch: the same subprocess checks that torch stays out); no other training module loads.
+_SETTINGS_DECLARATIONS = ("gripforce.training", "gripforce.training.config", "gripforce.training.space")
+
+
 def _the_onnx_predictor_loads_no_torch_and_no_training_code(run):
     """What a rig PC imports for `gripforce predict --backend onnx`: no torch, optimiser or search."""
     import subprocess
@@ -74,8 +79,9 @@ def _the_onnx_predictor_loads_no_torch_and_no_training_code(run):
         "3), np.uint8)); "
         "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'torchvision', "
         "'pytorch_optimizer', 'optuna') "
-        "or m.startswith(('gripforce.training', 'gripforce.evaluation'))); print(bad)"
-    )
+        "or (m.startswith(('gripforce.training', 'gripforce.evaluation')) and m not in DECLARATIONS)); "
+        "print(bad)"
+    ).replace("DECLARATIONS", repr(_SETTINGS_DECLARATIONS))
     out = subprocess.run([sys.executable, "-c", code, str(run)], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"

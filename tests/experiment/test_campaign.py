@@ -12,10 +12,10 @@ from gripforce.cli import main
 from gripforce.data import Dataset
 from gripforce.errors import ConfigError, DatasetError
 from gripforce.experiment.campaign import Campaign
+from gripforce.experiment.open_rig import Rig, open_rig
 from gripforce.experiment.plan_slice import PlanSlice
-from gripforce.experiment.rigs import Rig, open_rig
 from gripforce.experiment.runner import run_campaign
-from gripforce.sim.rig import SimGripper, SimTactile
+from gripforce.sim.devices import SimGripper, SimTactile
 from tests.fakes.faulty_arm import FaultyArm
 
 TINY = """

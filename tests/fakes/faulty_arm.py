@@ -1,7 +1,7 @@
 """A simulated arm that fails mid-pull: for tests of the runner's fault handling."""
 
 from gripforce.rig.base import DeviceError, SafetyState
-from gripforce.sim.rig import SimArm
+from gripforce.sim.devices import SimArm
 
 
 class FaultyArm(SimArm):

@@ -7,7 +7,7 @@ from scipy.optimize import brentq
 from gripforce.sim.config import SimConfig, SlipConfig
 from gripforce.sim.contact import PadGrid, solve_contact
 from gripforce.sim.grip import GripPose, simulate_grip
-from gripforce.sim.parts import Material, builtin_parts
+from gripforce.sim.shapes import Material, builtin_parts
 from gripforce.sim.slip import deformation_work, jaw_capacity
 
 GRID = PadGrid(160, 120)

@@ -4,7 +4,7 @@ import pytest
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import GripMissError
 from gripforce.sim.grip import GripPose, simulate_grip
-from gripforce.sim.parts import builtin_parts
+from gripforce.sim.shapes import builtin_parts
 
 PARTS = builtin_parts()
 CFG = SimConfig()

@@ -291,7 +291,7 @@ def bench_calibrate(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Per unseen part: |A| and P on its other pulls after K calibration pulls (gripforce calibrate)."""
-    from gripforce.evaluation.calibrate import calibration_curve
+    from gripforce.evaluation.calibrate_part import calibration_curve
 
     with console.status("predicting the unseen parts' pulls") if not as_json else nullcontext():
         rows = calibration_curve(run, data, tuple(sorted(set(pulls or [0, 3, 10, 30]))), draws)

@@ -289,7 +289,7 @@ def calibrate(
         return
     if data is None or part is None:
         raise typer.BadParameter("give --data and --part (or --list, or --remove PART)")
-    from gripforce.evaluation.calibrate import calibrate_part
+    from gripforce.evaluation.calibrate_part import calibrate_part
 
     with console.status(f"predicting the pulls of {part}"):
         cal = calibrate_part(run, data, part, pulls, device)

@@ -18,7 +18,7 @@ def rig_check(
 ) -> None:
     """Connect to every device of a campaign and report what is found; moves nothing."""
     from gripforce.experiment.campaign import Campaign
-    from gripforce.experiment.rigcheck import check_rig
+    from gripforce.experiment.preflight import check_rig
 
     reports = check_rig(Campaign.load(campaign_path(campaign)))
     for r in reports:
@@ -37,7 +37,7 @@ def rig_snapshot(
 ) -> None:
     """Save one frame from each GelSight of a campaign, calibrated or raw; moves nothing."""
     from gripforce.experiment.campaign import Campaign
-    from gripforce.experiment.rigcheck import snapshot
+    from gripforce.experiment.preflight import snapshot
 
     for path in snapshot(Campaign.load(campaign_path(campaign)), out, raw=raw):
         console.print(f"wrote {path}", highlight=False, markup=False)

@@ -139,7 +139,7 @@ def sim_census(
     from gripforce.experiment.census import FORCES, census
     from gripforce.experiment.census import vary as vary_census
     from gripforce.sim.config import SimConfig
-    from gripforce.sim.parts import builtin_parts
+    from gripforce.sim.shapes import builtin_parts
 
     cfg = parse_config(SimConfig, {"materials": materials}, source="--materials")
     parts = builtin_parts()

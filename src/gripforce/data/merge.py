@@ -38,7 +38,7 @@ def merge_datasets(out: Path, shards: Sequence[Path], progress: Callable[[int], 
                     raise DatasetError(
                         f"data merge: {ds.root}: {what} differs from {opened[0].root}'s ({shown})"
                     )
-            for key in ds:
+            for key in ds.keys():
                 if key in seen:
                     raise DatasetError(
                         f"data merge: {ds.root} and {seen[key]} both hold trial {key}: overlapping shards"

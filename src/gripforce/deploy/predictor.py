@@ -21,7 +21,6 @@ from typing import Any, Literal
 
 import numpy as np
 
-from gripforce.calibration import calibrated_half_width
 from gripforce.data.images import check_rgb
 from gripforce.data.preprocess import PreprocessSpec, resize_pair
 from gripforce.errors import GripforceError
@@ -29,6 +28,7 @@ from gripforce.labels import LabelParams
 from gripforce.metrics import INTERVAL_K_SIGMA, interval_half_width
 from gripforce.parts import SURFACES
 from gripforce.runs import Run
+from gripforce.scale_fit import calibrated_half_width
 
 # PyTorch, the fold checkpoints and the Ensemble are imported only for the torch backend: the
 # ONNX Runtime predictor of a rig PC loads neither torch nor any training code.

@@ -24,7 +24,7 @@ from gripforce.rig.config_arm import UR5eConfig
 from gripforce.rig.config_tactile import SensorCalibration
 
 if TYPE_CHECKING:
-    from gripforce.sim.parts import PartSpec
+    from gripforce.sim.shapes import PartSpec
 
 __all__ = ["SimulatedRigConfig", "RealRigConfig", "PartChoice", "GripGrid", "Campaign", "PlannedTrial"]
 
@@ -276,7 +276,7 @@ class Campaign(ConfigModel):
     def simulated_parts(self) -> dict[str, PartSpec]:
         """The resolved parts as the simulator sees them, shapes and materials validated (the
         simulated rig only; the sim layer is imported here alone)."""
-        from gripforce.sim.parts import PartSpec
+        from gripforce.sim.shapes import PartSpec
 
         key = self._parts_key()
         if (

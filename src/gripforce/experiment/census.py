@@ -22,9 +22,9 @@ from gripforce.labels import LabelParams, TrialStatus, label_pull
 from gripforce.rig.base import GripPoseCommand
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import GripMissError
-from gripforce.sim.parts import Material, PartSpec
-from gripforce.sim.pull import stick_travel_mm
-from gripforce.sim.rig import SimArm, SimGripper, SimWorld
+from gripforce.sim.devices import SimArm, SimGripper, SimWorld
+from gripforce.sim.force_mode import stick_travel_mm
+from gripforce.sim.shapes import Material, PartSpec
 
 __all__ = [
     "FORCES",

@@ -30,9 +30,9 @@ from gripforce.data.store import Dataset
 from gripforce.errors import DatasetError, GripforceError
 from gripforce.experiment.campaign import Campaign, PlannedTrial
 from gripforce.experiment.interlock import ClampedError, Interlock
+from gripforce.experiment.open_rig import Rig, open_rig
 from gripforce.experiment.plan_slice import PlanSlice
 from gripforce.experiment.pull import run_pull
-from gripforce.experiment.rigs import Rig, open_rig
 from gripforce.labels import TrialStatus, label_pull
 from gripforce.rig.base import DeviceError, GripPoseCommand, SafetyState
 

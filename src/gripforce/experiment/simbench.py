@@ -11,9 +11,9 @@ import numpy as np
 from gripforce.experiment.pull import PullLimits, StepProfile, run_pull
 from gripforce.rig.base import GripPoseCommand
 from gripforce.sim.config import OpticsConfig, SimConfig
+from gripforce.sim.devices import SimArm, SimGripper, SimTactile, SimWorld
 from gripforce.sim.grip import SIDES, height_map
-from gripforce.sim.parts import builtin_parts
-from gripforce.sim.rig import SimArm, SimGripper, SimTactile, SimWorld
+from gripforce.sim.shapes import builtin_parts
 
 __all__ = ["bench_sim"]
 

@@ -3,7 +3,7 @@ jaw may grip with their pose ranges; for the simulated rig also its shape and ma
 
 A part is a :class:`Part`, read from YAML (the built-in ones are in ``parts/builtin/*.yaml``;
 a campaign adds its own with ``rig.part_files``). The shape and material are the simulator's
-to read (:class:`gripforce.sim.parts.PartSpec` validates them when the simulated rig takes
+to read (:class:`gripforce.sim.shapes.PartSpec` validates them when the simulated rig takes
 the part), so a campaign on the real rig loads its parts without the simulator, and a part
 that only a real rig grips needs neither.
 """

@@ -83,7 +83,7 @@ class CVSummary(BaseModel):
     residual_sd: tuple[float, float] | None = Field(
         None,
         description="(a, b) of sd = a + b F, N: a held-out pull's noise about its part's own scale "
-        "(gripforce.calibration.residual_sd_line); what a part's calibration weighs its pulls by.",
+        "(gripforce.scale_fit.residual_sd_line); what a part's calibration weighs its pulls by.",
     )
 
 
@@ -94,7 +94,7 @@ class PartCalibration(BaseModel):
 
     part: str = Field(description="The part's name, as the dataset and `predict --part` spell it.")
     scale: float = Field(
-        description="Posterior mean of the scale on the predicted force (gripforce.calibration)."
+        description="Posterior mean of the scale on the predicted force (gripforce.scale_fit)."
     )
     scale_sd: float = Field(
         description="Its posterior standard deviation: it widens the calibrated interval."

@@ -8,7 +8,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from gripforce.config import ConfigModel, StrictBool, check_ordered, positive, within
-from gripforce.sim.parts import Material
+from gripforce.sim.shapes import Material
 
 __all__ = ["GelConfig", "SlipConfig", "PullConfig", "OpticsConfig", "MaterialPrior", "SimConfig"]
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from gripforce.parts import PoseRange
-from gripforce.sim.parts import BearingShape, GearShape, Keyway, PartSpec, ShaftSection, ShaftShape
+from gripforce.sim.shapes import BearingShape, GearShape, Keyway, PartSpec, ShaftSection, ShaftShape
 
 __all__ = ["generate_parts", "KINDS"]
 

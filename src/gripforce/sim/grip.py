@@ -9,7 +9,7 @@ import numpy as np
 
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import NO_CONTACT_MM, Contact, PadGrid, gel_dome, solve_contact
-from gripforce.sim.parts import Material, PartSpec, Side
+from gripforce.sim.shapes import Material, PartSpec, Side
 from gripforce.sim.slip import JawCapacity, expected_material, jaw_capacity, slip_force, trial_material
 
 __all__ = ["GripPose", "SimulatedGrip", "surface_coords", "simulate_grip", "height_map"]

@@ -37,7 +37,7 @@ import numpy as np
 
 from gripforce.sim.config import SimConfig, SlipConfig
 from gripforce.sim.contact import Contact
-from gripforce.sim.parts import Material, PartSpec
+from gripforce.sim.shapes import Material, PartSpec
 
 __all__ = [
     "JawCapacity",

@@ -14,8 +14,8 @@ from gripforce.errors import ConfigError
 from gripforce.rig.base import GripPoseCommand
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import GripMissError
-from gripforce.sim.parts import PartSpec, builtin_parts, load_part, part_from_mesh
-from gripforce.sim.rig import SimWorld
+from gripforce.sim.devices import SimWorld
+from gripforce.sim.shapes import PartSpec, builtin_parts, load_part, part_from_mesh
 
 __all__ = ["resolve_part", "render_grip", "write_snapshot"]
 

@@ -13,7 +13,6 @@ import numpy as np
 
 from gripforce import __version__
 from gripforce.baselines import BASELINES, describe, fit_coefficients, fit_predict
-from gripforce.calibration import residual_sd_line
 from gripforce.data.cache import PairCache, build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
@@ -22,6 +21,7 @@ from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision, rmse
 from gripforce.runs import CVSummary, Run, RunRecord
 from gripforce.runs.checkpoint import load_checkpoint
+from gripforce.scale_fit import residual_sd_line
 from gripforce.training.config import TrainConfig
 from gripforce.training.folds import kfold, part_kfold
 from gripforce.training.trainer import (

@@ -41,7 +41,7 @@ def open_rig(campaign: Campaign) -> Rig:
     if isinstance(campaign.rig, SimulatedRigConfig):
         from gripforce import __version__
         from gripforce.sim.config import SimConfig
-        from gripforce.sim.rig import SimArm, SimGripper, SimTactile, SimWorld
+        from gripforce.sim.devices import SimArm, SimGripper, SimTactile, SimWorld
 
         cfg = validate_part(SimConfig, campaign.rig.sim, campaign.source, ("rig", "sim"))
         world = SimWorld(

@@ -7,18 +7,18 @@ import httpx
 import numpy as np
 import pytest
 
-from gripforce.calibration import (
+from gripforce.cli import main
+from gripforce.data import Dataset
+from gripforce.data.images import encode_png
+from gripforce.errors import GripforceError
+from gripforce.runs import PartCalibration, Run
+from gripforce.scale_fit import (
     SCALE_PRIOR_SD,
     calibrated_half_width,
     fit_scale,
     pull_noise_sd,
     residual_sd_line,
 )
-from gripforce.cli import main
-from gripforce.data import Dataset
-from gripforce.data.images import encode_png
-from gripforce.errors import GripforceError
-from gripforce.runs import PartCalibration, Run
 
 
 def test_the_scale_of_synthetic_predictions_is_recovered_and_its_doubt_shrinks_with_pulls():

@@ -13,7 +13,7 @@ LAYERS = {  # bottom to top; modules of one layer may import each other, except 
     "labels": 1,
     "metrics": 1,
     "baselines": 1,
-    "calibration": 1,
+    "scale_fit": 1,
     "models": 1,
     "data": 2,
     "runs": 2,

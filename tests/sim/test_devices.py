@@ -11,9 +11,9 @@ from gripforce.experiment.pull import PullLimits, StepProfile, run_pull
 from gripforce.labels import TrialStatus, label_pull
 from gripforce.rig.base import Arm, Gripper, GripPoseCommand, TactileSensor
 from gripforce.sim.config import OpticsConfig, SimConfig
+from gripforce.sim.devices import SimArm, SimGripper, SimTactile, SimWorld
 from gripforce.sim.grip import height_map
-from gripforce.sim.parts import builtin_parts, load_part
-from gripforce.sim.rig import SimArm, SimGripper, SimTactile, SimWorld
+from gripforce.sim.shapes import builtin_parts, load_part
 from gripforce.sim.snapshot import render_grip
 
 SIZE = (160, 120)

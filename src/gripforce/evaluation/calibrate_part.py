@@ -1,6 +1,6 @@
 """Calibrating a run to one part from a few labelled pulls, and measuring what that buys.
 
-``calibrate_part`` fits :func:`gripforce.calibration.fit_scale` on the first K pulls (by trial
+``calibrate_part`` fits :func:`gripforce.scale_fit.fit_scale` on the first K pulls (by trial
 id, as a campaign with ``--limit K`` records them) of a part, predicted by the run's fold
 ensemble; ``calibration_curve`` measures, per unseen part, the error on that part's other
 pulls after K = 0, 3, 10, 30 calibration pulls (random draws of K, seeded).
@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from gripforce.calibration import fit_scale, pull_noise_sd
 from gripforce.data.cache import build_cache
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
@@ -23,6 +22,7 @@ from gripforce.errors import GripforceError
 from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision
 from gripforce.runs import PartCalibration, Run
+from gripforce.scale_fit import fit_scale, pull_noise_sd
 from gripforce.training.trainer import predict_rows, resolve_device
 
 __all__ = ["PartPulls", "calibrate_part", "calibration_curve", "part_pulls"]

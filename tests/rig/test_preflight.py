@@ -90,7 +90,7 @@ def test_output_sizes_must_match_the_recorded_size(tmp_path):
 def test_the_documented_real_rig_campaign_loads_with_every_surface_taught():
     from pathlib import Path
 
-    from gripforce.experiment.rigs import open_rig
+    from gripforce.experiment.open_rig import open_rig
 
     camp = Campaign.load(Path(__file__).parents[2] / "docs" / "examples" / "real-rig.yaml")
     rig = open_rig(camp)  # checks the taught surfaces; connects to nothing until entered

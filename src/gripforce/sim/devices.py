@@ -26,10 +26,10 @@ from gripforce.rig.base import (
 )
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import NO_CONTACT_MM
+from gripforce.sim.force_mode import PullPhysics
 from gripforce.sim.grip import SIDES, GripPose, SimulatedGrip, height_map, simulate_grip
-from gripforce.sim.parts import PartSpec, Side
-from gripforce.sim.pull import PullPhysics
 from gripforce.sim.render import TaximRenderer
+from gripforce.sim.shapes import PartSpec, Side
 
 __all__ = ["SimWorld", "SimArm", "SimGripper", "SimTactile", "trial_seed"]
 
