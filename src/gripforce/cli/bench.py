@@ -213,8 +213,7 @@ def bench_learn(
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
-    """A learning curve: RMSE on the unseen parts at several training-set sizes, beside the baselines
-    and the noise floor."""
+    """A learning curve: unseen-part RMSE at several training-set sizes, beside baselines and floor."""
     from gripforce.config import load_config
     from gripforce.demo import shipped
     from gripforce.errors import ConfigError

@@ -16,8 +16,7 @@ def demo(
         Path, typer.Option(help="Folder for the data, the runs and the reports (resumed if it exists).")
     ] = Path("demo-out"),
 ) -> None:
-    """The main job: simulate, train both models, evaluate on unseen parts, report, export; minutes on a
-    laptop."""
+    """The main job: simulate, train both models, evaluate on unseen parts, report, export (minutes)."""
     import time
 
     from gripforce.demo import run_demo, summary_lines

@@ -191,8 +191,7 @@ def evaluate(
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
     skip_label_check: Annotated[bool, typer.Option("--skip-label-check", help=SKIP_LABEL_CHECK_HELP)] = False,
 ) -> None:
-    """Evaluate each fold model on its held-out fold and the ensemble on each unseen part; write the
-    report."""
+    """Evaluate each fold model on its held-out fold and the ensemble on each unseen part; report."""
     from gripforce.evaluation.evaluate import evaluate_run
     from gripforce.evaluation.render import terminal_lines
     from gripforce.evaluation.report import write_report
@@ -222,8 +221,7 @@ def report_compare(
         Path | None, typer.Option(help="Also write it to this file: .md (Markdown) or .html (a page).")
     ] = None,
 ) -> None:
-    """Set evaluated runs side by side: A ± P per unseen part, RMSE, the baselines, the noise floor,
-    config differences."""
+    """Set evaluated runs side by side: A ± P per unseen part, RMSE, baselines, noise floor, configs."""
     from gripforce.evaluation.report import compare_runs
     from gripforce.runs import Run
 
@@ -250,51 +248,3 @@ def _rich_table(table: RenderTable, title: str) -> Table:
     for r in table.rows:
         out.add_row(*r)
     return out
-
-
-@app.command()
-def calibrate(
-    run: Annotated[Path, typer.Option(help="Training run folder: the calibration is stored in it.")],
-    data: Annotated[Path | None, typer.Option(help="Dataset with the part's labelled pulls.")] = None,
-    part: Annotated[str | None, typer.Option(help="The part to calibrate, as the dataset names it.")] = None,
-    pulls: Annotated[
-        int | None, typer.Option(min=1, help="Use the first K pulls of the part (by trial id; default all).")
-    ] = None,
-    list_: Annotated[bool, typer.Option("--list", help="List the run's calibrations and stop.")] = False,
-    remove: Annotated[str | None, typer.Option(help="Remove this part's calibration and stop.")] = None,
-    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
-) -> None:
-    """Fit a part's scale on the run's predicted force from K labelled pulls, with its uncertainty;
-    predict --part applies it."""
-    from gripforce.runs import Run
-
-    folder = Run.open(run)
-    if list_:
-        have = folder.calibrations()
-        for c in have.values():
-            console.print(
-                f"{c.part}: scale {c.scale:.3f} ± {c.scale_sd:.3f} from {c.pulls} pulls of {c.dataset} "
-                f"({c.created})",
-                highlight=False,
-            )
-        if not have:
-            console.print(f"{run}: no part is calibrated")
-        return
-    if remove is not None:
-        gone = folder.remove_calibration(remove)
-        console.print(
-            f"removed the calibration of {gone.part} (scale {gone.scale:.3f} from {gone.pulls} pulls)",
-            highlight=False,
-        )
-        return
-    if data is None or part is None:
-        raise typer.BadParameter("give --data and --part (or --list, or --remove PART)")
-    from gripforce.evaluation.calibrate_part import calibrate_part
-
-    with console.status(f"predicting the pulls of {part}"):
-        cal = calibrate_part(run, data, part, pulls, device)
-    console.print(
-        f"{part}: scale {cal.scale:.3f} ± {cal.scale_sd:.3f} from {cal.pulls} pulls, stored in {run} "
-        f"(gripforce predict --run {run} --part {part} ...)",
-        highlight=False,
-    )
