@@ -314,3 +314,22 @@ def test_limit_takes_the_first_n_of_the_plan_however_often_interrupted(tmp_path)
     assert again.already_done == 7
     with Dataset.open(out) as ds:
         assert sorted(ds.keys()) == sorted(first)
+
+
+@pytest.mark.parametrize(
+    "name, fingerprint",
+    [
+        ("quick", "6e8c04c45956e69e"),
+        ("demo", "de5bee03c4fde047"),
+        ("paper", "93a000f6e34aa6d3"),
+        ("docs/examples/real-rig.yaml", "ca608e6a6b51f772"),
+    ],
+)
+def test_a_campaigns_fingerprint_is_what_its_recorded_datasets_resume_on(name, fingerprint):
+    """A dataset resumes only under the campaign it was recorded with (gripforce.legacy keeps the
+    fields earlier campaigns hashed): a change here strands every dataset recorded before it."""
+    from gripforce.cli.options import campaign_path
+
+    root = Path(__file__).resolve().parents[2]
+    path = root / name if name.endswith(".yaml") else campaign_path(name)
+    assert Campaign.load(path).fingerprint()[:16] == fingerprint

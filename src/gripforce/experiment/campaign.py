@@ -19,6 +19,7 @@ from gripforce.data.records import GripConfig
 from gripforce.errors import ConfigError
 from gripforce.experiment.pull import PullLimits, StepProfile
 from gripforce.labels import LabelParams
+from gripforce.legacy import campaign_as_hashed
 from gripforce.parts import Part, PoseRange, builtin_parts, load_part
 from gripforce.rig.config_arm import UR5eConfig
 from gripforce.rig.config_tactile import SensorCalibration
@@ -246,12 +247,7 @@ class Campaign(ConfigModel):
         """A hash of everything that decides the trials' content (not ``on_fault``, nor where the
         open jaws wait before the approach)."""
         data = self.model_dump(mode="json", exclude={"on_fault": True, "grip": {"opening_mm": True}})
-        # Until 0.1.0 the grid held a gripper width (always 30 mm; it decided nothing): kept in
-        # the hash so that datasets recorded then still resume.
-        data["grip"]["width_mm"] = 30.0
-        if data["rig"].get("kind") == "real" and not data["rig"]["part_files"]:
-            del data["rig"]["part_files"]  # added in 0.2; real-rig datasets recorded before it still resume
-        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+        return hashlib.sha256(json.dumps(campaign_as_hashed(data), sort_keys=True).encode()).hexdigest()
 
     def nominal_width_mm(self, part: str, face: str) -> float | None:
         """The part's nominal width between the jaws on this surface (real rig), or None (the
