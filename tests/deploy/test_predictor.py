@@ -195,9 +195,11 @@ def test_bench_predict_runs(capsys):
         == 0
     )
     row = json.loads(capsys.readouterr().out)[0]
-    assert (
-        row["members"] == 1 and row["torch"]["p50_ms"] > 0 and row["onnx"]["p99_ms"] >= row["onnx"]["p50_ms"]
-    )
+    assert row["members"] == 1 and row["input_size"] == "64x48" and row["frame_size"] == "64x48"
+    for backend in ("torch", "onnx"):  # every repeat timed, and the percentiles in their order
+        t = row[backend]
+        assert t["calls"] == 5 and 0 < t["min_ms"] <= t["p50_ms"] <= t["p99_ms"]
+        assert t["min_ms"] <= t["mean_ms"] <= t["p99_ms"] + 1e-9  # with 5 calls the mean is never above p99
     assert row["torch"]["start_s"] > 0 and row["onnx"]["start_s"] > 0  # a fresh process each
 
 

@@ -37,14 +37,28 @@ def test_snn_flatten_follows_the_input_size():
     assert native(torch.randn(2, 2, 3, 480, 640)).shape == (2,)
 
 
-def test_the_pair_shares_the_encoder_weights():
-    model = create_model("snn", input_size=(64, 48)).eval()
-    a, b = torch.randn(1, 3, 48, 64), torch.randn(1, 3, 48, 64)
-    # swapping left and right changes the concatenation order, so the output, but both images
-    # go through the same encoder: the encodings of a swapped pair are the swapped encodings
-    enc = model.encoder(torch.cat([a, b]))
-    enc_swapped = model.encoder(torch.cat([b, a]))
-    assert torch.allclose(enc[0], enc_swapped[1], atol=1e-6)
+@pytest.mark.parametrize(
+    "name, encoder", [("snn", "encoder"), ("snn_narrow", "encoder"), ("resnet18", "trunk")]
+)
+def test_the_two_jaws_share_one_encoder(name, encoder):
+    """Both jaws' images go through one encoder in one pass: its tensors are the model's only
+    copy of them, and a perturbation of one of its weights moves both jaws' features."""
+    model = create_model(name, input_size=(64, 48)).eval()
+    enc = getattr(model, encoder)
+    outside = {id(p) for n, p in model.named_parameters() if not n.startswith(f"{encoder}.")}
+    assert not outside & {id(p) for p in enc.parameters()}  # no second copy elsewhere in the model
+    seen: list[torch.Tensor] = []
+    enc.register_forward_hook(lambda module, inputs, output: seen.append(output.detach().clone()))
+    pair = torch.randn(3, 2, 3, 48, 64)
+    with torch.no_grad():
+        model(pair)
+        (before,) = seen  # one pass over the six images
+        first = next(enc.parameters())
+        first.add_(0.5 * torch.randn_like(first))
+        model(pair)
+    after = seen[1]
+    moved = (after - before).reshape(3, 2, -1).abs().amax(dim=(0, 2))  # per jaw: left, right
+    assert before.shape[0] == 6 and (moved > 1e-4).all(), moved
 
 
 def test_unknown_model_and_bad_arguments():

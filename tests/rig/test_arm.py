@@ -44,11 +44,15 @@ def test_connect_grip_pose_pull_and_retreat(fake):
         log = result.log
         assert result.stopped_by == "displacement" and log.z[-1] > 2.0
         assert log.rate_hz == 500.0 and len(log.t) > 100
-        # the part held until the command reached its 12 N, then slid: F_z reads the pull, positive
-        # (read once the command has held for 5 cycles: the measurement lags it by a cycle or two)
+        # the part held until the command reached its 12 N, then slid: F_z reads the pull, positive.
+        # The fake applies a command at its next cycle of its own clock, and a driver on a busy
+        # machine may read cycles that the fake stamped before the command reached it: a sample
+        # reads the current level or the one before (FAST.df_n lower), each within 1 N (5 sigma
+        # of the fake's 0.2 N noise). How many cycles that takes is a benchmark's matter.
         settled = [i for i in range(5, len(log.t)) if log.f_des[i] == log.f_des[i - 5] < 11.0]
         assert len(settled) > 50
-        assert np.allclose([log.f_z[i] for i in settled], [log.f_des[i] for i in settled], atol=1.0)
+        error = np.array([log.f_z[i] - log.f_des[i] for i in settled])
+        assert np.all((error > -FAST.df_n - 1.0) & (error < 1.0)), error.round(2)
         assert 10.5 < max(log.f_z) < 13.5
         # every sample a new one, stamped by the controller's 2 ms clock (how many cycles a busy
         # machine misses is a matter for a benchmark, not for this test)

@@ -8,11 +8,24 @@ from gripforce.sim.contact import MM_PER_PX, gel_dome
 from gripforce.sim.validate import BALL_RADIUS_MM, press_height_map, summary, validate
 
 
-def test_rendered_presses_match_the_real_contact_radius_and_noise():
-    s = summary(validate([0, 20, 40]))
-    assert abs(s["radius_error_mean"]) < 0.05  # the goal of docs/simulator.md
-    assert abs(s["noise_error_mean"]) < 0.20
-    assert s["halo_error_mean"] < 0  # what remains: the rendered halo is too weak (documented)
+@pytest.fixture(scope="module")
+def three_presses():
+    return summary(validate([0, 20, 40]))
+
+
+def test_rendered_presses_match_the_real_contact_radius_and_noise(three_presses):
+    assert abs(three_presses["radius_error_mean"]) < 0.05  # the goal of docs/simulator.md
+    assert abs(three_presses["noise_error_mean"]) < 0.20
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the rendered halo is about half as strong as the real one (docs/simulator.md, 'Calibrated on "
+    "real frames': taxim keeps the gel at rest outside the rim; a non-local gel model would be needed). "
+    "Strict: the day it holds, this test says so and the xfail goes.",
+)
+def test_rendered_presses_match_the_real_halo(three_presses):
+    assert abs(three_presses["halo_error_mean"]) < 0.20  # the goal, as for the noise
 
 
 def test_the_press_is_the_exact_cap_through_the_annotated_circle():

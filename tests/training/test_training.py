@@ -146,12 +146,14 @@ def test_bench_train_prints_both_paths(capsys):
         )
         == 0
     )
-    rows = json.loads(capsys.readouterr().out)
-    assert (
-        rows[0]["model"] == "resnet18"
-        and rows[0]["loader_samples_per_s"] > 0
-        and rows[0]["in_memory_samples_per_s"] > 0
-    )
+    (row,) = json.loads(capsys.readouterr().out)
+    assert row["model"] == "resnet18" and row["batch"] == 4
+    # the loader path trains on every sample of the bench's dataset (4 x 1 steps), the in-memory
+    # one on as many batches; a rate is the samples over the seconds they took
+    assert row["loader_samples"] == 4 and row["in_memory_samples"] == 4
+    assert row["loader_samples_per_s"] == pytest.approx(row["loader_samples"] / row["loader_s"])
+    assert row["in_memory_samples_per_s"] == pytest.approx(row["in_memory_samples"] / row["in_memory_s"])
+    assert row["loader_share"] == pytest.approx(row["loader_samples_per_s"] / row["in_memory_samples_per_s"])
 
 
 @pytest.mark.slow

@@ -81,6 +81,8 @@ def _time(pred: Predictor, frames: tuple[np.ndarray, np.ndarray], n: int) -> dic
         times.append(time.perf_counter() - t0)
     ms = np.array(times) * 1e3
     return {
+        "calls": n,
+        "min_ms": float(ms.min()),
         "p50_ms": float(np.percentile(ms, 50)),
         "p99_ms": float(np.percentile(ms, 99)),
         "mean_ms": float(ms.mean()),

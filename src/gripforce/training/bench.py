@@ -37,7 +37,8 @@ def bench_dataset(root: Path, size: tuple[int, int], trials: int = 64) -> Path:
     return root
 
 
-def _steps(model, opt, batches, device, bf16: bool) -> float:
+def _steps(model, opt, batches, device, bf16: bool) -> tuple[int, float]:
+    """Train on every batch; returns (samples trained on, seconds taken)."""
     t0 = time.perf_counter()
     n = 0
     for x_fn, y in batches:
@@ -45,7 +46,7 @@ def _steps(model, opt, batches, device, bf16: bool) -> float:
         y = y.to(device)
         training_step(model, opt, functools.partial(_loss, model, device, bf16, x, y))
         n += y.shape[0]
-    return n / (time.perf_counter() - t0)
+    return n, time.perf_counter() - t0
 
 
 def _loss(
@@ -85,7 +86,7 @@ def bench_train(
             warm = next(iter(loader))
             warm_x = functools.partial(normalize_batch, warm[0].to(dev), spec)
             _steps(model, opt, [(warm_x, warm[-1])], dev, bf16)  # warm-up
-            real = _steps(
+            real_n, real_s = _steps(
                 model,
                 opt,
                 ((lambda p=p: normalize_batch(p.to(dev), spec), y) for p, *_, y in loader),
@@ -94,7 +95,8 @@ def bench_train(
             )
             x = torch.randn(batch, 2, 3, size[1], size[0], device=dev)
             y = torch.rand(batch)
-            mem = _steps(model, opt, [(lambda x=x: x, y)] * max(1, len(loader)), dev, bf16)
+            mem_n, mem_s = _steps(model, opt, [(lambda x=x: x, y)] * max(1, len(loader)), dev, bf16)
+            real, mem = real_n / real_s, mem_n / mem_s
             rows_out.append(
                 {
                     "model": name,
@@ -103,7 +105,11 @@ def bench_train(
                     "sam": sam,
                     "bf16": bf16,
                     "device": str(dev),
+                    "loader_samples": real_n,
+                    "loader_s": real_s,
                     "loader_samples_per_s": real,
+                    "in_memory_samples": mem_n,
+                    "in_memory_s": mem_s,
                     "in_memory_samples_per_s": mem,
                     "loader_share": real / mem,
                 }
