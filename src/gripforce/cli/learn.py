@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from contextlib import nullcontext
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -16,7 +17,10 @@ from gripforce.training.config import TrainConfig
 from gripforce.training.space import SearchRun, SearchSpace
 
 if TYPE_CHECKING:
+    from rich.progress import Progress
+
     from gripforce.evaluation.render import Table as RenderTable
+    from gripforce.training.trainer import EpochReport
 
 SKIP_LABEL_CHECK_HELP = (
     "Use the labels in the index as they are, without checking each against its pull log and the "
@@ -64,46 +68,19 @@ def train(
     else:
         cfg = parse_config(TrainConfig, settings, source="gripforce train")
     cfg.check_model(config.name if config else "gripforce train")
-    from contextlib import nullcontext
-
     from gripforce.training.curves import TensorBoardLog
 
     board = TensorBoardLog(out) if tensorboard else None
-    n_folds = len(set(fold)) if fold else cfg.folds
     with progress_bar(detail=False, transient=True) as bar, board or nullcontext():
-        cache_task = bar.add_task(f"caching {cfg.input_size[0]}x{cfg.input_size[1]}", total=None)
-        # every epoch of every fold to train, in epochs (a batch advances it by its share of one)
-        overall = bar.add_task("all folds (epochs)", total=n_folds * cfg.epochs, visible=False)
-        batch_task = bar.add_task("epoch (batches)", total=None, visible=False)
-        epochs_done = [0]
-
-        def on_batch(b: int, n: int) -> None:
-            bar.update(cache_task, visible=False)  # the cache is built (or was found) once batches run
-            bar.update(batch_task, completed=b, total=n, visible=True)
-            bar.update(overall, completed=min(epochs_done[0] + b / n, n_folds * cfg.epochs), visible=True)
-
-        def on_epoch(r):
-            epochs_done[0] += 1
-            mark = " *" if r.best else ""  # the epoch kept so far, chosen without the held-out fold
-            select = f"selection MSE {r.select_mse:.4f}, " if r.select_mse is not None else ""
-            bar.console.print(
-                f"fold {r.fold + 1}/{cfg.folds} epoch {r.epoch + 1}/{r.epochs}: train loss "
-                f"{r.train_loss:.4f}, "
-                f"{select}held-out MSE {r.held_mse:.4f}, A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} "
-                f"N{mark}",
-                highlight=False,
-            )
-            if board is not None:
-                board(r)
-
+        shown = _TrainingProgress(bar, cfg, len(set(fold)) if fold else cfg.folds, board)
         result = train_run(
             data,
             cfg,
             out,
             only_folds=fold,
-            on_epoch=on_epoch,
-            on_batch=on_batch,
-            on_cache=lambda k, n: bar.update(cache_task, completed=k, total=n),
+            on_epoch=shown.epoch,
+            on_batch=shown.batch,
+            on_cache=shown.cache,
             check_labels=not skip_label_check,
         )
     if result is not None and result.trials:
@@ -115,6 +92,40 @@ def train(
             f"(baselines on the same trials: {base}) -> {out}",
             highlight=False,
         )
+
+
+class _TrainingProgress:
+    """What ``train`` shows: the cache being built, an overall bar over every epoch of every fold
+    (a batch advances it by its share of one), the epoch's batches, and a line per epoch."""
+
+    def __init__(self, bar: Progress, cfg: TrainConfig, folds: int, board: Any) -> None:
+        self.bar, self.cfg, self.board = bar, cfg, board
+        self.total = folds * cfg.epochs
+        self.epochs_done = 0
+        self.cache_task = bar.add_task(f"caching {cfg.input_size[0]}x{cfg.input_size[1]}", total=None)
+        self.overall = bar.add_task("all folds (epochs)", total=self.total, visible=False)
+        self.batches = bar.add_task("epoch (batches)", total=None, visible=False)
+
+    def cache(self, k: int, n: int) -> None:
+        self.bar.update(self.cache_task, completed=k, total=n)
+
+    def batch(self, b: int, n: int) -> None:
+        self.bar.update(self.cache_task, visible=False)  # the cache is built (or was found) once batches run
+        self.bar.update(self.batches, completed=b, total=n, visible=True)
+        self.bar.update(self.overall, completed=min(self.epochs_done + b / n, self.total), visible=True)
+
+    def epoch(self, r: EpochReport) -> None:
+        self.epochs_done += 1
+        mark = " *" if r.best else ""  # the epoch kept so far, chosen without the held-out fold
+        select = f"selection MSE {r.select_mse:.4f}, " if r.select_mse is not None else ""
+        self.bar.console.print(
+            f"fold {r.fold + 1}/{self.cfg.folds} epoch {r.epoch + 1}/{r.epochs}: "
+            f"train loss {r.train_loss:.4f}, {select}held-out MSE {r.held_mse:.4f}, "
+            f"A ± P = {r.accuracy_n:+.2f} ± {r.precision_n:.2f} N{mark}",
+            highlight=False,
+        )
+        if self.board is not None:
+            self.board(r)
 
 
 @app.command()

@@ -257,36 +257,23 @@ def _validation_detail(exc: RequestValidationError) -> str:
     return "; ".join(parts)
 
 
-def create_app(
-    predictor: Predictor,
-    token: str | None = None,
-    max_body_bytes: int = 8 * 1024 * 1024,
-    rule: DecisionRule | None = None,
-    body_timeout_s: float = 10.0,
-) -> FastAPI:
-    """The service's app for ``predictor``; serve it with :func:`server_config`."""
-    rule = rule or DecisionRule()
-    app = FastAPI(
-        title="gripforce",
-        version=__version__,
-        description="Permitted process force of a grip from two GelSight frames, and PROCEED or REGRIP.",
-    )
+class _Service:
+    """The service's state (the predictor, the decision rule, the token) and its endpoints, one
+    method each; :func:`create_app` routes them."""
 
-    app.add_middleware(BodyLimit, limit=max_body_bytes, timeout_s=body_timeout_s)
-    _, raw_request = _raw_models(*predictor.frame_size)
+    def __init__(self, predictor: Predictor, token: str | None, rule: DecisionRule) -> None:
+        self.predictor, self.token, self.rule = predictor, token, rule
 
-    @app.exception_handler(RequestValidationError)
-    async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
-        return JSONResponse({"detail": _validation_detail(exc)}, status_code=422)
-
-    def authorized(request: Request) -> None:
-        if token is None:
+    def authorized(self, request: Request) -> None:
+        """A dependency of every endpoint but /health: the bearer token, compared in constant time."""
+        if self.token is None:
             return
         given = request.headers.get("authorization", "")
-        if not hmac.compare_digest(given.encode(), f"Bearer {token}".encode()):
+        if not hmac.compare_digest(given.encode(), f"Bearer {self.token}".encode()):
             raise HTTPException(401, "missing or wrong bearer token", headers={"WWW-Authenticate": "Bearer"})
 
     def answer(
+        self,
         left: np.ndarray,
         right: np.ndarray,
         theta: float | None,
@@ -295,26 +282,24 @@ def create_app(
         part: str | None,
         required: float | None,
     ) -> dict[str, Any]:
+        """The prediction and the decision for one grip, with the time it took."""
         t0 = time.perf_counter()
         try:
-            out = decision_answer(
-                predictor.predict(left, right, theta, grip_force, surface, part), rule, required
-            )
+            prediction = self.predictor.predict(left, right, theta, grip_force, surface, part)
+            out = decision_answer(prediction, self.rule, required)
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
         out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
         return out
 
-    @app.get("/health")
-    def health() -> dict[str, str]:
+    def health(self) -> dict[str, str]:
         return {"status": "ok", "gripforce": __version__}
 
-    @app.get("/v1/model", dependencies=[Depends(authorized)], responses={401: _ERRORS[401]})
-    def model_info() -> dict[str, Any]:
-        return {**predictor.describe(), "decision_rule": rule.model_dump()}
+    def model_info(self) -> dict[str, Any]:
+        return {**self.predictor.describe(), "decision_rule": self.rule.model_dump()}
 
-    @app.post("/v1/predict", dependencies=[Depends(authorized)], responses=_ERRORS)
     def predict(
+        self,
         left: Annotated[
             UploadFile, File(description="Left jaw's frame: an 8-bit RGB PNG of the model's frame size")
         ],
@@ -352,24 +337,57 @@ def create_app(
             ),
         ] = None,
     ) -> dict[str, Any]:
+        size = self.predictor.frame_size
         try:
             images = (
-                decode_png(left.file.read(), "left", predictor.frame_size, InputError),
-                decode_png(right.file.read(), "right", predictor.frame_size, InputError),
+                decode_png(left.file.read(), "left", size, InputError),
+                decode_png(right.file.read(), "right", size, InputError),
             )
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
-        return answer(*images, theta_deg, grip_force_n, surface, part, required_force_n)
+        return self.answer(*images, theta_deg, grip_force_n, surface, part, required_force_n)
 
-    def predict_raw(req: Any) -> dict[str, Any]:
+    def predict_raw(self, req: Any) -> dict[str, Any]:
         try:
             images = _decode_raw(req.left, "left"), _decode_raw(req.right, "right")
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
-        return answer(*images, req.theta_deg, req.grip_force_n, req.surface, req.part, req.required_force_n)
+        return self.answer(
+            *images, req.theta_deg, req.grip_force_n, req.surface, req.part, req.required_force_n
+        )
 
-    # the request model is made for this predictor's frame size: annotations are strings here
-    # (postponed evaluation), so the class is set directly for FastAPI to read
+
+async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
+    return JSONResponse({"detail": _validation_detail(exc)}, status_code=422)
+
+
+def create_app(
+    predictor: Predictor,
+    token: str | None = None,
+    max_body_bytes: int = 8 * 1024 * 1024,
+    rule: DecisionRule | None = None,
+    body_timeout_s: float = 10.0,
+) -> FastAPI:
+    """The service's app for ``predictor``; serve it with :func:`server_config`."""
+    service = _Service(predictor, token, rule or DecisionRule())
+    app = FastAPI(
+        title="gripforce",
+        version=__version__,
+        description="Permitted process force of a grip from two GelSight frames, and PROCEED or REGRIP.",
+    )
+    app.add_middleware(BodyLimit, limit=max_body_bytes, timeout_s=body_timeout_s)
+    app.add_exception_handler(RequestValidationError, _invalid)
+    guarded = [Depends(service.authorized)]
+    app.get("/health")(service.health)
+    app.get("/v1/model", dependencies=guarded, responses={401: _ERRORS[401]})(service.model_info)
+    app.post("/v1/predict", dependencies=guarded, responses=_ERRORS)(service.predict)
+    # the request model is made for this predictor's frame size: the endpoint is a function of its
+    # own whose annotation FastAPI reads (annotations are strings here, postponed evaluation)
+    _, raw_request = _raw_models(*predictor.frame_size)
+
+    def predict_raw(req: Any) -> dict[str, Any]:
+        return service.predict_raw(req)
+
     predict_raw.__annotations__["req"] = raw_request
-    app.post("/v1/predict/raw", dependencies=[Depends(authorized)], responses=_ERRORS)(predict_raw)
+    app.post("/v1/predict/raw", dependencies=guarded, responses=_ERRORS)(predict_raw)
     return app
