@@ -7,7 +7,7 @@ folds: 2
 # parts the fold's model never saw.
 fold_by: part
 # A fixed schedule, as the SNN's: the learning rate falls along a cosine, the last epoch is kept
-# (docs/training.md, "A fixed schedule").
+# (docs/training.md, "Why the demo's settings").
 epochs: 5
 lr_schedule: cosine
 selection: last
@@ -16,7 +16,7 @@ selection: last
 grip_force: true
 prior: fg_line
 # AdamW at 3e-4 without SAM: the ResNet-18 sat on the line at 1e-3 and above, and SAM's second
-# pass buys less than the epochs its time buys (docs/training.md, "The sweep behind the demo's defaults").
+# pass buys less than the epochs its time buys (docs/training.md, "Why the demo's settings").
 optimizer: adamw
 lr: 0.0003
 sam: false

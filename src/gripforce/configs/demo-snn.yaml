@@ -9,7 +9,7 @@ folds: 2
 fold_by: part
 # A fixed schedule: 12 epochs, the learning rate falling along a cosine, the last epoch kept;
 # every training trial of a fold is fitted on (no inner split) and the last epochs settle
-# (docs/training.md, "A fixed schedule").
+# (docs/training.md, "Why the demo's settings").
 epochs: 12
 lr_schedule: cosine
 selection: last
