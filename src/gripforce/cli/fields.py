@@ -90,7 +90,7 @@ def option_fields(model: type[BaseModel], exclude: tuple[str, ...] = ()) -> list
 
 def _help(field: FieldInfo, name: str) -> str:
     text = (field.description or name.replace("_", " ")).rstrip()
-    if field.is_required():
+    if field.is_required() or "(default" in text:  # a description that says its default says it best
         return text
     default = field.get_default(call_default_factory=True)
     if _is_size(_strip(field.annotation)[0]) and isinstance(default, tuple):
