@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import hashlib
-import sqlite3
 from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from gripforce.data.records import TrialRow
-from gripforce.data.store import CHECKED, Dataset, LabelChange
+from gripforce.data.store import CheckMemo, Dataset, LabelChange
 from gripforce.errors import DatasetError, GripforceError
 from gripforce.labels import LabelParams, PullLabel, TrialStatus, label_pull
 
@@ -162,7 +161,9 @@ def check_labels(ds: Dataset) -> None:
     try:
         wrong = list(_differences(ds, ds.meta.labels, rows=todo))
         bad = {row.id for row, _ in wrong}
-        memo.add([(r.id, _label_key(ds, r)) for r in todo if r.id not in bad])
+        for r in todo:
+            if r.id not in bad:
+                memo.add((r.id, _label_key(ds, r)))
     finally:
         memo.save()
     problems = [_disagreement(ds, row, new) for row, new in wrong]
@@ -183,33 +184,9 @@ def check_labels(ds: Dataset) -> None:
         )
 
 
-class _CheckedLabels:
+class _CheckedLabels(CheckMemo):
     """The memo of trials whose label matched its log: trial id -> :func:`_label_key`."""
 
     def __init__(self, ds: Dataset) -> None:
-        self.conn: sqlite3.Connection | None = None
-        self.known: dict[int, str] = {}
-        self.new: list[tuple[int, str]] = []
-        try:
-            (ds.root / CHECKED).parent.mkdir(exist_ok=True)
-            self.conn = sqlite3.connect(ds.root / CHECKED, timeout=30.0, isolation_level=None)
-            self.conn.execute("CREATE TABLE IF NOT EXISTS labels (trial_id INTEGER PRIMARY KEY, key TEXT)")
-            self.known = dict(self.conn.execute("SELECT trial_id, key FROM labels"))
-        except (OSError, sqlite3.Error):  # a read-only dataset: check every label, remember nothing
-            self.conn, self.known = None, {}
-
-    def add(self, pairs: list[tuple[int, str]]) -> None:
-        self.new += pairs
-
-    def save(self) -> None:
-        if self.conn is None:
-            return
-        try:
-            if self.new:
-                with self.conn:
-                    self.conn.execute("BEGIN IMMEDIATE")
-                    self.conn.executemany("INSERT OR REPLACE INTO labels VALUES (?, ?)", self.new)
-        except sqlite3.Error:
-            pass  # only a memo: the next run checks those labels again
-        finally:
-            self.conn.close()
+        super().__init__(ds.root, "labels", "trial_id INTEGER PRIMARY KEY, key TEXT")
+        self.known: dict[int, str] = dict(self.rows)

@@ -86,30 +86,25 @@ def _sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
-class _CheckedFiles:
-    """The memo of files whose content matched the index: (path, size, mtime_ns, sha256)."""
+class CheckMemo:
+    """A memo in ``cache/checked.sqlite``: what was checked and matched, so that it is not read
+    again. Only a memo: a read-only dataset checks everything and remembers nothing, and a lost
+    memo costs one check more."""
 
-    def __init__(self, root: Path) -> None:
-        self.conn: sqlite3.Connection | None = None
+    def __init__(self, root: Path, table: str, columns: str) -> None:
+        self.table, self.conn = table, None
+        self.rows: list[tuple[Any, ...]] = []
         try:
             (root / CHECKED).parent.mkdir(exist_ok=True)
             self.conn = sqlite3.connect(root / CHECKED, timeout=30.0, isolation_level=None)
-            self.conn.execute(
-                "CREATE TABLE IF NOT EXISTS checked (path TEXT PRIMARY KEY, size INTEGER, mtime_ns INTEGER, "
-                "sha256 TEXT)"
-            )
-            self.known = {
-                r[0]: r[1:] for r in self.conn.execute("SELECT path, size, mtime_ns, sha256 FROM checked")
-            }
-        except (OSError, sqlite3.Error):  # a read-only dataset: check everything, remember nothing
-            self.conn, self.known = None, {}
-        self.new: list[tuple[str, int, int, str]] = []
+            self.conn.execute(f"CREATE TABLE IF NOT EXISTS {table} ({columns})")
+            self.rows = list(self.conn.execute(f"SELECT * FROM {table}"))
+        except (OSError, sqlite3.Error):
+            self.conn, self.rows = None, []
+        self.new: list[tuple[Any, ...]] = []
 
-    def matches(self, key: str, st: os.stat_result, digest: str) -> bool:
-        return self.known.get(key) == (st.st_size, st.st_mtime_ns, digest)
-
-    def add(self, key: str, st: os.stat_result, digest: str) -> None:
-        self.new.append((key, st.st_size, st.st_mtime_ns, digest))
+    def add(self, row: tuple[Any, ...]) -> None:
+        self.new.append(row)
 
     def save(self) -> None:
         if self.conn is None:
@@ -118,11 +113,28 @@ class _CheckedFiles:
             if self.new:
                 with self.conn:
                     self.conn.execute("BEGIN IMMEDIATE")
-                    self.conn.executemany("INSERT OR REPLACE INTO checked VALUES (?, ?, ?, ?)", self.new)
+                    marks = ", ".join("?" * len(self.new[0]))
+                    self.conn.executemany(f"INSERT OR REPLACE INTO {self.table} VALUES ({marks})", self.new)
         except sqlite3.Error:
-            pass  # only a memo: the next run checks those files again
+            pass  # only a memo: the next run checks those again
         finally:
             self.conn.close()
+
+
+class _CheckedFiles(CheckMemo):
+    """The memo of files whose content matched the index: (path, size, mtime_ns, sha256)."""
+
+    def __init__(self, root: Path) -> None:
+        super().__init__(
+            root, "checked", "path TEXT PRIMARY KEY, size INTEGER, mtime_ns INTEGER, sha256 TEXT"
+        )
+        self.known = {r[0]: r[1:] for r in self.rows}
+
+    def matches(self, key: str, st: os.stat_result, digest: str) -> bool:
+        return self.known.get(key) == (st.st_size, st.st_mtime_ns, digest)
+
+    def add_file(self, key: str, st: os.stat_result, digest: str) -> None:
+        self.add((key, st.st_size, st.st_mtime_ns, digest))
 
 
 @dataclass(frozen=True)
@@ -621,7 +633,7 @@ class Dataset:
                         f"in {INDEX}): changed, swapped, re-encoded or corrupt ({path})"
                     )
                 elif memo is not None:
-                    memo.add(key, st, digest)
+                    memo.add_file(key, st, digest)
             if progress is not None:
                 progress(k + 1, len(rows))
         return problems

@@ -59,8 +59,12 @@ class SearchSpace(ConfigModel):
     or the SNN's shorthands ``width`` (stem filters; the encoder doubles from it),
     ``encoder_blocks`` and ``dense_width`` (first dense layer; the rest halve)."""
 
-    model: ModelName = Field("snn", description="The registered model searched (snn, snn_narrow or resnet18).")
-    params: dict[str, Param] = Field(description="The searched dimensions, by parameter name (docs/tuning.md).")
+    model: ModelName = Field(
+        "snn", description="The registered model searched (snn, snn_narrow or resnet18)."
+    )
+    params: dict[str, Param] = Field(
+        description="The searched dimensions, by parameter name (docs/tuning.md)."
+    )
     fixed: dict[str, Any] = Field(default_factory=dict, description="TrainConfig fields every trial shares.")
     max_epochs: within(1, 1000, int) = Field(8, description="Hyperband's largest budget: epochs per trial.")
     min_epochs: within(1, 1000, int) = Field(1, description="Hyperband's smallest budget.")
