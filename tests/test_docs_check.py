@@ -49,6 +49,12 @@ PRINT = (
             True,
         ),
         (f"<!-- docs-check numbers: {PRINT} -->", "| value | line |\n|---|---|\n| 0 | 2.48 |", False),
+        # the digits of a name are no figure: `k_mm3` holds none
+        (
+            f"<!-- docs-check numbers: {PRINT} -->",
+            "| name | value | line |\n|---|---|---|\n| `k_mm3` | 0 | 2.47 |",
+            True,
+        ),
         (
             f'<!-- docs-check ignore="done in": {PRINT} -->',
             "```\nrmse 1.31 N against 1.84 N\ndone in 713 s\n```",
