@@ -285,5 +285,5 @@ def terminal_lines(report: EvaluationReport) -> list[str]:
         line = f"{split.title}: {split.trials} trials, A ± P = {ap(split)} N"
         if split.label_noise_floor is not None:
             line += f", label noise floor ± {split.label_noise_floor.precision_n:.2f} N"
-        lines += [line, f"  {verdict(split)}"]
+        lines += [line, f"  {verdict(split, report.model)}"]
     return lines
