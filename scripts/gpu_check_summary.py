@@ -12,17 +12,20 @@ def _load(out: Path, name: str) -> list[dict]:
 
 def main(out: Path) -> None:
     print(
-        f"# GPU check\n\n{(out / 'gpus.txt').read_text().strip()}  \n{(out / 'versions.txt').read_text().strip()}\n"
+        f"# GPU check\n\n{(out / 'gpus.txt').read_text().strip()}  \n"
+        f"{(out / 'versions.txt').read_text().strip()}\n"
     )
     print(
-        "## Simulated trials/s (taxim, no shadow)\n\n| size | CPU | CUDA | CPU, batched | CUDA, batched |\n|---|---|---|---|---|"
+        "## Simulated trials/s (taxim, no shadow)\n\n"
+        "| size | CPU | CUDA | CPU, batched | CUDA, batched |\n|---|---|---|---|---|"
     )
     cuda = {r["size"]: r for r in _load(out, "sim-cuda")}
     for r in _load(out, "sim-cpu"):
         g = cuda.get(r["size"], {})
         print(
             f"| {r['size']} | {r['trials_per_s']:.1f} | {g.get('trials_per_s', float('nan')):.1f} | "
-            f"{r['batched_trials_per_s']:.1f} (batch {r['batch']}) | {g.get('batched_trials_per_s', float('nan')):.1f} "
+            f"{r['batched_trials_per_s']:.1f} (batch {r['batch']}) | "
+            f"{g.get('batched_trials_per_s', float('nan')):.1f} "
             f"(batch {g.get('batch', '?')}) |"
         )
     print(
@@ -38,7 +41,8 @@ def main(out: Path) -> None:
         print(f"| {model} | " + " | ".join(cells) + " |")
     print(
         "\n## One decision from two raw 640x480 frames (ResNet-18 at 160x120)\n\n"
-        "| members | torch CPU p50 / p99 ms | torch CUDA p50 / p99 ms | ONNX Runtime CPU p50 / p99 ms |\n|---|---|---|---|"
+        "| members | torch CPU p50 / p99 ms | torch CUDA p50 / p99 ms | ONNX Runtime CPU p50 / p99 ms |\n"
+        "|---|---|---|---|"
     )
     gpu = {r["members"]: r for r in _load(out, "predict-cuda")}
     for r in _load(out, "predict-cpu"):
@@ -50,7 +54,8 @@ def main(out: Path) -> None:
         )
     lines = (out / "ddp.txt").read_text().split() if (out / "ddp.txt").is_file() else []
     print(
-        "\n## DDP: ResNet-18, 2 epochs of one fold (about 1,000 trials), 160x120\n\n| processes (GPUs) | wall time s |\n|---|---|"
+        "\n## DDP: ResNet-18, 2 epochs of one fold (about 1,000 trials), 160x120\n\n"
+        "| processes (GPUs) | wall time s |\n|---|---|"
     )
     for procs, secs in zip(lines[::2], lines[1::2]):
         print(f"| {procs} | {secs} |")
