@@ -76,8 +76,7 @@ def test_reading_a_run_imports_no_torch(tmp_path):
     Run(tmp_path).write_record(record())
     code = (
         "import sys; from gripforce.runs import Run; r = Run.open(sys.argv[1]); r.record; r.cv(); "
-        "r.trained_folds(); "
-        "assert 'torch' not in sys.modules, 'torch imported'"
+        "r.trained_folds(); assert 'torch' not in sys.modules, 'torch imported'"
     )
     subprocess.run([sys.executable, "-c", code, str(tmp_path)], check=True)
 

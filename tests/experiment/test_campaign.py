@@ -104,8 +104,7 @@ def test_a_real_rig_campaign_loads_a_shapeless_part_without_the_simulator_or_the
     (tmp_path / "bracket.yaml").write_text(BRACKET)
     (tmp_path / "cell.yaml").write_text(yaml.safe_dump(doc))
     script = (
-        "import sys\n"
-        "from gripforce.experiment.campaign import Campaign\n"
+        "import sys\nfrom gripforce.experiment.campaign import Campaign\n"
         f"plan = Campaign.load({str(tmp_path / 'cell.yaml')!r}).plan()\n"
         "print(sorted({t.grip.part for t in plan}), len(plan))\n"
         "print(sorted(m for m in sys.modules if m.startswith(('gripforce.sim', 'gripforce.rig.arm', "

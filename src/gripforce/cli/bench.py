@@ -174,8 +174,7 @@ def bench_predict(
         "torch start s",
         "onnx start s",
         title=f"one decision from two raw frames, {rows[0]['threads']} threads (budget: 16.7 ms, one R1.5 "
-        "frame); "
-        f"start: a fresh process's imports, load and first decision",
+        f"frame); start: a fresh process's imports, load and first decision",
     )
     for r in rows:
         table.add_row(

@@ -71,8 +71,7 @@ def sim_render(
         f"F_G={grip_force:g} N: "
         f"indentation {summary['left']['indentation_mm']:.2f} / {summary['right']['indentation_mm']:.2f} mm, "
         f"contact {summary['left']['contact_area_mm2']:.1f} / {summary['right']['contact_area_mm2']:.1f} mm² "
-        "(left / right), "
-        f"true slip force {summary['slip_force_n']:.2f} N"
+        f"(left / right), true slip force {summary['slip_force_n']:.2f} N"
     )
     for path in paths:
         console.print(f"  wrote {path}")

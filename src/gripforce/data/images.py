@@ -71,8 +71,7 @@ def decode_png(
     if depth != 8 or colour != 2:
         raise error(
             f"{where}: PNG is {depth}-bit {_COLOUR_TYPES.get(colour, f'colour type {colour}')}: must be "
-            "8-bit RGB "
-            "(as the GelSight delivers it); it is not converted"
+            "8-bit RGB (as the GelSight delivers it); it is not converted"
         )
     image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     if image is None or image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:

@@ -175,8 +175,7 @@ def check_labels(ds: Dataset) -> None:
         )
         raise DatasetError(
             f"{ds.root}: the labels of {len(problems)} trials in {ds.root / 'index.sqlite'} disagree with "
-            "their pull logs and "
-            f"the label rule:\n  "
+            f"their pull logs and the label rule:\n  "
             + "\n  ".join(problems[:5])
             + more
             + f"\n  gripforce label {ds.root} recomputes them from "

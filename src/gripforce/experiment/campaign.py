@@ -99,14 +99,12 @@ class RealRigConfig(ConfigModel):
     grip_widths_mm: dict[str, dict[str, within(0.5, 110)]] = Field(
         default_factory=dict,
         description="Per part and surface, the part's nominal width between the jaws, mm: what the WSG-50's "
-        "GRIP "
-        "command takes (it closes fast to just outside it, then slowly onto the part).",
+        "GRIP command takes (it closes fast to just outside it, then slowly onto the part).",
     )
     width_tolerance_mm: within(0.1, 20) = Field(
         3.0,
         description="The opening the gripper reports after GRIP may differ from the nominal width by this "
-        "much, mm; "
-        "beyond it the grip is a fault (wrong part, wrong surface, a part not seated).",
+        "much, mm; beyond it the grip is a fault (wrong part, wrong surface, a part not seated).",
     )
 
     @model_validator(mode="after")

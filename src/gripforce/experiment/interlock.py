@@ -22,8 +22,7 @@ OPEN_STATES = frozenset({"IDLE"})
 
 OPERATOR = (
     "nothing will move: open the gripper by hand (WSG-50 web interface or its jog buttons), make sure the "
-    "arm "
-    "is clear of the part, then rerun the same command to resume"
+    "arm is clear of the part, then rerun the same command to resume"
 )
 
 

@@ -43,8 +43,7 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
         if s.state == "ERROR":  # left so: acknowledging here would be a decision rig check must not take
             text += (
                 "; fast-stopped or faulted (a client that left without BYE?): acquire acknowledges it and "
-                "homes "
-                "once the arm is still"
+                "homes once the arm is still"
             )
         elif s.state == "HOLDING":
             text += "; it holds a part: acquire homes it open before the arm moves"

@@ -21,8 +21,7 @@ class UR5eConfig(ConfigModel):
     surfaces: dict[str, dict[str, list[float]]] = Field(
         default_factory=dict,
         description="Per part and surface, the taught reference TCP pose [x, y, z, rx, ry, rz] (m, rad, base "
-        "frame, "
-        "as the pendant shows it) for the grip y = z = theta = 0.",
+        "frame, as the pendant shows it) for the grip y = z = theta = 0.",
     )
     approach_mm: within(5, 200) = Field(
         30.0, description="The grip pose is approached from this far back along -tool z, mm."

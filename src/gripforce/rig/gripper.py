@@ -183,8 +183,7 @@ class WSG50(Device):
         if state.state != "HOLDING":
             raise DeviceError(
                 f"WSG-50: after GRIP the gripper is {state.state}, not HOLDING (width {state.width_mm:.1f} "
-                "mm, "
-                f"nominal {width_mm:.1f} mm)"
+                f"mm, nominal {width_mm:.1f} mm)"
             )
         return state
 

@@ -237,8 +237,7 @@ class Run:
         if calibration.part in have:
             raise GripforceError(
                 f"{self.root}: part '{calibration.part}' is calibrated already (on "
-                f"{have[calibration.part].pulls} "
-                f"pulls); remove that calibration first to fit a new one"
+                f"{have[calibration.part].pulls} pulls); remove that calibration first to fit a new one"
             )
         have[calibration.part] = calibration
         self._write_calibrations(have)

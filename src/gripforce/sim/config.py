@@ -150,8 +150,7 @@ class SimConfig(ConfigModel):
     materials: Literal["shared", "per-part"] = Field(
         "shared",
         description="shared: every part's material drawn per trial from `prior` (the benchmark of the "
-        "paper's claim); "
-        "per-part: each catalog part's own material (the material-shift track).",
+        "paper's claim); per-part: each catalog part's own material (the material-shift track).",
     )
     prior: MaterialPrior = Field(default_factory=MaterialPrior)
     gel: GelConfig = Field(default_factory=GelConfig)

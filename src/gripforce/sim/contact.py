@@ -169,13 +169,11 @@ def solve_contact(
     if contact.area_mm2 < min_area_mm2:
         raise GripMissError(
             f"{where}: contact area {contact.area_mm2:.2f} mm² is below the {min_area_mm2:g} mm² a grip "
-            "needs "
-            "(the pad barely touches the part)"
+            "needs (the pad barely touches the part)"
         )
     if contact.indentation_mm > max_indentation_mm:
         raise GripMissError(
             f"{where}: indentation {contact.indentation_mm:.2f} mm exceeds the gel's {max_indentation_mm:g} "
-            "mm "
-            "(the pad would bottom out on a contact this small)"
+            "mm (the pad would bottom out on a contact this small)"
         )
     return contact

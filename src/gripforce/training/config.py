@@ -40,8 +40,7 @@ class TrainConfig(ConfigModel):
         description="Predict a correction over a baseline fitted on the fold's training trials, so the model "
         "starts as "
         "that baseline: 'fg_line', a line in F_G (needs F_G at prediction time); 'configuration', F_G, the "
-        "surface and theta "
-        "(needs all three); 'none', the paper's plain output.",
+        "surface and theta (needs all three); 'none', the paper's plain output.",
     )
     input_size: tuple[within(32, 640, int), within(24, 480, int)] = Field(
         (160, 120), description="Model input (w, h), px."
@@ -80,8 +79,7 @@ class TrainConfig(ConfigModel):
     ema_decay: within(0.5, 0.99999) | None = Field(
         None,
         description="Keep an exponential moving average of the weights (and batch-norm statistics) with this "
-        "decay per "
-        "step; it is what is scored, kept and exported (None: the weights as trained).",
+        "decay per step; it is what is scored, kept and exported (None: the weights as trained).",
     )
     sam: StrictBool = Field(True, description="Sharpness-aware minimisation around SGD (paper: yes).")
     rho: within(0, 1) = Field(0.05, description="SAM's neighbourhood size (paper: 0.05).")
@@ -110,14 +108,12 @@ class TrainConfig(ConfigModel):
         description="Start each fold from this trained run's fold model (fold k from its fold k, modulo its "
         "folds): "
         "fine-tuning. Same model, model arguments, inputs and input size, checked; the baseline a prior "
-        "corrects is refitted "
-        "on the new training trials. Recorded in the new run.",
+        "corrects is refitted on the new training trials. Recorded in the new run.",
     )
     freeze_encoder: StrictBool = Field(
         False,
         description="With init_run: train only the dense head (the interpreter); the image encoder's weights "
-        "stay "
-        "as the init run left them (its batch-norm statistics still follow the new images).",
+        "stay as the init run left them (its batch-norm statistics still follow the new images).",
     )
 
     def arch_args(self) -> dict[str, Any]:
