@@ -61,6 +61,16 @@ class _Stop(GripforceError):
     """Raised by the patched library call once it has seen the config."""
 
 
+def _record_and_stop(seen: list, index: int):
+    """A stand-in for a library call: keeps its ``index``-th argument in ``seen``, then stops."""
+
+    def call(*args, **kwargs):
+        seen.append(args[index])
+        raise _Stop("seen")
+
+    return call
+
+
 def _other_value(model: type, name: str) -> Any:
     """A valid value of the field other than its default, as the command line writes it."""
     field = model.model_fields[name]
@@ -120,9 +130,7 @@ def test_each_train_flag_arrives_in_its_field_over_the_config_file(tmp_path, mon
     import gripforce.training.run as run
 
     seen = []
-    monkeypatch.setattr(
-        run, "train_run", lambda data, cfg, out, **kw: seen.append(cfg) or (_ for _ in ()).throw(_Stop("x"))
-    )
+    monkeypatch.setattr(run, "train_run", _record_and_stop(seen, 1))  # train_run(data, cfg, out, ...)
     monkeypatch.setattr(
         TrainConfig, "check_model", lambda self, source="": None
     )  # init_run, any model: no build
@@ -174,9 +182,7 @@ def test_acquire_flags_are_the_plan_slices_fields(tmp_path, monkeypatch):
 
     seen = []
     monkeypatch.setattr(
-        runner,
-        "run_campaign",
-        lambda cfg, out, part, **kw: seen.append(part) or (_ for _ in ()).throw(_Stop("x")),
-    )
+        runner, "run_campaign", _record_and_stop(seen, 2)
+    )  # run_campaign(cfg, out, part, ...)
     assert main(["acquire", "quick", "--out", str(tmp_path / "d"), "--shard", "2/5", "--limit", "3"]) == 1
     assert seen.pop() == PlanSlice(shard="2/5", limit=3)
