@@ -143,37 +143,18 @@ def test_a_flag_overrides_the_config_files_value_before_it_is_checked(tmp_path, 
     assert (cfg.epochs, cfg.folds) == (1, 2)
     with pytest.raises(ConfigError, match=r"^gripforce train: epochs = -1: must be within 1..1000$"):
         load_config(TrainConfig, path, overrides={"epochs": -1}, overrides_source="gripforce train")
-    assert (
-        main(
-            [
-                "train",
-                "--data",
-                str(tmp_path / "nowhere"),
-                "--out",
-                str(tmp_path / "r"),
-                "--config",
-                str(path),
-            ]
-        )
-        == 1
-    )
+    train = [
+        "train",
+        "--data",
+        str(tmp_path / "nowhere"),
+        "--out",
+        str(tmp_path / "r"),
+        "--config",
+        str(path),
+    ]
+    assert main(train) == 1
     assert _error_lines(capsys) == ["error: bad.yaml: epochs = 0: must be within 1..1000 (line 2)"]
-    assert (
-        main(
-            [
-                "train",
-                "--data",
-                str(tmp_path / "nowhere"),
-                "--out",
-                str(tmp_path / "r"),
-                "--config",
-                str(path),
-                "--epochs",
-                "1",
-            ]
-        )
-        == 1
-    )
+    assert main([*train, "--epochs", "1"]) == 1
     (line,) = _error_lines(capsys)  # got past the config: the dataset is what is missing now
     assert "nowhere: not a gripforce dataset" in line
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import difflib
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
@@ -227,12 +227,16 @@ def _drop_tags(loc: tuple[Any, ...], data: Any) -> tuple[Any, ...]:
 def _error_lines(
     exc: ValidationError,
     model: type[BaseModel],
-    source: str | Callable[[tuple[Any, ...]], str],
+    source: str,
     root: yaml.Node | None,
     prefix: tuple[Any, ...] = (),
     data: Any = None,
+    overridden: Mapping[str, Any] | None = None,
+    overrides_source: str = "",
 ) -> list[str]:
-    """One line per error; ``prefix`` is where ``data`` (and the model) sit inside the file."""
+    """One line per error; ``prefix`` is where ``data`` (and the model) sit inside the file. An
+    error at a top-level field in ``overridden`` (set on the command line) names
+    ``overrides_source`` instead of the file, and no line of it."""
     lines = []
     for err in exc.errors():
         loc = _drop_tags(tuple(err["loc"]), data)
@@ -247,9 +251,10 @@ def _error_lines(
             if err["type"] == "missing" or isinstance(value, (dict, list, _Absent))
             else f" = {_short(value)}"
         )
-        line = _line_of(root, prefix + loc) if root is not None else None
+        from_flag = bool(overridden) and bool(loc) and loc[0] in overridden
+        line = _line_of(root, prefix + loc) if root is not None and not from_flag else None
         at = f" (line {line})" if line is not None else ""
-        lines.append(f"{source(loc) if callable(source) else source}: {where}{shown}: {rule}{at}")
+        lines.append(f"{overrides_source if from_flag else source}: {where}{shown}: {rule}{at}")
     return lines
 
 
@@ -274,26 +279,26 @@ def validate_part(model: type[M], data: Any, source: str | Path | None, loc: tup
         return model.model_validate(data)
     except ValidationError as exc:
         path = Path(source) if source is not None else None
-        root = None
-        if path is not None and path.is_file():
-            try:
-                root = yaml.compose(path.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)
-            except (OSError, UnicodeDecodeError, yaml.YAMLError):
-                root = None
+        root = _compose_file(path)
         name = path.name if path is not None else "<config>"
         raise ConfigError("\n".join(_error_lines(exc, model, name, root, prefix=loc, data=data))) from None
+
+
+def _compose_file(path: Path | None) -> yaml.Node | None:
+    """The node tree of a YAML file (for line numbers), or None where it cannot be read."""
+    if path is None or not path.is_file():
+        return None
+    try:
+        return yaml.compose(path.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return None
 
 
 def line_in_file(source: Path | None, loc: tuple[Any, ...]) -> str:
     """`` (line N)``: where the field at ``loc`` is written in the YAML file ``source``, for an
     error found after loading; empty where the file or the field cannot be read."""
-    if source is None or not source.is_file():
-        return ""
-    try:
-        root = yaml.compose(source.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return ""
-    line = _line_of(root, loc)
+    root = _compose_file(source)
+    line = _line_of(root, loc) if root is not None else None
     return f" (line {line})" if line is not None else ""
 
 
@@ -327,15 +332,9 @@ def load_config(
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-
-        def source(loc: tuple[Any, ...]) -> str:
-            return overrides_source if loc and loc[0] in overrides else path.name
-
-        lines = _error_lines(exc, model, source, root, data=data)
-        lines = [
-            line if not line.startswith(overrides_source) else re.sub(r" \(line \d+\)$", "", line)
-            for line in lines
-        ]
+        lines = _error_lines(
+            exc, model, path.name, root, data=data, overridden=overrides, overrides_source=overrides_source
+        )
         raise ConfigError("\n".join(lines)) from None
 
 

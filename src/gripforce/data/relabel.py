@@ -126,23 +126,12 @@ def _disagreement(ds: Dataset, row: TrialRow, new: PullLabel) -> str:
     )
 
 
-def _label_key(ds: Dataset, row: TrialRow) -> str:
-    """What a trial's checked label depends on: its log's checksum, its outcome in the index, the
-    label rule and the slip threshold."""
+def _label_key(row: TrialRow, rule: str) -> str:
+    """What a trial's checked label depends on: its log's checksum, its outcome in the index, and
+    ``rule`` (the label rule and the slip threshold, the same for every trial)."""
     o = row.outcome
-    text = "|".join(
-        str(v)
-        for v in (
-            row.files.get("pull.npz"),
-            o.status.value,
-            o.label,
-            o.f_max_n,
-            o.t_slip_s,
-            ds.meta.labels.model_dump_json(),
-            stored_dz_mm(ds),
-        )
-    )
-    return hashlib.sha256(text.encode()).hexdigest()
+    parts = (row.files.get("pull.npz"), o.status.value, o.label, o.f_max_n, o.t_slip_s, rule)
+    return hashlib.sha256("|".join(str(v) for v in parts).encode()).hexdigest()
 
 
 def check_labels(ds: Dataset) -> None:
@@ -157,13 +146,15 @@ def check_labels(ds: Dataset) -> None:
     """
     rows = [r for r in ds.trials() if r.outcome.fault is None and "pull.npz" in r.files]
     memo = _CheckedLabels(ds)
-    todo = [r for r in rows if memo.known.get(r.id) != _label_key(ds, r)]
+    rule = f"{ds.meta.labels.model_dump_json()}|{stored_dz_mm(ds)}"
+    keys = {r.id: _label_key(r, rule) for r in rows}
+    todo = [r for r in rows if memo.known.get(r.id) != keys[r.id]]
     try:
         wrong = list(_differences(ds, ds.meta.labels, rows=todo))
         bad = {row.id for row, _ in wrong}
         for r in todo:
             if r.id not in bad:
-                memo.add((r.id, _label_key(ds, r)))
+                memo.add((r.id, keys[r.id]))
     finally:
         memo.save()
     problems = [_disagreement(ds, row, new) for row, new in wrong]

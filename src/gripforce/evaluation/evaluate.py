@@ -31,7 +31,7 @@ from gripforce.metrics import (
     interval_half_width,
     rmse,
 )
-from gripforce.runs import Run
+from gripforce.runs import CVSummary, Run, RunRecord
 from gripforce.runs.results import (
     BaselineResult,
     CoverageResult,
@@ -127,18 +127,21 @@ def evaluate_run(
         cache = build_cache(ds, tuple(spec.input_size), check_labels=check_labels)
         meta = ds.meta
     step("predicting the held-out folds")
+    record, cv = folder.record, folder.cv()  # each read once
     ev = Evaluation(
         run,
         data,
         label_params.scale_n,
         f_min_n=label_params.f_min_n,
-        info=_provenance(folder, data, cache, spec, meta.rig, (meta.image_width, meta.image_height), infos),
+        info=_provenance(
+            record, cv, data, cache, spec, meta.rig, (meta.image_width, meta.image_height), infos
+        ),
         histories={int(i["fold"]): folder.fold(int(i["fold"])).read_history() for i in infos},
     )
     dev = resolve_device(device)
     for m in models:
         m.to(dev)
-    scoring = _Scoring(folder, cache, ev)
+    scoring = _Scoring(record, cv, cache, ev)
     if scoring.same_data:
         ev.splits.append(scoring.held_out(models, infos, spec, dev, step))
     if scoring.unseen_rows.size:
@@ -151,7 +154,8 @@ def evaluate_run(
 
 
 def _provenance(
-    folder: Run,
+    record: RunRecord,
+    cv: CVSummary | None,
     data: Path,
     cache: PairCache,
     spec: PreprocessSpec,
@@ -159,7 +163,6 @@ def _provenance(
     image_size: tuple[int, int],
     infos: list[dict[str, Any]],
 ) -> dict[str, Any]:
-    record = folder.record
     info = {
         "gripforce": __version__,
         "dataset": str(Path(data).resolve()),
@@ -171,7 +174,6 @@ def _provenance(
         "image_size": list(image_size),
         "folds": [i["fold"] for i in infos],
     }
-    cv = folder.cv()
     if cv is not None and cv.precision_n is not None:  # what the predictor sizes its interval with
         info["cv_precision_n"] = cv.precision_n
         info["cv_fold_by"] = record.fold_by
@@ -182,8 +184,7 @@ class _Scoring:
     """What a run's splits are predicted from: the cache's rows of each fold (on the run's own
     dataset), the unseen parts' rows, and the baselines fitted on the same training trials."""
 
-    def __init__(self, folder: Run, cache: PairCache, ev: Evaluation) -> None:
-        record = folder.record
+    def __init__(self, record: RunRecord, cv: CVSummary | None, cache: PairCache, ev: Evaluation) -> None:
         self.cache, self.ev = cache, ev
         self.same_data = cache.fingerprint == record.data_fingerprint
         row_of = {int(t): r for r, t in enumerate(cache.ids)}
@@ -198,7 +199,6 @@ class _Scoring:
         )
         self.train_rows = np.concatenate(self.fold_rows) if self.fold_rows else np.zeros(0, np.int64)
         self.unseen_rows = cache.rows("validation")
-        cv = folder.cv()
         # the baselines' coefficients, fitted at training time on all the run's training trials
         self.stored = {n: np.asarray(c, float) for n, c in (cv.baseline_coefficients if cv else {}).items()}
         ev.info["train_label_mean"] = self._train_label_mean(record.config.get("train_split", "train"))

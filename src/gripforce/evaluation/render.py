@@ -27,6 +27,7 @@ __all__ = [
     "Verdict",
     "verdict",
     "ap",
+    "rmse_cell",
     "report_blocks",
     "markdown",
     "html_blocks",
@@ -75,7 +76,8 @@ def ap(e: Errors | FoldResult) -> str:
     return f"{e.accuracy_n:+.2f} ± {e.precision_n:.2f}"
 
 
-def _rmse(e: Errors | None) -> str:
+def rmse_cell(e: Errors | None) -> str:
+    """An RMSE in the report's number format; n/a where there is none."""
     return "n/a" if e is None or e.rmse_n is None else f"{e.rmse_n:.2f}"
 
 
@@ -107,8 +109,8 @@ class Verdict:
 
 def verdict(split: SplitResult, who: str = "the model") -> Verdict:
     """The sentence of a split: its RMSE against every baseline's, and what it does not beat."""
-    parts = [f"{b.what} {_rmse(b)} N" for b in split.baselines.values()]
-    head = f"RMSE {_rmse(split)} N against {', '.join(parts)}"
+    parts = [f"{b.what} {rmse_cell(b)} N" for b in split.baselines.values()]
+    head = f"RMSE {rmse_cell(split)} N against {', '.join(parts)}"
     lost = [split.baselines[n].what for n in split.loses_to]
     return Verdict(head, who, lost, any(n != "constant" for n in split.loses_to))
 
@@ -119,16 +121,16 @@ def _per_part_table(split: SplitResult, model: str) -> Table:
     header += [f"{b.what}: RMSE [N]" for b in base.values()]
     rows = []
     for part, e in split.per_part.items():
-        cells = [_rmse(b.per_part.get(part)) for b in base.values()]
-        rows.append([part, str(e.trials), str(e.labels_at_cap), ap(e), _rmse(e), *cells])
+        cells = [rmse_cell(b.per_part.get(part)) for b in base.values()]
+        rows.append([part, str(e.trials), str(e.labels_at_cap), ap(e), rmse_cell(e), *cells])
     rows.append(
         [
             "all",
             str(split.trials),
             str(split.labels_at_cap),
             ap(split),
-            _rmse(split),
-            *[_rmse(b) for b in base.values()],
+            rmse_cell(split),
+            *[rmse_cell(b) for b in base.values()],
         ]
     )
     return Table(header, rows)

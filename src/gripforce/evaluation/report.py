@@ -18,7 +18,16 @@ from typing import Any
 from gripforce.evaluation.evaluate import Evaluation, summarize
 from gripforce.evaluation.plots import histogram, scatter, training_curves
 from gripforce.evaluation.predictions import write_predictions
-from gripforce.evaluation.render import Paragraph, Table, ap, html_blocks, markdown, report_blocks, verdict
+from gripforce.evaluation.render import (
+    Paragraph,
+    Table,
+    ap,
+    html_blocks,
+    markdown,
+    report_blocks,
+    rmse_cell,
+    verdict,
+)
 from gripforce.legacy import migrate_prior
 from gripforce.runs import Run
 from gripforce.runs.results import EvaluationReport, SplitKind, SplitResult
@@ -229,14 +238,11 @@ def compare_runs(reports: list[tuple[str, EvaluationReport]]) -> Comparison:
         + ["unseen A ± P", "unseen RMSE", "noise floor RMSE"]
     )
 
-    def rmse(e: Any) -> str:
-        return "n/a" if e is None or e.rmse_n is None else f"{e.rmse_n:.2f}"
-
     def row(run: str, model: str, held: Any, unseen: Any, per_part: dict[str, Any], floor: Any) -> list[str]:
         return (
-            [run, model, ap(held) if held else "n/a", rmse(held)]
+            [run, model, ap(held) if held else "n/a", rmse_cell(held)]
             + [ap(per_part[p]) if p in per_part else "n/a" for p in parts]
-            + [ap(unseen) if unseen else "n/a", rmse(unseen), rmse(floor)]
+            + [ap(unseen) if unseen else "n/a", rmse_cell(unseen), rmse_cell(floor)]
         )
 
     rows, verdicts = [], []
