@@ -6,7 +6,13 @@ what runs and checkpoints recorded by earlier releases call by another name.
 - A campaign's fingerprint (what a dataset resumes on) still hashes the fields that earlier
   campaigns had: ``grip.width_mm`` (always 30 mm; it decided nothing, and went when the
   simulated gripper came to close on the geometry), and no ``rig.part_files`` on a real rig
-  that names none (the field came later), so that datasets recorded before still resume.
+  that names none (the field came later), and no ``rig.sensor`` where it is the R1.5 (nor a
+  sensor unit's DIGIT stream settings at their defaults), so that datasets recorded before
+  still resume.
+- The simulated optics' ``frame_noise_sigma`` (white pixel noise, the only noise until the
+  sensors' noise was fitted on real frames) is ``noise_white_sigma`` with no smooth noise.
+- A dataset's ``sensor`` held the sensor's title (``GelSight R1.5``) for both jaws; it is now
+  ``sensors``, one name per jaw.
 - ``report.json`` keyed its splits by their titles: :func:`gripforce.runs.results.read_report`
   reads those (it knows the titles).
 """
@@ -16,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["migrate_prior", "campaign_as_hashed"]
+__all__ = ["migrate_prior", "migrate_optics", "migrate_dataset_meta", "campaign_as_hashed"]
 
 
 def migrate_prior(args: Mapping[str, Any]) -> dict[str, Any]:
@@ -28,9 +34,38 @@ def migrate_prior(args: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def migrate_optics(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The simulated optics' settings with ``frame_noise_sigma`` read as white noise alone."""
+    out = dict(data)
+    if "frame_noise_sigma" in out:
+        out.setdefault("noise_white_sigma", out.pop("frame_noise_sigma"))
+        out.setdefault("noise_smooth_sigma", 0.0)
+    return out
+
+
+def migrate_dataset_meta(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A dataset's metadata with the one ``sensor`` title read as both jaws' sensor name."""
+    out = dict(data)
+    if "sensor" in out:
+        title = out.pop("sensor")
+        name = _SENSOR_TITLES.get(title, title)  # another title fails validation, naming itself
+        out.setdefault("sensors", {"left": name, "right": name})
+    return out
+
+
+_SENSOR_TITLES = {"GelSight R1.5": "gelsight_r15"}
+"""The titles datasets stored before the sensor was a choice (there was one)."""
+
+
 def campaign_as_hashed(data: dict[str, Any]) -> dict[str, Any]:
     """A campaign's JSON (``Campaign.model_dump(mode="json")``) as its fingerprint hashes it."""
     out = {**data, "grip": {**data["grip"], "width_mm": 30.0}, "rig": dict(data["rig"])}
     if out["rig"].get("kind") == "real" and not out["rig"].get("part_files"):
         out["rig"].pop("part_files", None)
+    if out["rig"].get("sensor") == "gelsight_r15":  # the only sensor before the choice came
+        out["rig"].pop("sensor")
+    for side in ("left_sensor", "right_sensor"):  # a DIGIT's stream settings came with the DIGIT
+        unit = out["rig"].get(side)
+        if isinstance(unit, dict) and unit.get("stream") == "QVGA" and unit.get("fps") is None:
+            out["rig"][side] = {k: v for k, v in unit.items() if k not in ("stream", "fps")}
     return out

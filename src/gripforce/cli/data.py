@@ -58,6 +58,7 @@ def data_info(
 ) -> None:
     """Counts per part, status and split, each part's role, and the labels' range and histogram in N."""
     from gripforce.data.store import Dataset
+    from gripforce.sensors import describe_jaws
 
     with Dataset.open(dataset) as ds:
         info = ds.summary()
@@ -65,7 +66,8 @@ def data_info(
         print(json.dumps(info, indent=2))
         return
     console.print(
-        f"[bold]{info['path']}[/]: {info['trials']} trials, {info['rig']} rig, {info['sensor']}, "
+        f"[bold]{info['path']}[/]: {info['trials']} trials, {info['rig']} rig, "
+        f"{describe_jaws(info['sensors'])}, "
         f"images {info['image_size'][0]}x{info['image_size'][1]}, schema v{info['schema_version']}"
     )
     statuses = list(info["by_status"])

@@ -190,21 +190,35 @@ def sim_gallery(
     console.print(f"wrote {path}")
 
 
+SensorOption = Annotated[
+    str,
+    typer.Option(
+        "--sensor",
+        help="The sensor whose calibration pack to use: gelsight_r15 or gelsight_mini (the DIGIT has no "
+        "simulator).",
+    ),
+]
+
+
 @sim_app.command("validate")
 def sim_validate(
     frames: Annotated[
-        str | None, typer.Option(help="Comma-separated press indices 0..47 (default: all 48).")
+        str | None, typer.Option(help="Comma-separated press indices (default: all of the pack).")
     ] = None,
+    sensor: SensorOption = "gelsight_r15",
     seed: Annotated[int, typer.Option(help="Seed of the rendered frames' noise.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
-    """Render taxim's 48 real ball presses at their annotated centre and depth and measure
-    contact radius, halo and background noise on real and rendered frames with one detector."""
+    """Render taxim's real ball presses of a sensor (48 of the R1.5, 24 of the Mini) at their
+    annotated centre and depth and measure contact radius (per depth bin), halo and background
+    noise at two scales on real and rendered frames with one detector."""
     from dataclasses import asdict
 
     from gripforce.errors import ConfigError
+    from gripforce.sensors import sensor_spec
     from gripforce.sim.validate import summary, validate
 
+    spec = sensor_spec(sensor)
     chosen = None
     if frames is not None:
         try:
@@ -215,42 +229,85 @@ def sim_validate(
             ) from None
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task(
-            "rendering taxim's ball presses", total=len(chosen) if chosen is not None else None
+            f"rendering taxim's {spec.title} ball presses", total=len(chosen) if chosen is not None else None
         )
-        checks = validate(chosen, seed=seed, progress=lambda k, n: bar.update(task, completed=k, total=n))
+        checks = validate(
+            chosen, seed=seed, sensor=spec, progress=lambda k, n: bar.update(task, completed=k, total=n)
+        )
     s = summary(checks)
     if as_json:
-        print(json.dumps({"frames": [asdict(c) for c in checks], "summary": s}, indent=2))
+        print(
+            json.dumps({"sensor": spec.name, "frames": [asdict(c) for c in checks], "summary": s}, indent=2)
+        )
         return
     table = Table(
         "frame",
-        "annotated r (px)",
-        "r real",
+        "depth (mm)",
+        "r real (px)",
         "r rendered",
         "r error",
         "halo real",
         "halo rendered",
-        "noise real",
-        "noise rendered",
-        title="taxim's real ball presses against their rendering",
+        "fine noise real",
+        "rendered",
+        "coarse noise real",
+        "rendered",
+        title=f"taxim's real {spec.title} ball presses against their rendering",
     )
     for c in checks:
         table.add_row(
             str(c.index),
-            f"{c.annotated_radius_px:.0f}",
+            f"{c.depth_mm:.2f}",
             f"{c.real.radius_px:.0f}",
             f"{c.rendered.radius_px:.0f}",
             f"{100 * c.radius_error:+.1f} %",
             f"{c.real.halo:.1f}",
             f"{c.rendered.halo:.1f}",
-            f"{c.real.noise:.2f}",
-            f"{c.rendered.noise:.2f}",
+            f"{c.real.noise.fine:.2f}",
+            f"{c.rendered.noise.fine:.2f}",
+            f"{c.real.noise.coarse:.2f}",
+            f"{c.rendered.noise.coarse:.2f}",
         )
     console.print(table)
     console.print(
-        f"{s['frames']} frames: contact radius {100 * s['radius_error_mean']:+.1f} % ± "
-        f"{100 * s['radius_error_std']:.1f} % "
-        f"(goal within 5 %), halo {100 * s['halo_error_mean']:+.0f} %, background noise "
-        f"{s['noise_rendered']:.2f} "
-        f"against {s['noise_real']:.2f} grey levels ({100 * s['noise_error_mean']:+.0f} %, goal within 20 %)"
+        f"{spec.title}, {s['frames']} presses: contact radius {100 * s['radius_error_mean']:+.1f} % ± "
+        f"{100 * s['radius_error_std']:.1f} % (goal: within 5 % in every depth bin):"
     )
+    for b in s["radius_bins"]:
+        console.print(
+            f"  depth {b['depth_mm'][0]:.2f}-{b['depth_mm'][1]:.2f} mm ({b['frames']} presses): radius "
+            f"{b['radius_real_px']:.1f} px real, {b['radius_rendered_px']:.1f} rendered "
+            f"(median error {100 * b['radius_error_median']:+.1f} %)"
+        )
+    n = s["noise"]
+    console.print(
+        f"halo {100 * s['halo_error_mean']:+.0f} %; background noise on the {s['noise_frames']} odd presses "
+        f"(the noise fit's held-out half), goal within 20 %: fine {n['fine']['rendered']:.2f} against "
+        f"{n['fine']['real']:.2f} grey levels ({100 * n['fine']['error']:+.0f} %), coarse "
+        f"{n['coarse']['rendered']:.2f} against {n['coarse']['real']:.2f} "
+        f"({100 * n['coarse']['error']:+.0f} %)"
+    )
+
+
+@sim_app.command("fit-noise")
+def sim_fit_noise(
+    sensor: SensorOption = "gelsight_r15",
+    seed: Annotated[int, typer.Option(help="Seed of the noise draws the fit measures.")] = 0,
+) -> None:
+    """Fit a sensor's frame noise (white and smooth, at the calibration's size) on the even
+    presses of its calibration pack, and print the values that gripforce.sensors holds."""
+    from gripforce.sensors import sensor_spec
+    from gripforce.sim.validate import fit_sensor_noise
+
+    spec = sensor_spec(sensor)
+    model, real, own = fit_sensor_noise(spec, seed)
+    console.print(
+        f"{spec.title}, even presses: real noise fine {real.fine:.3f}, coarse {real.coarse:.3f}, overall "
+        f"{real.total:.3f} grey levels; the fitted model gives {own.fine:.3f}, {own.coarse:.3f}, "
+        f"{own.total:.3f}"
+    )
+    print(
+        f"NoiseModel(white_sigma={model.white_sigma:.5f}, smooth_sigma={model.smooth_sigma:.5f}, "
+        f"smooth_length_px={model.smooth_length_px:g})"
+    )
+    console.print(f"gripforce.sensors holds {spec.noise} for {spec.name}")

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from gripforce.config import ConfigModel, positive
 from gripforce.labels import LabelParams
+from gripforce.legacy import migrate_dataset_meta
+from gripforce.sensors import JawSensors
 
 __all__ = ["SCHEMA_VERSION", "DatasetMeta", "DDL"]
 
@@ -21,12 +23,19 @@ SCHEMA_VERSION = 1
 class DatasetMeta(ConfigModel):
     """Dataset-wide metadata, stored as JSON in the ``meta`` table."""
 
+    @model_validator(mode="before")
+    @classmethod
+    def _legacy(cls, data: Any) -> Any:
+        return migrate_dataset_meta(data) if isinstance(data, dict) else data
+
     name: str = Field("dataset", description="A person's name for the dataset.")
     rig: Literal["simulated", "real"] = Field("simulated", description="Which rig recorded it.")
     rig_description: dict[str, Any] = Field(
         default_factory=dict, description="Devices, addresses, simulator version and constants."
     )
-    sensor: str = Field("GelSight R1.5", description="Tactile sensor model.")
+    sensors: JawSensors = Field(
+        default_factory=JawSensors, description="Each jaw's tactile sensor model (docs/sensors.md)."
+    )
     image_width: positive(int) = Field(640, description="Width of every stored tactile image, px.")
     image_height: positive(int) = Field(480, description="Height of every stored tactile image, px.")
     logging_rate_hz: positive() = Field(500.0, description="Rate of the pull logs, Hz.")

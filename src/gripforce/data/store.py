@@ -712,7 +712,7 @@ class Dataset:
             "path": str(self.root),
             "schema_version": SCHEMA_VERSION,
             "rig": self.meta.rig,
-            "sensor": self.meta.sensor,
+            "sensors": self.meta.sensors.model_dump(),
             "image_size": [self.meta.image_width, self.meta.image_height],
             "trials": len(self),
             "by_status": dict(statuses),

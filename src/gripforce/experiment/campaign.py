@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 import numpy as np
 from pydantic import Discriminator, Field, PrivateAttr, Tag, model_validator
 
-from gripforce.config import ConfigModel, Seed, positive, validate_part, within
+from gripforce.config import ConfigModel, FieldError, Seed, positive, validate_part, within
 from gripforce.data.records import GripConfig
 from gripforce.errors import ConfigError
 from gripforce.experiment.pull import PullLimits, StepProfile
@@ -23,6 +23,7 @@ from gripforce.legacy import campaign_as_hashed
 from gripforce.parts import Part, PoseRange, builtin_parts, load_part
 from gripforce.rig.config_arm import UR5eConfig
 from gripforce.rig.config_tactile import SensorCalibration
+from gripforce.sensors import SensorChoice, jaw_sensors
 
 if TYPE_CHECKING:
     from gripforce.sim.shapes import PartSpec
@@ -51,6 +52,11 @@ class SimulatedRigConfig(ConfigModel):
     seed: Seed = Field(
         0, description="Rig seed; every trial's randomness derives from it and the grip configuration."
     )
+    sensor: SensorChoice = Field(
+        "gelsight_r15",
+        description="The tactile sensor, one name for both jaws or {left: ..., right: ...}: gelsight_r15 or "
+        "gelsight_mini (the DIGIT has no simulator; docs/sensors.md).",
+    )
     image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field(
         (640, 480), description="Rendered image size (w, h), px."
     )
@@ -67,14 +73,42 @@ class SimulatedRigConfig(ConfigModel):
         description="Also pull on this many generated training parts (docs/simulator.md, 'Generated parts').",
     )
 
+    @model_validator(mode="after")
+    def _simulated_sensors(self) -> SimulatedRigConfig:
+        from gripforce.sensors import sensor_spec
+
+        for side, name in self.jaw_sensors().items():
+            if sensor_spec(name).taxim_calibration is None:
+                raise FieldError(
+                    ("sensor",),
+                    f"the {side} jaw's '{name}' has no simulator (no calibration ships that the project "
+                    "could "
+                    "validate; docs/sensors.md): simulate gelsight_r15 or gelsight_mini",
+                )
+        return self
+
+    def jaw_sensors(self) -> dict[str, str]:
+        """Each jaw's sensor name."""
+        return jaw_sensors(self.sensor)
+
 
 class SensorSource(ConfigModel):
-    """One GelSight R1.5: where it streams from, and its image calibration."""
+    """One jaw's sensor unit: where it streams from, and its image calibration."""
 
-    source: str = Field(description="A device index, a /dev/v4l/by-id path or an MJPEG URL.")
+    source: str = Field(
+        description="A device index, a /dev/v4l/by-id path or an MJPEG URL; a GelSight Mini also by its "
+        "camera's name or serial (e.g. 'GelSight Mini R0B 2BG8-8F6N'); a DIGIT by its serial (e.g. D20576)."
+    )
     calibration: SensorCalibration = Field(
         default_factory=SensorCalibration,
         description="Crop, unwarp and flip (docs/rig.md, 'Sensor calibration').",
+    )
+    stream: Literal["QVGA", "VGA"] = Field(
+        "QVGA",
+        description="A DIGIT's stream: QVGA (320 x 240, 60 or 30 fps) or VGA (640 x 480, 30 or 15 fps).",
+    )
+    fps: within(1, 120, int) | None = Field(
+        None, description="A DIGIT's frame rate (one its stream offers); None: the stream's fastest."
     )
 
 
@@ -87,6 +121,11 @@ class RealRigConfig(ConfigModel):
         default_factory=list,
         description="Extra parts (YAML files, relative to the campaign file): name, role and surfaces "
         "with their pose ranges; the real rig needs no shape or material.",
+    )
+    sensor: SensorChoice = Field(
+        "gelsight_r15",
+        description="The tactile sensors: one name for both jaws or {left: ..., right: ...}: gelsight_r15, "
+        "gelsight_mini or digit (docs/sensors.md).",
     )
     gripper_host: str = Field(description="WSG-50 address.")
     gripper_port: within(1, 65535, int) = 1000
@@ -106,6 +145,10 @@ class RealRigConfig(ConfigModel):
         description="The opening the gripper reports after GRIP may differ from the nominal width by this "
         "much, mm; beyond it the grip is a fault (wrong part, wrong surface, a part not seated).",
     )
+
+    def jaw_sensors(self) -> dict[str, str]:
+        """Each jaw's sensor name."""
+        return jaw_sensors(self.sensor)
 
     @model_validator(mode="after")
     def _sizes_match(self) -> RealRigConfig:

@@ -45,12 +45,17 @@ def open_rig(campaign: Campaign) -> Rig:
 
         cfg = validate_part(SimConfig, campaign.rig.sim, campaign.source, ("rig", "sim"))
         world = SimWorld(
-            campaign.simulated_parts(), cfg, image_size=tuple(campaign.rig.image_size), seed=campaign.rig.seed
+            campaign.simulated_parts(),
+            cfg,
+            image_size=tuple(campaign.rig.image_size),
+            seed=campaign.rig.seed,
+            sensors=campaign.rig.jaw_sensors(),
         )
         description = {
             "kind": "simulated",
             "simulator": f"gripforce {__version__}",
             "seed": campaign.rig.seed,
+            "sensors": campaign.rig.jaw_sensors(),
             "sim": cfg.model_dump(mode="json"),
         }
         return Rig(
@@ -69,7 +74,7 @@ def _real_rig(campaign: Campaign) -> Rig:
 
     from gripforce.rig.arm import UR5e
     from gripforce.rig.gripper import WSG50
-    from gripforce.rig.tactile import GelSightR15
+    from gripforce.rig.tactile import open_sensor
 
     rig = campaign.rig
     surfaces = [(name, face) for name, part in campaign.resolved_parts().items() for face in part.faces]
@@ -103,6 +108,7 @@ def _real_rig(campaign: Campaign) -> Rig:
         "kind": "real",
         "arm": f"UR5e at {rig.arm.host} (ur_rtde {ur_rtde})",
         "gripper": f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}",
+        "sensors": rig.jaw_sensors(),
         "left_sensor": rig.left_sensor.model_dump(mode="json"),
         "right_sensor": rig.right_sensor.model_dump(mode="json"),
         "arm_config": rig.arm.model_dump(mode="json"),
@@ -110,7 +116,7 @@ def _real_rig(campaign: Campaign) -> Rig:
     return Rig(
         UR5e(rig.arm),
         WSG50(rig.gripper_host, rig.gripper_port),
-        GelSightR15(rig.left_sensor.source, rig.left_sensor.calibration),
-        GelSightR15(rig.right_sensor.source, rig.right_sensor.calibration),
+        open_sensor(rig.jaw_sensors()["left"], rig.left_sensor),
+        open_sensor(rig.jaw_sensors()["right"], rig.right_sensor),
         description,
     )

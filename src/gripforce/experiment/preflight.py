@@ -34,7 +34,10 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
         ]
     from gripforce.rig.arm import probe_arm
     from gripforce.rig.gripper import WSG50
-    from gripforce.rig.tactile import GelSightR15
+    from gripforce.rig.tactile import open_sensor
+    from gripforce.sensors import sensor_spec
+
+    names = rig.jaw_sensors()
 
     def gripper() -> str:
         with WSG50(rig.gripper_host, rig.gripper_port) as g:
@@ -49,16 +52,22 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
             text += "; it holds a part: acquire homes it open before the arm moves"
         return text
 
-    def sensor(source) -> str:
-        with GelSightR15(source.source, source.calibration) as cam:
+    def sensor(side: str, source) -> str:
+        with open_sensor(names[side], source) as cam:
             f = cam.read()
         return f"frame {f.image.shape[1]}x{f.image.shape[0]}, mean level {f.image.mean():.0f}"
 
     checks = [
         (f"UR5e at {rig.arm.host}", lambda: probe_arm(rig.arm)),
         (f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}", gripper),
-        (f"GelSight left ({rig.left_sensor.source})", lambda: sensor(rig.left_sensor)),
-        (f"GelSight right ({rig.right_sensor.source})", lambda: sensor(rig.right_sensor)),
+        (
+            f"{sensor_spec(names['left']).title} left ({rig.left_sensor.source})",
+            lambda: sensor("left", rig.left_sensor),
+        ),
+        (
+            f"{sensor_spec(names['right']).title} right ({rig.right_sensor.source})",
+            lambda: sensor("right", rig.right_sensor),
+        ),
     ]
     reports = []
     for device, check in checks:
@@ -79,12 +88,12 @@ def snapshot(campaign: Campaign, out: Path, raw: bool = False) -> list[Path]:
             "rig snapshot: the campaign's rig is simulated; use 'gripforce sim render' for its images"
         )
     from gripforce.data.images import encode_png
-    from gripforce.rig.tactile import GelSightR15
+    from gripforce.rig.tactile import open_sensor
 
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for side, sensor in (("left", rig.left_sensor), ("right", rig.right_sensor)):
-        with GelSightR15(sensor.source, sensor.calibration) as cam:
+        with open_sensor(rig.jaw_sensors()[side], sensor) as cam:
             image = cam.read_raw().image if raw else cam.read().image
         path = out / f"{side}.png"
         path.write_bytes(encode_png(image))

@@ -97,6 +97,7 @@ def open_campaign_dataset(out: Path, campaign: Campaign, rig: Rig) -> Dataset:
         name=campaign.name,
         rig=campaign.rig.kind,
         rig_description=rig.description,
+        sensors=campaign.rig.jaw_sensors(),
         image_width=w,
         image_height=h,
         logging_rate_hz=1.0 / rig.arm.period_s,

@@ -1,5 +1,6 @@
-"""A GelSight R1.5's image calibration in a campaign, apart from its driver
-(:mod:`gripforce.rig.tactile`) so that loading a campaign imports no OpenCV capture code."""
+"""A tactile sensor unit's image calibration in a campaign (which sensor on which jaw is
+:class:`gripforce.sensors.JawSensors`), apart from the drivers (:mod:`gripforce.rig.tactile`)
+so that loading a campaign imports no OpenCV capture code."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ __all__ = ["SensorCalibration"]
 
 
 class SensorCalibration(ConfigModel):
-    """Per-sensor image geometry (docs/rig.md, "Sensor calibration")."""
+    """Per-unit image geometry (docs/rig.md, "Sensor calibration"). On a GelSight Mini without a
+    ``crop`` or ``corners``, the maker's crop applies (a seventh of every border)."""
 
     crop: tuple[int, int, int, int] | None = Field(
         None, description="x, y, width, height of the gel in the raw frame, px."

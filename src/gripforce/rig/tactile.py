@@ -1,5 +1,8 @@
-"""GelSight R1.5 capture with OpenCV: from a device index, a /dev/v4l/by-id path or an MJPEG
-URL (the R1.5 streams over Ethernet).
+"""Tactile sensor drivers: the GelSight R1.5 and the GelSight Mini with OpenCV, the DIGIT
+through ``digit-interface`` (docs/sensors.md).
+
+The R1.5 streams from a device index, a /dev/v4l/by-id path or an MJPEG URL (it streams over
+Ethernet).
 
 Each frame is converted to RGB, cropped to the gel, unwarped (a perspective transform from
 the gel's four corners in the raw frame), flipped to remove the mirror, and resized to the
@@ -9,15 +12,20 @@ reopens the source a bounded number of times; every frame is timestamped when it
 
 from __future__ import annotations
 
+import threading
 import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
 
+from gripforce.errors import MissingPackageError
 from gripforce.rig.base import Device, DeviceError, DeviceTimeout, Frame, NotConnectedError
 from gripforce.rig.config_tactile import SensorCalibration
 
-__all__ = ["GelSightR15"]
+__all__ = ["GelSightR15", "GelSightMini", "Digit", "find_camera", "open_sensor"]
 
 
 _FLIP = {"horizontal": 1, "vertical": 0, "both": -1}
@@ -111,3 +119,318 @@ class GelSightR15(Device):
         if cal.flip != "none":
             img = cv2.flip(img, _FLIP[cal.flip])
         return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+class _Grabber:
+    """Reads a blocking frame source in a thread of its own and keeps the newest frame, so that
+    a reader waits for a new frame with a timeout even where the source's own read has none
+    (a stalled USB camera blocks OpenCV's read indefinitely)."""
+
+    def __init__(self, read: Callable[[], np.ndarray | None], name: str) -> None:
+        self._read, self._name = read, name
+        self._cond = threading.Condition()
+        self._frame: np.ndarray | None = None
+        self._stamp = 0.0
+        self._seq = 0
+        self._error: str | None = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"grab {name}", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                frame = self._read()
+            except Exception as exc:  # the driver library's own exceptions: reported to the reader
+                frame, error = None, f"{type(exc).__name__}: {exc}"
+            else:
+                error = None if frame is not None else "the stream ended"
+            with self._cond:
+                if error is not None:
+                    self._error = error
+                    self._cond.notify_all()
+                    return
+                self._frame, self._stamp, self._seq = frame, time.monotonic(), self._seq + 1
+                self._cond.notify_all()
+
+    def next(self, after: int, timeout_s: float) -> tuple[np.ndarray, float, int]:
+        """The first frame newer than sequence number ``after``: (frame, arrival time, its number)."""
+        with self._cond:
+            if not self._cond.wait_for(lambda: self._seq > after or self._error is not None, timeout_s):
+                raise DeviceTimeout(f"{self._name}: no new frame within {timeout_s:g} s (the stream stalled)")
+            if self._seq > after:
+                assert self._frame is not None
+                return self._frame, self._stamp, self._seq
+            raise DeviceError(f"{self._name}: {self._error}")
+
+    def stop(self, timeout_s: float) -> None:
+        self._stop.set()
+        self._thread.join(timeout_s)  # a read blocked in the driver ends with the source's release
+
+
+def find_camera(
+    name: str, by_id: Path = Path("/dev/v4l/by-id"), sysfs: Path = Path("/sys/class/video4linux")
+) -> str:
+    """The video device whose udev id or name contains ``name`` (a camera's name or serial;
+    case and spaces as udev writes them are ignored): its /dev/v4l/by-id path, or /dev/videoN.
+
+    Raises:
+        DeviceError: no camera matches, or several do.
+    """
+    key = name.lower().replace(" ", "_")
+    found = (
+        sorted(str(p) for p in by_id.glob("*video-index0") if key in p.name.lower()) if by_id.is_dir() else []
+    )
+    if not found and sysfs.is_dir():
+        for node in sorted(sysfs.iterdir()):
+            label = (node / "name").read_text().strip() if (node / "name").is_file() else ""
+            if key in label.lower().replace(" ", "_"):
+                found.append(f"/dev/{node.name}")
+    if len(found) == 1:
+        return found[0]
+    if not found:
+        raise DeviceError(
+            f"camera '{name}': no video device of that name or serial (looked in {by_id} and {sysfs}); "
+            "is it plugged in? 'v4l2-ctl --list-devices' lists the cameras"
+        )
+    raise DeviceError(
+        f"camera '{name}': {len(found)} video devices match ({', '.join(found)}); name its serial"
+    )
+
+
+def _is_device_path(source: str) -> bool:
+    return source.isdigit() or source.startswith(("/", ".", "http://", "https://", "rtsp://", "file:"))
+
+
+class GelSightMini(Device):
+    """One GelSight Mini, the USB camera it is (a TactileSensor; a context manager).
+
+    ``source``: a device index, a path (/dev/v4l/by-id/..., /dev/videoN, a recorded video
+    file), a stream URL, or the camera's name or serial as udev reports it (``GelSight Mini
+    R0B 2BG8-8F6N``). Each frame must arrive at ``raw_size`` (the Mini's 3280 x 2464 unless the
+    camera is set otherwise); it gets the maker's crop and resize (or the unit calibration's
+    crop and unwarp where one is given), to ``calibration.output_size``. Warm-up frames are
+    dropped after opening; a read waits at most ``timeout_s`` for a new frame; a stream that
+    delivers the same frame ``stale_frames`` times running is frozen, an error.
+    """
+
+    def __init__(
+        self,
+        source: str,
+        calibration: SensorCalibration | None = None,
+        raw_size: tuple[int, int] | None = None,
+        warmup_frames: int = 10,
+        timeout_s: float = 2.0,
+        stale_frames: int = 25,
+    ) -> None:
+        from gripforce.sensors import SENSORS
+
+        self.spec = SENSORS["gelsight_mini"]
+        self.source, self.calibration = (
+            source,
+            calibration or SensorCalibration(output_size=self.spec.output_size),
+        )
+        self.raw_size = tuple(raw_size or self.spec.native_size)
+        self.warmup_frames, self.timeout_s, self.stale_frames = warmup_frames, timeout_s, stale_frames
+        self.name = f"GelSight Mini {source}"
+        self._cap: cv2.VideoCapture | None = None
+        self._grabber: _Grabber | None = None
+        self._seq = 0
+        self._last: np.ndarray | None = None
+        self._repeats = 0
+        self._unit = (
+            GelSightR15(source, self.calibration)
+            if (self.calibration.crop or self.calibration.corners)
+            else None
+        )
+
+    def connect(self) -> None:
+        device = self.source if _is_device_path(self.source) else find_camera(self.source)
+        src: int | str = int(device) if device.isdigit() else device
+        ms = int(self.timeout_s * 1000)
+        cap = cv2.VideoCapture(
+            src, cv2.CAP_ANY, [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv2.CAP_PROP_READ_TIMEOUT_MSEC, ms]
+        )
+        if not cap.isOpened():
+            cap.release()
+            raise DeviceError(f"{self.name}: cannot open {device} (missing, or busy with another program?)")
+        self._cap = cap
+
+        def grab() -> np.ndarray | None:
+            ok, frame = cap.read()
+            return frame if ok else None
+
+        self._grabber = _Grabber(grab, self.name)
+        self._seq, self._last, self._repeats = 0, None, 0
+        try:
+            for _ in range(self.warmup_frames):  # exposure and white balance settle in the first frames
+                self._next()
+        except DeviceError:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        if self._cap is not None:
+            self._cap.release()
+            self._cap = None
+        if self._grabber is not None:
+            self._grabber.stop(self.timeout_s)
+            self._grabber = None
+
+    def _next(self) -> tuple[np.ndarray, float]:
+        if self._grabber is None:
+            raise NotConnectedError(f"{self.name}: not connected")
+        raw, stamp, self._seq = self._grabber.next(self._seq, self.timeout_s)
+        if (raw.shape[1], raw.shape[0]) != self.raw_size:
+            raise DeviceError(
+                f"{self.name}: delivers {raw.shape[1]}x{raw.shape[0]} frames, expected {self.raw_size[0]}x"
+                f"{self.raw_size[1]} (set the camera's resolution, or the sensor unit's raw_size)"
+            )
+        if self._last is not None and np.array_equal(raw, self._last):
+            self._repeats += 1
+            if self._repeats >= self.stale_frames:
+                raise DeviceError(
+                    f"{self.name}: the same frame {self._repeats + 1} times running (a frozen stream)"
+                )
+        else:
+            self._repeats = 0
+        self._last = raw
+        return raw, stamp
+
+    def read(self) -> Frame:
+        """The next frame, RGB uint8 at ``calibration.output_size``, with its arrival time."""
+        raw, stamp = self._next()
+        return Frame(self.rectify(raw), stamp)
+
+    def read_raw(self) -> Frame:
+        """The next frame as the camera delivers it (RGB, uncropped)."""
+        raw, stamp = self._next()
+        return Frame(cv2.cvtColor(raw, cv2.COLOR_BGR2RGB), stamp)
+
+    def rectify(self, raw_bgr: np.ndarray) -> np.ndarray:
+        """The maker's crop and resize (or the unit's own crop and unwarp) of one BGR frame, RGB."""
+        if self._unit is not None:
+            return self._unit.rectify(raw_bgr)
+        out = self.spec.crop_resize(raw_bgr, tuple(self.calibration.output_size))
+        if self.calibration.flip != "none" and self.calibration.flip != "horizontal":
+            out = cv2.flip(out, _FLIP[self.calibration.flip])
+        return cv2.cvtColor(out, cv2.COLOR_BGR2RGB)
+
+
+class Digit(Device):
+    """One DIGIT through ``digit-interface`` (a TactileSensor; a context manager), by serial.
+
+    The stream is QVGA (320 x 240; 60 or 30 fps) or VGA (640 x 480; 30 or 15 fps); the library
+    delivers it upright (240 x 320 at QVGA), which is resized to ``output_size`` where that
+    differs. ``digit_class`` stands in for ``digit_interface.Digit`` (the tests' fake).
+    """
+
+    def __init__(
+        self,
+        serial: str,
+        stream: str = "QVGA",
+        fps: int | None = None,
+        output_size: tuple[int, int] | None = None,
+        timeout_s: float = 2.0,
+        warmup_frames: int = 5,
+        digit_class: Any = None,
+    ) -> None:
+        self.serial, self.stream, self.fps = serial, stream, fps
+        self.timeout_s, self.warmup_frames = timeout_s, warmup_frames
+        self.name = f"DIGIT {serial}"
+        self._digit_class = digit_class
+        self._dev: Any = None
+        self._grabber: _Grabber | None = None
+        self._seq = 0
+        res = _DIGIT_STREAMS[stream]["resolution"]
+        self.upright_size = (res[1], res[0])
+        self.output_size = tuple(output_size or self.upright_size)
+
+    def _library(self) -> Any:
+        if self._digit_class is not None:
+            return self._digit_class
+        try:
+            from digit_interface import Digit as DigitInterface
+        except ImportError:
+            raise MissingPackageError(
+                f"{self.name}: the DIGIT driver needs digit-interface: pip install 'gripforce[digit]'"
+            ) from None
+        return DigitInterface
+
+    def connect(self) -> None:
+        cls = self._library()
+        if self.stream not in cls.STREAMS:
+            raise DeviceError(
+                f"{self.name}: digit-interface has no stream '{self.stream}' (has {', '.join(cls.STREAMS)})"
+            )
+        rates = list(cls.STREAMS[self.stream]["fps"].values())
+        fps = self.fps if self.fps is not None else max(rates)
+        if fps not in rates:
+            raise DeviceError(
+                f"{self.name}: the {self.stream} stream runs at {' or '.join(map(str, rates))} fps, not {fps}"
+            )
+        try:
+            dev = cls(self.serial)  # finds the device by serial (udev)
+            dev.connect()
+            dev.set_resolution(cls.STREAMS[self.stream])
+            dev.set_fps(fps)
+        except Exception as exc:  # digit-interface raises bare Exceptions: missing, busy
+            raise DeviceError(f"{self.name}: {exc}") from None
+        self._dev = dev
+        self._grabber = _Grabber(dev.get_frame, self.name)
+        self._seq = 0
+        try:
+            for _ in range(self.warmup_frames):
+                self._next()
+        except DeviceError:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        if self._dev is not None:
+            try:
+                self._dev.disconnect()
+            finally:
+                self._dev = None
+        if self._grabber is not None:
+            self._grabber.stop(self.timeout_s)
+            self._grabber = None
+
+    def _next(self) -> tuple[np.ndarray, float]:
+        if self._grabber is None:
+            raise NotConnectedError(f"{self.name}: not connected")
+        raw, stamp, self._seq = self._grabber.next(self._seq, self.timeout_s)
+        if (raw.shape[1], raw.shape[0]) != self.upright_size:
+            raise DeviceError(
+                f"{self.name}: delivers {raw.shape[1]}x{raw.shape[0]} frames, expected "
+                f"{self.upright_size[0]}x"
+                f"{self.upright_size[1]} for its {self.stream} stream"
+            )
+        return raw, stamp
+
+    def read(self) -> Frame:
+        """The next frame, RGB uint8 at ``output_size``, with its arrival time."""
+        raw, stamp = self._next()
+        if (raw.shape[1], raw.shape[0]) != self.output_size:
+            raw = cv2.resize(raw, self.output_size, interpolation=cv2.INTER_AREA)
+        return Frame(cv2.cvtColor(raw, cv2.COLOR_BGR2RGB), stamp)
+
+    def read_raw(self) -> Frame:
+        """The next frame as the library delivers it (RGB, upright)."""
+        raw, stamp = self._next()
+        return Frame(cv2.cvtColor(raw, cv2.COLOR_BGR2RGB), stamp)
+
+
+_DIGIT_STREAMS = {"QVGA": {"resolution": (320, 240)}, "VGA": {"resolution": (640, 480)}}
+"""digit-interface's streams (w, h) as the camera sends them, before it turns them upright."""
+
+
+def open_sensor(name: str, unit: Any) -> Device:
+    """The driver of sensor model ``name`` for one jaw's unit (a campaign's ``SensorSource``)."""
+    if name == "gelsight_r15":
+        return GelSightR15(unit.source, unit.calibration)
+    if name == "gelsight_mini":
+        return GelSightMini(unit.source, unit.calibration, raw_size=getattr(unit, "raw_size", None))
+    if name == "digit":
+        return Digit(unit.source, unit.stream, unit.fps, tuple(unit.calibration.output_size))
+    raise DeviceError(f"sensor '{name}': no driver")

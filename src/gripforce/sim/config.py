@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
 from gripforce.config import ConfigModel, StrictBool, check_ordered, positive, within
+from gripforce.legacy import migrate_optics
+from gripforce.sensors import NoiseModel, SensorSpec
 from gripforce.sim.shapes import Material
 
 __all__ = ["GelConfig", "SlipConfig", "PullConfig", "OpticsConfig", "MaterialPrior", "SimConfig"]
@@ -74,28 +76,58 @@ class PullConfig(ConfigModel):
 class OpticsConfig(ConfigModel):
     """Rendering with taxim (render.py)."""
 
+    @model_validator(mode="before")
+    @classmethod
+    def _legacy(cls, data: Any) -> Any:
+        return migrate_optics(data) if isinstance(data, dict) else data
+
     shadow: StrictBool = Field(False, description="Render taxim's shadows (slower; about 3x on CPU).")
     jaw_offset_sigma: within(0, 0.2) = Field(
         0.02, description="Std of each jaw's fixed RGB offset of the background (0..1 scale)."
     )
-    frame_noise_sigma: within(0, 0.1) = Field(
-        0.009,
-        description="Std of per-frame pixel noise (0..1 scale); 0.009 matches the real frames' background, "
-        "see gripforce sim validate.",
+    noise_white_sigma: within(0, 0.1) | None = Field(
+        None,
+        description="Std of each frame's white pixel noise at the calibration's frame size (0..1 scale); "
+        "None: the sensor's value, fitted on its real frames (gripforce sim fit-noise).",
+    )
+    noise_smooth_sigma: within(0, 0.1) | None = Field(
+        None,
+        description="Std of each frame's smooth noise (white noise blurred by a Gaussian) at the "
+        "calibration's frame size; None: the sensor's fitted value.",
+    )
+    noise_smooth_length_px: within(0, 64) | None = Field(
+        None,
+        description="The smooth noise's Gaussian length, px of the calibration's frame; None: the "
+        "sensor's fitted value.",
     )
     backend: str = Field("jax", description="taxim backend: jax (CPU or GPU) or torch.")
-    contact_scale: within(0, 1) = Field(
-        0.0,
+    contact_scale: within(0, 1) | None = Field(
+        None,
         description="taxim's contact_scale: the share of the press depth below which the gel is blurred, not "
-        "held to the part "
-        "(taxim ships 0.4; 0 matches the contact radii of its real ball presses, see gripforce sim "
-        "validate).",
+        "held to the part (taxim ships 0.4); None: the sensor's value fitted on its real ball presses "
+        "(gripforce sim validate; 0 for the R1.5).",
     )
-    deform_blur_scale: within(0.25, 4) = Field(
-        2.0,
-        description="Scale of taxim's gel-deformation blur pyramid (taxim ships 1; 2 matches its real ball "
-        "presses).",
+    deform_blur_scale: within(0.25, 4) | None = Field(
+        None,
+        description="Scale of taxim's gel-deformation blur pyramid (taxim ships 1); None: the sensor's value "
+        "fitted on its real ball presses (2 for the R1.5).",
     )
+
+    def render_scales(self, sensor: SensorSpec) -> tuple[float, float]:
+        """``(contact_scale, deform_blur_scale)`` for ``sensor``, this config's overrides applied."""
+        return (
+            (sensor.contact_scale or 0.0) if self.contact_scale is None else self.contact_scale,
+            (sensor.deform_blur_scale or 1.0) if self.deform_blur_scale is None else self.deform_blur_scale,
+        )
+
+    def noise(self, sensor: SensorSpec) -> NoiseModel:
+        """The frame noise of ``sensor`` with this config's overrides, at the calibration's size."""
+        fitted = sensor.noise or NoiseModel(0.0, 0.0, 0.0)
+        return NoiseModel(
+            fitted.white_sigma if self.noise_white_sigma is None else self.noise_white_sigma,
+            fitted.smooth_sigma if self.noise_smooth_sigma is None else self.noise_smooth_sigma,
+            fitted.smooth_length_px if self.noise_smooth_length_px is None else self.noise_smooth_length_px,
+        )
 
 
 class MaterialPrior(ConfigModel):

@@ -1,8 +1,9 @@
 """Normal contact of a part with a GelSight pad: the elastic-foundation (Winkler) model.
 
-The pad is a grid over the sensor's field of view. The undeformed gel is the dome of the real
-R1.5 calibration that ships with ``taxim`` (``gelmap.npy``: highest at the pad centre, about
-1.4 mm lower in the corners). Heights follow taxim's convention: mm from the dome's top,
+The pad is a grid over the sensor's field of view (:mod:`gripforce.sensors`). The undeformed
+gel is the one of the sensor's calibration that ships with ``taxim`` (``gelmap.npy``): for the
+R1.5 a dome, highest at the pad centre and about 1.4 mm lower in the corners; for the Mini
+flat. Heights follow taxim's convention: mm from the dome's top,
 negative towards the camera.
 
 A part's surface, pushed an approach ``delta`` past the dome's top, penetrates the gel by
@@ -28,11 +29,9 @@ import cv2
 import numpy as np
 
 from gripforce.errors import GripforceError
+from gripforce.sensors import SENSORS, SensorSpec
 
 __all__ = [
-    "PAD_WIDTH_PX",
-    "PAD_HEIGHT_PX",
-    "MM_PER_PX",
     "GripMissError",
     "PadGrid",
     "gel_dome",
@@ -40,10 +39,6 @@ __all__ = [
     "solve_contact",
 ]
 
-# The R1.5 calibration shipped with taxim: 640 x 480 px at 0.0295 mm/px (18.9 x 14.2 mm).
-PAD_WIDTH_PX = 640
-PAD_HEIGHT_PX = 480
-MM_PER_PX = 0.0295
 NO_CONTACT_MM = 5.0  # height given to cells with no material: far behind the gel (taxim clamps to the gel)
 
 
@@ -53,7 +48,8 @@ class GripMissError(GripforceError):
 
 @dataclass(frozen=True)
 class PadGrid:
-    """Cell centres of the pad at ``width`` x ``height`` cells, in mm from the pad centre.
+    """Cell centres of the pad at ``width`` x ``height`` cells over a field of view of
+    ``fov_mm`` (w, h; default the R1.5's), in mm from the pad centre.
 
     ``wy`` grows to the image's right, ``wz`` to the image's top, which is the pull direction
     (+z, off the part).
@@ -61,20 +57,21 @@ class PadGrid:
 
     width: int
     height: int
+    fov_mm: tuple[float, float] = SENSORS["gelsight_r15"].fov_mm
 
     @property
     def cell_area_mm2(self) -> float:
-        return (PAD_WIDTH_PX * MM_PER_PX / self.width) * (PAD_HEIGHT_PX * MM_PER_PX / self.height)
+        return (self.fov_mm[0] / self.width) * (self.fov_mm[1] / self.height)
 
     def coords(self) -> tuple[np.ndarray, np.ndarray]:
         """``(wy, wz)`` arrays of shape (height, width), mm."""
-        return _coords(self.width, self.height)
+        return _coords(self.width, self.height, self.fov_mm)
 
 
-@lru_cache(maxsize=8)
-def _coords(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
-    sx = PAD_WIDTH_PX * MM_PER_PX / width
-    sy = PAD_HEIGHT_PX * MM_PER_PX / height
+@lru_cache(maxsize=16)
+def _coords(width: int, height: int, fov_mm: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    sx = fov_mm[0] / width
+    sy = fov_mm[1] / height
     wy = (np.arange(width) - (width - 1) / 2) * sx
     wz = -(np.arange(height) - (height - 1) / 2) * sy
     out = np.meshgrid(wy, wz)
@@ -83,12 +80,14 @@ def _coords(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
-@lru_cache(maxsize=8)
-def gel_dome(width: int, height: int) -> np.ndarray:
-    """The undeformed gel height (mm, max 0 at the top, negative towards the camera) at a grid size."""
-    from taxim import CALIB_GELSIGHT  # the calibration files only; no backend is imported
-
-    raw = np.load(CALIB_GELSIGHT / "gelmap.npy").astype(np.float64) * MM_PER_PX  # stored in px
+@lru_cache(maxsize=16)
+def gel_dome(width: int, height: int, sensor: SensorSpec = SENSORS["gelsight_r15"]) -> np.ndarray:
+    """The undeformed gel height (mm, max 0 at the top, negative towards the camera) of a
+    sensor's calibration at a grid size."""
+    calib = sensor.calibration_dir()
+    assert sensor.calibration_size is not None  # a sensor with a calibration has its size
+    # stored in px of the calibration's frame
+    raw = np.load(calib / "gelmap.npy").astype(np.float64) * sensor.mm_per_px(sensor.calibration_size[0])
     raw -= raw.max()
     dome = (
         cv2.resize(raw, (width, height), interpolation=cv2.INTER_AREA)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import zlib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -24,6 +24,7 @@ from gripforce.rig.base import (
     NotConnectedError,
     SafetyState,
 )
+from gripforce.sensors import sensor_spec
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import NO_CONTACT_MM
 from gripforce.sim.force_mode import PullPhysics
@@ -49,12 +50,16 @@ class SimWorld:
         cfg: SimConfig | None = None,
         image_size: tuple[int, int] = (640, 480),
         seed: int = 0,
+        sensors: Mapping[Side, str] | None = None,
     ) -> None:
         self.parts = parts
         self.cfg = cfg or SimConfig()
         self.image_size = image_size
         self.seed = seed
-        self.renderer = TaximRenderer(self.cfg.optics)
+        names = dict(sensors or {"left": "gelsight_r15", "right": "gelsight_r15"})
+        self.sensors = {side: sensor_spec(names[side]) for side in SIDES}
+        renderers = {spec.name: TaximRenderer(self.cfg.optics, spec) for spec in self.sensors.values()}
+        self.renderers = {side: renderers[self.sensors[side].name] for side in SIDES}
         jaw_rng = np.random.default_rng([seed, 7])  # each sensor's fixed background offset
         self.jaw_offsets = {side: jaw_rng.normal(0.0, self.cfg.optics.jaw_offset_sigma, 3) for side in SIDES}
         self.pose: GripPoseCommand | None = None
@@ -87,7 +92,13 @@ class SimWorld:
         self.current_seed = trial_seed(self.seed, p.part, p.face, p.y_mm, p.z_mm, p.theta_deg, force_n)
         self.rng = np.random.default_rng(self.current_seed)
         self.grip = simulate_grip(
-            self.parts[p.part], p.face, GripPose(p.y_mm, p.z_mm, p.theta_deg), force_n, self.cfg, self.rng
+            self.parts[p.part],
+            p.face,
+            GripPose(p.y_mm, p.z_mm, p.theta_deg),
+            force_n,
+            self.cfg,
+            self.rng,
+            self.sensors,
         )
         self._frames = {}
         return self.grip
@@ -97,8 +108,16 @@ class SimWorld:
         self.physics = None
         self._frames = {}
 
+    @property
+    def renderer(self) -> TaximRenderer:
+        """The renderer of both jaws (they carry one sensor model)."""
+        if self.renderers["left"] is not self.renderers["right"]:
+            raise DeviceError("simulated rig: the jaws carry two sensor models; each has its own renderer")
+        return self.renderers["left"]
+
     def frame(self, side: Side) -> np.ndarray:
-        """The current image of one jaw; both jaws are rendered together (one batched call)."""
+        """The current image of one jaw; both jaws are rendered together (one batched call where
+        they carry one sensor model)."""
         if side not in self._frames:
             w, h = self.image_size
             if self.grip is None:
@@ -106,7 +125,13 @@ class SimWorld:
             else:
                 maps = np.stack([height_map(self.grip, s, w, h) for s in SIDES])
             offsets = np.stack([self.jaw_offsets[s] for s in SIDES])
-            images = self.renderer.render(maps, offsets, self.rng)
+            if self.renderers["left"] is self.renderers["right"]:
+                images = list(self.renderers["left"].render(maps, offsets, self.rng))
+            else:
+                images = [
+                    self.renderers[s].render(maps[i : i + 1], offsets[i : i + 1], self.rng)[0]
+                    for i, s in enumerate(SIDES)
+                ]
             self._frames = dict(zip(SIDES, images))
         return self._frames[side]
 

@@ -3,10 +3,12 @@ under the grip force, and the slip force that results."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from gripforce.sensors import SENSORS, SensorSpec
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import NO_CONTACT_MM, Contact, PadGrid, gel_dome, solve_contact
 from gripforce.sim.shapes import Material, PartSpec, Side
@@ -15,6 +17,7 @@ from gripforce.sim.slip import JawCapacity, expected_material, jaw_capacity, sli
 __all__ = ["GripPose", "SimulatedGrip", "surface_coords", "simulate_grip", "height_map"]
 
 SIDES: tuple[Side, Side] = ("left", "right")
+_R15_PAIR: Mapping[Side, SensorSpec] = {"left": SENSORS["gelsight_r15"], "right": SENSORS["gelsight_r15"]}
 
 
 @dataclass(frozen=True)
@@ -63,6 +66,8 @@ class SimulatedGrip:
     slid_clearance: dict[Side, np.ndarray]
     """depth - gel under each cell once the pad has slid ``slip.slide_mm`` along the pull (eq. 5)."""
     cfg: SimConfig
+    sensors: Mapping[Side, SensorSpec] = field(default_factory=lambda: _R15_PAIR)
+    """Each jaw's sensor: its pad's field of view and gel."""
 
     def slip_force_with(self, material: Material) -> float:
         """The slip force this grip would have with another material (an oracle that knows
@@ -94,15 +99,20 @@ class SimulatedGrip:
 
 
 def simulate_grip(
-    part: PartSpec, face: str, pose: GripPose, grip_force_n: float, cfg: SimConfig, rng: np.random.Generator
+    part: PartSpec,
+    face: str,
+    pose: GripPose,
+    grip_force_n: float,
+    cfg: SimConfig,
+    rng: np.random.Generator,
+    sensors: Mapping[Side, SensorSpec] = _R15_PAIR,
 ) -> SimulatedGrip:
-    """Solve both jaws' contacts under F_G, draw the trial's material and give the slip force.
+    """Solve both jaws' contacts under F_G (each on its sensor's pad), draw the trial's
+    material and give the slip force.
 
     Raises:
         GripMissError: a jaw does not touch the part (well enough) at this pose.
     """
-    grid = PadGrid(*cfg.gel.physics_grid)
-    dome = gel_dome(grid.width, grid.height)
     h = cfg.slip.slide_mm
     t = np.deg2rad(pose.theta_deg)
     slid_pose = GripPose(
@@ -110,6 +120,8 @@ def simulate_grip(
     )  # the pad moved h along +z
     contacts, slid = {}, {}
     for side in SIDES:
+        grid = PadGrid(*cfg.gel.physics_grid, fov_mm=sensors[side].fov_mm)
+        dome = gel_dome(grid.width, grid.height, sensors[side])
         depth = part.depth(face, side, *surface_coords(pose, side, grid))
         where = (
             f"part {part.name}, {face}, y = {pose.y_mm:g} mm, z = {pose.z_mm:g} mm, "
@@ -144,6 +156,7 @@ def simulate_grip(
         k_t,
         slid,
         cfg,
+        dict(sensors),
     )
 
 
@@ -166,7 +179,7 @@ def _capacities(
 def height_map(grip: SimulatedGrip, side: Side, width: int, height: int) -> np.ndarray:
     """The part's surface for taxim at ``width`` x ``height``: mm from the dome's top, negative
     towards the camera, pressed in by the approach solved at the physics grid."""
-    grid = PadGrid(width, height)
+    grid = PadGrid(width, height, fov_mm=grip.sensors[side].fov_mm)
     depth = grip.part.depth(grip.face, side, *surface_coords(grip.pose, side, grid))
     hm = depth - grip.contacts[side].approach_mm
     return np.where(np.isfinite(hm), np.minimum(hm, NO_CONTACT_MM), NO_CONTACT_MM).astype(np.float32)

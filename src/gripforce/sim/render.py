@@ -1,46 +1,48 @@
-"""GelSight images with taxim (Si and Yuan, RA-L 2022), from the real R1.5 calibration it ships.
+"""GelSight images with taxim (Si and Yuan, RA-L 2022), from the real calibrations it ships
+(the R1.5's and the Mini's; :mod:`gripforce.sensors` names the folder).
 
-taxim renders a height map (mm from the gel dome's top, negative towards the camera) into the
+taxim renders a height map (mm from the gel's top, negative towards the camera) into the
 sensor's RGB image over the real background frame; the image size is the height map's. On top,
 each jaw's sensor gets its own fixed RGB offset of the background (two real sensors never match)
-and every frame its own pixel noise.
+and every frame its own noise, white and smooth, as fitted on the sensor's real frames
+(:mod:`gripforce.sim.noise`).
 """
 
 from __future__ import annotations
 
+import json
 import warnings
 from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from gripforce.errors import GripforceError
+from gripforce.sensors import SENSORS, SensorSpec
 from gripforce.sim.config import OpticsConfig
+from gripforce.sim.noise import noise_field, scaled
 
 __all__ = ["TaximRenderer", "taxim_params"]
 
 
-def taxim_params(cfg: OpticsConfig) -> dict[str, dict[str, Any]]:
-    """The overrides of taxim's shipped ``params.json`` that ``cfg`` asks for."""
-    import json
-
-    from taxim import CALIB_GELSIGHT  # the calibration files only; no backend is imported
-
-    shipped = json.loads((CALIB_GELSIGHT / "params.json").read_text())["simulator"]
-    pyramid = [[s * cfg.deform_blur_scale for s in axis] for axis in shipped["deform_pyramid_sigma_rel"]]
-    return {"simulator": {"contact_scale": cfg.contact_scale, "deform_pyramid_sigma_rel": pyramid}}
-
-
-def _taxim(cfg: OpticsConfig) -> Any:
-    return _taxim_for(cfg.backend, cfg.contact_scale, cfg.deform_blur_scale)
+def taxim_params(
+    cfg: OpticsConfig, sensor: SensorSpec = SENSORS["gelsight_r15"]
+) -> dict[str, dict[str, Any]]:
+    """The overrides of the sensor's shipped ``params.json`` that ``cfg`` asks for."""
+    shipped = json.loads((sensor.calibration_dir() / "params.json").read_text())["simulator"]
+    contact_scale, blur_scale = cfg.render_scales(sensor)
+    pyramid = [[s * blur_scale for s in axis] for axis in shipped["deform_pyramid_sigma_rel"]]
+    return {"simulator": {"contact_scale": contact_scale, "deform_pyramid_sigma_rel": pyramid}}
 
 
-@lru_cache(maxsize=4)
-def _taxim_for(backend: str, contact_scale: float, blur_scale: float) -> Any:
-    """One taxim instance per backend, optics and process: its JIT cache is per instance."""
+@lru_cache(maxsize=8)
+def _taxim_for(sensor: SensorSpec, backend: str, contact_scale: float, blur_scale: float) -> Any:
+    """One taxim instance per sensor, backend, optics and process: its JIT cache is per instance."""
     params = taxim_params(
-        OpticsConfig(backend=backend, contact_scale=contact_scale, deform_blur_scale=blur_scale)
+        OpticsConfig(backend=backend, contact_scale=contact_scale, deform_blur_scale=blur_scale), sensor
     )
+    calib: Path = sensor.calibration_dir()
     try:
         from taxim import Taxim
     except ImportError as exc:  # pragma: no cover - taxim is a dependency
@@ -48,22 +50,28 @@ def _taxim_for(backend: str, contact_scale: float, blur_scale: float) -> Any:
     try:
         with warnings.catch_warnings():  # taxim 1.4 passes jit's deprecated `device` argument
             warnings.simplefilter("ignore", DeprecationWarning)
-            return Taxim(backend=backend, params=params)
+            return Taxim(calib_folder=calib, backend=backend, params=params)
     except ImportError as exc:
         raise GripforceError(f"taxim backend '{backend}' is not installed: {exc}") from None
 
 
 class TaximRenderer:
-    """Renders batches of height maps; the taxim backend is created on first use (JIT warm-up
-    takes a second or two per image size)."""
+    """Renders batches of height maps of one sensor; the taxim backend is created on first use
+    (JIT warm-up takes a second or two per image size).
 
-    def __init__(self, cfg: OpticsConfig) -> None:
+    Raises:
+        NoSimulatorError: the sensor has no calibration to render with (the DIGIT).
+    """
+
+    def __init__(self, cfg: OpticsConfig, sensor: SensorSpec = SENSORS["gelsight_r15"]) -> None:
+        sensor.calibration_dir()  # refuse a sensor without a simulator now, not at the first frame
         self.cfg = cfg
+        self.sensor = sensor
         self._taxim: Any = None
 
     def _backend(self) -> Any:
         if self._taxim is None:
-            self._taxim = _taxim(self.cfg)
+            self._taxim = _taxim_for(self.sensor, self.cfg.backend, *self.cfg.render_scales(self.sensor))
         return self._taxim
 
     def render(
@@ -74,5 +82,8 @@ class TaximRenderer:
         raw = np.asarray(
             self._backend().render(height_maps, with_shadow=self.cfg.shadow)
         )  # (n, h, w, 3) in 0..1
-        noisy = raw + jaw_offsets[:, None, None, :] + rng.normal(0.0, self.cfg.frame_noise_sigma, raw.shape)
+        assert self.sensor.calibration_size is not None
+        scale = self.sensor.calibration_size[0] / raw.shape[2]
+        noise = noise_field(scaled(self.cfg.noise(self.sensor), scale), raw.shape, rng)
+        noisy = raw + jaw_offsets[:, None, None, :] + noise
         return np.clip(np.rint(noisy * 255.0), 0, 255).astype(np.uint8)

@@ -1,18 +1,21 @@
-"""The renderer against real frames: taxim's calibration pack ships 48 real GelSight frames of a
-ball pressed into the gel, each with its contact centre and radius annotated, and the real
-background frame. Each press is rendered at its annotated centre and depth (the exact spherical
-cap through the annotated contact circle, on the real gel dome) and one detector measures real
-and rendered frames alike:
+"""The renderer against real frames: taxim's calibration packs ship real frames of a ball
+pressed into the gel (48 for the R1.5, 24 for the Mini), each with its contact centre and
+radius annotated, and the real background frame. Each press is rendered at its annotated centre
+and depth (the exact spherical cap through the annotated contact circle, on the calibration's
+gel) and one detector measures real and rendered frames alike:
 
 - contact radius: the radius of the steepest fall of the radially averaged difference from the
-  background frame (the contact's rim);
+  background frame (the contact's rim), reported per depth bin;
 - halo: the mean difference in the ring from 1.15 to 1.6 times the real frame's contact radius
   (the gel's deformation around the contact);
-- background noise: the std of the difference, per channel, farther than three contact radii
-  from the centre.
+- background noise at two scales (:func:`gripforce.sim.noise.noise_scales`: after a 3 x 3
+  high-pass, and after a 9 x 9 low-pass), per channel, farther than three contact radii from
+  the centre.
 
 The rendered frame is compared with a rendered background frame carrying its own noise, as the
-real frame is with the real background frame (two noisy frames either way).
+real frame is with the real background frame (two noisy frames either way). The sensor's noise
+model is fitted on the even presses (``gripforce sim fit-noise``); the noise figures of
+:func:`summary` are those of the odd ones, which the fit never saw.
 """
 
 from __future__ import annotations
@@ -23,60 +26,80 @@ from dataclasses import dataclass
 import numpy as np
 
 from gripforce.errors import GripforceError
+from gripforce.sensors import SENSORS, NoiseModel, SensorSpec
 from gripforce.sim.config import OpticsConfig
-from gripforce.sim.contact import MM_PER_PX, NO_CONTACT_MM
+from gripforce.sim.contact import NO_CONTACT_MM
+from gripforce.sim.noise import NoiseScales, fit_noise, noise_scales
 from gripforce.sim.render import TaximRenderer
 
 __all__ = [
-    "BALL_RADIUS_MM",
+    "DEPTH_BINS",
     "FrameCheck",
+    "Measured",
     "PressFrames",
     "load_presses",
     "press_height_map",
     "measure",
     "validate",
     "summary",
+    "fit_sensor_noise",
 ]
 
-BALL_RADIUS_MM = 2.0
-"""The calibration ball of taxim's R1.5 pack (contact radii 59-67 px, 1.7-2.0 mm)."""
 _PROFILE_PX = 200
+_R15 = SENSORS["gelsight_r15"]
 
 
 @dataclass(frozen=True)
 class PressFrames:
-    """The real presses of taxim's calibration pack (BGR uint8 frames, as shipped)."""
+    """The real presses of a sensor's calibration pack (BGR uint8 frames, as shipped)."""
 
+    sensor: SensorSpec
     background: np.ndarray
     frames: np.ndarray
     centres_px: np.ndarray
     radii_px: np.ndarray
 
+    @property
+    def mm_per_px(self) -> float:
+        return self.sensor.mm_per_px(self.background.shape[1])
 
-def load_presses() -> PressFrames:
-    """taxim's ``dataPack.npz``: the background frame, 48 ball presses, their annotations."""
-    from taxim import CALIB_GELSIGHT
+    def depth_mm(self, i: int) -> float:
+        """The annotated press's depth: the cap of the ball through its contact circle."""
+        assert self.sensor.ball_radius_mm is not None
+        r, a = self.sensor.ball_radius_mm, min(self.radii_px[i] * self.mm_per_px, self.sensor.ball_radius_mm)
+        return float(r - np.sqrt(r * r - a * a))
 
-    path = CALIB_GELSIGHT / "dataPack.npz"
+
+def load_presses(sensor: SensorSpec = _R15) -> PressFrames:
+    """The sensor's ``dataPack.npz``: the background frame, the ball presses, their annotations."""
+    path = sensor.calibration_dir() / "dataPack.npz"
     try:
         pack = np.load(path, allow_pickle=False)
         return PressFrames(
-            pack["f0"], pack["imgs"], pack["touch_center"].astype(float), pack["touch_radius"].astype(float)
+            sensor,
+            pack["f0"],
+            pack["imgs"],
+            pack["touch_center"].astype(float),
+            pack["touch_radius"].astype(float),
         )
     except (OSError, KeyError, ValueError) as exc:
         raise GripforceError(f"{path}: not taxim's calibration pack ({exc})") from None
 
 
-def press_height_map(centre_px: tuple[float, float], radius_px: float, gel_mm: np.ndarray) -> np.ndarray:
-    """The ball's surface in taxim's convention (mm from the dome's top, negative towards the
+def press_height_map(
+    centre_px: tuple[float, float], radius_px: float, gel_mm: np.ndarray, sensor: SensorSpec = _R15
+) -> np.ndarray:
+    """The ball's surface in taxim's convention (mm from the gel's top, negative towards the
     camera), pressed so that it cuts the local gel surface in the annotated contact circle:
     the exact spherical cap, depth R - sqrt(R^2 - a^2)."""
+    assert sensor.ball_radius_mm is not None
     h, w = gel_mm.shape
+    mm = sensor.mm_per_px(w)
     yy, xx = np.mgrid[:h, :w]
     cx, cy = centre_px
-    r = np.hypot(xx - cx, yy - cy) * MM_PER_PX
-    a = radius_px * MM_PER_PX
-    R = BALL_RADIUS_MM
+    r = np.hypot(xx - cx, yy - cy) * mm
+    R = sensor.ball_radius_mm
+    a = min(radius_px * mm, R)
     depth = R - np.sqrt(R * R - a * a)
     local_gel = float(gel_mm[int(round(cy)), int(round(cx))])
     cap = R - np.sqrt(np.clip(R * R - r * r, 0.0, None))
@@ -96,15 +119,27 @@ def _profile(diff: np.ndarray, centre: tuple[float, float]) -> np.ndarray:
 class Measured:
     radius_px: float
     halo: float
-    noise: float
+    noise: NoiseScales
+
+
+def far_mask(shape: tuple[int, ...], centre: tuple[float, float], radius_px: float) -> np.ndarray:
+    """Where a frame shows the background only: farther than three contact radii from the centre."""
+    h, w = shape[:2]
+    yy, xx = np.mgrid[:h, :w]
+    return np.hypot(xx - centre[0], yy - centre[1]) > 3 * radius_px
 
 
 def measure(
-    frame: np.ndarray, background: np.ndarray, centre: tuple[float, float], halo_ring_px: float | None = None
+    frame: np.ndarray,
+    background: np.ndarray,
+    centre: tuple[float, float],
+    halo_ring_px: float | None = None,
+    contact_px: float = 0.0,
 ) -> Measured:
     """The detector: contact radius, halo and background noise of one frame against its
     background (both uint8, same channel order). The halo ring is placed at ``halo_ring_px``
-    (default: this frame's own contact radius)."""
+    (default: this frame's own contact radius); the noise is measured farther than three times
+    the larger of that and ``contact_px`` (the annotated contact radius) from the centre."""
     diff = frame.astype(np.float64) - background.astype(np.float64)
     profile = _profile(np.abs(diff).sum(axis=-1), centre)
     smooth = np.convolve(profile, np.ones(5) / 5, mode="same")
@@ -112,10 +147,7 @@ def measure(
     radius = float(np.argmin(fall[10 : _PROFILE_PX - 10]) + 10)
     ring = halo_ring_px or radius
     halo = float(profile[int(1.15 * ring) : int(1.6 * ring)].mean())
-    h, w = diff.shape[:2]
-    yy, xx = np.mgrid[:h, :w]
-    far = np.hypot(xx - centre[0], yy - centre[1]) > 3 * ring
-    return Measured(radius, halo, float(diff[far].std()))
+    return Measured(radius, halo, noise_scales(diff, far_mask(diff.shape, centre, max(ring, contact_px))))
 
 
 @dataclass(frozen=True)
@@ -124,6 +156,7 @@ class FrameCheck:
 
     index: int
     annotated_radius_px: float
+    depth_mm: float
     real: Measured
     rendered: Measured
 
@@ -135,59 +168,112 @@ class FrameCheck:
     def halo_error(self) -> float:
         return self.rendered.halo / self.real.halo - 1.0
 
-    @property
-    def noise_error(self) -> float:
-        return self.rendered.noise / self.real.noise - 1.0
-
 
 def validate(
     frames: list[int] | None = None,
     optics: OpticsConfig | None = None,
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
+    sensor: SensorSpec = _R15,
 ) -> list[FrameCheck]:
-    """Render the chosen presses (default: all 48) and measure them beside the real ones; frame
-    i's noise is drawn from ``seed + i``, so a frame measures the same alone or among others."""
+    """Render the chosen presses of ``sensor``'s pack (default: all) and measure them beside the
+    real ones; frame i's noise is drawn from ``seed + i``, so a frame measures the same alone or
+    among others."""
     from gripforce.sim.contact import gel_dome
 
-    pack = load_presses()
+    pack = load_presses(sensor)
     n = len(pack.frames)
     chosen = list(range(n)) if frames is None else frames
     bad = [i for i in chosen if not 0 <= i < n]
     if bad:
-        raise GripforceError(f"press frames {bad}: taxim's pack has frames 0..{n - 1}")
+        raise GripforceError(f"press frames {bad}: taxim's {sensor.title} pack has frames 0..{n - 1}")
     optics = optics or OpticsConfig()
-    renderer = TaximRenderer(optics)
+    renderer = TaximRenderer(optics, sensor)
     h, w = pack.background.shape[:2]
-    gel = np.asarray(gel_dome(w, h))
+    gel = np.asarray(gel_dome(w, h, sensor))
     out = []
     no_offset = np.zeros((2, 3))
     for k, i in enumerate(chosen):
         rng = np.random.default_rng(seed + i)
         centre = (float(pack.centres_px[i][0]), float(pack.centres_px[i][1]))
         maps = np.stack(
-            [press_height_map(centre, pack.radii_px[i], gel), np.full((h, w), NO_CONTACT_MM, np.float32)]
+            [
+                press_height_map(centre, pack.radii_px[i], gel, sensor),
+                np.full((h, w), NO_CONTACT_MM, np.float32),
+            ]
         )
         pressed, background = renderer.render(maps, no_offset, rng)
-        real = measure(pack.frames[i], pack.background, centre)
-        rendered = measure(pressed, background, centre, halo_ring_px=real.radius_px)
-        out.append(FrameCheck(i, float(pack.radii_px[i]), real, rendered))
+        real = measure(pack.frames[i], pack.background, centre, contact_px=pack.radii_px[i])
+        rendered = measure(
+            pressed, background, centre, halo_ring_px=real.radius_px, contact_px=pack.radii_px[i]
+        )
+        out.append(FrameCheck(i, float(pack.radii_px[i]), pack.depth_mm(i), real, rendered))
         if progress is not None:
             progress(k + 1, len(chosen))
     return out
 
 
-def summary(checks: list[FrameCheck]) -> dict[str, float]:
-    """Means over the frames: relative errors of radius, halo and noise, and the real and
-    rendered background noise in grey levels."""
+DEPTH_BINS = 3
+"""The presses are split into this many depth bins of equal count."""
+
+
+def _rel(a: float, b: float) -> float:
+    return a / b - 1.0
+
+
+def summary(checks: list[FrameCheck]) -> dict[str, object]:
+    """The radius error per depth bin (the median over its presses: the detector misses a real
+    rim now and then) and overall, the halo error, and the background noise at both scales,
+    real and rendered in grey levels, on the odd presses (the noise fit's held-out half; all
+    presses where only even ones were chosen)."""
     if not checks:
         raise GripforceError("no press frames to summarise")
+    ordered = sorted(checks, key=lambda c: c.depth_mm)
+    bins = []
+    for part in np.array_split(np.arange(len(ordered)), min(DEPTH_BINS, len(ordered))):
+        group = [ordered[i] for i in part]
+        errors = [c.radius_error for c in group]
+        bins.append(
+            {
+                "depth_mm": [group[0].depth_mm, group[-1].depth_mm],
+                "frames": len(group),
+                "radius_real_px": float(np.mean([c.real.radius_px for c in group])),
+                "radius_rendered_px": float(np.mean([c.rendered.radius_px for c in group])),
+                "radius_error_median": float(np.median(errors)),
+            }
+        )
+    held_out = [c for c in checks if c.index % 2 == 1] or checks
+    noise = {}
+    for scale in ("fine", "coarse"):
+        real = float(np.mean([getattr(c.real.noise, scale) for c in held_out]))
+        rendered = float(np.mean([getattr(c.rendered.noise, scale) for c in held_out]))
+        noise[scale] = {"real": real, "rendered": rendered, "error": _rel(rendered, real)}
     return {
         "frames": len(checks),
+        "noise_frames": len(held_out),
         "radius_error_mean": float(np.mean([c.radius_error for c in checks])),
         "radius_error_std": float(np.std([c.radius_error for c in checks])),
+        "radius_bins": bins,
         "halo_error_mean": float(np.mean([c.halo_error for c in checks])),
-        "noise_real": float(np.mean([c.real.noise for c in checks])),
-        "noise_rendered": float(np.mean([c.rendered.noise for c in checks])),
-        "noise_error_mean": float(np.mean([c.noise_error for c in checks])),
+        "noise": noise,
     }
+
+
+def fit_sensor_noise(sensor: SensorSpec, seed: int = 0) -> tuple[NoiseModel, NoiseScales, NoiseScales]:
+    """Fit ``sensor``'s noise model on the even presses of its pack (their background regions,
+    measured as :func:`measure` does): the model, the real measure and the model's own."""
+    pack = load_presses(sensor)
+    even = range(0, len(pack.frames), 2)
+    scales, mask = [], None
+    for i in even:
+        centre = (float(pack.centres_px[i][0]), float(pack.centres_px[i][1]))
+        m = measure(pack.frames[i], pack.background, centre, contact_px=pack.radii_px[i])
+        scales.append(m.noise)
+        if mask is None:
+            mask = far_mask(pack.background.shape, centre, max(m.radius_px, pack.radii_px[i]))
+    real = NoiseScales(
+        *(float(np.mean([getattr(s, k) for s in scales])) for k in ("fine", "coarse", "total"))
+    )
+    assert mask is not None
+    model, own = fit_noise(real, pack.background.shape[:2], mask, seed)
+    return model, real, own
