@@ -11,6 +11,7 @@ LAYERS = {  # bottom to top; modules of one layer may import each other, except 
     "legacy": 0,
     "__init__": 0,
     "labels": 1,
+    "sensors": 1,
     "metrics": 1,
     "baselines": 1,
     "scale_fit": 1,

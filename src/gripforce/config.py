@@ -239,12 +239,13 @@ def _error_lines(
     ``overrides_source`` instead of the file, and no line of it."""
     lines = []
     for err in exc.errors():
-        loc = _drop_tags(tuple(err["loc"]), data)
-        value = err.get("input")
-        rule = _rule(err, model, loc)
         raised = (err.get("ctx") or {}).get("error")
         if isinstance(raised, FieldError):  # a model validator's error at one of its fields
-            loc, value, rule = loc + raised.loc, _value_at(data, loc + raised.loc), raised.rule
+            loc = _drop_tags(tuple(err["loc"]) + raised.loc, data)
+            value, rule = _value_at(data, loc), raised.rule
+        else:
+            loc = _drop_tags(tuple(err["loc"]), data)
+            value, rule = err.get("input"), _rule(err, model, loc)
         where = _format_loc(prefix + loc)
         shown = (
             ""

@@ -12,18 +12,30 @@ import cv2
 import numpy as np
 
 
-def frame(k: int) -> np.ndarray:
-    img = np.zeros((480, 640, 3), np.uint8)
-    img[:, :320] = (40, 80, 160)  # BGR: the left half is red-ish, brighter
-    img[:, 320:] = (10, 20, 40)
-    img[:64, :64] = (k % 256, 0, 0)
+def frame(k: int, size: tuple[int, int] = (640, 480)) -> np.ndarray:
+    w, h = size
+    img = np.zeros((h, w, 3), np.uint8)
+    img[:, : w // 2] = (40, 80, 160)  # BGR: the left half is red-ish, brighter
+    img[:, w // 2 :] = (10, 20, 40)
+    img[: h // 7, : w // 10] = (k % 256, 0, 0)
     return img
 
 
 class FakeMJPEG:
-    def __init__(self, fps: float = 120.0, drop_after: int | None = None) -> None:
-        self.fps, self.drop_after = fps, drop_after
+    """``size``: the frames' (w, h); ``drop_after``: the first connection ends after that many
+    frames; ``stall_after``: every connection stops sending after that many frames, yet stays
+    open until the server closes (a camera that hangs)."""
+
+    def __init__(
+        self,
+        fps: float = 120.0,
+        drop_after: int | None = None,
+        size: tuple[int, int] = (640, 480),
+        stall_after: int | None = None,
+    ) -> None:
+        self.fps, self.drop_after, self.size, self.stall_after = fps, drop_after, size, stall_after
         self.connections = 0
+        self._closed = threading.Event()
         owner = self
 
         class Handler(BaseHTTPRequestHandler):
@@ -35,7 +47,10 @@ class FakeMJPEG:
                 for k in range(10_000):
                     if owner.drop_after is not None and k >= owner.drop_after and owner.connections == 1:
                         return  # the first connection drops mid-stream
-                    ok, buf = cv2.imencode(".jpg", frame(k), [cv2.IMWRITE_JPEG_QUALITY, 95])
+                    if owner.stall_after is not None and k >= owner.stall_after:
+                        owner._closed.wait(30.0)  # hangs, bounded: until the server closes
+                        return
+                    ok, buf = cv2.imencode(".jpg", frame(k, owner.size), [cv2.IMWRITE_JPEG_QUALITY, 95])
                     try:
                         self.wfile.write(
                             b"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: %d\r\n\r\n" % len(buf)
@@ -54,5 +69,6 @@ class FakeMJPEG:
         threading.Thread(target=self._srv.serve_forever, daemon=True).start()
 
     def close(self) -> None:
+        self._closed.set()
         self._srv.shutdown()
         self._srv.server_close()

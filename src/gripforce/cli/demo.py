@@ -15,6 +15,10 @@ def demo(
     out: Annotated[
         Path, typer.Option(help="Folder for the data, the runs and the reports (resumed if it exists).")
     ] = Path("demo-out"),
+    sensor: Annotated[
+        str,
+        typer.Option(help="The simulated tactile sensor on both jaws: gelsight_r15 or gelsight_mini."),
+    ] = "gelsight_r15",
 ) -> None:
     """The main job: simulate, train both models, evaluate on unseen parts, report, export (minutes)."""
     import time
@@ -26,7 +30,16 @@ def demo(
         return progress_bar(indent="      ", transient=True)
 
     t0 = time.monotonic()
-    result = run_demo(out, lambda line: console.print(line, highlight=False), progress)
+    overrides = None
+    if sensor != "gelsight_r15":  # the shipped campaign's rig, on another sensor
+        from gripforce.demo import shipped
+        from gripforce.experiment.campaign import Campaign
+
+        rig = Campaign.load(shipped("gripforce.campaigns", "demo.yaml")).rig.model_dump()
+        overrides = {"name": f"demo-{sensor.replace('_', '-')}", "rig": {**rig, "sensor": sensor}}
+    result = run_demo(
+        out, lambda line: console.print(line, highlight=False), progress, campaign_overrides=overrides
+    )
     console.print()
     for line in summary_lines(result):
         console.print(line, highlight=False)

@@ -55,6 +55,13 @@ def train(
         ),
     ] = False,
     skip_label_check: Annotated[bool, typer.Option("--skip-label-check", help=SKIP_LABEL_CHECK_HELP)] = False,
+    mixed_sensors: Annotated[
+        bool,
+        typer.Option(
+            "--mixed-sensors",
+            help="Train on a dataset whose jaws carry two sensor models (refused otherwise).",
+        ),
+    ] = False,
 ) -> None:
     """Train the SNN or the ResNet-18 with K-fold cross-validation on the training parts.
 
@@ -82,6 +89,7 @@ def train(
             on_batch=shown.batch,
             on_cache=shown.cache,
             check_labels=not skip_label_check,
+            mixed_sensors=mixed_sensors,
         )
     if result is not None and result.trials:
         base = ", ".join(f"{b['what']} {b['rmse_n']:.2f} N" for b in result.baselines.values())

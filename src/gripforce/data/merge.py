@@ -31,6 +31,7 @@ def merge_datasets(out: Path, shards: Sequence[Path], progress: Callable[[int], 
                 ("image size", (first.image_width, first.image_height), (m.image_width, m.image_height)),
                 ("label rule", first.labels, m.labels),
                 ("rig", first.rig, m.rig),
+                ("sensors", first.sensors.model_dump(), m.sensors.model_dump()),
                 ("simulator", first.rig_description.get("sim"), m.rig_description.get("sim")),
             ):
                 if a != b:

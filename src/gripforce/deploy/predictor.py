@@ -84,7 +84,7 @@ def onnx_feeder(session: Any) -> Callable[..., dict[str, np.ndarray]]:
     return lambda *arrays: {k: v for k, v in zip(ONNX_INPUTS, arrays, strict=True) if k in names}
 
 
-def check_frame(image: Any, name: str, size: tuple[int, int]) -> np.ndarray:
+def check_frame(image: Any, name: str, size: tuple[int, int] | None) -> np.ndarray:
     """A raw frame must be an H x W x 3 uint8 RGB array of the sensor's size (w, h)."""
     return check_rgb(image, name, size, error=InputError)
 
@@ -112,8 +112,11 @@ class Predictor:
         """The model takes the gripped surface (face or lateral) as an input."""
         self.backend, self._runner, self.members = backend, runner, members
         self.cv_precision_n, self.k_sigma = cv_precision_n, k_sigma
-        self.calibrations = Run(run).calibrations()  # load() has checked it is a run
+        folder = Run(run)  # load() has checked it is a run
+        self.calibrations = folder.calibrations()
         """The run's part calibrations, read once at load."""
+        self.sensors = folder.record.jaw_sensors
+        """Each jaw's sensor model the run was trained on."""
         self._feed = onnx_feeder(runner) if backend == "onnx" else None
         labels = LabelParams.model_validate(info["labels"])
         self.scale, self.offset = labels.scale_n, labels.f_min_n
@@ -203,6 +206,13 @@ class Predictor:
         with self._lock, torch.inference_mode():
             return self._runner(*(torch.from_numpy(v).to(device) for v in inputs))[0].cpu().numpy()
 
+    def frames_taken(self) -> str:
+        """What frames this run takes, for an error about frames it refused."""
+        from gripforce.sensors import describe_jaws
+
+        w, h = self.frame_size
+        return f"this run takes {describe_jaws(self.sensors)} frames of {w}x{h}: frames of another sensor?"
+
     def predict(
         self,
         left: np.ndarray,
@@ -211,12 +221,28 @@ class Predictor:
         grip_force_n: float | None = None,
         surface: str | None = None,
         part: str | None = None,
+        sensor: str | None = None,
     ) -> Prediction:
         """The permitted force for two raw frames (and theta, the commanded grip force F_G and
         the gripped surface, for models that take them). With ``part``, that part's calibration
-        (``gripforce calibrate``) is applied when the run has one; the prediction says whether."""
-        check_frame(left, "left", self.frame_size)
-        check_frame(right, "right", self.frame_size)
+        (``gripforce calibrate``) is applied when the run has one; the prediction says whether.
+        With ``sensor``, the frames' sensor model must be the run's (frames of another sensor
+        look nothing alike; their size is checked either way)."""
+        from gripforce.sensors import describe_jaws
+
+        if sensor is not None and any(sensor != self.sensors[s] for s in ("left", "right")):
+            raise InputError(
+                f"sensor = {sensor!r}: this run was trained on {describe_jaws(self.sensors)} frames, not "
+                f"{describe_jaws({'left': sensor, 'right': sensor})}; use a run trained on that sensor"
+            )
+        w, h = self.frame_size
+        for frame, side in ((left, "left"), (right, "right")):
+            check_frame(frame, side, None)
+            if (frame.shape[1], frame.shape[0]) != (w, h):
+                raise InputError(
+                    f"{side}: image is {frame.shape[1]}x{frame.shape[0]} px: must be {w}x{h} px (width x "
+                    f"height) ({self.frames_taken()})"
+                )
         if self.theta and theta_deg is None:
             raise InputError("theta_deg: this model takes the grip rotation theta as an input; give it")
         if not self.theta and theta_deg is not None:

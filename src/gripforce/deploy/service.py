@@ -42,6 +42,7 @@ from gripforce.deploy.decision import DecisionRule
 from gripforce.deploy.decision import answer as decision_answer
 from gripforce.deploy.predictor import MAX_GRIP_FORCE_N, InputError, Predictor
 from gripforce.parts import SURFACES
+from gripforce.sensors import SENSOR_NAMES
 
 __all__ = ["create_app", "server_config", "ErrorBody"]
 
@@ -116,6 +117,10 @@ def _raw_models(width: int, height: int) -> tuple[type[BaseModel], type[BaseMode
                 allow_inf_nan=False,
                 description="Force the next process step needs, N; gives a decision.",
             ),
+        ),
+        sensor=(
+            Literal[SENSOR_NAMES] | None,
+            Field(None, description="The frames' sensor model; refused unless it is the run's."),
         ),
     )
     return image, request
@@ -281,11 +286,12 @@ class _Service:
         surface: str | None,
         part: str | None,
         required: float | None,
+        sensor: str | None = None,
     ) -> dict[str, Any]:
         """The prediction and the decision for one grip, with the time it took."""
         t0 = time.perf_counter()
         try:
-            prediction = self.predictor.predict(left, right, theta, grip_force, surface, part)
+            prediction = self.predictor.predict(left, right, theta, grip_force, surface, part, sensor)
             out = decision_answer(prediction, self.rule, required)
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
@@ -336,6 +342,10 @@ class _Service:
                 description="Force the next step needs, N; gives a decision",
             ),
         ] = None,
+        sensor: Annotated[
+            Literal[SENSOR_NAMES],
+            Form(description="The frames' sensor model; refused unless it is the run's"),
+        ] = None,
     ) -> dict[str, Any]:
         size = self.predictor.frame_size
         try:
@@ -344,8 +354,10 @@ class _Service:
                 decode_png(right.file.read(), "right", size, InputError),
             )
         except InputError as exc:
-            raise HTTPException(422, str(exc)) from None
-        return self.answer(*images, theta_deg, grip_force_n, surface, part, required_force_n)
+            wrong_size = f" px: must be {size[0]}x{size[1]} px" in str(exc)  # decode_png's size rule
+            hint = f" ({self.predictor.frames_taken()})" if wrong_size else ""
+            raise HTTPException(422, f"{exc}{hint}") from None
+        return self.answer(*images, theta_deg, grip_force_n, surface, part, required_force_n, sensor)
 
     def predict_raw(self, req: Any) -> dict[str, Any]:
         try:
@@ -353,7 +365,7 @@ class _Service:
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
         return self.answer(
-            *images, req.theta_deg, req.grip_force_n, req.surface, req.part, req.required_force_n
+            *images, req.theta_deg, req.grip_force_n, req.surface, req.part, req.required_force_n, req.sensor
         )
 
 

@@ -122,50 +122,70 @@ class GelSightR15(Device):
 
 
 class _Grabber:
-    """Reads a blocking frame source in a thread of its own and keeps the newest frame, so that
-    a reader waits for a new frame with a timeout even where the source's own read has none
-    (a stalled USB camera blocks OpenCV's read indefinitely)."""
+    """Reads a blocking frame source in a thread of its own, one frame ahead of its reader, so
+    that a read waits for a frame with a timeout even where the source's own read has none (a
+    stalled USB camera can block OpenCV's read for good). The source is released in that thread
+    once it stops (releasing it under a read in progress crashes OpenCV)."""
 
-    def __init__(self, read: Callable[[], np.ndarray | None], name: str) -> None:
-        self._read, self._name = read, name
+    def __init__(self, read: Callable[[], np.ndarray | None], release: Callable[[], None], name: str) -> None:
+        self._read, self._release, self._name = read, release, name
         self._cond = threading.Condition()
-        self._frame: np.ndarray | None = None
-        self._stamp = 0.0
-        self._seq = 0
+        self._slot: tuple[np.ndarray, float] | None = None
         self._error: str | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"grab {name}", daemon=True)
         self._thread.start()
 
     def _run(self) -> None:
-        while not self._stop.is_set():
-            try:
-                frame = self._read()
-            except Exception as exc:  # the driver library's own exceptions: reported to the reader
-                frame, error = None, f"{type(exc).__name__}: {exc}"
-            else:
-                error = None if frame is not None else "the stream ended"
-            with self._cond:
-                if error is not None:
-                    self._error = error
+        try:
+            while not self._stop.is_set():
+                with self._cond:  # one frame ahead: wait until the reader took the last one
+                    self._cond.wait_for(lambda: self._slot is None or self._stop.is_set(), 0.5)
+                    if self._slot is not None:
+                        continue
+                try:
+                    frame = self._read()
+                except Exception as exc:  # the driver library's own exceptions: reported to the reader
+                    frame, error = None, f"{type(exc).__name__}: {exc}"
+                else:
+                    error = None if frame is not None else "the stream ended"
+                with self._cond:
+                    if error is not None:
+                        self._error = error
+                        self._cond.notify_all()
+                        return
+                    assert frame is not None
+                    self._slot = (frame, time.monotonic())
                     self._cond.notify_all()
-                    return
-                self._frame, self._stamp, self._seq = frame, time.monotonic(), self._seq + 1
-                self._cond.notify_all()
+        finally:
+            self._release()
 
-    def next(self, after: int, timeout_s: float) -> tuple[np.ndarray, float, int]:
-        """The first frame newer than sequence number ``after``: (frame, arrival time, its number)."""
-        with self._cond:
-            if not self._cond.wait_for(lambda: self._seq > after or self._error is not None, timeout_s):
-                raise DeviceTimeout(f"{self._name}: no new frame within {timeout_s:g} s (the stream stalled)")
-            if self._seq > after:
-                assert self._frame is not None
-                return self._frame, self._stamp, self._seq
-            raise DeviceError(f"{self._name}: {self._error}")
+    def next(self, timeout_s: float, max_age_s: float) -> tuple[np.ndarray, float]:
+        """The next frame and its arrival time; one that waited longer than ``max_age_s`` is
+        stale and dropped for the one after it."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            with self._cond:
+                left = deadline - time.monotonic()
+                if not self._cond.wait_for(
+                    lambda: self._slot is not None or self._error is not None, max(left, 0)
+                ):
+                    raise DeviceTimeout(
+                        f"{self._name}: no new frame within {timeout_s:g} s (the stream stalled)"
+                    )
+                if self._slot is None:
+                    raise DeviceError(f"{self._name}: {self._error}")
+                frame, stamp = self._slot
+                self._slot = None
+                self._cond.notify_all()
+            if time.monotonic() - stamp <= max_age_s:
+                return frame, stamp
 
     def stop(self, timeout_s: float) -> None:
         self._stop.set()
-        self._thread.join(timeout_s)  # a read blocked in the driver ends with the source's release
+        with self._cond:
+            self._cond.notify_all()
+        self._thread.join(timeout_s)  # a read blocked in the source ends by its own timeout, then releases
 
 
 def find_camera(
@@ -210,8 +230,9 @@ class GelSightMini(Device):
     R0B 2BG8-8F6N``). Each frame must arrive at ``raw_size`` (the Mini's 3280 x 2464 unless the
     camera is set otherwise); it gets the maker's crop and resize (or the unit calibration's
     crop and unwarp where one is given), to ``calibration.output_size``. Warm-up frames are
-    dropped after opening; a read waits at most ``timeout_s`` for a new frame; a stream that
-    delivers the same frame ``stale_frames`` times running is frozen, an error.
+    dropped after opening; a read waits at most ``timeout_s`` for a new frame; a frame that
+    waited longer than ``max_age_s`` is stale and dropped; a stream that delivers the same
+    frame ``stale_frames`` times running is frozen, an error.
     """
 
     def __init__(
@@ -222,6 +243,7 @@ class GelSightMini(Device):
         warmup_frames: int = 10,
         timeout_s: float = 2.0,
         stale_frames: int = 25,
+        max_age_s: float = 0.5,
     ) -> None:
         from gripforce.sensors import SENSORS
 
@@ -232,10 +254,10 @@ class GelSightMini(Device):
         )
         self.raw_size = tuple(raw_size or self.spec.native_size)
         self.warmup_frames, self.timeout_s, self.stale_frames = warmup_frames, timeout_s, stale_frames
+        self.max_age_s = max_age_s
         self.name = f"GelSight Mini {source}"
         self._cap: cv2.VideoCapture | None = None
         self._grabber: _Grabber | None = None
-        self._seq = 0
         self._last: np.ndarray | None = None
         self._repeats = 0
         self._unit = (
@@ -260,8 +282,8 @@ class GelSightMini(Device):
             ok, frame = cap.read()
             return frame if ok else None
 
-        self._grabber = _Grabber(grab, self.name)
-        self._seq, self._last, self._repeats = 0, None, 0
+        self._grabber = _Grabber(grab, cap.release, self.name)
+        self._last, self._repeats = None, 0
         try:
             for _ in range(self.warmup_frames):  # exposure and white balance settle in the first frames
                 self._next()
@@ -270,9 +292,7 @@ class GelSightMini(Device):
             raise
 
     def close(self) -> None:
-        if self._cap is not None:
-            self._cap.release()
-            self._cap = None
+        self._cap = None  # released by the grabber's thread
         if self._grabber is not None:
             self._grabber.stop(self.timeout_s)
             self._grabber = None
@@ -280,7 +300,7 @@ class GelSightMini(Device):
     def _next(self) -> tuple[np.ndarray, float]:
         if self._grabber is None:
             raise NotConnectedError(f"{self.name}: not connected")
-        raw, stamp, self._seq = self._grabber.next(self._seq, self.timeout_s)
+        raw, stamp = self._grabber.next(self.timeout_s, self.max_age_s)
         if (raw.shape[1], raw.shape[0]) != self.raw_size:
             raise DeviceError(
                 f"{self.name}: delivers {raw.shape[1]}x{raw.shape[0]} frames, expected {self.raw_size[0]}x"
@@ -341,7 +361,6 @@ class Digit(Device):
         self._digit_class = digit_class
         self._dev: Any = None
         self._grabber: _Grabber | None = None
-        self._seq = 0
         res = _DIGIT_STREAMS[stream]["resolution"]
         self.upright_size = (res[1], res[0])
         self.output_size = tuple(output_size or self.upright_size)
@@ -377,8 +396,7 @@ class Digit(Device):
         except Exception as exc:  # digit-interface raises bare Exceptions: missing, busy
             raise DeviceError(f"{self.name}: {exc}") from None
         self._dev = dev
-        self._grabber = _Grabber(dev.get_frame, self.name)
-        self._seq = 0
+        self._grabber = _Grabber(dev.get_frame, dev.disconnect, self.name)
         try:
             for _ in range(self.warmup_frames):
                 self._next()
@@ -387,11 +405,7 @@ class Digit(Device):
             raise
 
     def close(self) -> None:
-        if self._dev is not None:
-            try:
-                self._dev.disconnect()
-            finally:
-                self._dev = None
+        self._dev = None  # disconnected by the grabber's thread
         if self._grabber is not None:
             self._grabber.stop(self.timeout_s)
             self._grabber = None
@@ -399,7 +413,7 @@ class Digit(Device):
     def _next(self) -> tuple[np.ndarray, float]:
         if self._grabber is None:
             raise NotConnectedError(f"{self.name}: not connected")
-        raw, stamp, self._seq = self._grabber.next(self._seq, self.timeout_s)
+        raw, stamp = self._grabber.next(self.timeout_s, 0.5)
         if (raw.shape[1], raw.shape[0]) != self.upright_size:
             raise DeviceError(
                 f"{self.name}: delivers {raw.shape[1]}x{raw.shape[0]} frames, expected "

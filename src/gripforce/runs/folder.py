@@ -45,6 +45,11 @@ class RunRecord(BaseModel):
     )
     labels: dict[str, Any] = Field(default_factory=dict, description="The label normalisation (LabelParams).")
     image_size: tuple[int, int] | None = Field(None, description="The raw frames' (width, height), px.")
+    sensors: dict[str, str] | None = Field(
+        None,
+        description="Each jaw's sensor model the dataset was recorded with (None: a run from before the "
+        "choice, the R1.5).",
+    )
     fold_trials: list[list[int]] = Field(
         default_factory=list, description="Trial ids of each fold's held-out part."
     )
@@ -53,6 +58,11 @@ class RunRecord(BaseModel):
     def frame_size(self) -> tuple[int, int]:
         """The raw frames a predictor of this run takes: the dataset's, else the model input's."""
         return tuple(self.image_size or self.config["input_size"])  # type: ignore[return-value]
+
+    @property
+    def jaw_sensors(self) -> dict[str, str]:
+        """Each jaw's sensor model (the R1.5 for runs recorded before the choice)."""
+        return dict(self.sensors or {"left": "gelsight_r15", "right": "gelsight_r15"})
 
     @property
     def fold_by(self) -> str:

@@ -123,15 +123,24 @@ def train_run(
     on_batch: Callable[[int, int], None] | None = None,
     on_cache: Callable[[int, int], None] | None = None,
     check_labels: bool = True,
+    mixed_sensors: bool = False,
 ) -> CVSummary | None:
     """Train (or resume) every fold of ``cfg`` on ``data`` into ``out``; returns the
     cross-validated error (None on ranks other than 0 under torchrun). With ``check_labels``
-    (the default), a dataset whose labels disagree with their pull logs is refused."""
+    (the default), a dataset whose labels disagree with their pull logs is refused; a dataset
+    whose jaws carry two sensor models is refused unless ``mixed_sensors``."""
     if cfg.freeze_encoder and cfg.init_run is None:
         raise ConfigError("freeze_encoder: needs init_run (a trained encoder to keep)")
     if cfg.init_run is not None:
         initial_model(cfg, 0)  # a clear error now, not after the cache is built
     with Dataset.open(data) as ds:
+        jaws = ds.meta.sensors
+        if jaws.left != jaws.right and not mixed_sensors:
+            raise ConfigError(
+                f"{data}: its jaws carry two sensor models (left {jaws.left}, right {jaws.right}); a model "
+                "learns each jaw's images apart and serves only this pairing. Train on it anyway with "
+                "--mixed-sensors"
+            )
         plan = plan_run(ds, cfg, on_cache, check_labels=check_labels)
         if cfg.init_run is not None:  # the encoder learnt on the init run's input normalisation: keep it
             plan.spec = PreprocessSpec.model_validate(Run.open(cfg.init_run).record.preprocess)
@@ -144,6 +153,7 @@ def train_run(
             preprocess=plan.spec.model_dump(mode="json"),
             labels=labels.model_dump(mode="json"),
             image_size=(ds.meta.image_width, ds.meta.image_height),
+            sensors=ds.meta.sensors.model_dump(),
             fold_trials=[plan.cache.ids[plan.rows[f]].tolist() for f in plan.folds],
         )
     run = Run(out)
