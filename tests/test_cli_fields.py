@@ -24,7 +24,7 @@ FILE_ONLY = {  # fields that are mappings or lists: set in the config file, neve
     SearchRun: set(),
 }
 OWN = {  # the command's own options: what it runs on, not a setting of a model
-    "train": {"data", "out", "config", "fold", "tensorboard", "skip_label_check"},
+    "train": {"data", "out", "config", "fold", "tensorboard", "skip_label_check", "mixed_sensors"},
     "tune": {"data", "space", "out"},
     "acquire": {"campaign", "out"},
 }

@@ -7,7 +7,7 @@ what runs and checkpoints recorded by earlier releases call by another name.
   campaigns had: ``grip.width_mm`` (always 30 mm; it decided nothing, and went when the
   simulated gripper came to close on the geometry), and no ``rig.part_files`` on a real rig
   that names none (the field came later), and no ``rig.sensor`` where it is the R1.5 (nor a
-  sensor unit's DIGIT stream settings at their defaults), so that datasets recorded before
+  sensor unit's DIGIT stream or Mini camera mode at their defaults), so that datasets recorded before
   still resume.
 - The simulated optics' ``frame_noise_sigma`` (white pixel noise, the only noise until the
   sensors' noise was fitted on real frames) is ``noise_white_sigma`` with no smooth noise.
@@ -66,6 +66,10 @@ def campaign_as_hashed(data: dict[str, Any]) -> dict[str, Any]:
         out["rig"].pop("sensor")
     for side in ("left_sensor", "right_sensor"):  # a DIGIT's stream settings came with the DIGIT
         unit = out["rig"].get(side)
-        if isinstance(unit, dict) and unit.get("stream") == "QVGA" and unit.get("fps") is None:
-            out["rig"][side] = {k: v for k, v in unit.items() if k not in ("stream", "fps")}
+        if isinstance(unit, dict) and (unit.get("stream"), unit.get("fps"), unit.get("raw_size")) == (
+            "QVGA",
+            None,
+            None,
+        ):
+            out["rig"][side] = {k: v for k, v in unit.items() if k not in ("stream", "fps", "raw_size")}
     return out

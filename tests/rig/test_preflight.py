@@ -95,3 +95,16 @@ def test_the_documented_real_rig_campaign_loads_with_every_surface_taught():
     camp = Campaign.load(Path(__file__).parents[2] / "docs" / "examples" / "real-rig.yaml")
     rig = open_rig(camp)  # checks the taught surfaces; connects to nothing until entered
     assert rig.description["kind"] == "real" and len(camp.plan()) > 100
+
+
+def test_the_documented_mini_campaign_opens_mini_drivers():
+    from pathlib import Path
+
+    from gripforce.experiment.open_rig import open_rig
+    from gripforce.rig.tactile import GelSightMini
+
+    camp = Campaign.load(Path(__file__).parents[2] / "docs" / "examples" / "real-rig-mini.yaml")
+    rig = open_rig(camp)  # connects to nothing until entered
+    assert isinstance(rig.left, GelSightMini) and isinstance(rig.right, GelSightMini)
+    assert rig.description["sensors"] == {"left": "gelsight_mini", "right": "gelsight_mini"}
+    assert rig.left.calibration.output_size == (320, 240)

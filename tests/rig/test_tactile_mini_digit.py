@@ -187,7 +187,13 @@ def test_digit_errors_name_the_device():
 
 def test_the_campaigns_sensor_picks_the_driver():
     class Unit:
-        source, calibration, stream, fps = "D20576", SensorCalibration(output_size=(240, 320)), "QVGA", None
+        source, calibration, stream, fps, raw_size = (
+            "D20576",
+            SensorCalibration(output_size=(240, 320)),
+            "QVGA",
+            None,
+            None,
+        )
 
     assert isinstance(open_sensor("digit", Unit()), Digit)
     assert isinstance(open_sensor("gelsight_mini", Unit()), GelSightMini)

@@ -110,6 +110,11 @@ class SensorSource(ConfigModel):
     fps: within(1, 120, int) | None = Field(
         None, description="A DIGIT's frame rate (one its stream offers); None: the stream's fastest."
     )
+    raw_size: tuple[within(16, 8192, int), within(12, 8192, int)] | None = Field(
+        None,
+        description="A GelSight Mini's camera frame (w, h) where the camera is set to another mode than its "
+        "native 3280 x 2464; None: the native size.",
+    )
 
 
 class RealRigConfig(ConfigModel):

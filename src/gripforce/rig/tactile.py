@@ -332,7 +332,7 @@ class GelSightMini(Device):
         if self._unit is not None:
             return self._unit.rectify(raw_bgr)
         out = self.spec.crop_resize(raw_bgr, tuple(self.calibration.output_size))
-        if self.calibration.flip != "none" and self.calibration.flip != "horizontal":
+        if self.calibration.flip != "none":
             out = cv2.flip(out, _FLIP[self.calibration.flip])
         return cv2.cvtColor(out, cv2.COLOR_BGR2RGB)
 
@@ -440,11 +440,12 @@ _DIGIT_STREAMS = {"QVGA": {"resolution": (320, 240)}, "VGA": {"resolution": (640
 
 
 def open_sensor(name: str, unit: Any) -> Device:
-    """The driver of sensor model ``name`` for one jaw's unit (a campaign's ``SensorSource``)."""
+    """The driver of sensor model ``name`` for one jaw's unit (a campaign's ``SensorSource``:
+    ``source``, ``calibration``, ``stream``, ``fps``, ``raw_size``)."""
     if name == "gelsight_r15":
         return GelSightR15(unit.source, unit.calibration)
     if name == "gelsight_mini":
-        return GelSightMini(unit.source, unit.calibration, raw_size=getattr(unit, "raw_size", None))
+        return GelSightMini(unit.source, unit.calibration, raw_size=unit.raw_size)
     if name == "digit":
         return Digit(unit.source, unit.stream, unit.fps, tuple(unit.calibration.output_size))
     raise DeviceError(f"sensor '{name}': no driver")
