@@ -189,3 +189,15 @@ def test_merge_refuses_datasets_of_different_sensors(tmp_path):
             add_trial(ds, 0 if name == "a" else 1)
     with pytest.raises(GripforceError, match="sensors differs"):
         merge_datasets(tmp_path / "out", [tmp_path / "a", tmp_path / "b"])
+
+
+def test_sim_render_renders_the_sensor_asked_for(tmp_path, capsys):
+    from gripforce.cli import main
+
+    argv = ["sim", "render", "--part", "gear", "--surface", "face", "--grip-force", "30", "--size", "64x48"]
+    assert main([*argv, "--out", str(tmp_path / "mini"), "--sensor", "gelsight_mini"]) == 0
+    assert json.loads((tmp_path / "mini" / "grip.json").read_text())["sensor"] == "gelsight_mini"
+    assert "on the gelsight_mini" in capsys.readouterr().out
+    assert main([*argv, "--out", str(tmp_path / "digit"), "--sensor", "digit"]) == 1
+    assert "the simulated rig has no DIGIT" in capsys.readouterr().err
+    assert not (tmp_path / "digit").exists()

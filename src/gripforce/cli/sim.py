@@ -14,19 +14,27 @@ from gripforce.cli.options import parse_size
 from gripforce.errors import GripforceError
 
 
-def _render_size(size: str | None, run: Path | None, data: Path | None) -> tuple[int, int]:
-    if size is not None:
-        return parse_size(size, "--size", (16, 12))
+def _render_as(
+    size: str | None, sensor: str | None, run: Path | None, data: Path | None
+) -> tuple[tuple[int, int], str]:
+    """The frame size and sensor to render: as given, else the --run's or --data's, else the
+    R1.5 at 640 x 480."""
+    from gripforce.sensors import sensor_spec
+
+    own_size, own_sensor = (640, 480), "gelsight_r15"
     if run is not None:
         from gripforce.runs import Run
 
-        return Run.open(run).record.frame_size
-    if data is not None:
+        record = Run.open(run).record
+        own_size, own_sensor = record.frame_size, record.jaw_sensors["left"]
+    elif data is not None:
         from gripforce.data import Dataset
 
         with Dataset.open(data) as ds:
-            return ds.meta.image_width, ds.meta.image_height
-    return 640, 480
+            own_size, own_sensor = (ds.meta.image_width, ds.meta.image_height), ds.meta.sensors.left
+    chosen = sensor or own_sensor
+    sensor_spec(chosen)  # a clear error for a name that is none
+    return (parse_size(size, "--size", (16, 12)) if size is not None else own_size), chosen
 
 
 @sim_app.command("render")
@@ -53,6 +61,13 @@ def sim_render(
     data: Annotated[Path | None, typer.Option(help="Render at this dataset's image size.")] = None,
     seed: Annotated[int, typer.Option(help="Rig seed.")] = 0,
     shadow: Annotated[bool, typer.Option(help="Render taxim's shadows.")] = False,
+    sensor: Annotated[
+        str | None,
+        typer.Option(
+            help="gelsight_r15 or gelsight_mini on both jaws (default: the --run's or --data's, else the "
+            "R1.5).",
+        ),
+    ] = None,
 ) -> None:
     """Render one grip's image pair on the simulated rig, with its contact and slip force."""
     from gripforce.sim.config import OpticsConfig, SimConfig
@@ -62,12 +77,11 @@ def sim_render(
         raise GripforceError("give exactly one of --part NAME|FILE.yaml and --mesh FILE")
     spec = resolve_part(part, mesh)
     cfg = SimConfig(optics=OpticsConfig(shadow=shadow))
-    left, right, summary = render_grip(
-        spec, surface, y, z, theta, grip_force, _render_size(size, run, data), seed, cfg
-    )
+    frame_size, chosen = _render_as(size, sensor, run, data)
+    left, right, summary = render_grip(spec, surface, y, z, theta, grip_force, frame_size, seed, cfg, chosen)
     paths = write_snapshot(out, left, right, summary)
     console.print(
-        f"{spec.name} {surface} y={summary['y_mm']:g} z={summary['z_mm']:g} theta={theta:g} "
+        f"{spec.name} {surface} on the {chosen} y={summary['y_mm']:g} z={summary['z_mm']:g} theta={theta:g} "
         f"F_G={grip_force:g} N: "
         f"indentation {summary['left']['indentation_mm']:.2f} / {summary['right']['indentation_mm']:.2f} mm, "
         f"contact {summary['left']['contact_area_mm2']:.1f} / {summary['right']['contact_area_mm2']:.1f} mm² "

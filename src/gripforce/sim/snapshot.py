@@ -47,8 +47,10 @@ def render_grip(
     size: tuple[int, int] = (640, 480),
     seed: int = 0,
     cfg: SimConfig | None = None,
+    sensor: str = "gelsight_r15",
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """Grip ``part`` on the simulated rig and render both jaws: (left, right, summary).
+    """Grip ``part`` on the simulated rig with ``sensor`` on both jaws and render them: (left,
+    right, summary).
 
     ``y`` or ``z`` None takes the middle of the surface's pose range.
 
@@ -69,7 +71,9 @@ def render_grip(
         raise ConfigError(
             f"y = {y:g} mm, z = {z:g} mm: outside the pose range ({ranges}; leave y, z out for its middle)"
         )
-    world = SimWorld({part.name: part}, cfg, image_size=size, seed=seed)
+    world = SimWorld(
+        {part.name: part}, cfg, image_size=size, seed=seed, sensors={"left": sensor, "right": sensor}
+    )
     world.move_to(GripPoseCommand(part.name, face, y, z, theta))
     try:
         grip = world.do_grip(force)
@@ -78,6 +82,7 @@ def render_grip(
     summary = {
         "part": part.name,
         "face": face,
+        "sensor": sensor,
         "y_mm": y,
         "z_mm": z,
         "theta_deg": theta,
