@@ -108,3 +108,24 @@ def test_the_documented_mini_campaign_opens_mini_drivers():
     assert isinstance(rig.left, GelSightMini) and isinstance(rig.right, GelSightMini)
     assert rig.description["sensors"] == {"left": "gelsight_mini", "right": "gelsight_mini"}
     assert rig.left.calibration.output_size == (320, 240)
+
+
+def test_rig_snapshot_of_a_mini_takes_the_makers_crop(tmp_path, capsys):
+    with fake_real_rig(tmp_path) as (camp, _):
+        doc = yaml.safe_load(camp.read_text())
+        doc["rig"]["sensor"] = "gelsight_mini"
+        doc["rig"]["image_size"] = [320, 240]
+        for side in ("left_sensor", "right_sensor"):
+            doc["rig"][side]["calibration"] = {"flip": "none", "output_size": [320, 240]}
+            doc["rig"][side]["raw_size"] = [640, 480]  # the fake streams 640 x 480 frames
+        camp.write_text(yaml.safe_dump(doc))
+        assert main(["rig", "snapshot", str(camp), "--out", str(tmp_path / "cal")]) == 0
+        assert main(["rig", "snapshot", str(camp), "--out", str(tmp_path / "raw"), "--raw"]) == 0
+    cal = read_png(tmp_path / "cal" / "left.png", "cal")
+    raw = read_png(tmp_path / "raw" / "left.png", "raw")
+    assert cal.shape == (240, 320, 3) and raw.shape == (480, 640, 3)
+    # a seventh of every border cut: the frame counter's block in the raw corner is gone
+    assert raw[:20, :20].mean() != raw[200, 20].mean() and cal[:5, :5].mean() == pytest.approx(
+        cal[100, 5].mean(), abs=3
+    )
+    assert "wrote" in capsys.readouterr().out
