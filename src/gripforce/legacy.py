@@ -7,12 +7,15 @@ what runs and checkpoints recorded by earlier releases call by another name.
   campaigns had: ``grip.width_mm`` (always 30 mm; it decided nothing, and went when the
   simulated gripper came to close on the geometry), and no ``rig.part_files`` on a real rig
   that names none (the field came later), and no ``rig.sensor`` where it is the R1.5 (nor a
-  sensor unit's DIGIT stream or Mini camera mode at their defaults), so that datasets recorded before
+  sensor unit's DIGIT stream or Mini camera mode at their defaults, nor the simulated
+  units' seed and count at theirs), so that datasets recorded before
   still resume.
 - The simulated optics' ``frame_noise_sigma`` (white pixel noise, the only noise until the
   sensors' noise was fitted on real frames) is ``noise_white_sigma`` with no smooth noise.
 - A dataset's ``sensor`` held the sensor's title (``GelSight R1.5``) for both jaws; it is now
   ``sensors``, one name per jaw.
+- A simulated dataset's record of the simulator's constants (what a resume compares) holds no
+  ``optics.units`` where the units have no spread (the field came later).
 - ``report.json`` keyed its splits by their titles: :func:`gripforce.runs.results.read_report`
   reads those (it knows the titles).
 """
@@ -22,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["migrate_prior", "migrate_optics", "migrate_dataset_meta", "campaign_as_hashed"]
+__all__ = ["migrate_prior", "migrate_optics", "migrate_dataset_meta", "campaign_as_hashed", "sim_as_recorded"]
 
 
 def migrate_prior(args: Mapping[str, Any]) -> dict[str, Any]:
@@ -64,6 +67,9 @@ def campaign_as_hashed(data: dict[str, Any]) -> dict[str, Any]:
         out["rig"].pop("part_files", None)
     if out["rig"].get("sensor") == "gelsight_r15":  # the only sensor before the choice came
         out["rig"].pop("sensor")
+    if out["rig"].get("unit_seed", 0) is None and out["rig"].get("sensor_units") == 1:  # one unit, as before
+        out["rig"].pop("unit_seed")
+        out["rig"].pop("sensor_units")
     for side in ("left_sensor", "right_sensor"):  # a DIGIT's stream settings came with the DIGIT
         unit = out["rig"].get(side)
         if isinstance(unit, dict) and (unit.get("stream"), unit.get("fps"), unit.get("raw_size")) == (
@@ -73,3 +79,12 @@ def campaign_as_hashed(data: dict[str, Any]) -> dict[str, Any]:
         ):
             out["rig"][side] = {k: v for k, v in unit.items() if k not in ("stream", "fps", "raw_size")}
     return out
+
+
+def sim_as_recorded(dump: dict[str, Any], no_spread: dict[str, Any]) -> dict[str, Any]:
+    """The simulator's constants (``SimConfig.model_dump(mode="json")``) as a dataset records
+    them: without ``optics.units`` where it is ``no_spread`` (the default)."""
+    optics = dump.get("optics", {})
+    if optics.get("units") != no_spread:
+        return dump
+    return {**dump, "optics": {k: v for k, v in optics.items() if k != "units"}}

@@ -275,6 +275,63 @@ def bench_learn(
     console.print(f"plot: {out / 'learning.png'}")
 
 
+@bench_app.command("units")
+def bench_units(
+    run: Annotated[Path, typer.Option(help="Training run folder (of a simulated dataset).")],
+    out: Annotated[Path, typer.Option(help="Folder for the other units' recordings (resumed).")],
+    campaign: Annotated[
+        str, typer.Option(help="The campaign that recorded the run's dataset: a name (demo) or a YAML file.")
+    ] = "demo",
+    unit_seeds: Annotated[
+        list[int] | None,
+        typer.Option("--unit-seed", help="Seeds of the other units (repeatable); default 1001, 1002, 1003."),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """A run's unseen-part RMSE on sensor units it never saw, beside its own unit's and the baselines."""
+    from gripforce.cli.options import campaign_path
+    from gripforce.evaluation.units import units_bench
+    from gripforce.experiment.campaign import Campaign
+
+    camp = Campaign.load(campaign_path(campaign))
+    seeds = unit_seeds or [1001, 1002, 1003]
+    with progress_bar(transient=True) as bar:
+        task = bar.add_task("recording on other units", total=None)
+        rows = units_bench(
+            run,
+            camp,
+            seeds,
+            out,
+            say=(lambda _: None) if as_json else bar.console.print,
+            progress=lambda k, n: bar.update(task, completed=k, total=n),
+        )
+    if as_json:
+        print(json.dumps(rows, indent=2))
+        return
+    names = rows[0]["baseline_names"]
+    own = rows[0]["rmse_n"]
+    table = Table(
+        "sensor unit",
+        "RMSE [N]",
+        "/ own unit",
+        *(f"{w} [N]" for w in names.values()),
+        "label noise floor [N]",
+        title=f"{run} on {rows[0]['trials']} unseen-part trials, per sensor unit",
+    )
+    for r in rows:
+        floor = r["noise_floor_rmse_n"]
+        table.add_row(
+            r["unit"],
+            f"{r['rmse_n']:.2f}",
+            f"{r['rmse_n'] / own:.2f}",
+            *(f"{r['baselines'][b]:.2f}" for b in names),
+            f"{floor:.2f}" if floor is not None else "n/a",
+        )
+    console.print(table)
+    worst = max(r["rmse_n"] for r in rows[1:]) / own
+    console.print(f"worst unit it never saw: {worst:.2f}x its own unit's RMSE (goal: at most 1.15x)")
+
+
 @bench_app.command("calibrate")
 def bench_calibrate(
     run: Annotated[Path, typer.Option(help="Training run folder.")],

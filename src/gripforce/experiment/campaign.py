@@ -57,6 +57,16 @@ class SimulatedRigConfig(ConfigModel):
         description="The tactile sensor, one name for both jaws or {left: ..., right: ...}: gelsight_r15 or "
         "gelsight_mini (the DIGIT has no simulator; docs/sensors.md).",
     )
+    unit_seed: Seed | None = Field(
+        None,
+        description="Seed of the simulated sensor units' appearance (docs/sensors.md, 'Sensor units'); "
+        "None: the rig seed. Another seed records the same grips, labels included, on other units.",
+    )
+    sensor_units: within(1, 64, int) = Field(
+        1,
+        description="How many units each jaw's sensor is drawn as; each trial is recorded on one of them, "
+        "fixed by its seed (train on several to be robust to the unit in hand).",
+    )
     image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field(
         (640, 480), description="Rendered image size (w, h), px."
     )

@@ -40,7 +40,8 @@ def open_rig(campaign: Campaign) -> Rig:
     """The rig a campaign names, not yet connected (use it with ``with``)."""
     if isinstance(campaign.rig, SimulatedRigConfig):
         from gripforce import __version__
-        from gripforce.sim.config import SimConfig
+        from gripforce.legacy import sim_as_recorded
+        from gripforce.sim.config import SimConfig, UnitRange
         from gripforce.sim.devices import SimArm, SimGripper, SimTactile, SimWorld
 
         cfg = validate_part(SimConfig, campaign.rig.sim, campaign.source, ("rig", "sim"))
@@ -50,13 +51,17 @@ def open_rig(campaign: Campaign) -> Rig:
             image_size=tuple(campaign.rig.image_size),
             seed=campaign.rig.seed,
             sensors=campaign.rig.jaw_sensors(),
+            unit_seed=campaign.rig.unit_seed,
+            units=campaign.rig.sensor_units,
         )
         description = {
             "kind": "simulated",
             "simulator": f"gripforce {__version__}",
             "seed": campaign.rig.seed,
             "sensors": campaign.rig.jaw_sensors(),
-            "sim": cfg.model_dump(mode="json"),
+            "unit_seed": campaign.rig.seed if campaign.rig.unit_seed is None else campaign.rig.unit_seed,
+            "sensor_units": campaign.rig.sensor_units,
+            "sim": sim_as_recorded(cfg.model_dump(mode="json"), UnitRange().model_dump(mode="json")),
         }
         return Rig(
             SimArm(world),

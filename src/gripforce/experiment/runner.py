@@ -19,7 +19,7 @@ an arm out of its normal state or an arm that cannot retreat ends the campaign a
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -268,10 +268,15 @@ def run_campaign(
     part: PlanSlice | None = None,
     progress: Callable[[PlannedTrial, TrialStatus | None, int, int], None] | None = None,
     rig: Rig | None = None,
+    roles: Collection[str] | None = None,
 ) -> CampaignReport:
     """Run (or resume) the trials of ``part`` of the plan (its shard, cut to its limit; default
-    all) into ``out``."""
-    plan, shard_total = (part or PlanSlice()).select(campaign.plan())
+    all) into ``out``; with ``roles``, only the planned trials of those roles (``validation``:
+    the unseen parts' trials, the same ones the whole plan draws)."""
+    full = campaign.plan()
+    if roles is not None:
+        full = [t for t in full if t.role in roles]
+    plan, shard_total = (part or PlanSlice()).select(full)
     report = CampaignReport(planned=len(plan), shard_total=shard_total)
     rig = rig or open_rig(campaign)
     with rig, open_campaign_dataset(out, campaign, rig) as ds:

@@ -14,6 +14,7 @@ from gripforce.sim.config import OpticsConfig, SimConfig
 from gripforce.sim.devices import SimArm, SimGripper, SimTactile, SimWorld
 from gripforce.sim.grip import SIDES, height_map
 from gripforce.sim.shapes import builtin_parts
+from gripforce.sim.unit import SensorUnit
 
 __all__ = ["bench_sim"]
 
@@ -63,7 +64,7 @@ def _one_setting(size: tuple[int, int], shadow: bool, trials: int, batch: int) -
     }
     # the same images rendered `batch` trials at a time (2 * batch maps per taxim call)
     stack = np.stack((maps * ((2 * batch) // len(maps) + 1))[: 2 * batch])
-    offsets = np.zeros((stack.shape[0], 3))
+    offsets = [SensorUnit((0.0, 0.0, 0.0))] * stack.shape[0]
     rng = np.random.default_rng(0)
     world.renderer.render(stack, offsets, rng)  # JIT for this batch shape
     t0 = time.perf_counter()

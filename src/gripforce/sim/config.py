@@ -12,7 +12,7 @@ from gripforce.legacy import migrate_optics
 from gripforce.sensors import NoiseModel, SensorSpec
 from gripforce.sim.shapes import Material
 
-__all__ = ["GelConfig", "SlipConfig", "PullConfig", "OpticsConfig", "MaterialPrior", "SimConfig"]
+__all__ = ["GelConfig", "SlipConfig", "PullConfig", "UnitRange", "OpticsConfig", "MaterialPrior", "SimConfig"]
 
 
 class GelConfig(ConfigModel):
@@ -73,6 +73,57 @@ class PullConfig(ConfigModel):
     )
 
 
+class UnitRange(ConfigModel):
+    """How far a simulated sensor unit's appearance lies from the calibration's unit: each unit
+    draws each factor uniformly from its range (per colour channel for the gains). The default,
+    no spread, is the calibration's unit. No two real units look alike, but one real unit per
+    sensor model is at hand here: the ranges are stated, not fitted (docs/sensors.md, "Sensor
+    units")."""
+
+    background_gain: tuple[within(0.5, 2.0), within(0.5, 2.0)] = Field(
+        (1.0, 1.0), description="Gain on the background frame's level, per channel (illumination)."
+    )
+    contrast_gain: tuple[within(0.5, 2.0), within(0.5, 2.0)] = Field(
+        (1.0, 1.0),
+        description="Gain on the contact's difference from the background, per channel (gel, LEDs).",
+    )
+    noise_scale: tuple[within(0.1, 10.0), within(0.1, 10.0)] = Field(
+        (1.0, 1.0), description="Factor on both noise stds (the camera's noise level)."
+    )
+    noise_length_scale: tuple[within(0.1, 10.0), within(0.1, 10.0)] = Field(
+        (1.0, 1.0), description="Factor on the smooth noise's length (its spectrum)."
+    )
+
+    @model_validator(mode="after")
+    def _ordered(self) -> UnitRange:
+        check_ordered(self, "background_gain", "contrast_gain", "noise_scale", "noise_length_scale")
+        return self
+
+    @classmethod
+    def typical(cls) -> UnitRange:
+        """The spread ``gripforce bench units`` draws other units from by default: illumination
+        +-10 %, contrast +-15 %, noise level and length 0.7x-1.5x (stated, not fitted)."""
+        return cls(
+            background_gain=(0.9, 1.1),
+            contrast_gain=(0.85, 1.15),
+            noise_scale=(0.7, 1.5),
+            noise_length_scale=(0.7, 1.5),
+        )
+
+    @property
+    def spread(self) -> bool:
+        """Whether units differ by more than their background offset."""
+        return any(
+            lo != hi or lo != 1.0
+            for lo, hi in (
+                self.background_gain,
+                self.contrast_gain,
+                self.noise_scale,
+                self.noise_length_scale,
+            )
+        )
+
+
 class OpticsConfig(ConfigModel):
     """Rendering with taxim (render.py)."""
 
@@ -84,6 +135,10 @@ class OpticsConfig(ConfigModel):
     shadow: StrictBool = Field(False, description="Render taxim's shadows (slower; about 3x on CPU).")
     jaw_offset_sigma: within(0, 0.2) = Field(
         0.02, description="Std of each jaw's fixed RGB offset of the background (0..1 scale)."
+    )
+    units: UnitRange = Field(
+        default_factory=UnitRange,
+        description="The spread of the simulated sensor units' appearance (default: none beyond the offset).",
     )
     noise_white_sigma: within(0, 0.1) | None = Field(
         None,

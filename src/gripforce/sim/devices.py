@@ -31,6 +31,7 @@ from gripforce.sim.force_mode import PullPhysics
 from gripforce.sim.grip import SIDES, GripPose, SimulatedGrip, height_map, simulate_grip
 from gripforce.sim.render import TaximRenderer
 from gripforce.sim.shapes import PartSpec, Side
+from gripforce.sim.unit import draw_units
 
 __all__ = ["SimWorld", "SimArm", "SimGripper", "SimTactile", "trial_seed"]
 
@@ -51,6 +52,8 @@ class SimWorld:
         image_size: tuple[int, int] = (640, 480),
         seed: int = 0,
         sensors: Mapping[Side, str] | None = None,
+        unit_seed: int | None = None,
+        units: int = 1,
     ) -> None:
         self.parts = parts
         self.cfg = cfg or SimConfig()
@@ -60,8 +63,10 @@ class SimWorld:
         self.sensors = {side: sensor_spec(names[side]) for side in SIDES}
         renderers = {spec.name: TaximRenderer(self.cfg.optics, spec) for spec in self.sensors.values()}
         self.renderers = {side: renderers[self.sensors[side].name] for side in SIDES}
-        jaw_rng = np.random.default_rng([seed, 7])  # each sensor's fixed background offset
-        self.jaw_offsets = {side: jaw_rng.normal(0.0, self.cfg.optics.jaw_offset_sigma, 3) for side in SIDES}
+        self.units = draw_units(
+            self.sensors, self.cfg.optics, seed if unit_seed is None else unit_seed, units
+        )
+        """Each jaw's sensor units; a trial is recorded on one of them (:meth:`unit_index`)."""
         self.pose: GripPoseCommand | None = None
         self.grip: SimulatedGrip | None = None
         self.physics: PullPhysics | None = None
@@ -108,6 +113,11 @@ class SimWorld:
         self.physics = None
         self._frames = {}
 
+    def unit_index(self) -> int:
+        """Which of the jaws' units the current trial is recorded on: fixed by the trial's seed
+        (so shards and resumed campaigns agree), unit 0 before the first grip."""
+        return 0 if self.current_seed is None else self.current_seed % len(self.units["left"])
+
     @property
     def renderer(self) -> TaximRenderer:
         """The renderer of both jaws (they carry one sensor model)."""
@@ -124,12 +134,13 @@ class SimWorld:
                 maps = np.full((2, h, w), NO_CONTACT_MM, np.float32)
             else:
                 maps = np.stack([height_map(self.grip, s, w, h) for s in SIDES])
-            offsets = np.stack([self.jaw_offsets[s] for s in SIDES])
+            k = self.unit_index()
+            units = [self.units[s][k] for s in SIDES]
             if self.renderers["left"] is self.renderers["right"]:
-                images = list(self.renderers["left"].render(maps, offsets, self.rng))
+                images = list(self.renderers["left"].render(maps, units, self.rng))
             else:
                 images = [
-                    self.renderers[s].render(maps[i : i + 1], offsets[i : i + 1], self.rng)[0]
+                    self.renderers[s].render(maps[i : i + 1], units[i : i + 1], self.rng)[0]
                     for i, s in enumerate(SIDES)
                 ]
             self._frames = dict(zip(SIDES, images))

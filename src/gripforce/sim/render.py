@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from collections.abc import Sequence
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,9 @@ import numpy as np
 from gripforce.errors import GripforceError
 from gripforce.sensors import SENSORS, SensorSpec
 from gripforce.sim.config import OpticsConfig
+from gripforce.sim.contact import NO_CONTACT_MM
 from gripforce.sim.noise import noise_field, scaled
+from gripforce.sim.unit import SensorUnit
 
 __all__ = ["TaximRenderer", "taxim_params"]
 
@@ -68,22 +71,42 @@ class TaximRenderer:
         self.cfg = cfg
         self.sensor = sensor
         self._taxim: Any = None
+        self._backgrounds: dict[tuple[int, int], np.ndarray] = {}
 
     def _backend(self) -> Any:
         if self._taxim is None:
             self._taxim = _taxim_for(self.sensor, self.cfg.backend, *self.cfg.render_scales(self.sensor))
         return self._taxim
 
+    def _background(self, h: int, w: int) -> np.ndarray:
+        """The rendered background frame (no contact, no noise) at ``h`` x ``w``, 0..1."""
+        key = (h, w)
+        if key not in self._backgrounds:
+            flat = np.full((1, h, w), NO_CONTACT_MM, np.float32)
+            self._backgrounds[key] = np.asarray(self._backend().render(flat, with_shadow=self.cfg.shadow))[0]
+        return self._backgrounds[key]
+
     def render(
-        self, height_maps: np.ndarray, jaw_offsets: np.ndarray, rng: np.random.Generator
+        self, height_maps: np.ndarray, units: Sequence[SensorUnit], rng: np.random.Generator
     ) -> np.ndarray:
-        """``height_maps`` (n, h, w) float32 mm and ``jaw_offsets`` (n, 3) in 0..1 -> (n, h, w, 3) uint8
-        RGB."""
+        """``height_maps`` (n, h, w) float32 mm, one :class:`~gripforce.sim.unit.SensorUnit` per
+        map -> (n, h, w, 3) uint8 RGB: the unit's gains on the background and on the contact's
+        difference from it, its offset, and its noise."""
         raw = np.asarray(
             self._backend().render(height_maps, with_shadow=self.cfg.shadow)
         )  # (n, h, w, 3) in 0..1
+        if not all(u.gains_are_one for u in units):
+            bg = self._background(*raw.shape[1:3])
+            bg_gain = np.array([u.background_gain for u in units], np.float32)[:, None, None, :]
+            contrast = np.array([u.contrast_gain for u in units], np.float32)[:, None, None, :]
+            raw = bg * bg_gain + (raw - bg) * contrast
         assert self.sensor.calibration_size is not None
         scale = self.sensor.calibration_size[0] / raw.shape[2]
-        noise = noise_field(scaled(self.cfg.noise(self.sensor), scale), raw.shape, rng)
-        noisy = raw + jaw_offsets[:, None, None, :] + noise
+        models = [u.noise or self.cfg.noise(self.sensor) for u in units]
+        if all(m == models[0] for m in models):  # one draw for the batch, as the simulator always made it
+            noise = noise_field(scaled(models[0], scale), raw.shape, rng)
+        else:
+            noise = np.stack([noise_field(scaled(m, scale), raw.shape[1:], rng) for m in models])
+        offsets = np.array([u.offset for u in units])
+        noisy = raw + offsets[:, None, None, :] + noise
         return np.clip(np.rint(noisy * 255.0), 0, 255).astype(np.uint8)

@@ -31,6 +31,7 @@ from gripforce.sim.config import OpticsConfig
 from gripforce.sim.contact import NO_CONTACT_MM
 from gripforce.sim.noise import NoiseScales, fit_noise, noise_scales
 from gripforce.sim.render import TaximRenderer
+from gripforce.sim.unit import SensorUnit
 
 __all__ = [
     "DEPTH_BINS",
@@ -192,7 +193,7 @@ def validate(
     h, w = pack.background.shape[:2]
     gel = np.asarray(gel_dome(w, h, sensor))
     out = []
-    no_offset = np.zeros((2, 3))
+    plain = [SensorUnit((0.0, 0.0, 0.0))] * 2  # the calibration's unit, no offset
     for k, i in enumerate(chosen):
         rng = np.random.default_rng(seed + i)
         centre = (float(pack.centres_px[i][0]), float(pack.centres_px[i][1]))
@@ -202,7 +203,7 @@ def validate(
                 np.full((h, w), NO_CONTACT_MM, np.float32),
             ]
         )
-        pressed, background = renderer.render(maps, no_offset, rng)
+        pressed, background = renderer.render(maps, plain, rng)
         real = measure(pack.frames[i], pack.background, centre, contact_px=pack.radii_px[i])
         rendered = measure(
             pressed, background, centre, halo_ring_px=real.radius_px, contact_px=pack.radii_px[i]
