@@ -89,3 +89,18 @@ def test_bench_units_scores_the_run_on_units_it_never_saw(tiny_run, learn_data, 
         assert len(ds) == 9 and set(ds.splits()) == {"validation"}
     with pytest.raises(ConfigError, match="other units than the run's own"):
         units_bench(tiny_run, campaign, [1], tmp_path / "units")
+
+
+def test_the_demos_campaign_on_another_sensor_and_several_units():
+    from gripforce.demo import campaign_overrides, shipped
+
+    assert campaign_overrides() is None  # the shipped campaign, as it is
+    base = Campaign.load(shipped("gripforce.campaigns", "demo.yaml"))
+    over = campaign_overrides("gelsight_mini", 4)
+    camp = Campaign.model_validate({**base.model_dump(), **over})
+    camp.source = base.source  # its part files lie beside the shipped campaign, as run_demo sets it
+    assert camp.name == "demo-gelsight-mini-4-units"
+    assert camp.rig.jaw_sensors()["left"] == "gelsight_mini" and camp.rig.sensor_units == 4
+    assert SimConfig.model_validate(camp.rig.sim).optics.units == UnitRange.typical()
+    assert camp.plan()[0].grip == base.plan()[0].grip  # the same grips
+    assert camp.fingerprint() != base.fingerprint()  # a dataset of its own

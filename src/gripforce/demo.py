@@ -17,7 +17,7 @@ from gripforce.config import load_config
 from gripforce.errors import GripforceError
 from gripforce.runs.results import EvaluationReport, SplitKind
 
-__all__ = ["DemoResult", "run_demo", "shipped"]
+__all__ = ["DemoResult", "campaign_overrides", "run_demo", "shipped"]
 
 
 def shipped(package: str, name: str) -> Path:
@@ -35,6 +35,24 @@ class DemoResult:
     compare: Path
     served: Path
     onnx: Path
+
+
+def campaign_overrides(sensor: str = "gelsight_r15", sensor_units: int = 1) -> dict[str, Any] | None:
+    """The demo campaign's fields for another simulated sensor and several sensor units (drawn
+    from :meth:`~gripforce.sim.config.UnitRange.typical`); None for the shipped campaign."""
+    if sensor == "gelsight_r15" and sensor_units == 1:
+        return None
+    from gripforce.experiment.campaign import Campaign
+    from gripforce.sim.config import UnitRange
+
+    rig = Campaign.load(shipped("gripforce.campaigns", "demo.yaml")).rig.model_dump()
+    name = "demo" + ("" if sensor == "gelsight_r15" else f"-{sensor.replace('_', '-')}")
+    rig["sensor"] = sensor
+    if sensor_units > 1:
+        name += f"-{sensor_units}-units"
+        optics = {**rig["sim"].get("optics", {}), "units": UnitRange.typical().model_dump(mode="json")}
+        rig.update(sensor_units=sensor_units, sim={**rig["sim"], "optics": optics})
+    return {"name": name, "rig": rig}
 
 
 def run_demo(

@@ -19,24 +19,27 @@ def demo(
         str,
         typer.Option(help="The simulated tactile sensor on both jaws: gelsight_r15 or gelsight_mini."),
     ] = "gelsight_r15",
+    sensor_units: Annotated[
+        int,
+        typer.Option(
+            min=1,
+            max=64,
+            help="Record on this many simulated sensor units, drawn from the typical spread "
+            "(docs/sensors.md).",
+        ),
+    ] = 1,
 ) -> None:
     """The main job: simulate, train both models, evaluate on unseen parts, report, export (minutes)."""
     import time
 
-    from gripforce.demo import run_demo, summary_lines
+    from gripforce.demo import campaign_overrides, run_demo, summary_lines
     from gripforce.runs import Run
 
     def progress():
         return progress_bar(indent="      ", transient=True)
 
     t0 = time.monotonic()
-    overrides = None
-    if sensor != "gelsight_r15":  # the shipped campaign's rig, on another sensor
-        from gripforce.demo import shipped
-        from gripforce.experiment.campaign import Campaign
-
-        rig = Campaign.load(shipped("gripforce.campaigns", "demo.yaml")).rig.model_dump()
-        overrides = {"name": f"demo-{sensor.replace('_', '-')}", "rig": {**rig, "sensor": sensor}}
+    overrides = campaign_overrides(sensor, sensor_units)
     result = run_demo(
         out, lambda line: console.print(line, highlight=False), progress, campaign_overrides=overrides
     )
