@@ -12,6 +12,7 @@ reopens the source a bounded number of times; every frame is timestamped when it
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from collections.abc import Callable
@@ -222,7 +223,48 @@ def _is_device_path(source: str) -> bool:
     return source.isdigit() or source.startswith(("/", ".", "http://", "https://", "rtsp://", "file:"))
 
 
-class GelSightMini(Device):
+class _ThreadedSensor(Device):
+    """A sensor read through a :class:`_Grabber`: warm-up frames dropped after opening, a bounded
+    wait for every frame, the frame's size checked, the source released on every exit."""
+
+    name: str
+    timeout_s: float
+    warmup_frames: int
+    max_age_s: float = 0.5
+    _grabber: _Grabber | None = None
+
+    def _start(self, read: Callable[[], np.ndarray | None], release: Callable[[], None]) -> None:
+        self._grabber = _Grabber(read, release, self.name)
+        try:
+            for _ in range(self.warmup_frames):  # exposure and white balance settle in the first frames
+                self._next()
+        except DeviceError:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        if self._grabber is not None:  # the grabber's thread releases the source
+            self._grabber.stop(self.timeout_s)
+            self._grabber = None
+
+    def _grab(self, size: tuple[int, int], fix: str) -> tuple[np.ndarray, float]:
+        """The next frame (BGR) and its arrival time; it must be ``size`` (w, h), else an error
+        that says how to ``fix`` it."""
+        if self._grabber is None:
+            raise NotConnectedError(f"{self.name}: not connected")
+        raw, stamp = self._grabber.next(self.timeout_s, self.max_age_s)
+        if (raw.shape[1], raw.shape[0]) != size:
+            raise DeviceError(
+                f"{self.name}: delivers {raw.shape[1]}x{raw.shape[0]} frames, expected {size[0]}x{size[1]} "
+                f"({fix})"
+            )
+        return raw, stamp
+
+    def _next(self) -> tuple[np.ndarray, float]:
+        raise NotImplementedError
+
+
+class GelSightMini(_ThreadedSensor):
     """One GelSight Mini, the USB camera it is (a TactileSensor; a context manager).
 
     ``source``: a device index, a path (/dev/v4l/by-id/..., /dev/videoN, a recorded video
@@ -248,16 +290,12 @@ class GelSightMini(Device):
         from gripforce.sensors import SENSORS
 
         self.spec = SENSORS["gelsight_mini"]
-        self.source, self.calibration = (
-            source,
-            calibration or SensorCalibration(output_size=self.spec.output_size),
-        )
+        self.source = source
+        self.calibration = calibration or SensorCalibration(output_size=self.spec.output_size, flip="none")
         self.raw_size = tuple(raw_size or self.spec.native_size)
         self.warmup_frames, self.timeout_s, self.stale_frames = warmup_frames, timeout_s, stale_frames
         self.max_age_s = max_age_s
         self.name = f"GelSight Mini {source}"
-        self._cap: cv2.VideoCapture | None = None
-        self._grabber: _Grabber | None = None
         self._last: np.ndarray | None = None
         self._repeats = 0
         self._unit = (
@@ -270,42 +308,23 @@ class GelSightMini(Device):
         device = self.source if _is_device_path(self.source) else find_camera(self.source)
         src: int | str = int(device) if device.isdigit() else device
         ms = int(self.timeout_s * 1000)
-        cap = cv2.VideoCapture(
-            src, cv2.CAP_ANY, [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv2.CAP_PROP_READ_TIMEOUT_MSEC, ms]
-        )
+        # OpenCV's own read timeout is the backstop that frees a blocked read after ours has fired:
+        # a stall is reported as a DeviceTimeout by the grabber, not as the end of the stream
+        params = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv2.CAP_PROP_READ_TIMEOUT_MSEC, 2 * ms + 1000]
+        cap = cv2.VideoCapture(src, cv2.CAP_ANY, params)
         if not cap.isOpened():
             cap.release()
             raise DeviceError(f"{self.name}: cannot open {device} (missing, or busy with another program?)")
-        self._cap = cap
 
         def grab() -> np.ndarray | None:
             ok, frame = cap.read()
             return frame if ok else None
 
-        self._grabber = _Grabber(grab, cap.release, self.name)
         self._last, self._repeats = None, 0
-        try:
-            for _ in range(self.warmup_frames):  # exposure and white balance settle in the first frames
-                self._next()
-        except DeviceError:
-            self.close()
-            raise
-
-    def close(self) -> None:
-        self._cap = None  # released by the grabber's thread
-        if self._grabber is not None:
-            self._grabber.stop(self.timeout_s)
-            self._grabber = None
+        self._start(grab, cap.release)
 
     def _next(self) -> tuple[np.ndarray, float]:
-        if self._grabber is None:
-            raise NotConnectedError(f"{self.name}: not connected")
-        raw, stamp = self._grabber.next(self.timeout_s, self.max_age_s)
-        if (raw.shape[1], raw.shape[0]) != self.raw_size:
-            raise DeviceError(
-                f"{self.name}: delivers {raw.shape[1]}x{raw.shape[0]} frames, expected {self.raw_size[0]}x"
-                f"{self.raw_size[1]} (set the camera's resolution, or the sensor unit's raw_size)"
-            )
+        raw, stamp = self._grab(self.raw_size, "set the camera's resolution, or the sensor unit's raw_size")
         if self._last is not None and np.array_equal(raw, self._last):
             self._repeats += 1
             if self._repeats >= self.stale_frames:
@@ -337,7 +356,7 @@ class GelSightMini(Device):
         return cv2.cvtColor(out, cv2.COLOR_BGR2RGB)
 
 
-class Digit(Device):
+class Digit(_ThreadedSensor):
     """One DIGIT through ``digit-interface`` (a TactileSensor; a context manager), by serial.
 
     The stream is QVGA (320 x 240; 60 or 30 fps) or VGA (640 x 480; 30 or 15 fps); the library
@@ -359,8 +378,6 @@ class Digit(Device):
         self.timeout_s, self.warmup_frames = timeout_s, warmup_frames
         self.name = f"DIGIT {serial}"
         self._digit_class = digit_class
-        self._dev: Any = None
-        self._grabber: _Grabber | None = None
         res = _DIGIT_STREAMS[stream]["resolution"]
         self.upright_size = (res[1], res[0])
         self.output_size = tuple(output_size or self.upright_size)
@@ -390,37 +407,20 @@ class Digit(Device):
             )
         try:
             dev = cls(self.serial)  # finds the device by serial (udev)
+        except Exception as exc:  # digit-interface raises bare Exceptions: missing, busy
+            raise DeviceError(f"{self.name}: {exc}") from None
+        try:
             dev.connect()
             dev.set_resolution(cls.STREAMS[self.stream])
             dev.set_fps(fps)
-        except Exception as exc:  # digit-interface raises bare Exceptions: missing, busy
+        except Exception as exc:
+            with contextlib.suppress(Exception):  # release what was opened; the first error is the one
+                dev.disconnect()
             raise DeviceError(f"{self.name}: {exc}") from None
-        self._dev = dev
-        self._grabber = _Grabber(dev.get_frame, dev.disconnect, self.name)
-        try:
-            for _ in range(self.warmup_frames):
-                self._next()
-        except DeviceError:
-            self.close()
-            raise
-
-    def close(self) -> None:
-        self._dev = None  # disconnected by the grabber's thread
-        if self._grabber is not None:
-            self._grabber.stop(self.timeout_s)
-            self._grabber = None
+        self._start(dev.get_frame, dev.disconnect)
 
     def _next(self) -> tuple[np.ndarray, float]:
-        if self._grabber is None:
-            raise NotConnectedError(f"{self.name}: not connected")
-        raw, stamp = self._grabber.next(self.timeout_s, 0.5)
-        if (raw.shape[1], raw.shape[0]) != self.upright_size:
-            raise DeviceError(
-                f"{self.name}: delivers {raw.shape[1]}x{raw.shape[0]} frames, expected "
-                f"{self.upright_size[0]}x"
-                f"{self.upright_size[1]} for its {self.stream} stream"
-            )
-        return raw, stamp
+        return self._grab(self.upright_size, f"its {self.stream} stream")
 
     def read(self) -> Frame:
         """The next frame, RGB uint8 at ``output_size``, with its arrival time."""
