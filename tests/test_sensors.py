@@ -201,3 +201,12 @@ def test_sim_render_renders_the_sensor_asked_for(tmp_path, capsys):
     assert main([*argv, "--out", str(tmp_path / "digit"), "--sensor", "digit"]) == 1
     assert "the simulated rig has no DIGIT" in capsys.readouterr().err
     assert not (tmp_path / "digit").exists()
+
+
+def test_evaluate_refuses_a_dataset_of_another_sensor(tiny_run, mini_data):
+    from gripforce.evaluation.evaluate import evaluate_run
+
+    with pytest.raises(
+        GripforceError, match=r"recorded with GelSight Mini on both jaws, but .* trained on GelSight R1.5"
+    ):
+        evaluate_run(tiny_run, mini_data)

@@ -124,8 +124,15 @@ def evaluate_run(
     spec = PreprocessSpec.model_validate(infos[0]["preprocess"])
     label_params = LabelParams.model_validate(infos[0]["labels"])
     with Dataset.open(data) as ds:
-        cache = build_cache(ds, tuple(spec.input_size), check_labels=check_labels)
         meta = ds.meta
+        if meta.sensors.model_dump() != folder.record.jaw_sensors:
+            from gripforce.sensors import describe_jaws
+
+            raise GripforceError(
+                f"{data}: recorded with {describe_jaws(meta.sensors.model_dump())}, but {run} was trained on "
+                f"{describe_jaws(folder.record.jaw_sensors)}: a model scores only frames of its own sensor"
+            )
+        cache = build_cache(ds, tuple(spec.input_size), check_labels=check_labels)
     step("predicting the held-out folds")
     record, cv = folder.record, folder.cv()  # each read once
     ev = Evaluation(
@@ -135,7 +142,8 @@ def evaluate_run(
         f_min_n=label_params.f_min_n,
         info=_provenance(
             record, cv, data, cache, spec, meta.rig, (meta.image_width, meta.image_height), infos
-        ),
+        )
+        | {"sensors": meta.sensors.model_dump()},
         histories={int(i["fold"]): folder.fold(int(i["fold"])).read_history() for i in infos},
     )
     dev = resolve_device(device)

@@ -31,6 +31,7 @@ from gripforce.evaluation.render import (
 from gripforce.legacy import migrate_prior
 from gripforce.runs import Run
 from gripforce.runs.results import EvaluationReport, SplitKind, SplitResult
+from gripforce.sensors import describe_jaws
 
 __all__ = ["Comparison", "WrittenReport", "write_report", "compare_runs", "provenance"]
 
@@ -114,6 +115,10 @@ _PRIOR = {
 _KEPT = {"last": "the last", "inner": "lowest inner-validation error"}
 
 
+_R15_JAWS = {"left": "gelsight_r15", "right": "gelsight_r15"}
+"""The sensors of a report from before the choice: the R1.5 on both jaws."""
+
+
 def provenance(info: dict[str, Any]) -> list[tuple[str, str]]:
     """What was evaluated on what, as (label, value) pairs in words (Markdown and HTML alike)."""
     cfg = migrate_prior(info["config"])
@@ -128,7 +133,7 @@ def provenance(info: dict[str, Any]) -> list[tuple[str, str]]:
         (
             "dataset",
             f"{info['dataset']} (fingerprint {info['data_fingerprint'][:16]}, {info['rig']} rig, "
-            f"images {w}x{h})",
+            f"{describe_jaws(info.get('sensors') or _R15_JAWS)}, images {w}x{h})",
         ),
         (
             "trained on",
