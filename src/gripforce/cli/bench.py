@@ -295,7 +295,7 @@ def bench_units(
 
     camp = Campaign.load(campaign_path(campaign))
     seeds = unit_seeds or [1001, 1002, 1003]
-    with progress_bar(transient=True) as bar:
+    with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("recording on other units", total=None)
         rows = units_bench(
             run,

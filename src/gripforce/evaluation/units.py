@@ -87,8 +87,23 @@ def units_bench(
             roles=("validation",),
             progress=(lambda _t, _s, k, n: progress(k, n)) if progress is not None else None,
         )
+        _same_labels(data, dest)
         rows.append(_row(f"unit {seed}", seed, _unseen(run, dest), dest))
     return rows
+
+
+def _same_labels(own: Path, other: Path) -> None:
+    """The other unit's trials carry the labels of the same grips on the run's own unit: only
+    the images may differ. The simulated F/T noise is drawn after the frames from the trial's
+    one random stream, so this holds while every unit's rendering draws as many numbers."""
+    with Dataset.open(own) as a, Dataset.open(other) as b:
+        labels = {r.grip.key: r.outcome.f_max_n for r in a.trials(split="validation")}
+        differ = [r.grip.key for r in b.trials() if labels.get(r.grip.key) != r.outcome.f_max_n]
+    if differ:
+        raise ConfigError(
+            f"bench units: {other}: {len(differ)} trials' labels differ from the same grips' in {own} "
+            f"(e.g. {differ[0]}): the units would not be compared on the same labels"
+        )
 
 
 def _unseen(run: Path, data: Path) -> SplitResult:
