@@ -59,7 +59,7 @@ class NoiseModel:
     """A unit's frame-to-frame noise, at the calibration's frame size (0..1 scale): white noise
     beside a smooth component (white noise blurred by a Gaussian of ``smooth_length_px``) that
     real frames are mostly made of. Fitted by ``gripforce sim fit-noise`` on the even presses
-    of the sensor's calibration pack (docs/sensors.md, "Noise")."""
+    of the sensor's calibration pack (docs/simulator.md, "Calibrated on real frames")."""
 
     white_sigma: float
     smooth_sigma: float
@@ -173,7 +173,7 @@ SENSORS: dict[str, SensorSpec] = {
         crop_fraction=1 / 7,
         taxim_calibration="gelsight_mini",
         calibration_size=(640, 480),
-        ball_radius_mm=3.0,  # not shipped with the pack: fitted (docs/sensors.md)
+        ball_radius_mm=3.0,  # the pack does not say: fitted (docs/simulator.md)
         noise=NoiseModel(white_sigma=0.00090, smooth_sigma=0.00369, smooth_length_px=1.3),
         contact_scale=0.8,
         deform_blur_scale=1.0,
