@@ -104,3 +104,14 @@ def test_the_demos_campaign_on_another_sensor_and_several_units():
     assert SimConfig.model_validate(camp.rig.sim).optics.units == UnitRange.typical()
     assert camp.plan()[0].grip == base.plan()[0].grip  # the same grips
     assert camp.fingerprint() != base.fingerprint()  # a dataset of its own
+
+
+def test_bench_units_names_the_demos_variants_only_with_the_demo(tiny_run, tmp_path, capsys):
+    from gripforce.cli import main
+
+    argv = ["bench", "units", "--run", str(tiny_run), "--out", str(tmp_path / "u"), "--campaign", "quick"]
+    assert main([*argv, "--sensor-units", "4"]) == 1
+    assert "--sensor, --sensor-units: they name the demo's variants" in capsys.readouterr().err
+    assert main(argv) == 1  # the tiny run's dataset is not the quick campaign's
+    assert "was recorded by another campaign" in capsys.readouterr().err
+    assert not (tmp_path / "u").exists()

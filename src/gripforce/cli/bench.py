@@ -286,14 +286,32 @@ def bench_units(
         list[int] | None,
         typer.Option("--unit-seed", help="Seeds of the other units (repeatable); default 1001, 1002, 1003."),
     ] = None,
+    sensor: Annotated[
+        str, typer.Option(help="With --campaign demo: the sensor 'gripforce demo --sensor' recorded with.")
+    ] = "gelsight_r15",
+    sensor_units: Annotated[
+        int,
+        typer.Option(
+            min=1, max=64, help="With --campaign demo: the units 'gripforce demo --sensor-units' drew."
+        ),
+    ] = 1,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """A run's unseen-part RMSE on sensor units it never saw, beside its own unit's and the baselines."""
     from gripforce.cli.options import campaign_path
+    from gripforce.demo import campaign_overrides
+    from gripforce.errors import ConfigError
     from gripforce.evaluation.units import units_bench
     from gripforce.experiment.campaign import Campaign
 
     camp = Campaign.load(campaign_path(campaign))
+    overrides = campaign_overrides(sensor, sensor_units)
+    if overrides is not None:
+        if campaign != "demo":
+            raise ConfigError("--sensor, --sensor-units: they name the demo's variants; give --campaign demo")
+        source = camp.source
+        camp = Campaign.model_validate({**camp.model_dump(), **overrides})
+        camp.source = source
     seeds = unit_seeds or [1001, 1002, 1003]
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("recording on other units", total=None)
