@@ -29,6 +29,7 @@ from gripforce.metrics import INTERVAL_K_SIGMA, interval_half_width
 from gripforce.parts import SURFACES
 from gripforce.runs import Run
 from gripforce.scale_fit import calibrated_half_width
+from gripforce.sensors import describe_jaws
 
 # PyTorch, the fold checkpoints and the Ensemble are imported only for the torch backend: the
 # ONNX Runtime predictor of a rig PC loads neither torch nor any training code.
@@ -208,8 +209,6 @@ class Predictor:
 
     def frames_taken(self) -> str:
         """What frames this run takes, for an error about frames it refused."""
-        from gripforce.sensors import describe_jaws
-
         w, h = self.frame_size
         return f"this run takes {describe_jaws(self.sensors)} frames of {w}x{h}: frames of another sensor?"
 
@@ -228,8 +227,6 @@ class Predictor:
         (``gripforce calibrate``) is applied when the run has one; the prediction says whether.
         With ``sensor``, the frames' sensor model must be the run's (frames of another sensor
         look nothing alike; their size is checked either way)."""
-        from gripforce.sensors import describe_jaws
-
         if sensor is not None and any(sensor != self.sensors[s] for s in ("left", "right")):
             raise InputError(
                 f"sensor = {sensor!r}: this run was trained on {describe_jaws(self.sensors)} frames, not "

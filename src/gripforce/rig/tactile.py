@@ -32,7 +32,30 @@ __all__ = ["GelSightR15", "GelSightMini", "Digit", "find_camera", "open_sensor"]
 _FLIP = {"horizontal": 1, "vertical": 0, "both": -1}
 
 
-class GelSightR15(Device):
+class _Camera(Device):
+    """A camera-based sensor: ``read`` delivers the next frame through ``rectify``, ``read_raw``
+    as the device sends it; both RGB, with the frame's arrival time (monotonic s)."""
+
+    def _next(self) -> tuple[np.ndarray, float]:
+        """The next raw BGR frame and its arrival time."""
+        raise NotImplementedError
+
+    def rectify(self, raw_bgr: np.ndarray) -> np.ndarray:
+        """One raw BGR frame as the sensor delivers it: RGB at its output size."""
+        raise NotImplementedError
+
+    def read(self) -> Frame:
+        """The next frame, RGB uint8 at the output size, with its arrival time."""
+        raw, stamp = self._next()
+        return Frame(self.rectify(raw), stamp)
+
+    def read_raw(self) -> Frame:
+        """The next frame as the device delivers it (RGB; not cropped, resized or flipped)."""
+        raw, stamp = self._next()
+        return Frame(cv2.cvtColor(raw, cv2.COLOR_BGR2RGB), stamp)
+
+
+class GelSightR15(_Camera):
     """One R1.5 (a TactileSensor); a context manager."""
 
     def __init__(
@@ -71,16 +94,6 @@ class GelSightR15(Device):
         if self._cap is not None:
             self._cap.release()
             self._cap = None
-
-    def read(self) -> Frame:
-        """The next frame, RGB uint8 at the output size, with its arrival time (monotonic s)."""
-        raw, stamp = self._next()
-        return Frame(self.rectify(raw), stamp)
-
-    def read_raw(self) -> Frame:
-        """The next frame as the camera delivers it (RGB, not cropped, unwarped or flipped)."""
-        raw, stamp = self._next()
-        return Frame(cv2.cvtColor(raw, cv2.COLOR_BGR2RGB), stamp)
 
     def _next(self) -> tuple[np.ndarray, float]:
         if self._cap is None:
@@ -223,7 +236,7 @@ def _is_device_path(source: str) -> bool:
     return source.isdigit() or source.startswith(("/", ".", "http://", "https://", "rtsp://", "file:"))
 
 
-class _ThreadedSensor(Device):
+class _ThreadedSensor(_Camera):
     """A sensor read through a :class:`_Grabber`: warm-up frames dropped after opening, a bounded
     wait for every frame, the frame's size checked, the source released on every exit."""
 
@@ -259,9 +272,6 @@ class _ThreadedSensor(Device):
                 f"({fix})"
             )
         return raw, stamp
-
-    def _next(self) -> tuple[np.ndarray, float]:
-        raise NotImplementedError
 
 
 class GelSightMini(_ThreadedSensor):
@@ -335,16 +345,6 @@ class GelSightMini(_ThreadedSensor):
             self._repeats = 0
         self._last = raw
         return raw, stamp
-
-    def read(self) -> Frame:
-        """The next frame, RGB uint8 at ``calibration.output_size``, with its arrival time."""
-        raw, stamp = self._next()
-        return Frame(self.rectify(raw), stamp)
-
-    def read_raw(self) -> Frame:
-        """The next frame as the camera delivers it (RGB, uncropped)."""
-        raw, stamp = self._next()
-        return Frame(cv2.cvtColor(raw, cv2.COLOR_BGR2RGB), stamp)
 
     def rectify(self, raw_bgr: np.ndarray) -> np.ndarray:
         """The maker's crop and resize (or the unit's own crop and unwarp) of one BGR frame, RGB."""
@@ -422,17 +422,11 @@ class Digit(_ThreadedSensor):
     def _next(self) -> tuple[np.ndarray, float]:
         return self._grab(self.upright_size, f"its {self.stream} stream")
 
-    def read(self) -> Frame:
-        """The next frame, RGB uint8 at ``output_size``, with its arrival time."""
-        raw, stamp = self._next()
-        if (raw.shape[1], raw.shape[0]) != self.output_size:
-            raw = cv2.resize(raw, self.output_size, interpolation=cv2.INTER_AREA)
-        return Frame(cv2.cvtColor(raw, cv2.COLOR_BGR2RGB), stamp)
-
-    def read_raw(self) -> Frame:
-        """The next frame as the library delivers it (RGB, upright)."""
-        raw, stamp = self._next()
-        return Frame(cv2.cvtColor(raw, cv2.COLOR_BGR2RGB), stamp)
+    def rectify(self, raw_bgr: np.ndarray) -> np.ndarray:
+        """One upright BGR frame resized to ``output_size`` where that differs, RGB."""
+        if (raw_bgr.shape[1], raw_bgr.shape[0]) != self.output_size:
+            raw_bgr = cv2.resize(raw_bgr, self.output_size, interpolation=cv2.INTER_AREA)
+        return cv2.cvtColor(raw_bgr, cv2.COLOR_BGR2RGB)
 
 
 _DIGIT_STREAMS = {"QVGA": {"resolution": (320, 240)}, "VGA": {"resolution": (640, 480)}}

@@ -67,8 +67,14 @@ class PressFrames:
     def depth_mm(self, i: int) -> float:
         """The annotated press's depth: the cap of the ball through its contact circle."""
         assert self.sensor.ball_radius_mm is not None
-        r, a = self.sensor.ball_radius_mm, min(self.radii_px[i] * self.mm_per_px, self.sensor.ball_radius_mm)
-        return float(r - np.sqrt(r * r - a * a))
+        return cap_depth_mm(self.radii_px[i] * self.mm_per_px, self.sensor.ball_radius_mm)
+
+
+def cap_depth_mm(contact_radius_mm: float, ball_radius_mm: float) -> float:
+    """How deep a ball of ``ball_radius_mm`` presses when it cuts the gel in a circle of
+    ``contact_radius_mm``: R - sqrt(R^2 - a^2) (a circle wider than the ball: the whole ball)."""
+    a = min(contact_radius_mm, ball_radius_mm)
+    return float(ball_radius_mm - np.sqrt(ball_radius_mm**2 - a * a))
 
 
 def load_presses(sensor: SensorSpec = _R15) -> PressFrames:
@@ -100,8 +106,7 @@ def press_height_map(
     cx, cy = centre_px
     r = np.hypot(xx - cx, yy - cy) * mm
     R = sensor.ball_radius_mm
-    a = min(radius_px * mm, R)
-    depth = R - np.sqrt(R * R - a * a)
+    depth = cap_depth_mm(radius_px * mm, R)
     local_gel = float(gel_mm[int(round(cy)), int(round(cx))])
     cap = R - np.sqrt(np.clip(R * R - r * r, 0.0, None))
     return np.where(r < R, local_gel - depth + cap, NO_CONTACT_MM).astype(np.float32)
