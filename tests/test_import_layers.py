@@ -19,6 +19,7 @@ LAYERS = {  # bottom to top; modules of one layer may import each other, except 
     "data": 2,
     "runs": 2,
     "parts": 2,
+    "monitor": 2,
     "rig": 3,
     "sim": 3,
     "experiment": 4,

@@ -1,0 +1,231 @@
+"""``monitor`` and ``bench slip``: the slip monitor, live or on video files, and its benchmark."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterator
+from dataclasses import asdict
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from gripforce.cli._app import app, bench_app, console, progress_bar
+from gripforce.errors import GripforceError
+
+if TYPE_CHECKING:
+    from gripforce.monitor.slip import MonitorParams
+
+
+def _frame_json(frame) -> str:  # type: ignore[no-untyped-def]
+    body = {"index": frame.index, "time_s": round(frame.time_s, 4), "state": frame.state}
+    if frame.jaws is not None:
+        body["jaws"] = [asdict(s) for s in frame.jaws]
+    if frame.slip_since_s is not None:
+        body["slip_since_s"] = frame.slip_since_s
+    return json.dumps(body)
+
+
+@app.command("monitor")
+def monitor(
+    left: Annotated[Path | None, typer.Option(help="The left jaw's tactile video (AVI/MP4).")] = None,
+    right: Annotated[Path | None, typer.Option(help="The right jaw's tactile video.")] = None,
+    campaign: Annotated[
+        str | None, typer.Option(help="Watch a real rig's two sensors instead (campaign YAML).")
+    ] = None,
+    fps: Annotated[
+        float | None, typer.Option(min=1, help="Frame rate; default the video file's, or the sensor's.")
+    ] = None,
+    duration_s: Annotated[float, typer.Option(min=0.1, help="With --campaign: stop after this long.")] = 10.0,
+    every: Annotated[int, typer.Option(min=1, help="Print every Nth frame's state (changes always).")] = 25,
+    params: Annotated[
+        Path | None,
+        typer.Option(help="The monitor's settings (YAML), as 'bench slip --fit --write-params' writes."),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="One JSON line per frame.")] = False,
+) -> None:
+    """Watch a grip's two tactile streams and print the shear state; SLIP is raised when a stick
+    region collapses (docs/monitor.md)."""
+    from gripforce.monitor.slip import SlipMonitor
+    from gripforce.monitor.videos import video_fps, video_pair
+
+    if campaign is not None:
+        if left is not None or right is not None:
+            raise GripforceError("monitor: give --left and --right (videos) or --campaign (a rig), not both")
+        source, rate = _frames_from_rig(campaign, duration_s)
+    elif left is not None and right is not None:
+        source, rate = video_pair(left, right), (fps or video_fps(left))
+    else:
+        raise GripforceError(
+            "monitor: give --left and --right (two videos) or --campaign (a real rig's sensors)"
+        )
+    watcher = SlipMonitor(fps or rate, _params(params))
+    last = None
+    for a, b in source:
+        frame = watcher.update(a, b)
+        if as_json:
+            print(_frame_json(frame), flush=True)
+            continue
+        if frame.state != last or frame.index % every == 0:
+            console.print(_frame_line(frame), highlight=False, markup=False)
+        last = frame.state
+    if not as_json:
+        console.print(f"{frame.index + 1} frames: {frame.state.upper()}", highlight=False, markup=False)
+
+
+def _params(path: Path | None) -> MonitorParams:
+    from gripforce.config import load_config
+    from gripforce.monitor.slip import MonitorParams
+
+    return MonitorParams() if path is None else load_config(MonitorParams, path)
+
+
+def _frames_from_rig(
+    campaign: str, duration_s: float
+) -> tuple[Iterator[tuple[np.ndarray, np.ndarray]], float]:
+    """Both jaws' frames from a real rig's sensors for ``duration_s``, and their frame rate."""
+    from gripforce.cli.options import campaign_path
+    from gripforce.experiment.campaign import Campaign, RealRigConfig
+    from gripforce.rig.tactile import open_sensor
+    from gripforce.sensors import sensor_spec
+
+    rig = Campaign.load(campaign_path(campaign)).rig
+    if not isinstance(rig, RealRigConfig):
+        raise GripforceError(
+            "monitor --campaign: the campaign's rig is simulated, and the simulator renders no marker "
+            "gel to watch; give two recorded videos with --left and --right"
+        )
+    names = rig.jaw_sensors()
+    rate = min(sensor_spec(names[s]).native_fps for s in ("left", "right"))
+
+    def frames() -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        with (
+            open_sensor(names["left"], rig.left_sensor) as a,
+            open_sensor(names["right"], rig.right_sensor) as b,
+        ):
+            end = time.monotonic() + duration_s
+            while time.monotonic() < end:  # bounded: each read has the driver's own timeout
+                yield a.read().image, b.read().image
+
+    return frames(), rate
+
+
+def _frame_line(frame) -> str:  # type: ignore[no-untyped-def]
+    head = f"{frame.time_s:7.2f} s  frame {frame.index:5d}  {frame.state.upper():7s}"
+    if frame.jaws is None:
+        return head + "  waiting for the grip to settle"
+    jaws = "  ".join(
+        f"{side}: shift {s.shift_magnitude_px:4.1f} px rot {s.rotation_deg:+5.1f} deg "
+        f"stick {s.stick_ratio:4.2f} imprint {s.imprint_change:4.1f}"
+        for side, s in zip(("L", "R"), frame.jaws)
+    )
+    return f"{head}  {jaws}"
+
+
+@bench_app.command("slip")
+def bench_slip(
+    data: Annotated[
+        Path, typer.Option(help="A local copy of amitparag/Incipient-Slip-Detection (or its base_data).")
+    ],
+    fit: Annotated[
+        bool, typer.Option("--fit", help="Fit the thresholds on the training trials first, then score.")
+    ] = False,
+    split: Annotated[
+        str, typer.Option(help="The trials scored: validation (unseen objects) or training.")
+    ] = "validation",
+    workers: Annotated[int, typer.Option(min=1, max=64, help="Processes, one trial a task.")] = 2,
+    limit: Annotated[
+        int | None, typer.Option(min=1, help="Score only the first N trials (a smoke run).")
+    ] = None,
+    params: Annotated[
+        Path | None, typer.Option(help="The monitor's settings (YAML); default its own.")
+    ] = None,
+    write_params: Annotated[
+        Path | None, typer.Option(help="With --fit: write the fitted settings here (YAML).")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Score the slip monitor on the public GelSight Mini slip set, beside "never slips"."""
+    from functools import partial
+
+    from gripforce.monitor.bench import FPS, never_slips, over_trials, score
+    from gripforce.monitor.bench import bench_slip as run
+    from gripforce.monitor.fit import fit_thresholds, trial_features
+    from gripforce.monitor.slipset import find_trials
+
+    if split not in ("validation", "training"):
+        raise GripforceError(f"--split: '{split}': must be validation or training")
+    settings = _params(params)
+    say = (lambda _: None) if as_json else console.print
+    fitted = None
+    if fit:
+        train = find_trials(data, "training")
+        with progress_bar(detail=False, transient=True) as bar:
+            task = bar.add_task("recording the training trials' features", total=len(train))
+            records = over_trials(
+                partial(trial_features, params=settings, fps=FPS), train, workers, lambda _: bar.advance(task)
+            )
+        fitted = fit_thresholds(records, [t.slipped for t in train], settings, FPS)
+        settings = fitted.params
+        say(
+            f"fitted on {len(train)} training trials ({fitted.settings_tried} settings): "
+            f"stick_ratio_min {settings.stick_ratio_min}, imprint_change_max {settings.imprint_change_max}, "
+            f"hold_s {settings.hold_s} (training balanced accuracy {fitted.balanced_accuracy:.3f}, "
+            f"recall {fitted.recall:.3f}, {fitted.false_alarms_per_min:.3f} false alarms/min)"
+        )
+        if write_params is not None:
+            from gripforce.config import dump_config
+
+            say(f"wrote {dump_config(settings, write_params)}")
+    elif write_params is not None:
+        raise GripforceError("--write-params: it writes what --fit fitted; give --fit")
+    trials = find_trials(data, split)  # type: ignore[arg-type]
+    if limit is not None:
+        trials = trials[:limit]
+    with progress_bar(detail=False, transient=True) as bar:
+        task = bar.add_task(f"watching the {split} trials", total=len(trials))
+        results = run(trials, settings, workers, lambda _: bar.advance(task))
+    scores = [score("slip monitor", results), score("never slips", never_slips(results))]
+    cost = sum(r.update_ms * r.frames for r in results) / sum(r.frames for r in results)
+    if as_json:
+        print(
+            json.dumps(
+                {
+                    "split": split,
+                    "params": settings.model_dump(),
+                    "scores": [asdict(s) for s in scores],
+                    "update_ms": cost,
+                    "trials": [asdict(r) for r in results],
+                },
+                indent=2,
+            )
+        )
+        return
+    objects = len({r.key.split("/")[0] for r in results})
+    table = Table(
+        "monitor",
+        "balanced acc",
+        "slip precision",
+        "slip recall",
+        "false alarms / min",
+        "first alarm (median)",
+        title=f"{split}: {len(results)} trials of {objects} objects, {scores[0].slips} slipped",
+    )
+    for s in scores:
+        table.add_row(
+            s.name,
+            f"{s.balanced_accuracy:.3f}",
+            "n/a" if s.precision is None else f"{s.precision:.3f}",
+            f"{s.recall:.3f}",
+            f"{s.false_alarms_per_min:.3f}",
+            "n/a" if s.first_alarm_s_median is None else f"{s.first_alarm_s_median:.2f} s",
+        )
+    console.print(table)
+    console.print(f"monitor update, both jaws: {cost:.2f} ms a frame pair (one process)", highlight=False)
+    wrong = [r for r in results if r.alarmed != r.slipped]
+    for r in wrong:
+        what = "missed slip" if r.slipped else f"false alarm at frame {r.first_alarm}"
+        console.print(f"  wrong: {r.key} ({what}; {r.frames} frames)", highlight=False, markup=False)

@@ -1,0 +1,164 @@
+"""The slip monitor: both jaws' shear states frame by frame, and SLIP when a stick region collapses."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Annotated, Literal
+
+import cv2
+import numpy as np
+from pydantic import AfterValidator, Field, Strict
+
+from gripforce.config import ConfigModel, within
+from gripforce.monitor.markers import MarkerParams, MarkerTracker, MonitorError
+from gripforce.monitor.shear import JawShear, ShearParams, ShearState
+
+__all__ = ["MonitorParams", "MonitorFrame", "SlipMonitor", "State"]
+
+State = Literal["waiting", "stick", "slip"]
+
+
+def _above_zero(value: float) -> float:
+    if not value > 0:  # inf is allowed: it turns the criterion off
+        raise ValueError("must be > 0 (inf turns the criterion off)")
+    return value
+
+
+class MonitorParams(ConfigModel):
+    """The monitor's settings; times in seconds, so that they hold at any frame rate. The SLIP
+    thresholds' defaults are set from the physics, not fitted: ``gripforce bench slip --fit``
+    fits them on the slip set's training trials (docs/monitor.md)."""
+
+    settle_s: within(0.0, 60.0) = 0.2
+    """Unless armed by the caller, the monitor arms once both gels have been still this long."""
+    still_px: within(0.0, 100.0) = 0.3
+    """Still: the markers moved less than this (mean, px of a 320 x 240 frame) since the last frame."""
+    stick_ratio_min: within(0.0, 1.0) = 0.5
+    """SLIP when fewer than this share of a jaw's moved markers follow its rigid motion (half the
+    contact slipping, Cattaneo-Mindlin's collapse of the stick region); 0 turns it off ..."""
+    imprint_change_max: Annotated[float, Strict(), AfterValidator(_above_zero)] = 4.0
+    """... or the imprint changed by more than this (grey levels, 0..255) beyond what the gel's
+    motion explains (about 3x the frame-to-frame change of a still Mini gel); inf turns it off ..."""
+    hold_s: within(0.0, 10.0) = 0.12
+    """... for this long without a break (3 frames at 25 fps)."""
+    shear: ShearParams = Field(default_factory=ShearParams)
+    markers: MarkerParams = Field(default_factory=MarkerParams)
+
+
+@dataclass(frozen=True)
+class MonitorFrame:
+    """What the monitor says of one frame pair."""
+
+    index: int
+    time_s: float
+    state: State
+    jaws: tuple[ShearState, ShearState] | None
+    """Both jaws' shear states since the grip; None while waiting for the grip to settle."""
+    slip_since_s: float | None
+    """When SLIP was first raised (the time of the frame that completed ``hold_s``)."""
+
+
+@contextmanager
+def _jaw(side: str) -> Iterator[None]:
+    """Names the jaw in what the monitor refuses of its frame."""
+    try:
+        yield
+    except MonitorError as exc:
+        raise MonitorError(f"{side}: {exc}") from None
+
+
+def _gray(frame: np.ndarray) -> np.ndarray:
+    return frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
+
+
+class SlipMonitor:
+    """Watches two jaws' tactile streams from grip time on.
+
+    Feed it frame pairs (RGB as the sensor drivers deliver them, or grey; one size) with
+    :meth:`update`. It arms itself once both gels have settled after the grip, or when
+    :meth:`arm` is called (a rig calls it when the gripper reports the grip). SLIP, once
+    raised, stays raised until :meth:`arm` or :meth:`rearm` is called.
+    """
+
+    def __init__(self, fps: float, params: MonitorParams | None = None) -> None:
+        if not (fps > 0 and np.isfinite(fps)):
+            raise MonitorError(f"fps: {fps!r}: must be a finite number above 0")
+        self.fps = float(fps)
+        self.params = params = params or MonitorParams()
+        self._settle_frames = max(1, round(params.settle_s * fps))
+        self._hold_frames = max(1, round(params.hold_s * fps))
+        self._index = -1
+        self._jaws: list[JawShear] | None = None
+        self._settling: list[MarkerTracker] | None = None
+        self._last: list[np.ndarray] = []
+        self._still = 0
+        self._over = 0
+        self._slip_since: float | None = None
+
+    def arm(self, left: np.ndarray, right: np.ndarray) -> None:
+        """Takes this frame pair as the grip's reference and clears SLIP."""
+        p = self.params
+        jaws = []
+        for side, f in (("left", left), ("right", right)):
+            with _jaw(side):
+                jaws.append(JawShear(_gray(f), p.shear, p.markers))
+        self._jaws = jaws
+        self._over = 0
+        self._slip_since = None
+
+    def rearm(self) -> None:
+        """Forgets the grip: waits for the gels to settle again and arms then (clears SLIP)."""
+        self._jaws = None
+        self._settling = None
+        self._still = 0
+        self._over = 0
+        self._slip_since = None
+
+    @property
+    def armed(self) -> bool:
+        return self._jaws is not None
+
+    def _settled(self, grays: Sequence[np.ndarray]) -> bool:
+        if self._settling is None:
+            trackers = []
+            for side, g in zip(("left", "right"), grays):
+                with _jaw(side):
+                    trackers.append(MarkerTracker(g, self.params.markers))
+            self._settling = trackers
+            self._last = [t.positions.copy() for t in self._settling]
+            return False
+        moves = []
+        for k, (side, tracker, g) in enumerate(zip(("left", "right"), self._settling, grays)):
+            with _jaw(side):
+                tracker.update(g)
+            moves.append(float(np.linalg.norm(tracker.positions - self._last[k], axis=1).mean()))
+            self._last[k] = tracker.positions.copy()
+        self._still = self._still + 1 if max(moves) < self.params.still_px else 0
+        return self._still >= self._settle_frames
+
+    def update(self, left: np.ndarray, right: np.ndarray) -> MonitorFrame:
+        """The monitor's answer for the next frame pair."""
+        self._index += 1
+        t = self._index / self.fps
+        grays = [_gray(left), _gray(right)]
+        if self._jaws is None:
+            if not self._settled(grays):
+                return MonitorFrame(self._index, t, "waiting", None, None)
+            self.arm(*grays)
+        assert self._jaws is not None
+        with _jaw("left"):
+            left_state = self._jaws[0].update(grays[0])
+        with _jaw("right"):
+            right_state = self._jaws[1].update(grays[1])
+        states = (left_state, right_state)
+        p = self.params
+        over = any(
+            s.stick_ratio < p.stick_ratio_min or s.imprint_change > p.imprint_change_max for s in states
+        )
+        self._over = self._over + 1 if over else 0
+        if self._slip_since is None and self._over >= self._hold_frames:
+            self._slip_since = t
+        state: State = "slip" if self._slip_since is not None else "stick"
+        return MonitorFrame(self._index, t, state, states, self._slip_since)
