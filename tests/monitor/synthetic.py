@@ -56,3 +56,13 @@ def texture(cx: float, cy: float) -> Callable[[np.ndarray, np.ndarray], np.ndarr
         return 40 * np.exp(-r2 / (2 * 45.0**2)) * np.sin((xs - cx) / 5.0) * np.cos((ys - cy) / 7.0)
 
     return draw
+
+
+def press(cx: float, cy: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """An object pressed into the gel: the shading of a smooth dome of contact at (cx, cy)."""
+
+    def draw(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        dx, dy = xs - cx, ys - cy
+        return 50 * np.exp(-(dx**2 + dy**2) / (2 * 50.0**2)) * (1 + dx / 60.0)
+
+    return draw

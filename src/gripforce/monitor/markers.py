@@ -4,9 +4,11 @@ GelSight Minis (and R1.5s with a marker gel) carry a lattice of dark dots printe
 They move with the gel's surface, so their displacement since the grip is the gel's shear
 field (Yuan et al. 2015). They are found as dark blobs against the frame blurred at the
 marker spacing, and followed by nearest neighbour from the previous frame, bounded at under
-half the lattice spacing so that a marker never jumps to its neighbour. A shake moves the gel
-farther than that between two frames at 25 fps, so each marker's search starts where pyramidal
-Lucas-Kanade optical flow (OpenCV) carries it from the previous frame, not where it was.
+under half the lattice spacing so that a marker never jumps to its neighbour. A shake moves the
+gel about that far between two frames at 25 fps, so each marker's search starts where pyramidal
+Lucas-Kanade optical flow (OpenCV) carries it from the previous frame, not where it was. A jump
+of more than half a spacing in one frame cannot be told from its neighbour's on a regular
+lattice, and lands on it (a test shows it): the camera's frame rate must keep up with the shake.
 """
 
 from __future__ import annotations
@@ -44,10 +46,18 @@ def find_markers(gray: np.ndarray, params: MarkerParams | None = None) -> np.nda
     g = gray.astype(np.float32, copy=False)
     dark = cv2.GaussianBlur(g, (0, 0), params.background_sigma_px) - g
     mask = cv2.morphologyEx((dark > params.darker_by).astype(np.uint8), cv2.MORPH_OPEN, _KERNEL)
-    _, _, stats, centroids = cv2.connectedComponentsWithStats(mask)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask)
     area = stats[1:, cv2.CC_STAT_AREA]
     keep = (area >= params.min_area_px) & (area <= params.max_area_px)
-    return centroids[1:][keep].astype(np.float64)
+    # each blob's centroid weighted by how dark its pixels are: sub-pixel, where a binary
+    # mask's centroid moves in steps as the dot crosses pixel edges
+    ys, xs = np.nonzero(labels)
+    which = labels[ys, xs]
+    weight = dark[ys, xs] - params.darker_by
+    total = np.bincount(which, weight, count)[1:]
+    cx = np.bincount(which, weight * xs, count)[1:] / np.maximum(total, 1e-9)
+    cy = np.bincount(which, weight * ys, count)[1:] / np.maximum(total, 1e-9)
+    return np.stack([cx, cy], 1)[keep]
 
 
 _KERNEL = np.ones((3, 3), np.uint8)

@@ -118,8 +118,14 @@ class JawShear:
         self._history: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=params.window_frames + 1)
         self._history.append((self._shrink(reference), self.tracker.positions.copy()))
 
+    SMOOTH = 1.0
+    """The small frames' smoothing (Gaussian sigma, small frame's px)."""
+
     def _shrink(self, gray: np.ndarray) -> np.ndarray:
         small = cv2.resize(gray, self._small, interpolation=cv2.INTER_AREA).astype(np.float32)
+        # smoothed over a pixel, so that a sub-pixel warp interpolates it (a marker is about two
+        # pixels across at this size: unsmoothed, a shift of a quarter pixel reads as change)
+        small = cv2.GaussianBlur(small, (0, 0), self.SMOOTH)
         return small - small.mean()  # a change of exposure is not a change of contact
 
     def _spread(self, at: np.ndarray, disp: np.ndarray) -> np.ndarray:

@@ -38,9 +38,11 @@ class MonitorParams(ConfigModel):
     stick_ratio_min: within(0.0, 1.0) = 0.5
     """SLIP when fewer than this share of a jaw's moved markers follow its rigid motion (half the
     contact slipping, Cattaneo-Mindlin's collapse of the stick region); 0 turns it off ..."""
-    imprint_change_max: Annotated[float, Strict(), AfterValidator(_above_zero)] = 4.0
+    imprint_change_max: Annotated[float, Strict(), AfterValidator(_above_zero)] = 2.5
     """... or the imprint changed by more than this (grey levels, 0..255) beyond what the gel's
-    motion explains (about 3x the frame-to-frame change of a still Mini gel); inf turns it off ..."""
+    motion explains over the window (a still Mini gel: 0.35; the vendored training clip's shake:
+    up to 1.1; a synthetic gel moved rigidly by 2.5 deg and 5 px: 1.8; an object sliding 6 px a
+    frame over it: 6); inf turns it off ..."""
     hold_s: within(0.0, 10.0) = 0.12
     """... for this long without a break (3 frames at 25 fps)."""
     shear: ShearParams = Field(default_factory=ShearParams)
