@@ -118,8 +118,12 @@ def serve(
     timeout: Annotated[
         float, typer.Option(min=0.1, max=600, help="Request head and body must arrive within this, s.")
     ] = 10.0,
+    monitor_params: Annotated[
+        Path | None, typer.Option(help="The slip monitor's settings for /v1/monitor (YAML).")
+    ] = None,
 ) -> None:
-    """Serve grip decisions over HTTP (FastAPI); OpenAPI at /docs."""
+    """Serve grip decisions over HTTP (FastAPI; OpenAPI at /docs) and the slip monitor's stream
+    (WebSocket /v1/monitor)."""
     import uvicorn
 
     from gripforce.deploy.decision import DecisionRule
@@ -130,8 +134,17 @@ def serve(
         err_console.print(
             f"warning: serving on {host} without a token: anyone who reaches it can query the model"
         )
+    from gripforce.config import load_config
+    from gripforce.monitor import MonitorParams
+
+    watch = None if monitor_params is None else load_config(MonitorParams, monitor_params)
     pred = Predictor.load(run, backend, members=members)  # type: ignore[arg-type]
     app = create_app(
-        pred, token, int(max_body_mb * 1024 * 1024), DecisionRule(margin_n=margin), body_timeout_s=timeout
+        pred,
+        token,
+        int(max_body_mb * 1024 * 1024),
+        DecisionRule(margin_n=margin),
+        body_timeout_s=timeout,
+        monitor=watch,
     )
     uvicorn.Server(server_config(app, host, port, header_timeout_s=timeout, log_level="info")).run()

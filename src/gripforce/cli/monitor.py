@@ -20,15 +20,6 @@ if TYPE_CHECKING:
     from gripforce.monitor.slip import MonitorParams
 
 
-def _frame_json(frame) -> str:  # type: ignore[no-untyped-def]
-    body = {"index": frame.index, "time_s": round(frame.time_s, 4), "state": frame.state}
-    if frame.jaws is not None:
-        body["jaws"] = [asdict(s) for s in frame.jaws]
-    if frame.slip_since_s is not None:
-        body["slip_since_s"] = frame.slip_since_s
-    return json.dumps(body)
-
-
 @app.command("monitor")
 def monitor(
     left: Annotated[Path | None, typer.Option(help="The left jaw's tactile video (AVI/MP4).")] = None,
@@ -67,7 +58,7 @@ def monitor(
     for a, b in source:
         frame = watcher.update(a, b)
         if as_json:
-            print(_frame_json(frame), flush=True)
+            print(json.dumps(frame.as_dict()), flush=True)
             continue
         if frame.state != last or frame.index % every == 0:
             console.print(_frame_line(frame), highlight=False, markup=False)

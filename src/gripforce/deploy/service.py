@@ -6,6 +6,8 @@
                             ``grip_force_n``, ``surface``, ``part``, ``required_force_n``
     POST /v1/predict/raw    JSON: ``left``/``right`` = {"shape": [h, w, 3], "data": base64 of the
                             uint8 RGB bytes}, ...
+    WS   /v1/monitor        the slip monitor: frame pairs in, each one's shear state out
+                            (gripforce.deploy.monitor_stream)
     GET  /openapi.json, /docs
 
 It takes what ``gripforce predict`` takes and nothing else: 8-bit RGB PNGs (or raw RGB bytes)
@@ -30,7 +32,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import uvicorn
-from fastapi import Depends, FastAPI, File, Form, HTTPException, Request, UploadFile
+from fastapi import Depends, FastAPI, File, Form, HTTPException, Request, UploadFile, WebSocket
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field, Strict, create_model
@@ -40,7 +42,9 @@ from gripforce import __version__
 from gripforce.data.images import decode_png
 from gripforce.deploy.decision import DecisionRule
 from gripforce.deploy.decision import answer as decision_answer
+from gripforce.deploy.monitor_stream import MonitorStream
 from gripforce.deploy.predictor import MAX_GRIP_FORCE_N, InputError, Predictor
+from gripforce.monitor import MonitorParams
 from gripforce.parts import SURFACES
 from gripforce.sensors import SENSOR_NAMES
 
@@ -229,6 +233,12 @@ class _HeaderDeadline(H11Protocol):
         self._head_timer.cancel()
         self._arm()
 
+    def handle_websocket_upgrade(self, event: Any) -> None:
+        # the connection is the WebSocket's now (/v1/monitor has its own idle timeout); this
+        # timer would close it under the socket two seconds on
+        self._head_timer.cancel()
+        super().handle_websocket_upgrade(event)
+
     def connection_lost(self, exc: Exception | None) -> None:
         self._head_timer.cancel()
         super().connection_lost(exc)
@@ -379,8 +389,10 @@ def create_app(
     max_body_bytes: int = 8 * 1024 * 1024,
     rule: DecisionRule | None = None,
     body_timeout_s: float = 10.0,
+    monitor: MonitorParams | None = None,
 ) -> FastAPI:
-    """The service's app for ``predictor``; serve it with :func:`server_config`."""
+    """The service's app for ``predictor``; serve it with :func:`server_config`. ``monitor``: the
+    slip monitor's settings for /v1/monitor, whose sockets close after ``body_timeout_s`` idle."""
     service = _Service(predictor, token, rule or DecisionRule())
     app = FastAPI(
         title="gripforce",
@@ -402,4 +414,10 @@ def create_app(
 
     predict_raw.__annotations__["req"] = raw_request
     app.post("/v1/predict/raw", dependencies=guarded, responses=_ERRORS)(predict_raw)
+    stream = MonitorStream(token, monitor, idle_timeout_s=body_timeout_s)
+
+    async def monitor_stream(websocket: WebSocket) -> None:
+        await stream(websocket)
+
+    app.websocket("/v1/monitor")(monitor_stream)
     return app

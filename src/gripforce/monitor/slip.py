@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
-from typing import Annotated, Literal
+from dataclasses import asdict, dataclass
+from typing import Annotated, Any, Literal
 
 import cv2
 import numpy as np
@@ -60,6 +60,15 @@ class MonitorFrame:
     """Both jaws' shear states since the grip; None while waiting for the grip to settle."""
     slip_since_s: float | None
     """When SLIP was first raised (the time of the frame that completed ``hold_s``)."""
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain JSON types, as ``gripforce monitor --json`` prints and the service streams."""
+        body: dict[str, Any] = {"index": self.index, "time_s": round(self.time_s, 4), "state": self.state}
+        if self.jaws is not None:
+            body["jaws"] = [asdict(s) for s in self.jaws]
+        if self.slip_since_s is not None:
+            body["slip_since_s"] = round(self.slip_since_s, 4)
+        return body
 
 
 @contextmanager
