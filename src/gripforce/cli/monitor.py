@@ -116,6 +116,11 @@ def _frame_line(frame) -> str:  # type: ignore[no-untyped-def]
     return f"{head}  {jaws}"
 
 
+def _figure(value: float) -> str:
+    """n/a where the trials scored hold no slip (recall) or no wiggle (false alarms)."""
+    return "n/a" if np.isnan(value) else f"{value:.3f}"
+
+
 @bench_app.command("slip")
 def bench_slip(
     data: Annotated[
@@ -208,10 +213,10 @@ def bench_slip(
     for s in scores:
         table.add_row(
             s.name,
-            f"{s.balanced_accuracy:.3f}",
+            _figure(s.balanced_accuracy),
             "n/a" if s.precision is None else f"{s.precision:.3f}",
-            f"{s.recall:.3f}",
-            f"{s.false_alarms_per_min:.3f}",
+            _figure(s.recall),
+            _figure(s.false_alarms_per_min),
             "n/a" if s.first_alarm_s_median is None else f"{s.first_alarm_s_median:.2f} s",
         )
     console.print(table)

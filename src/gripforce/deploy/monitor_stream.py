@@ -34,8 +34,9 @@ from gripforce.monitor.markers import MonitorError
 
 __all__ = ["MonitorStream", "MAX_SIDE_PX"]
 
-MAX_SIDE_PX = 4096
-"""The largest frame side taken (a frame pair of 4096 x 4096 RGB is 100 MB)."""
+MAX_SIDE_PX = 1280
+"""The largest frame side taken: a pair of 1280 x 1280 RGB frames is 9.8 MB, within uvicorn's
+16 MiB limit on a WebSocket message (a Mini's native frame is 640 x 480)."""
 
 
 class _Refused(Exception):

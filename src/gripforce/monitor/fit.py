@@ -26,8 +26,8 @@ __all__ = ["trial_features", "replay", "FitResult", "fit_thresholds"]
 
 STICK_GRID = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
 """0.0 turns the stick-ratio criterion off."""
-IMPRINT_GRID = (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 14.0, float("inf"))
-"""inf turns the imprint criterion off."""
+IMPRINT_GRID = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, float("inf"))
+"""Grey levels (a still Mini gel: 0.35); inf turns the imprint criterion off."""
 HOLD_GRID_S = (0.04, 0.08, 0.12, 0.2, 0.32)
 
 
