@@ -3,7 +3,7 @@
 GelSight Minis (and R1.5s with a marker gel) carry a lattice of dark dots printed on the gel.
 They move with the gel's surface, so their displacement since the grip is the gel's shear
 field (Yuan et al. 2015). They are found as dark blobs against the frame blurred at the
-marker spacing, and followed by nearest neighbour from the previous frame, bounded at under
+marker spacing, and followed by nearest neighbour from the previous frame, bounded at
 under half the lattice spacing so that a marker never jumps to its neighbour. A shake moves the
 gel about that far between two frames at 25 fps, so each marker's search starts where pyramidal
 Lucas-Kanade optical flow (OpenCV) carries it from the previous frame, not where it was. A jump
