@@ -117,7 +117,8 @@ def _space_file(tmp: Path) -> Path:
 
 
 CASES = [(p, _load_campaign) for p in _shipped("gripforce.campaigns")] + [
-    (ROOT / "docs/examples/real-rig.yaml", _load_campaign)
+    (ROOT / "docs/examples/real-rig.yaml", _load_campaign),
+    (ROOT / "docs/examples/real-rig-robotiq.yaml", _load_campaign),
 ]
 CASES += [(p, _load_train) for p in _shipped("gripforce.configs")]
 CASES += [(p, _load_part) for p in sorted((ROOT / "src/gripforce/parts/builtin").glob("*.yaml"))]

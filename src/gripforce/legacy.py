@@ -16,6 +16,9 @@ what runs and checkpoints recorded by earlier releases call by another name.
   ``sensors``, one name per jaw.
 - A simulated dataset's record of the simulator's constants (what a resume compares) holds no
   ``optics.units`` where the units have no spread (the field came later).
+- A real rig's gripper was a WSG-50 named by ``rig.gripper_host`` and ``rig.gripper_port``; it is
+  ``rig.gripper: {kind: wsg50, host, port}`` beside the Robotiq, and a campaign's fingerprint
+  hashes a WSG-50 as those two fields, so that its datasets still resume.
 - ``report.json`` keyed its splits by their titles: :func:`gripforce.runs.results.read_report`
   reads those (it knows the titles).
 """
@@ -25,7 +28,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["migrate_prior", "migrate_optics", "migrate_dataset_meta", "campaign_as_hashed", "sim_as_recorded"]
+__all__ = [
+    "migrate_prior",
+    "migrate_optics",
+    "migrate_dataset_meta",
+    "migrate_rig_gripper",
+    "campaign_as_hashed",
+    "sim_as_recorded",
+]
 
 
 def migrate_prior(args: Mapping[str, Any]) -> dict[str, Any]:
@@ -60,11 +70,31 @@ _SENSOR_TITLES = {"GelSight R1.5": "gelsight_r15"}
 """The titles datasets stored before the sensor was a choice (there was one)."""
 
 
+def migrate_rig_gripper(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A real rig's settings with ``gripper_host``/``gripper_port`` read as a WSG-50's ``gripper``."""
+    out = dict(data)
+    if "gripper_host" in out or "gripper_port" in out:
+        if "gripper" in out:
+            raise ValueError("rig: give gripper, or the older gripper_host and gripper_port, not both")
+        out["gripper"] = {
+            "kind": "wsg50",
+            "host": out.pop("gripper_host", None),
+            "port": out.pop("gripper_port", 1000),
+        }
+        if out["gripper"]["host"] is None:
+            raise ValueError("rig.gripper_port: needs gripper_host too")
+    return out
+
+
 def campaign_as_hashed(data: dict[str, Any]) -> dict[str, Any]:
     """A campaign's JSON (``Campaign.model_dump(mode="json")``) as its fingerprint hashes it."""
     out = {**data, "grip": {**data["grip"], "width_mm": 30.0}, "rig": dict(data["rig"])}
     if out["rig"].get("kind") == "real" and not out["rig"].get("part_files"):
         out["rig"].pop("part_files", None)
+    gripper = out["rig"].get("gripper")
+    if isinstance(gripper, dict) and gripper.get("kind") == "wsg50":  # the only gripper before the choice
+        del out["rig"]["gripper"]
+        out["rig"]["gripper_host"], out["rig"]["gripper_port"] = gripper["host"], gripper["port"]
     if out["rig"].get("sensor") == "gelsight_r15":  # the only sensor before the choice came
         out["rig"].pop("sensor")
     if out["rig"].get("unit_seed", 0) is None and out["rig"].get("sensor_units") == 1:  # one unit, as before

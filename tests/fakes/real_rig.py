@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 from tests.fakes.mjpeg import FakeMJPEG
+from tests.fakes.robotiq import FakeRobotiqModbus, FakeRobotiqModel, FakeRobotiqUrcap
 from tests.fakes.ur_controller import FakeURController
 from tests.fakes.wsg50 import FakeWSG50
 
@@ -29,14 +30,36 @@ def next_host() -> str:
     return next(_hosts)
 
 
+GRIPPERS = ("wsg50", "robotiq-modbus", "robotiq-urcap")
+
+
+def _gripper(kind: str) -> tuple[object, object, dict[str, object]]:
+    """(the gripper's state to steer, the server to close, the campaign's rig.gripper)."""
+    if kind == "wsg50":
+        wsg = FakeWSG50()
+        return wsg, wsg, {"kind": "wsg50", "host": "127.0.0.1", "port": wsg.port}
+    model = FakeRobotiqModel(part_width_mm=30.0)
+    if kind == "robotiq-modbus":  # RTU frames over TCP: an RS-485 gateway's way
+        server: object = FakeRobotiqModbus(model)
+        link = {"link": "modbus-rtu", "host": "127.0.0.1"}
+    else:
+        server = FakeRobotiqUrcap(model)
+        link = {"link": "urcap-socket", "host": "127.0.0.1"}
+    config = {"kind": "robotiq", **link, "port": server.port, "timeout_s": 0.5, "motion_timeout_s": 3.0}
+    return model, server, config
+
+
 @contextlib.contextmanager
-def fake_real_rig(folder: Path, slip_force_n: float = 12.0, **campaign: object):
-    """Yields (campaign file, {"arm", "gripper", "left", "right"}); every fake closed afterwards."""
+def fake_real_rig(folder: Path, slip_force_n: float = 12.0, gripper: str = "wsg50", **campaign: object):
+    """Yields (campaign file, {"arm", "gripper", "gripper_link", "left", "right"}); every fake
+    closed afterwards. ``gripper``: one of GRIPPERS ("gripper" is then the WSG-50's fake, or
+    the Robotiq's state machine behind its link's server, "gripper_link")."""
     with contextlib.ExitStack() as stack:
         arm = stack.enter_context(FakeURController(next_host(), slip_force_n=slip_force_n, noise_n=0.2))
-        gripper, left, right = FakeWSG50(), FakeMJPEG(), FakeMJPEG()
-        for fake in (gripper, left, right):
-            stack.callback(fake.close)
+        state, server, gripper_config = _gripper(gripper)
+        left, right = FakeMJPEG(), FakeMJPEG()
+        for fake in (server, left, right):
+            stack.callback(fake.close)  # type: ignore[attr-defined]
         doc = {
             "name": "real-fakes",
             "rig": {
@@ -48,18 +71,18 @@ def fake_real_rig(folder: Path, slip_force_n: float = 12.0, **campaign: object):
                     "approach_mm": 10,
                     "retreat_mm": 10,
                 },
-                "gripper_host": "127.0.0.1",
-                "gripper_port": gripper.port,
+                "gripper": gripper_config,
                 "grip_widths_mm": {"gear": {"face": 30.0}},
                 "left_sensor": {"source": left.url},
                 "right_sensor": {"source": right.url},
             },
             "parts": [{"name": "gear", "surfaces": ["face"]}],
-            "grip": {"forces_n": [20, 40]},
+            # a 2F-85 opens to 85 mm, not to the WSG-50's 110
+            "grip": {"forces_n": [20, 40], **({} if gripper == "wsg50" else {"opening_mm": 60.0})},
             "profile": {"f0_n": 2.0, "df_n": 1.0, "dt_s": 0.04},
             "limits": {"force_cap_n": 30.0, "abort_force_n": 40.0, "dz_mm": 2.0, "speed_limit_mm_s": 20},
             **campaign,
         }
         path = folder / "real.yaml"
         path.write_text(yaml.safe_dump(doc))
-        yield path, {"arm": arm, "gripper": gripper, "left": left, "right": right}
+        yield path, {"arm": arm, "gripper": state, "gripper_link": server, "left": left, "right": right}

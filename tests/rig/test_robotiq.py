@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import re
 import time
+from pathlib import Path
 
 import pytest
+import yaml
 
+from gripforce.errors import GripforceError
 from gripforce.rig.base import DeviceError, DeviceTimeout, Gripper
 from gripforce.rig.robotiq import (
     FAULTS,
@@ -178,3 +182,91 @@ def test_nonsense_answers_are_refused():
             driver.state()
     finally:
         urcap.close()
+
+
+EXAMPLE = Path(__file__).parents[2] / "docs" / "examples" / "real-rig-robotiq.yaml"
+
+
+def test_the_documented_robotiq_campaign_opens_a_robotiq_with_the_datasheets_map():
+    from gripforce.experiment.campaign import Campaign
+    from gripforce.experiment.open_rig import open_rig
+
+    rig = open_rig(Campaign.load(EXAMPLE))  # connects to nothing until entered
+    assert isinstance(rig.gripper, Robotiq) and isinstance(rig.gripper.link, UrcapLink)
+    assert rig.gripper.link.port == 63352
+    assert rig.description["gripper"] == "Robotiq 2F-85 at URCap socket 192.168.1.10:63352"
+    assert rig.description["grip_force_map"]["calibrated"] is False
+
+
+def _campaign_with(tmp_path, gripper: dict, **grip) -> Path:
+    doc = yaml.safe_load(EXAMPLE.read_text())
+    doc["rig"]["gripper"] = gripper
+    doc["grip"].update(grip)
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def test_a_measured_force_map_is_the_one_used_and_recorded(tmp_path):
+    from gripforce.experiment.campaign import Campaign
+    from gripforce.experiment.open_rig import open_rig
+
+    table = {"registers": [0, 128, 255], "newtons": [22.0, 122.0, 229.0], "source": "gauge, 2026-12-01"}
+    cfg = {"kind": "robotiq", "link": "modbus-rtu", "serial_port": "/dev/ttyUSB0", "force_map": table}
+    rig = open_rig(Campaign.load(_campaign_with(tmp_path, cfg)))
+    assert rig.gripper.force_map.to_register(122.0) == 128
+    assert rig.description["grip_force_map"] == {**table, "calibrated": True}
+    assert rig.description["gripper"] == "Robotiq 2F-85 at Modbus RTU /dev/ttyUSB0"
+
+
+@pytest.mark.parametrize(
+    "gripper, says",
+    [
+        ({"kind": "robotiq", "link": "urcap-socket"}, "link urcap-socket: give host"),
+        (
+            {"kind": "robotiq", "link": "modbus-rtu", "host": "10.0.0.2", "serial_port": "/dev/ttyUSB0"},
+            "link modbus-rtu: give serial_port (an RS-485 adapter) or host (a gateway), one",
+        ),
+        ({"kind": "robotiq", "link": "rs232", "host": "h"}, "link"),
+        ({"kind": "robotic", "host": "h"}, "rig.gripper.kind must be 'wsg50' or 'robotiq'"),
+        (
+            {
+                "kind": "robotiq",
+                "link": "urcap-socket",
+                "host": "h",
+                "force_map": {"registers": [0, 255], "newtons": [50, 40], "source": "x"},
+            },
+            "newtons must increase",
+        ),
+    ],
+)
+def test_a_bad_gripper_config_is_refused_by_name(tmp_path, gripper, says):
+    from gripforce.experiment.campaign import Campaign
+
+    with pytest.raises(GripforceError, match=re.escape(says)):
+        Campaign.load(_campaign_with(tmp_path, gripper))
+
+
+def test_the_opening_must_lie_within_the_stroke_and_old_wsg_fields_still_load(tmp_path):
+    from gripforce.experiment.campaign import Campaign
+    from gripforce.experiment.open_rig import open_rig
+
+    wide = _campaign_with(tmp_path, {"kind": "robotiq", "link": "urcap-socket", "host": "h"}, opening_mm=110)
+    with pytest.raises(
+        GripforceError,
+        match="grip.opening_mm = 110: beyond the Robotiq 2F-85 at URCap socket h:63352's 85 mm stroke",
+    ):
+        open_rig(Campaign.load(wide))
+    doc = yaml.safe_load(EXAMPLE.read_text())
+    del doc["rig"]["gripper"]
+    doc["rig"].update(gripper_host="192.168.1.20", gripper_port=1000)
+    old = tmp_path / "old.yaml"
+    old.write_text(yaml.safe_dump(doc))
+    camp = Campaign.load(old)
+    assert camp.rig.gripper.kind == "wsg50" and camp.rig.gripper.host == "192.168.1.20"
+    doc["rig"]["gripper"] = {"kind": "wsg50", "host": "192.168.1.20"}
+    old.write_text(yaml.safe_dump(doc))
+    with pytest.raises(
+        GripforceError, match="give gripper, or the older gripper_host and gripper_port, not both"
+    ):
+        Campaign.load(old)

@@ -70,6 +70,12 @@ def data_info(
         f"{describe_jaws(info['sensors'])}, "
         f"images {info['image_size'][0]}x{info['image_size'][1]}, schema v{info['schema_version']}"
     )
+    if info["grip_force_map"] is not None:  # F_G went through a register table: say which
+        console.print(
+            f"grip force F_G set through {info['gripper']}'s force map: {info['grip_force_map']['source']}",
+            highlight=False,
+            markup=False,
+        )
     statuses = list(info["by_status"])
     table = Table("part", "role (splits)", *statuses, "total", title="trials per part and status")
     for part, counts in info["by_part"].items():

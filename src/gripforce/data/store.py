@@ -713,6 +713,8 @@ class Dataset:
             "schema_version": SCHEMA_VERSION,
             "rig": self.meta.rig,
             "sensors": self.meta.sensors.model_dump(),
+            "gripper": self.meta.rig_description.get("gripper"),
+            "grip_force_map": self.meta.rig_description.get("grip_force_map"),
             "image_size": [self.meta.image_width, self.meta.image_height],
             "trials": len(self),
             "by_status": dict(statuses),

@@ -19,9 +19,10 @@ from gripforce.data.records import GripConfig
 from gripforce.errors import ConfigError
 from gripforce.experiment.pull import PullLimits, StepProfile
 from gripforce.labels import LabelParams
-from gripforce.legacy import campaign_as_hashed
+from gripforce.legacy import campaign_as_hashed, migrate_rig_gripper
 from gripforce.parts import Part, PoseRange, builtin_parts, load_part
 from gripforce.rig.config_arm import UR5eConfig
+from gripforce.rig.config_gripper import GripperConfig
 from gripforce.rig.config_tactile import SensorCalibration
 from gripforce.sensors import SensorChoice, jaw_sensors
 
@@ -101,6 +102,11 @@ class SimulatedRigConfig(ConfigModel):
         """Each jaw's sensor name."""
         return jaw_sensors(self.sensor)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _legacy_gripper(cls, data: Any) -> Any:
+        return migrate_rig_gripper(data) if isinstance(data, dict) else data
+
 
 class SensorSource(ConfigModel):
     """One jaw's sensor unit: where it streams from, and its image calibration."""
@@ -142,8 +148,10 @@ class RealRigConfig(ConfigModel):
         description="The tactile sensors: one name for both jaws or {left: ..., right: ...}: gelsight_r15, "
         "gelsight_mini or digit (docs/sensors.md).",
     )
-    gripper_host: str = Field(description="WSG-50 address.")
-    gripper_port: within(1, 65535, int) = 1000
+    gripper: GripperConfig = Field(
+        description="The gripper: {kind: wsg50, host, port} or {kind: robotiq, link: modbus-rtu | "
+        "urcap-socket, ...} (docs/rig.md); the older gripper_host and gripper_port name a WSG-50."
+    )
     left_sensor: SensorSource
     right_sensor: SensorSource
     image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field(
@@ -164,6 +172,11 @@ class RealRigConfig(ConfigModel):
     def jaw_sensors(self) -> dict[str, str]:
         """Each jaw's sensor name."""
         return jaw_sensors(self.sensor)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _legacy_gripper(cls, data: Any) -> Any:
+        return migrate_rig_gripper(data) if isinstance(data, dict) else data
 
     @model_validator(mode="after")
     def _sizes_match(self) -> RealRigConfig:

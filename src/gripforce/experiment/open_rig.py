@@ -78,7 +78,8 @@ def _real_rig(campaign: Campaign) -> Rig:
     from importlib.metadata import PackageNotFoundError, version
 
     from gripforce.rig.arm import UR5e
-    from gripforce.rig.gripper import WSG50
+    from gripforce.rig.config_gripper import RobotiqConfig, gripper_title
+    from gripforce.rig.grippers import force_map_of, open_gripper
     from gripforce.rig.tactile import open_sensor
 
     rig = campaign.rig
@@ -105,6 +106,15 @@ def _real_rig(campaign: Campaign) -> Rig:
             f"grip.opening_mm = {campaign.grip.opening_mm:g}: the jaws would not clear "
             f"{', '.join(too_wide)}; open at least 2 mm wider than every part"
         )
+    if isinstance(rig.gripper, RobotiqConfig):
+        from gripforce.rig.robotiq import MODELS
+
+        stroke = MODELS[rig.gripper.model].stroke_mm
+        if campaign.grip.opening_mm > stroke:
+            raise ConfigError(
+                f"grip.opening_mm = {campaign.grip.opening_mm:g}: beyond the {gripper_title(rig.gripper)}'s "
+                f"{stroke:g} mm stroke"
+            )
     try:
         ur_rtde = version("ur_rtde")
     except PackageNotFoundError:
@@ -112,15 +122,17 @@ def _real_rig(campaign: Campaign) -> Rig:
     description = {
         "kind": "real",
         "arm": f"UR5e at {rig.arm.host} (ur_rtde {ur_rtde})",
-        "gripper": f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}",
+        "gripper": gripper_title(rig.gripper),
         "sensors": rig.jaw_sensors(),
         "left_sensor": rig.left_sensor.model_dump(mode="json"),
         "right_sensor": rig.right_sensor.model_dump(mode="json"),
         "arm_config": rig.arm.model_dump(mode="json"),
     }
+    if isinstance(rig.gripper, RobotiqConfig):  # which mapping turned F_G into the force register
+        description["grip_force_map"] = force_map_of(rig.gripper).describe()
     return Rig(
         UR5e(rig.arm),
-        WSG50(rig.gripper_host, rig.gripper_port),
+        open_gripper(rig.gripper),
         open_sensor(rig.jaw_sensors()["left"], rig.left_sensor),
         open_sensor(rig.jaw_sensors()["right"], rig.right_sensor),
         description,

@@ -33,17 +33,34 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
             )
         ]
     from gripforce.rig.arm import probe_arm
-    from gripforce.rig.gripper import WSG50
+    from gripforce.rig.config_gripper import RobotiqConfig, gripper_title
+    from gripforce.rig.grippers import open_gripper
     from gripforce.rig.tactile import open_sensor
     from gripforce.sensors import sensor_spec
 
     names = rig.jaw_sensors()
+    robotiq = isinstance(rig.gripper, RobotiqConfig)
 
     def gripper() -> str:
-        with WSG50(rig.gripper_host, rig.gripper_port) as g:
+        with open_gripper(rig.gripper) as g:
             s = g.state()
+            raw = g.status() if robotiq else None  # type: ignore[attr-defined]
         text = f"state {s.state}, opening {s.width_mm:.1f} mm, force {s.force_n:.1f} N"
-        if s.state == "ERROR":  # left so: acknowledging here would be a decision rig check must not take
+        if raw is not None:
+            from gripforce.rig.robotiq import fault_text
+
+            text += (
+                f" (gSTA {raw.gsta}, gOBJ {raw.gobj}, position count {raw.gpo}"
+                + (f", fault 0x{raw.gflt:02X}: {fault_text(raw.gflt)}" if raw.gflt else "")
+                + ")"
+            )
+        # left so: acknowledging or activating here would be a decision rig check must not take
+        if s.state == "ERROR" and robotiq:
+            text += (
+                "; faulted or not activated: acquire resets and activates it (the fingers run their full "
+                "stroke) once the arm is still"
+            )
+        elif s.state == "ERROR":
             text += (
                 "; fast-stopped or faulted (a client that left without BYE?): acquire acknowledges it and "
                 "homes once the arm is still"
@@ -59,7 +76,7 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
 
     checks = [
         (f"UR5e at {rig.arm.host}", lambda: probe_arm(rig.arm)),
-        (f"WSG-50 at {rig.gripper_host}:{rig.gripper_port}", gripper),
+        (gripper_title(rig.gripper), gripper),
         (
             f"{sensor_spec(names['left']).title} left ({rig.left_sensor.source})",
             lambda: sensor("left", rig.left_sensor),

@@ -50,6 +50,11 @@ class RunRecord(BaseModel):
         description="Each jaw's sensor model the dataset was recorded with (None: a run from before the "
         "choice, the R1.5).",
     )
+    grip_force_map: dict[str, Any] | None = Field(
+        None,
+        description="How the dataset's grip forces F_G became the gripper's force setting, where it is "
+        "not in newtons (a Robotiq's register table, calibrated or not); None: the gripper takes N.",
+    )
     fold_trials: list[list[int]] = Field(
         default_factory=list, description="Trial ids of each fold's held-out part."
     )

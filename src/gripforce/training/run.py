@@ -154,6 +154,7 @@ def train_run(
             labels=labels.model_dump(mode="json"),
             image_size=(ds.meta.image_width, ds.meta.image_height),
             sensors=ds.meta.sensors.model_dump(),
+            grip_force_map=ds.meta.rig_description.get("grip_force_map"),
             fold_trials=[plan.cache.ids[plan.rows[f]].tolist() for f in plan.folds],
         )
     run = Run(out)
