@@ -148,3 +148,15 @@ def test_killed_mid_pull_then_the_same_command_completes(tmp_path):
         assert main(["acquire", str(camp), "--out", str(out), "--limit", "3"]) == 0
     trials = _trials(out)
     assert len(trials) == 3 and all(s == "ok" for s, _ in trials)
+
+
+def test_rig_check_reports_the_robotiqs_raw_state_and_activates_nothing(tmp_path, capsys):
+    with fake_real_rig(tmp_path, gripper="robotiq-urcap") as (camp, fakes):
+        code = main(["rig", "check", str(camp)])
+        out = capsys.readouterr().out
+        requests = [line for line in fakes["gripper"].log if line.startswith("request")]
+    assert code == 0  # it answered: a device that does not answer is the FAULT; its state is reported
+    assert "Robotiq 2F-85 at URCap socket 127.0.0.1:" in out
+    assert "state ERROR" in out and "(gSTA 0, gOBJ 0, position count 0)" in out
+    assert "acquire resets and activates it" in out
+    assert requests == []  # it only read

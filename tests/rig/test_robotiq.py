@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import re
 import time
 from pathlib import Path
@@ -270,3 +271,103 @@ def test_the_opening_must_lie_within_the_stroke_and_old_wsg_fields_still_load(tm
         GripforceError, match="give gripper, or the older gripper_host and gripper_port, not both"
     ):
         Campaign.load(old)
+
+
+def _activated(fakes) -> None:
+    with Robotiq(UrcapLink("127.0.0.1", fakes["gripper_link"].port, timeout_s=0.5)) as driver:
+        driver.recover()
+
+
+def test_calibrate_grip_records_a_measured_force_map_that_a_campaign_takes(tmp_path, capsys, monkeypatch):
+    from gripforce.cli import main
+    from gripforce.experiment.campaign import Campaign
+    from tests.fakes.real_rig import fake_real_rig
+
+    with fake_real_rig(tmp_path, gripper="robotiq-urcap") as (camp, fakes):
+        _activated(fakes)
+        out = tmp_path / "map.yaml"
+        monkeypatch.setattr("sys.stdin", io.StringIO("24.5\n118\n231\n"))
+        code = main(["rig", "calibrate-grip", str(camp), "--out", str(out), "--registers", "0,128,255"])
+        printed = capsys.readouterr()
+        assert code == 0, printed.err
+        forces = [line.rsplit("force=", 1)[1] for line in fakes["gripper"].log if "pos=255" in line]
+        assert forces == ["0", "128", "255"]  # closed on the gauge at each setting, opened between
+        assert fakes["gripper"].status()["PRE"] < 255
+        table = yaml.safe_load(out.read_text())["force_map"]
+        assert table["registers"] == [0, 128, 255] and table["newtons"] == [24.5, 118.0, 231.0]
+        assert "Robotiq 2F-85 at URCap socket" in table["source"]
+        doc = yaml.safe_load(camp.read_text())
+        doc["rig"]["gripper"]["force_map"] = table
+        camp.write_text(yaml.safe_dump(doc))
+        assert Campaign.load(camp).rig.gripper.force_map.newtons == [24.5, 118.0, 231.0]
+
+        code = main(
+            [
+                "rig",
+                "calibrate-grip",
+                str(camp),
+                "--out",
+                str(out),
+                "--registers",
+                "0,1,2",
+                "--readings",
+                "1,2,3",
+            ]
+        )
+        assert code == 1 and "exists; a force map is not overwritten" in capsys.readouterr().err
+        bad = tmp_path / "bad.yaml"
+        code = main(
+            [
+                "rig",
+                "calibrate-grip",
+                str(camp),
+                "--out",
+                str(bad),
+                "--registers",
+                "0,255",
+                "--readings",
+                "90,40",
+            ]
+        )
+        err = capsys.readouterr().err
+        assert code == 1 and "the gauge readings [90.0, 40.0] N" in err and "newtons must increase" in err
+        assert not bad.exists()
+
+
+def test_calibrate_grip_refuses_a_wsg50_and_a_gripper_not_activated(tmp_path, capsys):
+    from gripforce.cli import main
+    from tests.fakes.real_rig import fake_real_rig
+
+    (tmp_path / "w").mkdir()
+    (tmp_path / "r").mkdir()
+    with fake_real_rig(tmp_path / "w") as (camp, _):
+        code = main(
+            [
+                "rig",
+                "calibrate-grip",
+                str(camp),
+                "--out",
+                str(tmp_path / "m.yaml"),
+                "--registers",
+                "0,9",
+                "--readings",
+                "1,2",
+            ]
+        )
+        assert code == 1 and "is not a Robotiq" in capsys.readouterr().err
+    with fake_real_rig(tmp_path / "r", gripper="robotiq-modbus") as (camp, fakes):
+        code = main(
+            [
+                "rig",
+                "calibrate-grip",
+                str(camp),
+                "--out",
+                str(tmp_path / "m.yaml"),
+                "--registers",
+                "0,9",
+                "--readings",
+                "1,2",
+            ]
+        )
+        assert code == 1 and "not activated" in capsys.readouterr().err
+        assert not [line for line in fakes["gripper"].log if "pos=255" in line]

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from gripforce.errors import ConfigError, GripforceError
 from gripforce.experiment.campaign import Campaign, RealRigConfig
+from gripforce.rig.base import GripperState
+from gripforce.rig.config_gripper import ForceMapConfig
 
-__all__ = ["DeviceReport", "check_rig", "snapshot"]
+__all__ = ["DeviceReport", "check_rig", "snapshot", "calibrate_grip", "CALIBRATION_REGISTERS"]
+
+CALIBRATION_REGISTERS = (0, 32, 64, 96, 128, 160, 192, 224, 255)
+"""The force settings a grip-force calibration measures by default."""
 
 
 @dataclass
@@ -116,3 +122,47 @@ def snapshot(campaign: Campaign, out: Path, raw: bool = False) -> list[Path]:
         path.write_bytes(encode_png(image))
         written.append(path)
     return written
+
+
+def calibrate_grip(
+    campaign: Campaign,
+    read_gauge: Callable[[int, GripperState], float],
+    registers: Sequence[int] = CALIBRATION_REGISTERS,
+    source: str = "a force gauge between the fingertips",
+    speed_mm_s: float = 20.0,
+) -> ForceMapConfig:
+    """A Robotiq's measured force map: at each force register it closes on the gauge, asks
+    ``read_gauge(register, state)`` for the gauge's reading (N), and opens again. Only the
+    gripper moves: the arm is not connected. The gripper must be activated already (activation
+    runs the fingers through their stroke: ``acquire`` does it with the arm still)."""
+    from datetime import date
+
+    from gripforce.rig.config_gripper import RobotiqConfig, gripper_title
+    from gripforce.rig.grippers import open_gripper
+
+    rig = campaign.rig
+    if not isinstance(rig, RealRigConfig) or not isinstance(rig.gripper, RobotiqConfig):
+        raise ConfigError(
+            "rig calibrate-grip: the campaign's gripper is not a Robotiq (a WSG-50 takes its grip force in N)"
+        )
+    if list(registers) != sorted(set(registers)) or len(registers) < 2:
+        raise ConfigError(f"--registers {list(registers)}: two or more force settings, increasing")
+    newtons = []
+    with open_gripper(rig.gripper) as gripper:
+        for register in registers:
+            state = gripper.grip_register(register, speed_mm_s)  # type: ignore[attr-defined]
+            try:
+                newtons.append(float(read_gauge(register, state)))
+            finally:
+                gripper.release()
+    try:
+        return ForceMapConfig(
+            registers=list(registers),
+            newtons=newtons,
+            source=f"{source}, {gripper_title(rig.gripper)}, gripforce rig calibrate-grip {date.today()}",
+        )
+    except ValueError as exc:
+        raise ConfigError(
+            f"the gauge readings {newtons} N at force settings {list(registers)} do not make a force map "
+            f"({exc}): measure again"
+        ) from None

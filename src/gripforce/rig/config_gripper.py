@@ -22,8 +22,8 @@ class WSG50Config(ConfigModel):
 
 
 class ForceMapConfig(ConfigModel):
-    """Grip force against the Robotiq's force register: a measured table (``gripforce rig
-    calibrate-grip`` is not built: measure with a gauge or the arm's F/T sensor, docs/rig.md)."""
+    """Grip force against the Robotiq's force register: a measured table, as ``gripforce rig
+    calibrate-grip`` writes it (a gauge between the fingertips, docs/rig.md)."""
 
     registers: list[within(0, 255, int)] = Field(min_length=2, description="rFR values, increasing.")
     newtons: list[within(0.0, 1000.0)] = Field(

@@ -515,17 +515,17 @@ class Robotiq(Device):
 
     def open_to(self, width_mm: float, speed_mm_s: float = 50.0) -> None:
         target = self.count_of(width_mm)
-        self._require_active(f"opening to {width_mm:g} mm")
+        self._require_active(f"opening to {width_mm:.1f} mm")
         low_force = 0  # opening: no need to push
         self.link.write(1, 1, 0, target, self.speed_register(speed_mm_s), low_force)
         s = self._wait(
-            f"opening to {width_mm:g} mm",
+            f"opening to {width_mm:.1f} mm",
             lambda s: s.gpr == target and s.gobj in (1, 3),
             self.motion_timeout_s,
         )
         if s.gobj == 1:
             raise DeviceError(
-                f"{self.where}: opening to {width_mm:g} mm: the fingers stopped on contact at "
+                f"{self.where}: opening to {width_mm:.1f} mm: the fingers stopped on contact at "
                 f"{self.width_of(s.gpo):.1f} mm (something in their way)"
             )
         self._held = False
@@ -549,6 +549,25 @@ class Robotiq(Device):
                 f"(closed to {state.width_mm:.1f} mm, nominal {width_mm if width_mm is not None else '?'} mm)"
             )
         self._held = True
+        return state
+
+    def grip_register(self, force_register: int, speed_mm_s: float = 20.0) -> GripperState:
+        """Close at a raw force setting (0..255), as the force map's calibration does; the fingers
+        must stop on something (a gauge between them). Its state's force_n is not known: 0."""
+        self._require_active(f"grip at force register {force_register}")
+        self._held, self._force_n = False, 0.0
+        self.link.write(1, 1, 0, 255, self.speed_register(speed_mm_s), force_register)
+        self._wait(
+            f"grip at force register {force_register}",
+            lambda s: s.gpr == 255 and s.gobj in (2, 3),
+            self.motion_timeout_s,
+        )
+        state = self.state()
+        if state.state != "HOLDING":
+            raise DeviceError(
+                f"{self.where}: at force register {force_register} the fingers closed on nothing "
+                f"({state.state}): put the gauge between them"
+            )
         return state
 
     def release(self, pull_back_mm: float = 10.0, speed_mm_s: float = 50.0) -> None:
