@@ -21,8 +21,9 @@ OPEN_STATES = frozenset({"IDLE"})
 """GRIPSTATE values that mean open jaws with nothing held (what RELEASE, HOME and MOVE end in)."""
 
 OPERATOR = (
-    "nothing will move: open the gripper by hand (WSG-50 web interface or its jog buttons), make sure the "
-    "arm is clear of the part, then rerun the same command to resume"
+    "nothing will move: open the gripper by hand (a WSG-50's web interface or jog buttons; a Robotiq's "
+    "URCap toolbar on the pendant, or Robotiq User Interface), make sure the arm is clear of the part, then "
+    "rerun the same command to resume"
 )
 
 
