@@ -24,6 +24,7 @@ from gripforce.errors import ConfigError, not_a_file
 
 __all__ = [
     "ConfigModel",
+    "kind_of",
     "FieldError",
     "within",
     "positive",
@@ -396,3 +397,10 @@ def parse_wxh(text: str) -> tuple[int, int] | None:
     if len(parts) != 2 or not all(p.isdigit() and int(p) > 0 for p in parts):
         return None
     return int(parts[0]), int(parts[1])
+
+
+def kind_of(value: Any, default: str | None = None) -> str:
+    """A tagged union's tag (pydantic's ``Discriminator``): ``kind`` of a mapping or a model,
+    ``default`` where a mapping leaves it out, ``"?"`` where it is not a string."""
+    kind = value.get("kind", default) if isinstance(value, dict) else getattr(value, "kind", None)
+    return kind if isinstance(kind, str) else "?"

@@ -4,10 +4,6 @@ Each row: a fault at one step of a trial, and what the rig must do then. The rul
 of them: the arm never moves while the gripper may still hold the part.
 """
 
-import os
-import signal
-import subprocess
-import sys
 import time
 
 import pytest
@@ -15,7 +11,7 @@ import yaml
 
 from gripforce.cli import main
 from gripforce.data.store import Dataset
-from tests.fakes.real_rig import fake_real_rig, requires_ur_rtde
+from tests.fakes.real_rig import fake_real_rig, kill_acquire_in_a_pull, requires_ur_rtde
 
 pytestmark = requires_ur_rtde
 
@@ -123,17 +119,7 @@ def test_killed_mid_pull_then_the_same_command_completes(tmp_path):
         fakes,
     ):  # every pull runs to the cap: time to kill
         arm, gripper = fakes["arm"], fakes["gripper"]
-        cmd = [sys.executable, "-m", "gripforce.cli", "acquire", str(camp), "--out", str(out), "--limit", "3"]
-        proc = subprocess.Popen(
-            cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env={**os.environ, "COLUMNS": "120"}
-        )
-        deadline = time.monotonic() + 60
-        while not arm.state()["force_mode"]:
-            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read().decode()
-            time.sleep(0.02)
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=10)
-        proc.stderr.close()
+        kill_acquire_in_a_pull(camp, out, arm)
         deadline = time.monotonic() + 5
         while not gripper.fast_stopped and time.monotonic() < deadline:
             time.sleep(0.02)

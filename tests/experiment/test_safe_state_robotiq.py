@@ -6,10 +6,6 @@ is released and the campaign goes on, and a kill -9 mid-pull resumes to exactly 
 from __future__ import annotations
 
 import contextlib
-import os
-import signal
-import subprocess
-import sys
 import threading
 import time
 
@@ -18,7 +14,7 @@ import pytest
 from gripforce.cli import main
 from gripforce.data.store import Dataset
 from tests.experiment.test_safe_state import _acquire, _error_line, _moves_after_last_pull, _trials
-from tests.fakes.real_rig import fake_real_rig, requires_ur_rtde
+from tests.fakes.real_rig import fake_real_rig, kill_acquire_in_a_pull, requires_ur_rtde
 
 pytestmark = requires_ur_rtde
 LINKS = ("robotiq-modbus", "robotiq-urcap")
@@ -132,17 +128,7 @@ def test_killed_mid_pull_then_the_same_command_completes(tmp_path):
     out = tmp_path / "ds"
     with fake_real_rig(tmp_path, slip_force_n=1000.0, gripper="robotiq-modbus") as (camp, fakes):
         arm, model = fakes["arm"], fakes["gripper"]
-        cmd = [sys.executable, "-m", "gripforce.cli", "acquire", str(camp), "--out", str(out), "--limit", "3"]
-        proc = subprocess.Popen(
-            cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env={**os.environ, "COLUMNS": "120"}
-        )
-        deadline = time.monotonic() + 60
-        while not arm.state()["force_mode"]:
-            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read().decode()
-            time.sleep(0.02)
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=10)
-        proc.stderr.close()
+        kill_acquire_in_a_pull(camp, out, arm)
         assert model.status()["OBJ"] == 2  # still holding the part
         arm.set(slip_force_n=12.0)
         assert main(["acquire", str(camp), "--out", str(out), "--limit", "3"]) == 0

@@ -7,6 +7,11 @@ import contextlib
 import importlib.util
 import itertools
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -86,3 +91,28 @@ def fake_real_rig(folder: Path, slip_force_n: float = 12.0, gripper: str = "wsg5
         path = folder / "real.yaml"
         path.write_text(yaml.safe_dump(doc))
         yield path, {"arm": arm, "gripper": state, "gripper_link": server, "left": left, "right": right}
+
+
+def kill_acquire_in_a_pull(campaign: Path, out: Path, arm: FakeURController, limit: int = 3) -> None:
+    """``gripforce acquire`` in a process of its own, killed (SIGKILL) once force mode is on."""
+    cmd = [
+        sys.executable,
+        "-m",
+        "gripforce.cli",
+        "acquire",
+        str(campaign),
+        "--out",
+        str(out),
+        "--limit",
+        str(limit),
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env={**os.environ, "COLUMNS": "120"}
+    )
+    deadline = time.monotonic() + 60
+    while not arm.state()["force_mode"]:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read().decode()
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    proc.stderr.close()

@@ -19,6 +19,8 @@ from pymodbus.constants import ExcCodes
 from pymodbus.server import ModbusTcpServer
 from pymodbus.simulator import DataType, SimData, SimDevice
 
+from tests.fakes.line_server import LineServer
+
 STROKE_MM = 85.0
 CLOSED_COUNT = 230  # the position count at closed fingertips (the driver's default)
 
@@ -173,58 +175,21 @@ class FakeRobotiqModbus:
         self._thread.join(timeout=5)
 
 
-class FakeRobotiqUrcap:
+class FakeRobotiqUrcap(LineServer):
     """The model behind the URCap's ASCII socket on 127.0.0.1."""
 
     def __init__(self, model: FakeRobotiqModel | None = None) -> None:
         self.model = model or FakeRobotiqModel()
         self.drop_on: str | None = None  # close the connection when a line holding this arrives
         self.mute_on: str | None = None  # never answer a line holding this
-        self._srv = socket.socket()
-        self._srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self._srv.bind(("127.0.0.1", 0))
-        self._srv.listen(4)
-        self._srv.settimeout(0.2)
-        self.port = self._srv.getsockname()[1]
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._serve, daemon=True)
-        self._thread.start()
+        super().__init__()
 
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5)
-        self._srv.close()
-
-    def _serve(self) -> None:
-        while not self._stop.is_set():
-            try:
-                conn, _ = self._srv.accept()
-            except TimeoutError:
-                continue
-            self._client(conn)
-
-    def _client(self, conn: socket.socket) -> None:
-        conn.settimeout(0.2)
-        buf = b""
-        with conn:
-            while not self._stop.is_set():
-                try:
-                    chunk = conn.recv(1024)
-                except TimeoutError:
-                    continue
-                except OSError:
-                    return
-                if not chunk:
-                    return
-                buf += chunk
-                while b"\n" in buf:
-                    raw, buf = buf.split(b"\n", 1)
-                    line = raw.decode().strip()
-                    if self.drop_on and self.drop_on in line:
-                        return
-                    if self.mute_on and self.mute_on in line:
-                        continue
-                    conn.sendall(self._answer(line).encode() + b"\n")
+    def on_line(self, conn: socket.socket, line: str) -> bool:
+        if self.drop_on and self.drop_on in line:
+            return False
+        if not (self.mute_on and self.mute_on in line):
+            conn.sendall(self._answer(line).encode() + b"\n")
+        return True
 
     def _answer(self, line: str) -> str:
         words = line.split()

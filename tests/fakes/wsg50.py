@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import re
 import socket
-import threading
 import time
 
+from tests.fakes.line_server import LineServer
 
-class FakeWSG50:
+
+class FakeWSG50(LineServer):
     CLAMP_TRAVEL_MM = 5.0  # GRIP finds the part only this close to the nominal width it is given
 
     def __init__(self, part_width_mm: float | None = 30.0, motion_s: float = 0.02) -> None:
@@ -26,60 +27,27 @@ class FakeWSG50:
         self.mute_next = False  # accept the next command and never finish it
         self.drop_next = False  # close the connection on the next command (a pulled cable, a reboot)
         self.log: list[str] = []
-        self._srv = socket.socket()
-        self._srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self._srv.bind(("127.0.0.1", 0))
-        self._srv.listen(4)
-        self._srv.settimeout(0.2)
-        self.port = self._srv.getsockname()[1]
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._serve, daemon=True)
-        self._thread.start()
+        self._said_bye = False
+        super().__init__()
 
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5)
-        self._srv.close()
+    def on_line(self, conn: socket.socket, text: str) -> bool:
+        self.log.append(text)
+        if self.drop_next or (self.drop_on and text.startswith(self.drop_on + "(")):
+            self.drop_next, self.drop_on = False, None  # no BYE: the gripper fast-stops as well
+            self.fast_stopped, self.state = True, 7
+            return False
+        if text == "BYE()":
+            self._said_bye = True
+            conn.sendall(b"ACK BYE\nFIN BYE\n")
+            return False
+        conn.sendall(self._answer(text))
+        return True
 
-    def _serve(self) -> None:
-        while not self._stop.is_set():
-            try:
-                conn, _ = self._srv.accept()
-            except TimeoutError:
-                continue
-            self._client(conn)
-
-    def _client(self, conn: socket.socket) -> None:
-        conn.settimeout(0.2)
-        buf = b""
-        said_bye = False
-        with conn:
-            while not self._stop.is_set():
-                try:
-                    chunk = conn.recv(1024)
-                except TimeoutError:
-                    continue
-                except OSError:
-                    break
-                if not chunk:
-                    break
-                buf += chunk
-                while b"\n" in buf:
-                    line, buf = buf.split(b"\n", 1)
-                    text = line.decode().strip()
-                    self.log.append(text)
-                    if self.drop_next or (self.drop_on and text.startswith(self.drop_on + "(")):
-                        self.drop_next, self.drop_on = False, None  # no BYE: the gripper fast-stops as well
-                        self.fast_stopped, self.state = True, 7
-                        return
-                    if text == "BYE()":
-                        said_bye = True
-                        conn.sendall(b"ACK BYE\nFIN BYE\n")
-                        return
-                    conn.sendall(self._answer(text))
-        if not said_bye:  # the real gripper fast-stops when its client vanishes
+    def on_leave(self, ended_by_server: bool) -> None:
+        if not self._said_bye:  # the real gripper fast-stops when its client vanishes
             self.fast_stopped = True
             self.state = 7
+        self._said_bye = False
 
     def _answer(self, text: str) -> bytes:
         m = re.fullmatch(r"(\w+)\?", text)

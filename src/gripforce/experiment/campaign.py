@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 import numpy as np
 from pydantic import Discriminator, Field, PrivateAttr, Tag, model_validator
 
-from gripforce.config import ConfigModel, FieldError, Seed, positive, validate_part, within
+from gripforce.config import ConfigModel, FieldError, Seed, kind_of, positive, validate_part, within
 from gripforce.data.records import GripConfig
 from gripforce.errors import ConfigError
 from gripforce.experiment.pull import PullLimits, StepProfile
@@ -191,8 +191,7 @@ class RealRigConfig(ConfigModel):
 
 def _rig_kind(value: Any) -> str:
     """The rig's tag: ``kind``, or the simulated rig where the campaign leaves it out."""
-    kind = value.get("kind", "simulated") if isinstance(value, dict) else getattr(value, "kind", None)
-    return kind if isinstance(kind, str) else "?"
+    return kind_of(value, "simulated")
 
 
 RigConfig = Annotated[

@@ -8,7 +8,7 @@ from typing import Annotated, Literal
 
 from pydantic import Discriminator, Field, Tag, model_validator
 
-from gripforce.config import ConfigModel, within
+from gripforce.config import ConfigModel, kind_of, within
 
 __all__ = ["WSG50Config", "RobotiqConfig", "ForceMapConfig", "GripperConfig", "gripper_title"]
 
@@ -84,15 +84,10 @@ class RobotiqConfig(ConfigModel):
         return self
 
 
-def _kind(value: object) -> str:
-    kind = value.get("kind") if isinstance(value, dict) else getattr(value, "kind", None)
-    return kind if isinstance(kind, str) else "?"
-
-
 GripperConfig = Annotated[
     Annotated[WSG50Config, Tag("wsg50")] | Annotated[RobotiqConfig, Tag("robotiq")],
     Discriminator(
-        _kind,
+        kind_of,
         custom_error_type="gripper_kind",
         custom_error_message="rig.gripper.kind must be 'wsg50' or 'robotiq'",
     ),
