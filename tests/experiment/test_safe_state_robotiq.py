@@ -10,6 +10,7 @@ import threading
 import time
 
 import pytest
+import yaml
 
 from gripforce.cli import main
 from gripforce.data.store import Dataset
@@ -146,3 +147,27 @@ def test_rig_check_reports_the_robotiqs_raw_state_and_activates_nothing(tmp_path
     assert "state ERROR" in out and "(gSTA 0, gOBJ 0, position count 0)" in out
     assert "acquire resets and activates it" in out
     assert requests == []  # it only read
+
+
+@pytest.mark.parametrize(
+    "part_width_mm, says",
+    [
+        (None, "after the grip the gripper is NO_PART, not HOLDING"),
+        (27.0, "the gripper closed at 27.0 mm on a part of nominal width 30.0 mm (tolerance 2 mm)"),
+    ],
+)
+def test_a_grip_on_nothing_or_at_the_wrong_width_fails_the_trial_releases_retreats_and_goes_on(
+    tmp_path, capsys, part_width_mm, says
+):
+    out = tmp_path / "ds"
+    with fake_real_rig(tmp_path, gripper="robotiq-urcap", on_fault="continue") as (camp, fakes):
+        fakes["gripper"].part_width_mm = part_width_mm
+        doc = yaml.safe_load(camp.read_text())
+        doc["rig"]["width_tolerance_mm"] = 2.0
+        camp.write_text(yaml.safe_dump(doc))
+        code, stdout, err = _acquire(camp, out, capsys)
+        log = fakes["arm"].log()
+    assert code == 0, err
+    assert "recorded 2 now: 0 ok, 0 censored, 2 failed" in stdout
+    assert sum(line.startswith("movel") for line in log) == 2 * 2  # per trial: approach, then retreat
+    assert all(s == "failed" and says in f for s, f in _trials(out))
