@@ -303,3 +303,34 @@ def test_bench_slip_scores_beside_never_slips_and_fits_on_training_only(capsys, 
     assert code == 0 and "validation: 2 trials of 2 objects, 1 slipped" in out
     code, _, err = run(capsys, "bench", "slip", "--data", str(root), "--write-params", str(written))
     assert code == 1 and "give --fit" in err
+
+
+def test_bench_monitor_times_the_monitor_beside_dense_flow(capsys):
+    code, out, err = run(
+        capsys,
+        "bench",
+        "monitor",
+        "--left",
+        str(WIGGLE / "camera_0.avi"),
+        "--right",
+        str(WIGGLE / "camera_2.avi"),
+        "--sizes",
+        "320x240",
+        "--json",
+    )
+    assert code == 0, err
+    rows = json.loads(out)
+    assert [r["method"] for r in rows] == ["slip monitor (update)", "baseline: Farneback dense flow"]
+    assert all(r["pairs"] == 159 and 0 < r["p50_ms"] <= r["p99_ms"] <= r["max_ms"] for r in rows)
+    code, _, err = run(
+        capsys,
+        "bench",
+        "monitor",
+        "--left",
+        str(WIGGLE / "camera_0.avi"),
+        "--right",
+        str(WIGGLE / "camera_2.avi"),
+        "--sizes",
+        "320by240",
+    )
+    assert code == 1 and "--sizes '320by240': must be WIDTHxHEIGHT" in err

@@ -225,3 +225,48 @@ def bench_slip(
     for r in wrong:
         what = "missed slip" if r.slipped else f"false alarm at frame {r.first_alarm}"
         console.print(f"  wrong: {r.key} ({what}; {r.frames} frames)", highlight=False, markup=False)
+
+
+@bench_app.command("monitor")
+def bench_monitor(
+    left: Annotated[Path, typer.Option(help="A left jaw's tactile video (a marker gel).")],
+    right: Annotated[Path, typer.Option(help="The right jaw's.")],
+    sizes: Annotated[
+        str, typer.Option(help="Frame sizes WxH, comma-separated (the frames are resized to each).")
+    ] = "320x240,640x480",
+    params: Annotated[Path | None, typer.Option(help="The monitor's settings (YAML).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """The slip monitor's cost per frame pair (p50, p99, max) at each frame size, beside dense
+    optical flow on the same frames; the budget is one frame period at 60 fps (16.7 ms)."""
+    from gripforce.cli.options import parse_size
+    from gripforce.monitor.bench import bench_speed
+    from gripforce.monitor.videos import video_fps, video_pair
+
+    shapes = [parse_size(s.strip(), "--sizes") for s in sizes.split(",")]
+    pairs = list(video_pair(left, right))
+    if len(pairs) < 10:
+        raise GripforceError(f"{left}: {len(pairs)} frames: the bench needs 10 or more")
+    rows = bench_speed(pairs, shapes, video_fps(left), _params(params))
+    if as_json:
+        print(json.dumps([asdict(r) for r in rows], indent=2))
+        return
+    table = Table(
+        "method",
+        "frames",
+        "pairs",
+        "p50 ms",
+        "p99 ms",
+        "max ms",
+        title="one frame pair, both jaws, one process (budget at 60 fps: 16.7 ms)",
+    )
+    for r in rows:
+        table.add_row(
+            r.method,
+            f"{r.frame_size[0]}x{r.frame_size[1]}",
+            str(r.pairs),
+            f"{r.p50_ms:.2f}",
+            f"{r.p99_ms:.2f}",
+            f"{r.max_ms:.2f}",
+        )
+    console.print(table)

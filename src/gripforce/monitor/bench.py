@@ -23,7 +23,18 @@ from gripforce.monitor.slip import MonitorParams, SlipMonitor
 from gripforce.monitor.slipset import SlipTrial
 from gripforce.monitor.videos import video_pair
 
-__all__ = ["TrialResult", "Score", "watch_trial", "score", "never_slips", "over_trials", "bench_slip", "FPS"]
+__all__ = [
+    "TrialResult",
+    "Score",
+    "watch_trial",
+    "score",
+    "never_slips",
+    "over_trials",
+    "bench_slip",
+    "bench_speed",
+    "SpeedRow",
+    "FPS",
+]
 
 T = TypeVar("T")
 
@@ -147,3 +158,71 @@ def bench_slip(
 ) -> list[TrialResult]:
     """The monitor's results on every trial, in order."""
     return over_trials(partial(watch_trial, params=params), trials, workers, progress)
+
+
+@dataclass(frozen=True)
+class SpeedRow:
+    """One method's cost per frame pair at one frame size."""
+
+    method: str
+    frame_size: tuple[int, int]
+    pairs: int
+    p50_ms: float
+    p99_ms: float
+    max_ms: float
+
+
+def _timed(
+    name: str, size: tuple[int, int], pairs: Sequence[tuple[np.ndarray, np.ndarray]], step
+) -> SpeedRow:  # type: ignore[no-untyped-def]
+    times = []
+    for a, b in pairs:
+        t0 = time.perf_counter()
+        step(a, b)
+        times.append(1000 * (time.perf_counter() - t0))
+    t = np.asarray(times)
+    return SpeedRow(
+        name, size, len(t), float(np.percentile(t, 50)), float(np.percentile(t, 99)), float(t.max())
+    )
+
+
+class _DenseFlow:
+    """Each jaw's dense optical flow from its previous frame (OpenCV's Farneback, its defaults)."""
+
+    def __init__(self, first: tuple[np.ndarray, np.ndarray]) -> None:
+        self.last = list(first)
+
+    def __call__(self, a: np.ndarray, b: np.ndarray) -> None:
+        import cv2
+
+        for k, g in enumerate((a, b)):
+            cv2.calcOpticalFlowFarneback(self.last[k], g, None, 0.5, 3, 15, 3, 5, 1.2, 0)
+            self.last[k] = g
+
+
+def bench_speed(
+    pairs: Sequence[tuple[np.ndarray, np.ndarray]],
+    sizes: Sequence[tuple[int, int]],
+    fps: float = FPS,
+    params: MonitorParams | None = None,
+) -> list[SpeedRow]:
+    """The monitor's cost per frame pair (both jaws) over ``pairs`` resized to each of ``sizes``,
+    beside the baseline a dense-flow monitor would pay at the same size: OpenCV's Farneback
+    optical flow between consecutive frames of each jaw (its default pyramid)."""
+    import cv2
+
+    rows = []
+    for w, h in sizes:
+        frames = [
+            (
+                cv2.resize(a, (w, h), interpolation=cv2.INTER_LINEAR),
+                cv2.resize(b, (w, h), interpolation=cv2.INTER_LINEAR),
+            )
+            for a, b in pairs
+        ]
+        monitor = SlipMonitor(fps, params)
+        monitor.arm(*frames[0])
+        rows.append(_timed("slip monitor (update)", (w, h), frames[1:], monitor.update))
+        grey = [(cv2.cvtColor(a, cv2.COLOR_RGB2GRAY), cv2.cvtColor(b, cv2.COLOR_RGB2GRAY)) for a, b in frames]
+        rows.append(_timed("baseline: Farneback dense flow", (w, h), grey[1:], _DenseFlow(grey[0])))
+    return rows
