@@ -119,3 +119,32 @@ def test_a_postgresql_url_gets_psycopg_3_whatever_sqlalchemy_defaults_to():
         storage_url("postgresql+psycopg2://u@db/g") == "postgresql+psycopg2://u@db/g"
     )  # a named driver is kept
     assert storage_url("sqlite:///x.sqlite") == "sqlite:///x.sqlite"
+
+
+def test_a_worker_with_nothing_completed_waits_for_the_others_running_trial_within_its_bound():
+    import threading
+    import time
+
+    import optuna
+
+    from gripforce.training.tune import _wait_for_a_completed_trial
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study()
+    pruned = study.ask()
+    study.tell(pruned, state=optuna.trial.TrialState.PRUNED)
+    t0 = time.monotonic()
+    _wait_for_a_completed_trial(study, 30.0, poll_s=0.05)  # nothing running: no wait
+    assert time.monotonic() - t0 < 1.0
+    other = study.ask()  # another worker's trial, running
+    threading.Timer(0.3, lambda: study.tell(other, 4.2)).start()
+    _wait_for_a_completed_trial(study, 30.0, poll_s=0.05)
+    assert study.best_value == 4.2 and time.monotonic() - t0 < 5.0
+    t1 = time.monotonic()
+    _wait_for_a_completed_trial(optuna.create_study(), 30.0)  # a study without trials
+    assert time.monotonic() - t1 < 1.0
+    stuck = optuna.create_study()
+    stuck.ask()  # running for ever: the wait ends at its bound
+    t2 = time.monotonic()
+    _wait_for_a_completed_trial(stuck, 0.3, poll_s=0.05)
+    assert 0.25 < time.monotonic() - t2 < 3.0

@@ -205,3 +205,8 @@ class SearchRun(ConfigModel):
         description="Seconds between a running trial's heartbeats; a trial silent for twice as long "
         "(its worker killed) is failed and retried once.",
     )
+    wait_s: within(0, 86_400) = Field(
+        600.0,
+        description="A worker whose trials are done before any trial of the shared study has completed "
+        "(its own all pruned) waits up to this long for the other workers' running trials, then reports.",
+    )

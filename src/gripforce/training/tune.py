@@ -16,6 +16,7 @@ import importlib.util
 import math
 import os
 import socket
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -90,7 +91,6 @@ def _open_storage(url: str, heartbeat_s: float | None = None, attempts: int = 8)
     With ``heartbeat_s`` every running trial beats that often; a trial whose worker stopped
     beating for twice as long (killed, its machine gone) is marked failed by the next worker
     that starts a trial, and retried once with the parameters it had drawn."""
-    import time
     import warnings
 
     import optuna
@@ -148,7 +148,26 @@ def run_search(
         sampler=optuna.samplers.TPESampler(seed=run.seed),
     )
     study.optimize(_objective(data, space, run.device, on_epoch), n_trials=run.budget, catch=(RuntimeError,))
+    _wait_for_a_completed_trial(study, run.wait_s)
     return study
+
+
+def _wait_for_a_completed_trial(study: Any, wait_s: float, poll_s: float = 1.0) -> None:
+    """Where this worker's trials were all pruned, the study's best may yet come from another
+    worker's running trial (hyperband prunes on the others' reports): wait for one to complete,
+    or for none to run any more (a dead worker's trial fails by its heartbeat), within ``wait_s``."""
+    import optuna
+
+    state = optuna.trial.TrialState
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        trials = study.get_trials(deepcopy=False)
+        if any(t.state == state.COMPLETE for t in trials) or not any(
+            t.state == state.RUNNING for t in trials
+        ):
+            return
+        optuna.storages.fail_stale_trials(study)
+        time.sleep(poll_s)
 
 
 def summarize_study(study: Any, space: SearchSpace, top: int = 5) -> dict[str, Any]:
