@@ -37,6 +37,8 @@ class FakeRobotiqModel:
         self.gsta, self.gobj, self.gflt = 0, 0, 0
         self.position = 0.0  # counts, 0 open
         self._activating_since: float | None = None
+        self._moves_at: float | None = None
+        self.motion_delay_s = 0.0  # from a request to the motion's start
         self._last = time.monotonic()
         # faults to inject
         self.refuse_activation = False  # activation ends in gFLT 0x0D
@@ -63,7 +65,9 @@ class FakeRobotiqModel:
                 self.gsta, self._activating_since = 1, time.monotonic()
             self.act, self.gto, self.atr = act, gto, atr
             if gto and self.gsta == 3 and not self.gflt:
-                self.gobj = 0  # a goal: the fingers move (or find themselves there at once)
+                # a goal: the fingers move (or find themselves there at once), after the latency
+                # during which gPR already echoes the request and gOBJ still tells of the last one
+                self._moves_at = time.monotonic() + self.motion_delay_s
             self.rpr, self.rsp, self.rfr = rpr, rsp, rfr
 
     def _advance(self) -> None:
@@ -77,6 +81,8 @@ class FakeRobotiqModel:
                 self.gsta, self.position, self.gobj = 3, 0.0, 3
         if self.gsta != 3 or not self.gto or self.gflt:
             return
+        if self._moves_at is not None and now >= self._moves_at:
+            self._moves_at, self.gobj = None, 0
         if self.gobj == 2 and self.lose_object:
             self.gobj = 0  # the part slips out: the fingers close on, to the requested position
         if self.gobj != 0:

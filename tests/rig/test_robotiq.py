@@ -111,6 +111,18 @@ def test_closing_on_nothing_is_no_part_and_a_part_slipping_out_is_lost(rig):
     assert driver.state().width_mm == 0.0
 
 
+def test_a_status_that_still_tells_of_the_last_motion_is_not_taken_for_the_new_one(rig):
+    driver, model, _ = rig
+    driver.recover()
+    model.motion_delay_s = 0.15  # gPR echoes at once, gOBJ changes only when the fingers start
+    held = driver.grip(40.0, 30.0)
+    assert held.state == "HOLDING" and held.width_mm == pytest.approx(30.0, abs=0.5)
+    driver.open_to(60.0)
+    assert driver.state().width_mm == pytest.approx(60.0, abs=0.5)
+    driver.open_to(70.0)  # from one opening to another: gOBJ reads 3 before and after
+    assert driver.state().width_mm == pytest.approx(70.0, abs=0.5)
+
+
 @pytest.mark.parametrize("code", sorted(FAULTS))
 def test_a_fault_is_named_in_words_and_a_major_one_is_cleared_only_by_recover(rig, code):
     driver, model, _ = rig

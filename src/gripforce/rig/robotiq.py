@@ -518,9 +518,11 @@ class Robotiq(Device):
         self._require_active(f"opening to {width_mm:.1f} mm")
         low_force = 0  # opening: no need to push
         self.link.write(1, 1, 0, target, self.speed_register(speed_mm_s), low_force)
+        # gPR echoes the request at once, gOBJ may still tell of the last motion for a moment:
+        # at the requested position means there (or stopped by contact)
         s = self._wait(
             f"opening to {width_mm:.1f} mm",
-            lambda s: s.gpr == target and s.gobj in (1, 3),
+            lambda s: s.gpr == target and (s.gobj == 1 or (s.gobj == 3 and abs(s.gpo - target) <= 3)),
             self.motion_timeout_s,
         )
         if s.gobj == 1:
@@ -531,6 +533,11 @@ class Robotiq(Device):
         self._held = False
         self._force_n = 0.0
 
+    def _closed(self, s: RobotiqStatus) -> bool:
+        """A grip is over: stopped on something (gOBJ 2), or closed to the end on nothing (gOBJ 3
+        there; a gOBJ 3 left from the last opening, before the motion starts, is not that)."""
+        return s.gpr == 255 and (s.gobj == 2 or (s.gobj == 3 and s.gpo >= self.closed_count - 5))
+
     def grip(self, force_n: float, width_mm: float | None, speed_mm_s: float = 50.0) -> GripperState:
         """Close with ``force_n`` (through the force map) until contact; it must then hold (gOBJ 2).
         ``width_mm``, the part's nominal width, is checked by the caller against the width read
@@ -539,9 +546,7 @@ class Robotiq(Device):
         self._require_active(f"grip at {force_n:g} N")
         self._held, self._force_n = False, force_n
         self.link.write(1, 1, 0, 255, self.speed_register(speed_mm_s), force)
-        self._wait(
-            f"grip at {force_n:g} N", lambda s: s.gpr == 255 and s.gobj in (2, 3), self.motion_timeout_s
-        )
+        self._wait(f"grip at {force_n:g} N", self._closed, self.motion_timeout_s)
         state = self.state()
         if state.state != "HOLDING":
             raise DeviceError(
@@ -557,11 +562,7 @@ class Robotiq(Device):
         self._require_active(f"grip at force register {force_register}")
         self._held, self._force_n = False, 0.0
         self.link.write(1, 1, 0, 255, self.speed_register(speed_mm_s), force_register)
-        self._wait(
-            f"grip at force register {force_register}",
-            lambda s: s.gpr == 255 and s.gobj in (2, 3),
-            self.motion_timeout_s,
-        )
+        self._wait(f"grip at force register {force_register}", self._closed, self.motion_timeout_s)
         state = self.state()
         if state.state != "HOLDING":
             raise DeviceError(
