@@ -6,7 +6,9 @@ the environment, and skip otherwise. By default they only read (no motion, no fo
     GRIPFORCE_GELSIGHT_RIGHT=http://192.168.1.32:8080/?action=stream \\
     .venv/bin/python -m pytest -m hardware tests/rig/test_hardware.py
 
-GRIPFORCE_HIL_MOTION=1 also lets the gripper home and open (nothing between the jaws!) and the
+A Robotiq is named by GRIPFORCE_ROBOTIQ_URCAP_HOST (the UR controller, with the URCap) or
+GRIPFORCE_ROBOTIQ_SERIAL (/dev/ttyUSB0). GRIPFORCE_HIL_MOTION=1 also lets the gripper home and
+open (nothing between the jaws!; a Robotiq is activated, and closes once on nothing) and the
 arm upload its control script, zero the F/T sensor and hold 2 N in force mode for half a
 second with the speed limited to 5 mm/s (the gripper open, the arm in free space).
 """
@@ -85,3 +87,37 @@ def test_gelsight_delivers_timestamped_frames(side):
         a, b = cam.read(), cam.read()
     assert a.image.shape == (480, 640, 3) and a.image.dtype == np.uint8
     assert b.timestamp > a.timestamp and a.image.std() > 1.0  # a live image, not a blank one
+
+
+def _robotiq():
+    """The Robotiq named by GRIPFORCE_ROBOTIQ_URCAP_HOST (a UR controller with the URCap) or
+    GRIPFORCE_ROBOTIQ_SERIAL (an RS-485 adapter's device)."""
+    from gripforce.rig.robotiq import ModbusLink, Robotiq, UrcapLink
+
+    host, serial = os.environ.get("GRIPFORCE_ROBOTIQ_URCAP_HOST"), os.environ.get("GRIPFORCE_ROBOTIQ_SERIAL")
+    if not host and not serial:
+        pytest.skip("GRIPFORCE_ROBOTIQ_URCAP_HOST or GRIPFORCE_ROBOTIQ_SERIAL not set: no Robotiq to test")
+    return Robotiq(UrcapLink(host) if host else ModbusLink(serial_port=serial))
+
+
+def test_robotiq_answers_with_a_status_that_decodes():
+    with _robotiq() as gripper:
+        s = gripper.status()
+    assert s.gsta in (0, 1, 3) and 0 <= s.gpo <= 255, s
+
+
+@pytest.mark.skipif(not MOTION, reason="GRIPFORCE_HIL_MOTION=1 not set")
+def test_robotiq_activates_opens_and_closes_on_nothing():
+    """Nothing between the fingers: it closes to its closed count, reads NO_PART, and opens again."""
+    from gripforce.rig.base import DeviceError
+
+    with _robotiq() as gripper:
+        gripper.recover()
+        assert gripper.state().state == "IDLE"
+        with pytest.raises(DeviceError, match="NO_PART"):
+            gripper.grip(gripper.force_map.range_n[0], None, 20.0)
+        closed = gripper.status().gpo
+        gripper.home()
+        counts = f"open {gripper.status().gpo}, closed {closed}"
+        print(f"position counts: {counts} (the campaign's rig.gripper.open_count and closed_count)")
+        assert gripper.state().state == "IDLE"
