@@ -102,11 +102,6 @@ class SimulatedRigConfig(ConfigModel):
         """Each jaw's sensor name."""
         return jaw_sensors(self.sensor)
 
-    @model_validator(mode="before")
-    @classmethod
-    def _legacy_gripper(cls, data: Any) -> Any:
-        return migrate_rig_gripper(data) if isinstance(data, dict) else data
-
 
 class SensorSource(ConfigModel):
     """One jaw's sensor unit: where it streams from, and its image calibration."""

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from gripforce.rig.base import Gripper
 from gripforce.rig.config_gripper import RobotiqConfig, WSG50Config
+
+if TYPE_CHECKING:
+    from gripforce.rig.robotiq import ForceMap
 
 __all__ = ["open_gripper", "force_map_of"]
 
 
-def force_map_of(cfg: RobotiqConfig):  # type: ignore[no-untyped-def]
+def force_map_of(cfg: RobotiqConfig) -> ForceMap:
     """The Robotiq's force map: the campaign's measured table, else the datasheet's range."""
     from gripforce.rig.robotiq import MODELS, ForceMap
 
