@@ -382,4 +382,21 @@ def test_calibrate_grip_refuses_a_wsg50_and_a_gripper_not_activated(tmp_path, ca
             ]
         )
         assert code == 1 and "not activated" in capsys.readouterr().err
+        code = main(
+            [
+                "rig",
+                "calibrate-grip",
+                str(camp),
+                "--out",
+                str(tmp_path / "m.yaml"),
+                "--registers",
+                "0,300",
+                "--readings",
+                "1,2",
+            ]
+        )
+        assert (
+            code == 1
+            and "--registers [0, 300]: two or more force settings within 0..255" in capsys.readouterr().err
+        )
         assert not [line for line in fakes["gripper"].log if "pos=255" in line]

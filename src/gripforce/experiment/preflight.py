@@ -145,8 +145,14 @@ def calibrate_grip(
         raise ConfigError(
             "rig calibrate-grip: the campaign's gripper is not a Robotiq (a WSG-50 takes its grip force in N)"
         )
-    if list(registers) != sorted(set(registers)) or len(registers) < 2:
-        raise ConfigError(f"--registers {list(registers)}: two or more force settings, increasing")
+    if (
+        list(registers) != sorted(set(registers))
+        or len(registers) < 2
+        or not 0 <= registers[0] <= registers[-1] <= 255
+    ):
+        raise ConfigError(
+            f"--registers {list(registers)}: two or more force settings within 0..255, increasing"
+        )
     newtons = []
     with open_gripper(rig.gripper) as gripper:
         for register in registers:
