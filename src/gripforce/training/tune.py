@@ -17,6 +17,7 @@ import math
 import os
 import socket
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -91,7 +92,6 @@ def _open_storage(url: str, heartbeat_s: float | None = None, attempts: int = 8)
     With ``heartbeat_s`` every running trial beats that often; a trial whose worker stopped
     beating for twice as long (killed, its machine gone) is marked failed by the next worker
     that starts a trial, and retried once with the parameters it had drawn."""
-    import warnings
 
     import optuna
     import sqlalchemy.exc
@@ -166,7 +166,9 @@ def _wait_for_a_completed_trial(study: Any, wait_s: float, poll_s: float = 1.0) 
             t.state == state.RUNNING for t in trials
         ):
             return
-        optuna.storages.fail_stale_trials(study)
+        with warnings.catch_warnings():  # experimental since Optuna 2.9, and what heartbeats are for
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            optuna.storages.fail_stale_trials(study)
         time.sleep(poll_s)
 
 
