@@ -538,16 +538,21 @@ class Robotiq(Device):
         there; a gOBJ 3 left from the last opening, before the motion starts, is not that)."""
         return s.gpr == 255 and (s.gobj == 2 or (s.gobj == 3 and s.gpo >= self.closed_count - 5))
 
+    def _close(self, force_register: int, speed_mm_s: float, doing: str, force_n: float) -> GripperState:
+        """Command the fingers closed at a force setting and wait until they stop."""
+        self._require_active(doing)
+        self._held, self._force_n = False, force_n
+        self.link.write(1, 1, 0, 255, self.speed_register(speed_mm_s), force_register)
+        self._wait(doing, self._closed, self.motion_timeout_s)
+        return self.state()
+
     def grip(self, force_n: float, width_mm: float | None, speed_mm_s: float = 50.0) -> GripperState:
         """Close with ``force_n`` (through the force map) until contact; it must then hold (gOBJ 2).
         ``width_mm``, the part's nominal width, is checked by the caller against the width read
         back; the fingers are commanded fully closed, as Robotiq's own grip does."""
-        force = self.force_map.to_register(force_n)
-        self._require_active(f"grip at {force_n:g} N")
-        self._held, self._force_n = False, force_n
-        self.link.write(1, 1, 0, 255, self.speed_register(speed_mm_s), force)
-        self._wait(f"grip at {force_n:g} N", self._closed, self.motion_timeout_s)
-        state = self.state()
+        state = self._close(
+            self.force_map.to_register(force_n), speed_mm_s, f"grip at {force_n:g} N", force_n
+        )
         if state.state != "HOLDING":
             raise DeviceError(
                 f"{self.where}: after the grip the gripper is {state.state}, not HOLDING "
@@ -559,11 +564,7 @@ class Robotiq(Device):
     def grip_register(self, force_register: int, speed_mm_s: float = 20.0) -> GripperState:
         """Close at a raw force setting (0..255), as the force map's calibration does; the fingers
         must stop on something (a gauge between them). Its state's force_n is not known: 0."""
-        self._require_active(f"grip at force register {force_register}")
-        self._held, self._force_n = False, 0.0
-        self.link.write(1, 1, 0, 255, self.speed_register(speed_mm_s), force_register)
-        self._wait(f"grip at force register {force_register}", self._closed, self.motion_timeout_s)
-        state = self.state()
+        state = self._close(force_register, speed_mm_s, f"grip at force register {force_register}", 0.0)
         if state.state != "HOLDING":
             raise DeviceError(
                 f"{self.where}: at force register {force_register} the fingers closed on nothing "
