@@ -87,12 +87,12 @@ def storage_url(url: str) -> str:
 
 def _open_storage(url: str, heartbeat_s: float | None = None, attempts: int = 8) -> Any:
     """The study storage. Workers started together race to create a new database's schema
-    (optuna/alembic give the loser an IntegrityError); the loser waits and opens it again.
+    (optuna/alembic give the loser an IntegrityError, or PostgreSQL's DuplicateTable); the loser
+    waits and opens it again.
 
     With ``heartbeat_s`` every running trial beats that often; a trial whose worker stopped
     beating for twice as long (killed, its machine gone) is marked failed by the next worker
     that starts a trial, and retried once with the parameters it had drawn."""
-
     import optuna
     import sqlalchemy.exc
 
@@ -117,7 +117,13 @@ def _open_storage(url: str, heartbeat_s: float | None = None, attempts: int = 8)
         for attempt in range(attempts):
             try:
                 return optuna.storages.RDBStorage(url, **kwargs)
-            except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.OperationalError):
+            # the loser of the race to create the schema: a unique key taken, or on PostgreSQL a
+            # table another worker created between optuna's check and its CREATE (DuplicateTable)
+            except (
+                sqlalchemy.exc.IntegrityError,
+                sqlalchemy.exc.OperationalError,
+                sqlalchemy.exc.ProgrammingError,
+            ):
                 if attempt == attempts - 1:
                     raise
                 time.sleep(0.2 * (attempt + 1))
