@@ -49,8 +49,8 @@ def check_rig(campaign: Campaign) -> list[DeviceReport]:
 
     def gripper() -> str:
         with open_gripper(rig.gripper) as g:
-            s = g.state()
             raw = g.status() if robotiq else None  # type: ignore[attr-defined]
+            s = g.state() if raw is None else g.state_of(raw)  # type: ignore[attr-defined]
         text = f"state {s.state}, opening {s.width_mm:.1f} mm, force {s.force_n:.1f} N"
         if raw is not None:
             from gripforce.rig.robotiq import fault_text

@@ -543,8 +543,7 @@ class Robotiq(Device):
         self._require_active(doing)
         self._held, self._force_n = False, force_n
         self.link.write(1, 1, 0, 255, self.speed_register(speed_mm_s), force_register)
-        self._wait(doing, self._closed, self.motion_timeout_s)
-        return self.state()
+        return self.state_of(self._wait(doing, self._closed, self.motion_timeout_s))
 
     def grip(self, force_n: float, width_mm: float | None, speed_mm_s: float = 50.0) -> GripperState:
         """Close with ``force_n`` (through the force map) until contact; it must then hold (gOBJ 2).
@@ -582,7 +581,10 @@ class Robotiq(Device):
         """IDLE (at a commanded opening, nothing held), HOLDING (gOBJ 2), NO_PART (closed on
         nothing), LOST (held, then closed on: the part slipped out), GRIPPING / POSITIONING (in
         motion), BLOCKED (stopped while opening), ERROR (a fault, or not activated)."""
-        s = self.status()
+        return self.state_of(self.status())
+
+    def state_of(self, s: RobotiqStatus) -> GripperState:
+        """:meth:`state` of a status already read (no second round trip on the link)."""
         width = self.width_of(s.gpo)
         if s.gflt or not s.activated:
             return GripperState("ERROR", width, 0.0)
