@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,9 @@ import pytest
 
 from gripforce.data import Dataset, DatasetMeta, GripConfig, PullLog, TrialOutcome
 from gripforce.labels import LabelParams, label_pull
+
+# The tests never reach the Hugging Face Hub (LeRobot datasets are read from their folders).
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 SMALL = {"image_width": 32, "image_height": 24}
 

@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from gripforce.cli._app import app, console, data_app, err_console, plot_app
+from gripforce.cli._app import app, console, data_app, err_console, plot_app, progress_bar
 from gripforce.errors import GripforceError
 
 
@@ -146,16 +146,89 @@ def data_merge(
     console.print(f"merged {len(shards)} shards: {n} trials -> {out}")
 
 
+@data_app.command("export")
+def data_export(
+    dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
+    out: Annotated[Path, typer.Option(help="New folder for the exported dataset.")],
+    fmt: Annotated[str, typer.Option("--format", help="The format to write: lerobot.")] = "lerobot",
+    repo_id: Annotated[
+        str | None, typer.Option(help="The dataset's Hub name, OWNER/NAME (default: local/<out's name>).")
+    ] = None,
+    push: Annotated[
+        str | None,
+        typer.Option(
+            help="After writing, upload to the Hugging Face Hub as this OWNER/NAME (needs a login)."
+        ),
+    ] = None,
+) -> None:
+    """Write the dataset as a LeRobotDataset, an episode per trial and a frame per log sample."""
+    from gripforce.data.lerobot_format import export_lerobot
+    from gripforce.data.store import Dataset
+
+    if fmt != "lerobot":
+        raise GripforceError(f"--format {fmt!r}: the formats written are: lerobot")
+    if push is not None and repo_id is not None and push != repo_id:
+        raise GripforceError(f"--push {push!r} and --repo-id {repo_id!r}: name the Hub dataset once")
+    with Dataset.open(dataset) as ds:
+        total = sum(1 for r in ds.trials() if len(r.files) == 3)
+    with progress_bar(detail=False, transient=True) as bar:
+        task = bar.add_task("exporting episodes", total=total)
+        report = export_lerobot(dataset, out, push or repo_id, progress=lambda k: bar.advance(task, k))
+    console.print(
+        f"wrote {report.episodes} episodes, {report.frames} frames -> {out} (LeRobot)"
+        + (f"; {len(report.skipped)} failed trials without images and log left out" if report.skipped else "")
+    )
+    if push is not None:
+        from gripforce.data.lerobot_format import push_lerobot
+
+        push_lerobot(out, push)
+        console.print(f"pushed {out} to the Hugging Face Hub as {push}")
+
+
+@data_app.command("import")
+def data_import(
+    source: Annotated[Path, typer.Argument(help="A LeRobot dataset's folder (with meta/info.json).")],
+    out: Annotated[Path, typer.Option(help="New gripforce dataset folder.")],
+    fmt: Annotated[str, typer.Option("--format", help="The format to read: lerobot.")] = "lerobot",
+) -> None:
+    """Read a LeRobot dataset of pulls (as `data export` writes it) into a new gripforce dataset."""
+    from gripforce.data.lerobot_format import import_lerobot
+
+    if fmt != "lerobot":
+        raise GripforceError(f"--format {fmt!r}: the formats read are: lerobot")
+    with progress_bar(detail=False, transient=True) as bar:
+        task = bar.add_task("importing episodes", total=None)
+        report = import_lerobot(source, out, progress=lambda k: bar.advance(task, k))
+    console.print(
+        f"imported {report.trials} trials -> {out}; metadata from {report.meta_from}", highlight=False
+    )
+
+
 @data_app.command("show")
 def data_show(
     dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
-    trial_id: Annotated[int, typer.Argument(help="Trial id.")],
+    trial_id: Annotated[
+        int | None, typer.Argument(help="Trial id (with --rerun: default every trial).")
+    ] = None,
     out: Annotated[Path | None, typer.Option(help="PNG file (default: trial-ID.png here).")] = None,
+    rerun: Annotated[
+        str | None,
+        typer.Option(
+            help="Log to Rerun instead of a figure: a new FILE.rrd, 'viewer' (a viewer running here) or "
+            "a viewer's rerun+http:// address."
+        ),
+    ] = None,
 ) -> None:
-    """One trial: its grip configuration and label, and a figure of its image pair and its pull."""
+    """One trial: its grip configuration and label, and a figure of its image pair and its pull;
+    with --rerun, the trial (or every trial) as a Rerun recording."""
     from gripforce.data.store import Dataset
     from gripforce.experiment.plots import plot_trial as draw
 
+    if rerun is not None:
+        _show_rerun(dataset, trial_id, rerun)
+        return
+    if trial_id is None:
+        raise GripforceError("data show: name a trial id (or log every trial with --rerun FILE.rrd)")
     with Dataset.open(dataset) as ds:
         row = ds.trial(trial_id)
         g, o = row.grip, row.outcome
@@ -173,6 +246,20 @@ def data_show(
         )
         path = draw(ds, trial_id, out or Path(f"trial-{trial_id}.png"))
     console.print(f"wrote {path}")
+
+
+def _show_rerun(dataset: Path, trial_id: int | None, target: str) -> None:
+    from gripforce.data.rerun_log import TrialRecorder, log_stored_trial
+    from gripforce.data.store import Dataset
+
+    with Dataset.open(dataset) as ds:
+        rows = [ds.trial(trial_id)] if trial_id is not None else ds.trials()
+        with TrialRecorder(target) as rec, progress_bar(detail=False, transient=True) as bar:
+            task = bar.add_task("logging to Rerun", total=len(rows))
+            for row in rows:
+                log_stored_trial(rec, ds, row)
+                bar.advance(task)
+    console.print(f"logged {len(rows)} trials to Rerun -> {target}")
 
 
 @data_app.command("gallery")

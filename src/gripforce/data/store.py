@@ -577,6 +577,13 @@ class Dataset:
         )
         return self._row(r, names)
 
+    def trial_of_key(self, config_key: str) -> TrialRow:
+        """The trial recorded for a grip configuration key (:attr:`GripConfig.key`)."""
+        r = self.conn.execute("SELECT id FROM trials WHERE config_key = ?", (config_key,)).fetchone()
+        if r is None:
+            raise DatasetError(f"{self.root}: no trial recorded for {config_key}")
+        return self.trial(int(r[0]))
+
     def splits(self) -> dict[str, int]:
         """Split name -> number of trials."""
         return dict(

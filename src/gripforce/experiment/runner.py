@@ -269,10 +269,12 @@ def run_campaign(
     progress: Callable[[PlannedTrial, TrialStatus | None, int, int], None] | None = None,
     rig: Rig | None = None,
     roles: Collection[str] | None = None,
+    watch: Callable[[Dataset, PlannedTrial, Rig], None] | None = None,
 ) -> CampaignReport:
     """Run (or resume) the trials of ``part`` of the plan (its shard, cut to its limit; default
     all) into ``out``; with ``roles``, only the planned trials of those roles (``validation``:
-    the unseen parts' trials, the same ones the whole plan draws)."""
+    the unseen parts' trials, the same ones the whole plan draws). ``watch`` is called after
+    each trial is recorded, with the dataset, the trial and the rig (``acquire --rerun``)."""
     full = campaign.plan()
     if roles is not None:
         full = [t for t in full if t.role in roles]
@@ -301,6 +303,8 @@ def run_campaign(
                         report.stopped_early = f"device fault: {fault}"
                         break
                 report.recorded[status.value] += 1
+                if watch is not None:
+                    watch(ds, trial, rig)
                 if progress is not None:
                     progress(trial, status, k + 1, len(todo))
         except _Stop as stop:

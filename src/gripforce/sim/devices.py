@@ -69,6 +69,8 @@ class SimWorld:
         """Each jaw's sensor units; a trial is recorded on one of them (:meth:`unit_index`)."""
         self.pose: GripPoseCommand | None = None
         self.grip: SimulatedGrip | None = None
+        self.last_grip: SimulatedGrip | None = None
+        """The latest trial's grip, kept after the release (for the contact maps a recording shows)."""
         self.physics: PullPhysics | None = None
         self.rng = np.random.default_rng(seed)
         self.current_seed: int | None = None
@@ -87,6 +89,7 @@ class SimWorld:
                 f"{', '.join(part.faces)})"
             )
         self.release()
+        self.last_grip = None
         self.pose = pose
         self.clock = 0.0  # each trial on its own clock: its log does not depend on what ran before
 
@@ -105,6 +108,7 @@ class SimWorld:
             self.rng,
             self.sensors,
         )
+        self.last_grip = self.grip
         self._frames = {}
         return self.grip
 

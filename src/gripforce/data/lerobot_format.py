@@ -1,0 +1,409 @@
+"""``gripforce data export --format lerobot`` and ``data import``: a dataset as a LeRobotDataset.
+
+Written and read through the ``lerobot`` library's own API (``LeRobotDataset.create``,
+``save_episode``, ``finalize``; ``LeRobotDataset(repo_id, root=...)``), never by writing its files
+by hand. One episode per trial, one frame per sample of the pull log, at the log's rate; the
+feature table is :data:`FEATURES` below and in docs/dataset.md.
+
+The grip-time image pair is the same on every frame of an episode: the trial's own PNG files are
+handed to LeRobot by path (its documented ``episode_data`` buffer), so the exported images are
+the stored bytes, and the parquet writer's dictionary encoding keeps one copy per row group
+rather than one per frame. LeRobot embeds images frame by frame, which sets the export's speed
+(about 2.5 ms a frame on a 2-core CPU, docs/dataset.md).
+
+The gripforce metadata that LeRobot has no place for (the label rule, the campaign, the rig's
+description, units) travels as ``meta/gripforce.json`` beside LeRobot's ``meta/info.json``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gripforce.data.images import decode_png
+from gripforce.data.records import GripConfig, PullLog, TrialOutcome, TrialRow
+from gripforce.data.schema import SCHEMA_VERSION, DatasetMeta
+from gripforce.data.store import Dataset
+from gripforce.errors import DatasetError, MissingPackageError
+from gripforce.labels import TrialStatus
+
+__all__ = [
+    "FEATURES",
+    "REQUIRED",
+    "GRIPFORCE_META",
+    "ExportReport",
+    "ImportReport",
+    "export_lerobot",
+    "import_lerobot",
+    "push_lerobot",
+    "lerobot_features",
+]
+
+GRIPFORCE_META = "meta/gripforce.json"
+"""Where the gripforce metadata lies inside the LeRobot dataset's root."""
+
+TASK = "pull the gripped part along the jaws until it slips"
+"""The one task of every episode (LeRobot's per-frame language instruction)."""
+
+_F64 = {"dtype": "float64", "shape": (1,), "names": None}
+_STR = {"dtype": "string", "shape": (1,), "names": None}
+
+
+def _vector(dtype: str, *names: str) -> dict[str, Any]:
+    return {"dtype": dtype, "shape": (len(names),), "names": list(names)}
+
+
+FEATURES: dict[str, tuple[dict[str, Any], str]] = {
+    "observation.images.left": ({"dtype": "image"}, "the left jaw's tactile image at grip time (PNG)"),
+    "observation.images.right": ({"dtype": "image"}, "the right jaw's tactile image at grip time (PNG)"),
+    "observation.state": (
+        _vector("float64", "f_z_n", "z_mm"),
+        "the measured pull force F_z (N) and the displacement z along the pull (mm)",
+    ),
+    "action": (
+        _vector("float64", "f_des_n"),
+        "the commanded pull force F_des (N), the force mode's set point",
+    ),
+    "observation.grip": (
+        _vector("float64", "y_mm", "z_mm", "theta_deg", "grip_force_n"),
+        "the grip pose in the part's frame (mm, mm, deg about the jaws' closing axis) and F_G (N)",
+    ),
+    "pull.t_s": (_F64, "the log's own time stamp (s; LeRobot's timestamp is frame_index / fps)"),
+    "grip.part": (_STR, "the part's name"),
+    "grip.face": (_STR, "the gripped surface"),
+    "label.status": (_STR, "ok, no-slip-before-cap or failed"),
+    "label.values": (
+        _vector("float64", "f_max_n", "t_slip_s", "label", "epsilon_n"),
+        "F_max (N), T_slip (s), the normalised label in 0..1 and the tracking band it was computed "
+        "with (N); NaN where the trial has none",
+    ),
+    "label.reason": (_STR, "why the trial ended as it did"),
+    "label.fault": (_STR, "the device fault that ended it ('' where none)"),
+    "trial.ids": (
+        _vector("int64", "id", "repeat", "seed"),
+        "the trial's id in the exported dataset, its repeat of the configuration, and its simulated "
+        "seed (-1 where none)",
+    ),
+    "trial.values": (
+        _vector("float64", "true_slip_force_n", "log_rate_hz"),
+        "simulated rig: the contact model's slip force (N); the log's recorded rate (Hz); NaN where none",
+    ),
+    "trial.splits": (_STR, "the splits it belongs to, comma-separated"),
+    "trial.sensors": (_STR, "each jaw's sensor model, left,right (docs/sensors.md)"),
+}
+"""Every exported feature: its LeRobot description (images get their shape from the dataset)
+and, for docs/dataset.md, what it holds. Per-trial values repeat on every frame of their episode.
+Per-trial numbers travel as a few named vectors rather than one feature each: LeRobot's cost per
+frame grows with the number of features (docs/dataset.md)."""
+
+REQUIRED = (
+    "observation.images.left",
+    "observation.images.right",
+    "observation.state",
+    "action",
+    "observation.grip",
+    "pull.t_s",
+    "grip.part",
+    "grip.face",
+    "label.status",
+    "label.values",
+)
+"""The features ``data import`` needs; the others are read where present."""
+
+
+def _lerobot() -> Any:
+    """The ``lerobot`` dataset class, or an error naming the extra to install."""
+    try:
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    except ImportError as exc:
+        raise MissingPackageError(
+            f"LeRobot datasets need the lerobot package ({exc}): pip install 'gripforce[lerobot]'"
+        ) from None
+    import datasets
+
+    datasets.disable_progress_bars()
+    return LeRobotDataset
+
+
+def lerobot_features(meta: DatasetMeta) -> dict[str, dict[str, Any]]:
+    """The LeRobot ``features`` argument for a dataset of ``meta``'s image size."""
+    shape = (meta.image_height, meta.image_width, 3)
+    out = {}
+    for key, (spec, _) in FEATURES.items():
+        if spec["dtype"] == "image":
+            spec = {"dtype": "image", "shape": shape, "names": ["height", "width", "channel"]}
+        out[key] = dict(spec)
+    return out
+
+
+def _fps(meta: DatasetMeta, where: str) -> int:
+    rate = meta.logging_rate_hz
+    if not float(rate).is_integer():
+        raise DatasetError(
+            f"{where}: logging rate {rate:g} Hz: LeRobot's fps is a whole number of frames per second"
+        )
+    return int(rate)
+
+
+def _none_nan(value: float | None) -> float:
+    return math.nan if value is None else float(value)
+
+
+def _nan_none(value: float) -> float | None:
+    return None if math.isnan(value) else float(value)
+
+
+@dataclass(frozen=True)
+class ExportReport:
+    """What ``export_lerobot`` wrote."""
+
+    episodes: int
+    frames: int
+    skipped: dict[int, str]
+    """Trial id -> why it has no episode (a failed trial without images or log)."""
+    root: Path
+
+
+def _episode(ds: Dataset, row: TrialRow, buffer: dict[str, Any], fps: int) -> int:
+    """Fill LeRobot's episode ``buffer`` from one trial; returns its frame count."""
+    log = ds.pull(row.id)
+    n = len(log)
+    g, o = row.grip, row.outcome
+    folder = ds.trial_dir(row.id)
+    per_trial: dict[str, Any] = {
+        "observation.grip": np.array([g.y_mm, g.z_mm, g.theta_deg, g.grip_force_n]),
+        "grip.part": g.part,
+        "grip.face": g.face,
+        "label.status": o.status.value,
+        "label.values": np.array(
+            [_none_nan(v) for v in (o.f_max_n, o.t_slip_s, o.label, row.label_epsilon_n)]
+        ),
+        "label.reason": o.reason,
+        "label.fault": o.fault or "",
+        "trial.ids": np.array([row.id, g.repeat, -1 if o.seed is None else o.seed], dtype=np.int64),
+        "trial.values": np.array([_none_nan(o.true_slip_force_n), _none_nan(log.rate_hz)]),
+        "trial.splits": ",".join(row.splits),
+        "trial.sensors": f"{ds.meta.sensors.left},{ds.meta.sensors.right}",
+        # the stored PNGs by path: LeRobot embeds their bytes, unchanged, on every frame
+        "observation.images.left": str(folder / "left.png"),
+        "observation.images.right": str(folder / "right.png"),
+    }
+    buffer["size"] = n
+    buffer["task"] = [TASK] * n
+    buffer["frame_index"] = list(range(n))
+    buffer["timestamp"] = [i / fps for i in range(n)]
+    for key, value in per_trial.items():
+        buffer[key] = [value] * n
+    buffer["observation.state"] = list(np.stack([log.f_z, log.z], axis=1))
+    buffer["action"] = log.f_des.tolist()  # a one-element feature is a scalar column in LeRobot
+    buffer["pull.t_s"] = log.t.tolist()
+    return n
+
+
+def export_lerobot(
+    src: Path,
+    out: Path,
+    repo_id: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> ExportReport:
+    """Write dataset ``src`` as a LeRobotDataset at ``out`` (a new folder): one episode per trial
+    that has its images and pull log, in id order.
+
+    Every stored file is checked against its checksum first, so a damaged trial stops the export
+    before LeRobot sees it. ``repo_id`` is the dataset's Hub name (default ``local/<out's name>``).
+    """
+    LeRobotDataset = _lerobot()
+    if out.exists():
+        raise DatasetError(f"data export: {out}: already exists; nothing is overwritten")
+    with Dataset.open(src) as ds:
+        where = f"data export: {src}"
+        fps = _fps(ds.meta, where)
+        rows = ds.trials()
+        skipped = {r.id: f"{r.status.value} without images and log" for r in rows if len(r.files) < 3}
+        for r in rows:
+            if r.id not in skipped:
+                ds.read_files(r.id)  # checksums: raises naming the trial and file
+                rate = ds.pull(r.id).rate_hz
+                if rate is not None and rate != ds.meta.logging_rate_hz:
+                    raise DatasetError(
+                        f"{where}: trial {r.id}: its log is at {rate:g} Hz, the dataset's at "
+                        f"{ds.meta.logging_rate_hz:g} Hz: one LeRobot dataset has one fps"
+                    )
+        lr = LeRobotDataset.create(
+            repo_id or f"local/{out.name}",
+            fps=fps,
+            features=lerobot_features(ds.meta),
+            root=out,
+            robot_type=f"gripforce-{ds.meta.rig}",
+            use_videos=False,
+        )
+        frames = 0
+        try:
+            for r in rows:
+                if r.id in skipped:
+                    continue
+                buffer = lr.create_episode_buffer()
+                frames += _episode(ds, r, buffer, fps)
+                lr.save_episode(episode_data=buffer)
+                if progress is not None:
+                    progress(1)
+        finally:
+            lr.finalize()
+        extra = {
+            "schema_version": SCHEMA_VERSION,
+            "source_fingerprint": ds.fingerprint(),
+            "meta": ds.meta.model_dump(mode="json"),
+        }
+        (out / GRIPFORCE_META).write_text(json.dumps(extra, indent=1) + "\n")
+    return ExportReport(episodes=len(rows) - len(skipped), frames=frames, skipped=skipped, root=out)
+
+
+@dataclass(frozen=True)
+class ImportReport:
+    """What ``import_lerobot`` read."""
+
+    trials: int
+    meta_from: str
+    """Where the dataset's metadata came from: the export's gripforce.json, or the features."""
+
+
+def _constant(values: list[Any], key: str, where: str) -> Any:
+    first = values[0]
+    same = all((v == first) or (isinstance(v, float) and math.isnan(v) and math.isnan(first)) for v in values)
+    if not same:
+        raise DatasetError(
+            f"{where}: feature {key} changes within the episode: it must hold one value per trial"
+        )
+    return first
+
+
+def _meta_of(src: Path, lr: Any, first: dict[str, Any]) -> tuple[DatasetMeta, str]:
+    path = src / GRIPFORCE_META
+    if path.is_file():
+        try:
+            extra = json.loads(path.read_text())
+            return DatasetMeta.model_validate(extra["meta"]), f"{GRIPFORCE_META}"
+        except Exception as exc:  # json, a missing key, pydantic: one message naming the file
+            raise DatasetError(f"data import: {path}: not a gripforce metadata file: {exc}") from None
+    height, width, _ = lr.features["observation.images.left"]["shape"]
+    fields: dict[str, Any] = {
+        "name": src.name,
+        "rig": "real",
+        "image_width": width,
+        "image_height": height,
+        "logging_rate_hz": lr.fps,
+    }
+    if "trial.sensors" in first:
+        fields["sensors"] = dict(zip(("left", "right"), first["trial.sensors"].split(","), strict=False))
+    try:
+        meta = DatasetMeta.model_validate(fields)
+    except Exception as exc:
+        raise DatasetError(f"data import: {src}: {exc}") from None
+    return (
+        meta,
+        "its features (no gripforce.json: the label rule is gripforce's default; "
+        "`gripforce label` recomputes the labels)",
+    )
+
+
+def import_lerobot(
+    src: Path,
+    out: Path,
+    repo_id: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> ImportReport:
+    """Read the LeRobotDataset at ``src`` into a new gripforce dataset at ``out``.
+
+    Refuses a dataset that lacks any of :data:`REQUIRED`, naming every missing feature, and one
+    whose per-trial features change within an episode. The images are those of each episode's
+    first frame, taken as their PNG bytes (not decoded and encoded again).
+    """
+    LeRobotDataset = _lerobot()
+    import datasets
+
+    if out.exists():
+        raise DatasetError(f"data import: {out}: already exists; nothing is overwritten")
+    if not (src / "meta" / "info.json").is_file():
+        raise DatasetError(f"data import: {src}: not a LeRobot dataset (no meta/info.json)")
+    try:
+        lr = LeRobotDataset(repo_id or f"local/{src.name}", root=src)
+    except Exception as exc:  # lerobot raises many kinds on a damaged or foreign folder
+        raise DatasetError(f"data import: {src}: LeRobot cannot load it: {exc}") from None
+    missing = [k for k in REQUIRED if k not in lr.features]
+    if missing:
+        raise DatasetError(
+            f"data import: {src}: a gripforce pull dataset needs the features {', '.join(missing)}, "
+            f"which it lacks (it has {', '.join(sorted(lr.features))})"
+        )
+    hf = lr.hf_dataset
+    for key in ("observation.images.left", "observation.images.right"):
+        hf = hf.cast_column(key, datasets.Image(decode=False))
+    table = hf.with_format("arrow")
+    per_trial = [k for k in FEATURES if k in lr.features and k.split(".")[0] in ("grip", "label", "trial")]
+    per_trial.append("observation.grip")
+    episodes = lr.meta.episodes
+    meta, meta_from = None, ""
+    with contextlib.ExitStack() as stack:
+        for e in range(lr.meta.total_episodes):
+            start, stop = int(episodes["dataset_from_index"][e]), int(episodes["dataset_to_index"][e])
+            where = f"data import: {src}: episode {e}"
+            chunk = table[start:stop]
+            one = {k: _constant(chunk.column(k).to_pylist(), k, where) for k in per_trial}
+            if meta is None:
+                meta, meta_from = _meta_of(src, lr, one)
+                ds = stack.enter_context(Dataset.create(out, meta))
+            state = np.asarray(chunk.column("observation.state").to_pylist(), dtype=np.float64)
+            action = np.asarray(chunk.column("action").to_pylist(), dtype=np.float64).reshape(len(state), -1)
+            ids = one.get("trial.ids", [0, 0, -1])
+            values = one.get("trial.values", [math.nan, math.nan])
+            log = PullLog(
+                np.asarray(chunk.column("pull.t_s").to_pylist(), dtype=np.float64),
+                action[:, 0],
+                state[:, 0],
+                state[:, 1],
+                rate_hz=_nan_none(values[1]),
+            )
+            size = (meta.image_width, meta.image_height)
+            images = {}
+            for jaw in ("left", "right"):
+                data = chunk.column(f"observation.images.{jaw}")[0].as_py()["bytes"]
+                decode_png(data, f"{where}: observation.images.{jaw}", size, error=DatasetError)
+                images[f"{jaw}.png"] = data
+            y, z, theta, force = one["observation.grip"]
+            f_max, t_slip, label, epsilon = (_nan_none(v) for v in one["label.values"])
+            try:
+                grip = GripConfig(one["grip.part"], one["grip.face"], y, z, theta, force, int(ids[1]))
+                outcome = TrialOutcome(
+                    TrialStatus(one["label.status"]),
+                    f_max,
+                    t_slip,
+                    label,
+                    one.get("label.reason", ""),
+                    one.get("label.fault") or None,
+                    None if ids[2] < 0 else int(ids[2]),
+                    _nan_none(values[0]),
+                )
+            except (ValueError, DatasetError) as exc:
+                raise DatasetError(f"{where}: {exc}") from None
+            splits = [s for s in one.get("trial.splits", "").split(",") if s]
+            ds.append_files(grip, outcome, {**images, "pull.npz": log.to_bytes()}, splits, epsilon)
+            if progress is not None:
+                progress(1)
+        if meta is None:
+            raise DatasetError(f"data import: {src}: it holds no episodes")
+        return ImportReport(trials=len(ds), meta_from=meta_from)
+
+
+def push_lerobot(root: Path, repo_id: str) -> None:
+    """Upload the exported dataset at ``root`` to the Hugging Face Hub as ``repo_id``, through
+    LeRobot's ``push_to_hub`` (a Hub login, ``hf auth login``, and the network are needed; not
+    exercised by the tests, which run offline)."""
+    LeRobotDataset = _lerobot()
+    LeRobotDataset(repo_id, root=root).push_to_hub()
