@@ -38,6 +38,7 @@ VIEWER = "viewer"
 def _rerun() -> Any:
     try:
         import rerun
+        import rerun.blueprint  # noqa: F401  (the viewer's default layout)
     except ImportError as exc:
         raise MissingPackageError(
             f"Rerun recordings need the rerun-sdk package ({exc}): pip install 'gripforce[rerun]'"
@@ -63,10 +64,12 @@ class TrialRecorder:
         self._rr = rr
         self.target = target
         self.rec = rr.RecordingStream(application_id)
+        # the viewer opens on the pull's clock, where the logs are curves (on `trial` they are points)
+        blueprint = rr.blueprint.Blueprint(rr.blueprint.TimePanel(timeline="pull_time"))
         if target == VIEWER:
-            self.rec.connect_grpc()
+            self.rec.connect_grpc(default_blueprint=blueprint)
         elif target.startswith(("rerun+http://", "rerun+https://")):
-            self.rec.connect_grpc(target)
+            self.rec.connect_grpc(target, default_blueprint=blueprint)
         else:
             path = Path(target)
             if path.suffix != ".rrd":
@@ -78,7 +81,7 @@ class TrialRecorder:
                 raise GripforceError(f"--rerun {target}: already exists; a recording is never overwritten")
             if not path.parent.is_dir():
                 raise GripforceError(f"--rerun {target}: folder {path.parent} does not exist")
-            self.rec.save(path)
+            self.rec.save(path, default_blueprint=blueprint)
         self.logged = 0
 
     def log_trial(
