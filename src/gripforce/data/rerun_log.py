@@ -38,7 +38,7 @@ VIEWER = "viewer"
 def _rerun() -> Any:
     try:
         import rerun
-        import rerun.blueprint  # noqa: F401  (the viewer's default layout)
+        import rerun.blueprint  # the viewer's default layout
     except ImportError as exc:
         raise MissingPackageError(
             f"Rerun recordings need the rerun-sdk package ({exc}): pip install 'gripforce[rerun]'"
