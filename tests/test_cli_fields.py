@@ -26,7 +26,7 @@ FILE_ONLY = {  # fields that are mappings or lists: set in the config file, neve
 OWN = {  # the command's own options: what it runs on, not a setting of a model
     "train": {"data", "out", "config", "fold", "tensorboard", "skip_label_check", "mixed_sensors"},
     "tune": {"data", "space", "out"},
-    "acquire": {"campaign", "out"},
+    "acquire": {"campaign", "out", "rerun"},
 }
 
 

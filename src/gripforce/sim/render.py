@@ -10,7 +10,10 @@ and every frame its own noise, white and smooth, as fitted on the sensor's real 
 
 from __future__ import annotations
 
+import atexit
 import json
+import shutil
+import tempfile
 import warnings
 from collections.abc import Sequence
 from functools import lru_cache
@@ -39,13 +42,44 @@ def taxim_params(
     return {"simulator": {"contact_scale": contact_scale, "deform_pyramid_sigma_rel": pyramid}}
 
 
+TILT_PX_PER_PX = 1e-3
+"""The slope given to a flat gel map for taxim (px of height per px along x)."""
+
+
+@lru_cache(maxsize=8)
+def render_calibration(sensor: SensorSpec) -> Path:
+    """The calibration folder taxim renders ``sensor`` from: the shipped one, except that a flat
+    gel map (the Mini's is one constant) is tilted by :data:`TILT_PX_PER_PX` along x (0.02 mm
+    over its 640 px).
+
+    taxim looks each pixel's colour up by the surface's slope and its direction. On a flat gel
+    the slope is float32 rounding, which varies with the thread partitioning of XLA's
+    convolutions, and so did the direction and the colour: the Mini rendered the same height
+    map differently from one call to the next, by up to 24 grey levels over half a 640 x 480
+    frame. The tilt gives every undeformed pixel one direction, far above the rounding and far
+    below taxim's first slope bin (arctan 0.001 = 0.06 deg). A gel that is not flat (the R1.5's
+    dome) is left as shipped. The other files are linked, not copied.
+    """
+    shipped = sensor.calibration_dir()
+    gel = np.load(shipped / "gelmap.npy")
+    if gel.min() != gel.max():
+        return shipped
+    folder = Path(tempfile.mkdtemp(prefix=f"gripforce-{sensor.name}-calib-"))
+    atexit.register(shutil.rmtree, folder, True)
+    for item in shipped.iterdir():
+        if item.name != "gelmap.npy":
+            (folder / item.name).symlink_to(item)
+    np.save(folder / "gelmap.npy", gel + TILT_PX_PER_PX * np.arange(gel.shape[1])[None, :])
+    return folder
+
+
 @lru_cache(maxsize=8)
 def _taxim_for(sensor: SensorSpec, backend: str, contact_scale: float, blur_scale: float) -> Any:
     """One taxim instance per sensor, backend, optics and process: its JIT cache is per instance."""
     params = taxim_params(
         OpticsConfig(backend=backend, contact_scale=contact_scale, deform_blur_scale=blur_scale), sensor
     )
-    calib: Path = sensor.calibration_dir()
+    calib = render_calibration(sensor)
     try:
         from taxim import Taxim
     except ImportError as exc:  # pragma: no cover - taxim is a dependency
