@@ -57,6 +57,21 @@ def test_the_minis_gel_is_flat_and_the_r15s_a_dome():
     assert np.ptp(np.asarray(gel_dome(64, 48, R15))) > 1.0  # mm: the R1.5's corners lie lower
 
 
+def test_a_flat_gel_is_rendered_tilted_and_a_dome_as_shipped():
+    # a flat gel's slope is float rounding, and taxim picks the colour by its direction: the Mini
+    # rendered one height map up to 24 grey levels apart over half the frame (docs/simulator.md)
+    from gripforce.sim.render import TILT_PX_PER_PX, render_calibration
+
+    mini, r15 = SENSORS["gelsight_mini"], R15
+    shipped = np.load(mini.calibration_dir() / "gelmap.npy")
+    tilted = np.load(render_calibration(mini) / "gelmap.npy")
+    assert np.allclose(np.diff(tilted, axis=1), TILT_PX_PER_PX) and np.all(np.diff(tilted, axis=0) == 0)
+    assert tilted[:, 0] == pytest.approx(shipped[:, 0])
+    names = {p.name for p in render_calibration(mini).iterdir()}
+    assert names == {p.name for p in mini.calibration_dir().iterdir()}
+    assert render_calibration(r15) == r15.calibration_dir()
+
+
 def test_unknown_frames_are_refused():
     with pytest.raises(
         GripforceError, match=r"press frames \[48\]: taxim's GelSight R1.5 pack has frames 0..47"
