@@ -46,10 +46,13 @@ def sim_dataset(tmp_path_factory) -> Path:
 
 
 def synthetic(root: Path, n: int = 3, failed: bool = False, rate: float = 100.0) -> Path:
+    """``n`` trials (the last censored: it never slips below the cap, so it has no label), and
+    with ``failed`` one more that failed before its images."""
     meta = DatasetMeta(name="syn", **SMALL, logging_rate_hz=rate, labels=LabelParams())
     with Dataset.create(root, meta) as ds:
         for i in range(n):
-            add_trial(ds, i, f_slip=8.0 + 3 * i, splits=("train",) if i else ("validation",))
+            f_slip = 8.0 + 3 * i if i < n - 1 else 500.0
+            add_trial(ds, i, f_slip=f_slip, splits=("train",) if i else ("validation",))
         if failed:  # failed before the grip: no images, no log
             grip = GripConfig("gear", "face", 9.0, 9.0, 0.0, 30.0)
             ds.append(grip, TrialOutcome(TrialStatus.FAILED, fault="DeviceTimeout: arm"), None, None, None)
@@ -124,6 +127,8 @@ def test_two_workers_write_the_same_dataset_as_one(tmp_path):
     assert lr.meta.total_episodes == 5
     ids = [int(lr[int(i)]["trial.ids"][0]) for i in lr.meta.episodes["dataset_from_index"]]
     assert ids == [1, 2, 3, 4, 5]  # in id order, the failed sixth left out
+    with Dataset.open(src) as ds:
+        assert ds.trial(5).outcome.status is TrialStatus.CENSORED and ds.trial(5).outcome.label is None
     import_lerobot(tmp_path / "lr", tmp_path / "back")
     assert_same_trials(src, tmp_path / "back")
 

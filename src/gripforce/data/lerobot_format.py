@@ -342,10 +342,18 @@ class ImportReport:
     """Where the dataset's metadata came from: the export's gripforce.json, or the features."""
 
 
+def _same(a: Any, b: Any) -> bool:
+    """Equal, NaN equal to NaN (the per-trial vectors hold NaN where a trial has no value)."""
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a):
+        return math.isnan(b)
+    return bool(a == b)
+
+
 def _constant(values: list[Any], key: str, where: str) -> Any:
     first = values[0]
-    same = all((v == first) or (isinstance(v, float) and math.isnan(v) and math.isnan(first)) for v in values)
-    if not same:
+    if not all(_same(v, first) for v in values):
         raise DatasetError(
             f"{where}: feature {key} changes within the episode: it must hold one value per trial"
         )
