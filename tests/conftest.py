@@ -91,17 +91,20 @@ parts:
 """
 
 
-@pytest.fixture(scope="session")
-def learn_data(tmp_path_factory) -> Path:
-    """225 training trials (gear face) and 9 validation trials (gear_2) at 64x48, on the simulated rig."""
+def record_campaign(root: Path, campaign_yaml: str) -> Path:
+    """Run the campaign ``campaign_yaml`` (its text) on the simulated rig into ``root/ds``."""
     from gripforce.experiment.campaign import Campaign
     from gripforce.experiment.runner import run_campaign
 
-    root = tmp_path_factory.mktemp("learn")
-    camp = root / "learn.yaml"
-    camp.write_text(LEARN_CAMPAIGN)
-    run_campaign(Campaign.load(camp), root / "ds")
+    (root / "campaign.yaml").write_text(campaign_yaml)
+    run_campaign(Campaign.load(root / "campaign.yaml"), root / "ds")
     return root / "ds"
+
+
+@pytest.fixture(scope="session")
+def learn_data(tmp_path_factory) -> Path:
+    """225 training trials (gear face) and 9 validation trials (gear_2) at 64x48, on the simulated rig."""
+    return record_campaign(tmp_path_factory.mktemp("learn"), LEARN_CAMPAIGN)
 
 
 @pytest.fixture(scope="session")

@@ -17,7 +17,7 @@ from gripforce.experiment.campaign import Campaign
 from gripforce.labels import LabelParams
 from gripforce.legacy import campaign_as_hashed
 from gripforce.sensors import SENSORS, describe_jaws, sensor_spec
-from tests.conftest import add_trial
+from tests.conftest import add_trial, record_campaign
 
 MINI = """
 name: mini
@@ -62,12 +62,7 @@ def test_the_r15_default_keeps_the_fingerprint_of_earlier_campaigns(tmp_path):
 
 @pytest.fixture(scope="module")
 def mini_data(tmp_path_factory) -> Path:
-    from gripforce.experiment.runner import run_campaign
-
-    root = tmp_path_factory.mktemp("mini")
-    (root / "c.yaml").write_text(MINI)
-    run_campaign(Campaign.load(root / "c.yaml"), root / "ds")
-    return root / "ds"
+    return record_campaign(tmp_path_factory.mktemp("mini"), MINI)
 
 
 def test_the_dataset_records_the_sensor_and_data_info_shows_it(mini_data, capsys):

@@ -15,7 +15,7 @@ from gripforce.data.images import encode_png
 from gripforce.data.lerobot_format import GRIPFORCE_META, REQUIRED, export_lerobot, import_lerobot
 from gripforce.errors import DatasetError, MissingPackageError
 from gripforce.labels import LabelParams, TrialStatus
-from tests.conftest import SMALL, add_trial
+from tests.conftest import SMALL, add_trial, record_campaign
 
 lerobot_dataset = pytest.importorskip(
     "lerobot.datasets.lerobot_dataset", reason="lerobot is not installed (see the README's test set-up)"
@@ -36,13 +36,7 @@ parts:
 @pytest.fixture(scope="module")
 def sim_dataset(tmp_path_factory) -> Path:
     """Two trials of the simulated rig (about 2,000 log samples each)."""
-    from gripforce.experiment.campaign import Campaign
-    from gripforce.experiment.runner import run_campaign
-
-    root = tmp_path_factory.mktemp("sim")
-    (root / "tiny.yaml").write_text(TINY_CAMPAIGN)
-    run_campaign(Campaign.load(root / "tiny.yaml"), root / "ds")
-    return root / "ds"
+    return record_campaign(tmp_path_factory.mktemp("sim"), TINY_CAMPAIGN)
 
 
 def synthetic(root: Path, n: int = 3, failed: bool = False, rate: float = 100.0) -> Path:
@@ -221,8 +215,8 @@ def test_cli_export_and_import(tmp_path, capsys):
     assert result.exit_code == 0, result.output
     assert "imported 3 trials" in result.output and "meta/gripforce.json" in result.output
     capsys.readouterr()
-    assert main(["data", "export", str(src), "--out", str(tmp_path / "x"), "--format", "zarr"]) == 1
-    assert "error: --format 'zarr': the formats written are: lerobot" in capsys.readouterr().err
+    assert main(["data", "export", str(src), "--out", str(tmp_path / "x"), "--format", "zarr"]) == 2
+    assert "'zarr' is not one of 'lerobot'" in capsys.readouterr().err
 
 
 def test_without_lerobot_the_error_names_the_extra(tmp_path, monkeypatch):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
@@ -146,11 +147,17 @@ def data_merge(
     console.print(f"merged {len(shards)} shards: {n} trials -> {out}")
 
 
+class DataFormat(StrEnum):
+    """The formats `data export` writes and `data import` reads."""
+
+    lerobot = "lerobot"
+
+
 @data_app.command("export")
 def data_export(
     dataset: Annotated[Path, typer.Argument(help="Dataset folder.")],
     out: Annotated[Path, typer.Option(help="New folder for the exported dataset.")],
-    fmt: Annotated[str, typer.Option("--format", help="The format to write: lerobot.")] = "lerobot",
+    fmt: Annotated[DataFormat, typer.Option("--format", help="The format to write.")] = DataFormat.lerobot,
     repo_id: Annotated[
         str | None, typer.Option(help="The dataset's Hub name, OWNER/NAME (default: local/<out's name>).")
     ] = None,
@@ -171,8 +178,6 @@ def data_export(
     from gripforce.data.lerobot_format import export_lerobot
     from gripforce.data.store import Dataset
 
-    if fmt != "lerobot":
-        raise GripforceError(f"--format {fmt!r}: the formats written are: lerobot")
     if push is not None and repo_id is not None and push != repo_id:
         raise GripforceError(f"--push {push!r} and --repo-id {repo_id!r}: name the Hub dataset once")
     with Dataset.open(dataset) as ds:
@@ -197,13 +202,11 @@ def data_export(
 def data_import(
     source: Annotated[Path, typer.Argument(help="A LeRobot dataset's folder (with meta/info.json).")],
     out: Annotated[Path, typer.Option(help="New gripforce dataset folder.")],
-    fmt: Annotated[str, typer.Option("--format", help="The format to read: lerobot.")] = "lerobot",
+    fmt: Annotated[DataFormat, typer.Option("--format", help="The format to read.")] = DataFormat.lerobot,
 ) -> None:
     """Read a LeRobot dataset of pulls (as `data export` writes it) into a new gripforce dataset."""
     from gripforce.data.lerobot_format import import_lerobot
 
-    if fmt != "lerobot":
-        raise GripforceError(f"--format {fmt!r}: the formats read are: lerobot")
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("importing episodes", total=None)
         report = import_lerobot(source, out, progress=lambda k: bar.advance(task, k))
