@@ -111,22 +111,6 @@ def test_failed_trials_without_files_are_left_out_and_said(tmp_path):
     assert_same_trials(src, tmp_path / "back")
 
 
-def test_two_workers_write_the_same_dataset_as_one(tmp_path):
-    src = synthetic(tmp_path / "ds", n=5, failed=True)
-    seen = []
-    report = export_lerobot(src, tmp_path / "lr", progress=seen.append, workers=2)
-    assert report.episodes == 5 and sum(seen) == 5
-    assert not (tmp_path / ".lr.parts").exists()  # the workers' shares are gone
-    lr = LeRobotDataset("local/lr", root=tmp_path / "lr")
-    assert lr.meta.total_episodes == 5
-    ids = [int(lr[int(i)]["trial.ids"][0]) for i in lr.meta.episodes["dataset_from_index"]]
-    assert ids == [1, 2, 3, 4, 5]  # in id order, the failed sixth left out
-    with Dataset.open(src) as ds:
-        assert ds.trial(5).outcome.status is TrialStatus.CENSORED and ds.trial(5).outcome.label is None
-    import_lerobot(tmp_path / "lr", tmp_path / "back")
-    assert_same_trials(src, tmp_path / "back")
-
-
 def test_import_without_gripforce_metadata_takes_it_from_the_features(tmp_path):
     src = synthetic(tmp_path / "ds")
     export_lerobot(src, tmp_path / "lr")

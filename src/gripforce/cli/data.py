@@ -167,12 +167,6 @@ def data_export(
             help="After writing, upload to the Hugging Face Hub as this OWNER/NAME (needs a login)."
         ),
     ] = None,
-    workers: Annotated[
-        int,
-        typer.Option(
-            min=1, help="Processes writing episodes at once (LeRobot's per-frame cost sets the pace)."
-        ),
-    ] = 1,
 ) -> None:
     """Write the dataset as a LeRobotDataset, an episode per trial and a frame per log sample."""
     from gripforce.data.lerobot_format import export_lerobot
@@ -184,9 +178,7 @@ def data_export(
         total = sum(1 for r in ds.trials() if len(r.files) == 3)
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("exporting episodes", total=total)
-        report = export_lerobot(
-            dataset, out, push or repo_id, progress=lambda k: bar.advance(task, k), workers=workers
-        )
+        report = export_lerobot(dataset, out, push or repo_id, progress=lambda k: bar.advance(task, k))
     console.print(
         f"wrote {report.episodes} episodes, {report.frames} frames -> {out} (LeRobot)"
         + (f"; {len(report.skipped)} failed trials without images and log left out" if report.skipped else "")

@@ -210,8 +210,7 @@ def _episode(ds: Dataset, row: TrialRow, buffer: dict[str, Any], fps: int) -> in
 def _write_episodes(
     src: Path, root: Path, repo_id: str, ids: list[int], on_episode: Callable[[int], None] | None
 ) -> int:
-    """Write the trials ``ids`` of ``src`` as a new LeRobotDataset at ``root``; returns its frames.
-    One worker's share of an export (run in its own process where the export has several)."""
+    """Write the trials ``ids`` of ``src`` as a new LeRobotDataset at ``root``; returns its frames."""
     LeRobotDataset = _lerobot()
     with Dataset.open(src) as ds:
         fps = _fps(ds.meta, f"data export: {src}")
@@ -236,74 +235,24 @@ def _write_episodes(
     return frames
 
 
-def _worker_share(src: str, root: str, repo_id: str, ids: list[int], done: Any) -> int:
-    return _write_episodes(Path(src), Path(root), repo_id, ids, done.put)
-
-
-def _in_parallel(
-    src: Path, out: Path, repo_id: str, ids: list[int], workers: int, progress: Callable[[int], None] | None
-) -> int:
-    """Each worker writes a contiguous share of the episodes to a dataset of its own; LeRobot's
-    ``aggregate_datasets`` then joins them, in order, into ``out``. The shares are removed."""
-    import multiprocessing
-    import queue
-    import shutil
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    from lerobot.datasets.aggregate import aggregate_datasets
-
-    parts = out.parent / f".{out.name}.parts"
-    shares = [list(map(int, chunk)) for chunk in np.array_split(np.asarray(ids), workers) if len(chunk)]
-    roots = [parts / f"{k:03d}" for k in range(len(shares))]
-    # spawned, not forked: the parent runs a progress thread, and torch does not survive a fork well
-    context = multiprocessing.get_context("spawn")
-    try:
-        parts.mkdir()
-        with context.Manager() as manager, ProcessPoolExecutor(len(shares), mp_context=context) as pool:
-            done = manager.Queue()
-            pending = {
-                pool.submit(_worker_share, str(src), str(root), f"local/part{k}", share, done)
-                for k, (root, share) in enumerate(zip(roots, shares, strict=True))
-            }
-            futures = list(pending)
-            while pending:
-                finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    f.result()  # a worker's error ends the export here
-                with contextlib.suppress(queue.Empty):
-                    while True:
-                        n = done.get_nowait()
-                        if progress is not None:
-                            progress(n)
-            frames = sum(f.result() for f in futures)
-        aggregate_datasets(
-            [f"local/part{k}" for k in range(len(shares))], repo_id, roots=roots, aggr_root=out
-        )
-        return frames
-    finally:
-        shutil.rmtree(parts, ignore_errors=True)
-
-
 def export_lerobot(
     src: Path,
     out: Path,
     repo_id: str | None = None,
     progress: Callable[[int], None] | None = None,
-    workers: int = 1,
 ) -> ExportReport:
     """Write dataset ``src`` as a LeRobotDataset at ``out`` (a new folder): one episode per trial
     that has its images and pull log, in id order.
 
     Every stored file is checked against its checksum first, so a damaged trial stops the export
     before LeRobot sees it. ``repo_id`` is the dataset's Hub name (default ``local/<out's name>``).
-    With ``workers`` > 1, that many processes write shares of the episodes, which LeRobot then
-    joins (its per-frame cost, not the disk, sets the export's speed).
+    One process writes every episode: lerobot 0.4's ``aggregate_datasets``, which could join
+    shares written in parallel, rewrites the images without dictionary encoding (20 trials of
+    the quick campaign: 2.1 GB joined, 3.1 MB written at once; docs/dataset.md).
     """
     _lerobot()
     if out.exists():
         raise DatasetError(f"data export: {out}: already exists; nothing is overwritten")
-    if workers < 1:
-        raise DatasetError(f"data export: workers = {workers}: must be >= 1")
     with Dataset.open(src) as ds:
         where = f"data export: {src}"
         _fps(ds.meta, where)
@@ -325,10 +274,7 @@ def export_lerobot(
         }
     ids = [r.id for r in rows if r.id not in skipped]
     name = repo_id or f"local/{out.name}"
-    if workers == 1 or len(ids) < 2:
-        frames = _write_episodes(src, out, name, ids, progress)
-    else:
-        frames = _in_parallel(src, out, name, ids, min(workers, len(ids)), progress)
+    frames = _write_episodes(src, out, name, ids, progress)
     (out / GRIPFORCE_META).write_text(json.dumps(extra, indent=1) + "\n")
     return ExportReport(episodes=len(ids), frames=frames, skipped=skipped, root=out)
 
