@@ -257,11 +257,15 @@ def test_fault_mid_pull_leaves_the_rig_safe_and_the_trial_failed(tmp_path):
 def test_protective_stop_stops_the_campaign(tmp_path):
     camp = Campaign.load(tiny(tmp_path))
     rig, arm = _faulty_rig(camp, "protective_stop")
-    report = run_campaign(camp, tmp_path / "ds", rig=rig)
+    watched = []
+    report = run_campaign(
+        camp, tmp_path / "ds", rig=rig, watch=lambda ds, t, r: watched.append(ds.trial_of_key(t.grip.key))
+    )
     assert report.stopped_early and "protective_stop" in report.stopped_early
     assert not arm.in_force_mode and rig.world.grip is None
     with Dataset.open(tmp_path / "ds") as ds:
         assert [r.status.value for r in ds.trials()] == ["ok", "failed"]
+    assert [r.status.value for r in watched] == ["ok", "failed"]  # the stopping trial is watched too
 
 
 def test_killed_at_random_moments_and_resumed(tmp_path):

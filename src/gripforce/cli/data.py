@@ -169,6 +169,7 @@ def data_export(
     ] = None,
 ) -> None:
     """Write the dataset as a LeRobotDataset, an episode per trial and a frame per log sample."""
+    del fmt  # one format so far: typer has checked the choice
     from gripforce.data.lerobot_format import export_lerobot
     from gripforce.data.store import Dataset
 
@@ -197,6 +198,7 @@ def data_import(
     fmt: Annotated[DataFormat, typer.Option("--format", help="The format to read.")] = DataFormat.lerobot,
 ) -> None:
     """Read a LeRobot dataset of pulls (as `data export` writes it) into a new gripforce dataset."""
+    del fmt  # one format so far: typer has checked the choice
     from gripforce.data.lerobot_format import import_lerobot
 
     with progress_bar(detail=False, transient=True) as bar:

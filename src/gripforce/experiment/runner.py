@@ -288,11 +288,13 @@ def run_campaign(
         if not todo:
             return report
         lock = Interlock(rig.arm, rig.gripper, campaign.grip.opening_mm, campaign.grip.speed_mm_s)
+        current: PlannedTrial | None = None  # the trial in progress, for `watch` on a stop
         try:
             found = _start(rig, lock)
             if found:
                 report.notes.append(f"gripper: {found}")
             for k, trial in enumerate(todo):
+                current = trial
                 try:
                     status = _one_trial(rig, lock, trial, campaign, ds)
                 except _Fault as fault:
@@ -301,6 +303,8 @@ def run_campaign(
                     if campaign.on_fault == "stop":
                         report.recorded[status.value] += 1
                         report.stopped_early = f"device fault: {fault}"
+                        if watch is not None:
+                            watch(ds, trial, rig)
                         break
                 report.recorded[status.value] += 1
                 if watch is not None:
@@ -310,6 +314,8 @@ def run_campaign(
         except _Stop as stop:
             if stop.recorded is not None:
                 report.recorded[stop.recorded.value] += 1
+                if watch is not None and current is not None:
+                    watch(ds, current, rig)
             if stop.fault:
                 report.faults.append(stop.fault)
             report.stopped_early = str(stop)
