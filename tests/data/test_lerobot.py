@@ -170,6 +170,7 @@ def test_import_refuses_a_per_trial_feature_that_changes_within_an_episode(tmp_p
     src = _foreign(tmp_path / "lr", {k: v for k, v in features.items() if k in REQUIRED})
     with pytest.raises(DatasetError, match="episode 0: feature grip.part changes within the episode"):
         import_lerobot(src, tmp_path / "back")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["grey.png", "lr"]  # nothing half-imported left
 
 
 def test_export_and_import_refuse_what_they_cannot_write(tmp_path):

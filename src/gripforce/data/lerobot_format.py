@@ -9,7 +9,7 @@ The grip-time image pair is the same on every frame of an episode: the trial's o
 handed to LeRobot by path (its documented ``episode_data`` buffer), so the exported images are
 the stored bytes, and the parquet writer's dictionary encoding keeps one copy per row group
 rather than one per frame. LeRobot embeds images frame by frame, which sets the export's speed
-(about 2.5 ms a frame on a 2-core CPU, docs/dataset.md).
+(4.6 ms a frame on a 2-core CPU, docs/dataset.md).
 
 The gripforce metadata that LeRobot has no place for (the label rule, the campaign, the rig's
 description, units) travels as ``meta/gripforce.json`` beside LeRobot's ``meta/info.json``.
@@ -20,6 +20,9 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
+import shutil
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,7 +52,7 @@ __all__ = [
 GRIPFORCE_META = "meta/gripforce.json"
 """Where the gripforce metadata lies inside the LeRobot dataset's root."""
 
-TASK = "pull the gripped part along the jaws until it slips"
+TASK = "pull the gripped part off its place until it slips in the jaws"
 """The one task of every episode (LeRobot's per-frame language instruction)."""
 
 _F64 = {"dtype": "float64", "shape": (1,), "names": None}
@@ -370,6 +373,22 @@ def import_lerobot(
     table = hf.with_format("arrow")
     per_trial = [k for k in FEATURES if k in lr.features and k.split(".")[0] in ("grip", "label", "trial")]
     per_trial.append("observation.grip")
+    # written beside `out` and renamed into place whole: a refused episode leaves no half dataset
+    tmp = out.parent / f".{out.name}.importing-{uuid.uuid4().hex[:8]}"
+    try:
+        trials, meta_from = _read_episodes(src, lr, table, per_trial, tmp, progress)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return ImportReport(trials=trials, meta_from=meta_from)
+
+
+def _read_episodes(
+    src: Path, lr: Any, table: Any, per_trial: list[str], out: Path, progress: Callable[[int], None] | None
+) -> tuple[int, str]:
+    """Every episode of ``lr`` as a trial of a new dataset at ``out``; (trials, where the metadata
+    came from)."""
     episodes = lr.meta.episodes
     meta, meta_from = None, ""
     with contextlib.ExitStack() as stack:
@@ -420,7 +439,7 @@ def import_lerobot(
                 progress(1)
         if meta is None:
             raise DatasetError(f"data import: {src}: it holds no episodes")
-        return ImportReport(trials=len(ds), meta_from=meta_from)
+        return len(ds), meta_from
 
 
 def push_lerobot(root: Path, repo_id: str) -> None:
