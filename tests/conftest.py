@@ -91,20 +91,21 @@ parts:
 """
 
 
-def record_campaign(root: Path, campaign_yaml: str) -> Path:
-    """Run the campaign ``campaign_yaml`` (its text) on the simulated rig into ``root/ds``."""
+def record_campaign(root: Path, campaign_yaml: str, name: str = "campaign") -> Path:
+    """Run the campaign ``campaign_yaml`` (its text, kept as ``root/<name>.yaml``) on the
+    simulated rig into ``root/ds``."""
     from gripforce.experiment.campaign import Campaign
     from gripforce.experiment.runner import run_campaign
 
-    (root / "campaign.yaml").write_text(campaign_yaml)
-    run_campaign(Campaign.load(root / "campaign.yaml"), root / "ds")
+    (root / f"{name}.yaml").write_text(campaign_yaml)
+    run_campaign(Campaign.load(root / f"{name}.yaml"), root / "ds")
     return root / "ds"
 
 
 @pytest.fixture(scope="session")
 def learn_data(tmp_path_factory) -> Path:
     """225 training trials (gear face) and 9 validation trials (gear_2) at 64x48, on the simulated rig."""
-    return record_campaign(tmp_path_factory.mktemp("learn"), LEARN_CAMPAIGN)
+    return record_campaign(tmp_path_factory.mktemp("learn"), LEARN_CAMPAIGN, name="learn")
 
 
 @pytest.fixture(scope="session")
