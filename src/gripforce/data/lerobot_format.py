@@ -210,34 +210,6 @@ def _episode(ds: Dataset, row: TrialRow, buffer: dict[str, Any], fps: int) -> in
     return n
 
 
-def _write_episodes(
-    src: Path, root: Path, repo_id: str, ids: list[int], on_episode: Callable[[int], None] | None
-) -> int:
-    """Write the trials ``ids`` of ``src`` as a new LeRobotDataset at ``root``; returns its frames."""
-    LeRobotDataset = _lerobot()
-    with Dataset.open(src) as ds:
-        fps = _fps(ds.meta, f"data export: {src}")
-        lr = LeRobotDataset.create(
-            repo_id,
-            fps=fps,
-            features=lerobot_features(ds.meta),
-            root=root,
-            robot_type=f"gripforce-{ds.meta.rig}",
-            use_videos=False,
-        )
-        frames = 0
-        try:
-            for trial_id in ids:
-                buffer = lr.create_episode_buffer()
-                frames += _episode(ds, ds.trial(trial_id), buffer, fps)
-                lr.save_episode(episode_data=buffer)
-                if on_episode is not None:
-                    on_episode(1)
-        finally:
-            lr.finalize()
-    return frames
-
-
 def export_lerobot(
     src: Path,
     out: Path,
@@ -253,33 +225,48 @@ def export_lerobot(
     shares written in parallel, rewrites the images without dictionary encoding (20 trials of
     the quick campaign: 2.1 GB joined, 3.1 MB written at once; docs/dataset.md).
     """
-    _lerobot()
+    LeRobotDataset = _lerobot()
     if out.exists():
         raise DatasetError(f"data export: {out}: already exists; nothing is overwritten")
     with Dataset.open(src) as ds:
         where = f"data export: {src}"
-        _fps(ds.meta, where)
-        rows = ds.trials()
-        skipped = {r.id: f"{r.status.value} without images and log" for r in rows if len(r.files) < 3}
-        for r in rows:
-            if r.id not in skipped:
-                ds.read_files(r.id)  # checksums: raises naming the trial and file
-                rate = ds.pull(r.id).rate_hz
-                if rate is not None and rate != ds.meta.logging_rate_hz:
-                    raise DatasetError(
-                        f"{where}: trial {r.id}: its log is at {rate:g} Hz, the dataset's at "
-                        f"{ds.meta.logging_rate_hz:g} Hz: one LeRobot dataset has one fps"
-                    )
+        fps = _fps(ds.meta, where)
+        every = ds.trials()
+        rows = [r for r in every if len(r.files) == 3]
+        skipped = {r.id: f"{r.status.value} without images and log" for r in every if len(r.files) < 3}
+        for r in rows:  # every check before LeRobot writes a byte (the logs are read again below: small)
+            ds.read_files(r.id)  # checksums: raises naming the trial and file
+            rate = ds.pull(r.id).rate_hz
+            if rate is not None and rate != ds.meta.logging_rate_hz:
+                raise DatasetError(
+                    f"{where}: trial {r.id}: its log is at {rate:g} Hz, the dataset's at "
+                    f"{ds.meta.logging_rate_hz:g} Hz: one LeRobot dataset has one fps"
+                )
+        lr = LeRobotDataset.create(
+            repo_id or f"local/{out.name}",
+            fps=fps,
+            features=lerobot_features(ds.meta),
+            root=out,
+            robot_type=f"gripforce-{ds.meta.rig}",
+            use_videos=False,
+        )
+        frames = 0
+        try:
+            for r in rows:
+                buffer = lr.create_episode_buffer()
+                frames += _episode(ds, r, buffer, fps)
+                lr.save_episode(episode_data=buffer)
+                if progress is not None:
+                    progress(1)
+        finally:
+            lr.finalize()
         extra = {
             "schema_version": SCHEMA_VERSION,
             "source_fingerprint": ds.fingerprint(),
             "meta": ds.meta.model_dump(mode="json"),
         }
-    ids = [r.id for r in rows if r.id not in skipped]
-    name = repo_id or f"local/{out.name}"
-    frames = _write_episodes(src, out, name, ids, progress)
     (out / GRIPFORCE_META).write_text(json.dumps(extra, indent=1) + "\n")
-    return ExportReport(episodes=len(ids), frames=frames, skipped=skipped, root=out)
+    return ExportReport(episodes=len(rows), frames=frames, skipped=skipped, root=out)
 
 
 @dataclass(frozen=True)
