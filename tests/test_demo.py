@@ -5,7 +5,7 @@ from contextlib import contextmanager
 
 from gripforce.demo import run_demo, summary_lines
 from gripforce.deploy.predictor import Predictor
-from gripforce.runs import SplitKind
+from gripforce.runs import Run, SplitKind
 
 
 class _Bar:
@@ -51,6 +51,8 @@ def test_demo_end_to_end_scaled_down(tmp_path):
         assert {SplitKind.HELD_OUT, SplitKind.UNSEEN} <= set(report.splits)
         assert (result.runs[name] / "report" / "report.html").is_file()
     assert result.onnx.is_file() and Predictor.load(result.served).backend == "onnx"
+    for run in result.runs.values():  # the shipped configs' choice: robust to a sensor unit it never saw
+        assert Run.open(run).record.preprocess["frame_norm"] == "per_frame"
     text = "\n".join(summary_lines(result))
     assert (
         "a line in F_G" in text

@@ -24,10 +24,12 @@ def test_rendered_r15_presses_match_the_real_contact_radius_and_noise(r15_presse
         assert abs(r15_presses["noise"][scale]["error"]) < 0.20, scale
 
 
-def test_the_mini_renders_at_its_calibration_and_its_contact_radius_holds():
+def test_the_mini_renders_at_its_calibration_and_its_contact_radius_and_noise_hold():
     s = summary(validate([1, 8, 15], sensor=SENSORS["gelsight_mini"]))
     assert s["frames"] == 3
     assert abs(np.median([b["radius_error_median"] for b in s["radius_bins"]])) < 0.15
+    for scale in ("fine", "coarse"):  # presses 1 and 15, held out of the noise fit
+        assert abs(s["noise"][scale]["error"]) < 0.20, scale
 
 
 @pytest.mark.xfail(
@@ -70,6 +72,36 @@ def test_a_flat_gel_is_rendered_tilted_and_a_dome_as_shipped():
     names = {p.name for p in render_calibration(mini).iterdir()}
     assert names == {p.name for p in mini.calibration_dir().iterdir()}
     assert render_calibration(r15) == r15.calibration_dir()
+    with (
+        np.load(mini.calibration_dir() / "polycalib.npz") as shipped,
+        np.load(render_calibration(mini) / "polycalib.npz") as used,
+    ):
+        assert shipped["grad_r"][0].std(axis=0).max() > 1.0  # the shipped flat row varies by direction
+        for k in ("grad_r", "grad_g", "grad_b"):
+            assert np.all(used[k][0] == used[k][0][:1])  # one colour for a flat surface, any direction
+            assert np.array_equal(used[k][1:], shipped[k][1:])
+
+
+def test_a_mini_press_leaves_the_gel_far_from_it_as_the_background():
+    """Far from a press the Mini's frame is its background frame: the press's faint skirt turns
+    the slope direction of the whole flat gel, which must not turn its colour (docs/simulator.md)."""
+    from gripforce.sim.config import OpticsConfig
+    from gripforce.sim.contact import NO_CONTACT_MM
+    from gripforce.sim.render import TaximRenderer
+    from gripforce.sim.validate import far_mask
+
+    mini = SENSORS["gelsight_mini"]
+    w, h = mini.calibration_size
+    maps = np.stack(
+        [
+            press_height_map((320.0, 240.0), 46.0, np.asarray(gel_dome(w, h, mini)), mini),
+            np.full((h, w), NO_CONTACT_MM, np.float32),
+        ]
+    )
+    renderer = TaximRenderer(OpticsConfig(), mini)
+    pressed, background = np.asarray(renderer._backend().render(maps, with_shadow=False))
+    far = far_mask((h, w), (320.0, 240.0), 46.0)  # beyond three contact radii
+    assert np.abs(pressed - background)[far].max() * 255 < 0.5  # grey levels
 
 
 def test_unknown_frames_are_refused():

@@ -30,11 +30,15 @@ def demo(
         ),
     ] = 1,
     frame_norm: Annotated[
-        str, typer.Option(help=f"Both models' frame_norm. {FRAME_NORM_HELP}", metavar="dataset|per_frame")
-    ] = "dataset",
+        str | None,
+        typer.Option(
+            help=f"Both models' frame_norm, instead of their configs' (per_frame). {FRAME_NORM_HELP}",
+            metavar="dataset|per_frame",
+        ),
+    ] = None,
 ) -> None:
     """The main job: simulate, train both models, evaluate on unseen parts, report, export (minutes)."""
-    if frame_norm not in get_args(FrameNorm):
+    if frame_norm is not None and frame_norm not in get_args(FrameNorm):
         raise typer.BadParameter(
             f"{frame_norm!r}: must be one of {', '.join(get_args(FrameNorm))}", param_hint="--frame-norm"
         )
@@ -53,7 +57,7 @@ def demo(
         lambda line: console.print(line, highlight=False),
         progress,
         campaign_overrides=overrides,
-        train_overrides=None if frame_norm == "dataset" else {"frame_norm": frame_norm},
+        train_overrides=None if frame_norm is None else {"frame_norm": frame_norm},
     )
     console.print()
     for line in summary_lines(result):

@@ -311,8 +311,14 @@ def sim_validate(
     for b in s["radius_bins"]:
         console.print(
             f"  depth {b['depth_mm'][0]:.2f}-{b['depth_mm'][1]:.2f} mm ({b['frames']} presses): radius "
-            f"{b['radius_real_px']:.1f} px real, {b['radius_rendered_px']:.1f} rendered "
-            f"(median error {100 * b['radius_error_median']:+.1f} %)"
+            f"{b['radius_real_px']:.1f} px real (± {100 * b['radius_real_spread']:.0f} % press to press), "
+            f"{b['radius_rendered_px']:.1f} rendered (median error {100 * b['radius_error_median']:+.1f} %"
+            + (
+                f"; even presses {100 * b['radius_error_median_even']:+.0f} %, "
+                f"odd {100 * b['radius_error_median_odd']:+.0f} %)"
+                if b["radius_error_median_even"] is not None and b["radius_error_median_odd"] is not None
+                else ")"
+            )
         )
     n = s["noise"]
     console.print(

@@ -20,3 +20,7 @@ prior: fg_line
 optimizer: adamw
 lr: 0.0003
 sam: false
+# Each frame normalised by its own statistics, not the training images': the model then carries to
+# a sensor unit it never saw (another illumination, offset and noise) within 1.01x of its own
+# unit's error, where normalised by the dataset it lost up to 2.1x (docs/sensors.md, "Sensor units").
+frame_norm: per_frame

@@ -21,3 +21,7 @@ prior: fg_line
 # steps to move the model off the line in a few epochs (docs/training.md, "Optimiser").
 optimizer: adamw
 lr: 0.001
+# Each frame normalised by its own statistics, not the training images': the model then carries to
+# a sensor unit it never saw (another illumination, offset and noise) within 1.01x of its own
+# unit's error, where normalised by the dataset it lost up to 2.1x (docs/sensors.md, "Sensor units").
+frame_norm: per_frame

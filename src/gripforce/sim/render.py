@@ -29,7 +29,7 @@ from gripforce.sim.contact import NO_CONTACT_MM
 from gripforce.sim.noise import noise_field, scaled
 from gripforce.sim.unit import SensorUnit
 
-__all__ = ["TaximRenderer", "taxim_params"]
+__all__ = ["TaximRenderer", "flat_slope_table", "render_calibration", "taxim_params"]
 
 
 def taxim_params(
@@ -46,19 +46,39 @@ TILT_PX_PER_PX = 1e-3
 """The slope given to a flat gel map for taxim (px of height per px along x)."""
 
 
+def flat_slope_table(table: np.ndarray) -> np.ndarray:
+    """taxim's colour table (slope magnitude bin, slope direction bin, 6 polynomial terms) with
+    the first magnitude bin made one entry, its mean over the directions.
+
+    Below the first bin (0.72 deg) a surface is flat to the table, and a flat surface's colour
+    cannot depend on the direction it does not slope in. The shipped Mini table's first row
+    varies with the direction by a std of 2.7 grey levels in its constant term (a calibration
+    artifact: the presses give that bin few samples), so on the Mini's flat gel every pixel's
+    colour hinged on the direction of its float32-scale slope: a press's faint skirt turned
+    the directions of the whole frame, and the frame differed from the background by some
+    3 grey levels of fine-scale pattern everywhere, which ``sim validate`` counted as noise.
+    """
+    out = np.array(table, copy=True)
+    out[0] = table[0].mean(axis=0, keepdims=True)
+    return out
+
+
 @lru_cache(maxsize=8)
 def render_calibration(sensor: SensorSpec) -> Path:
-    """The calibration folder taxim renders ``sensor`` from: the shipped one, except that a flat
-    gel map (the Mini's is one constant) is tilted by :data:`TILT_PX_PER_PX` along x (0.02 mm
-    over its 640 px).
+    """The calibration folder taxim renders ``sensor`` from: the shipped one, except for a flat
+    gel map (the Mini's is one constant), where the gel is tilted by :data:`TILT_PX_PER_PX`
+    along x (0.02 mm over its 640 px) and the colour table's flat row is made one entry
+    (:func:`flat_slope_table`).
 
     taxim looks each pixel's colour up by the surface's slope and its direction. On a flat gel
-    the slope is float32 rounding, which varies with the thread partitioning of XLA's
-    convolutions, and so did the direction and the colour: the Mini rendered the same height
-    map differently from one call to the next, by up to 24 grey levels over half a 640 x 480
-    frame. The tilt gives every undeformed pixel one direction, far above the rounding and far
-    below taxim's first slope bin (arctan 0.001 = 0.06 deg). A gel that is not flat (the R1.5's
-    dome) is left as shipped. The other files are linked, not copied.
+    every undeformed pixel falls in the table's first slope bin, and its slope is float32
+    rounding, which varies with the thread partitioning of XLA's convolutions, and so did the
+    direction and the colour: the Mini rendered the same height map differently from one call
+    to the next, by up to 24 grey levels over half a 640 x 480 frame. The tilt gives every
+    undeformed pixel one direction, far above the rounding and far below taxim's first slope
+    bin (arctan 0.001 = 0.06 deg); the flat row makes that direction not matter. A gel that is
+    not flat (the R1.5's dome, 0.45 % of whose pixels are in the first bin) is left as
+    shipped. The other files are linked, not copied.
     """
     shipped = sensor.calibration_dir()
     gel = np.load(shipped / "gelmap.npy")
@@ -67,9 +87,14 @@ def render_calibration(sensor: SensorSpec) -> Path:
     folder = Path(tempfile.mkdtemp(prefix=f"gripforce-{sensor.name}-calib-"))
     atexit.register(shutil.rmtree, folder, True)
     for item in shipped.iterdir():
-        if item.name != "gelmap.npy":
+        if item.name not in ("gelmap.npy", "polycalib.npz"):
             (folder / item.name).symlink_to(item)
     np.save(folder / "gelmap.npy", gel + TILT_PX_PER_PX * np.arange(gel.shape[1])[None, :])
+    with np.load(shipped / "polycalib.npz") as table:
+        np.savez(
+            folder / "polycalib.npz",
+            **{k: flat_slope_table(table[k]) if k.startswith("grad_") else table[k] for k in table.files},
+        )
     return folder
 
 

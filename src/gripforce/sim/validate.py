@@ -229,7 +229,9 @@ def _rel(a: float, b: float) -> float:
 
 def summary(checks: list[FrameCheck]) -> dict[str, object]:
     """The radius error per depth bin (the median over its presses: the detector misses a real
-    rim now and then) and overall, the halo error, and the background noise at both scales,
+    rim now and then; beside it the real radii's press-to-press spread, std over mean, and the
+    median over the bin's even and its odd presses apart, which says how well the bin's presses
+    pin the real radius down) and overall, the halo error, and the background noise at both scales,
     real and rendered in grey levels, on the odd presses (the noise fit's held-out half; all
     presses where only even ones were chosen)."""
     if not checks:
@@ -239,13 +241,25 @@ def summary(checks: list[FrameCheck]) -> dict[str, object]:
     for part in np.array_split(np.arange(len(ordered)), min(DEPTH_BINS, len(ordered))):
         group = [ordered[i] for i in part]
         errors = [c.radius_error for c in group]
+        real_radii = [c.real.radius_px for c in group]
+        halves = {
+            f"radius_error_median_{name}": (
+                float(np.median([c.radius_error for c in half])) if half else None
+            )
+            for name, half in (
+                ("even", [c for c in group if c.index % 2 == 0]),
+                ("odd", [c for c in group if c.index % 2 == 1]),
+            )
+        }
         bins.append(
             {
                 "depth_mm": [group[0].depth_mm, group[-1].depth_mm],
                 "frames": len(group),
-                "radius_real_px": float(np.mean([c.real.radius_px for c in group])),
+                "radius_real_px": float(np.mean(real_radii)),
+                "radius_real_spread": float(np.std(real_radii) / np.mean(real_radii)),
                 "radius_rendered_px": float(np.mean([c.rendered.radius_px for c in group])),
                 "radius_error_median": float(np.median(errors)),
+                **halves,
             }
         )
     held_out = [c for c in checks if c.index % 2 == 1] or checks
