@@ -80,5 +80,5 @@ def test_the_demo_refuses_an_unknown_frame_norm_before_it_starts(tmp_path, capsy
 
     assert main(["demo", "--out", str(tmp_path / "d"), "--frame-norm", "per_unit"]) == 2
     err = " ".join(capsys.readouterr().err.replace("│", " ").split())  # click's box, unwrapped
-    assert "'per_unit': must be one of dataset, per_frame" in err
+    assert "'--frame-norm'" in err and "'per_unit' is not one of 'dataset', 'per_frame'" in err
     assert not (tmp_path / "d").exists()

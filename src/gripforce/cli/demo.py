@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, get_args
+from typing import Annotated
 
 import typer
 
@@ -30,7 +30,7 @@ def demo(
         ),
     ] = 1,
     frame_norm: Annotated[
-        str | None,
+        FrameNorm | None,
         typer.Option(
             help=f"Both models' frame_norm, instead of their configs' (per_frame). {FRAME_NORM_HELP}",
             metavar="dataset|per_frame",
@@ -38,10 +38,6 @@ def demo(
     ] = None,
 ) -> None:
     """The main job: simulate, train both models, evaluate on unseen parts, report, export (minutes)."""
-    if frame_norm is not None and frame_norm not in get_args(FrameNorm):
-        raise typer.BadParameter(
-            f"{frame_norm!r}: must be one of {', '.join(get_args(FrameNorm))}", param_hint="--frame-norm"
-        )
     import time
 
     from gripforce.demo import campaign_overrides, run_demo, summary_lines

@@ -31,7 +31,7 @@ import contextlib
 import math
 import time
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -115,6 +115,8 @@ class UR5e(Device):
         self._sample_fresh = False
         self._task_frame: Pose | None = None
         self._task_rotation: Rotation | None = None
+        self._wrench_of: tuple[Any, Rotation, np.ndarray] | None = None
+        """The last sample's wrench in the pull's frame, with the sample and the frame it is of."""
         self._pull_start: Pose | None = None  # the TCP when the pull's frame was fixed
         self._task_tilt_deg = 0.0
         self._task_twist = False
@@ -381,9 +383,14 @@ class UR5e(Device):
         return self._task_rotation
 
     def tcp_wrench(self) -> np.ndarray:
-        rot = self._task().inv()
+        rot = self._task()
+        if self._wrench_of is not None and self._wrench_of[0] is self._sample and self._wrench_of[1] is rot:
+            return self._wrench_of[2].copy()  # a pull reads the force and the closing torque of one sample
         external = np.asarray(self._sample["force"], dtype=float)
-        return -np.concatenate([rot.apply(external[:3]), rot.apply(external[3:])])
+        inv = rot.inv()
+        wrench = -np.concatenate([inv.apply(external[:3]), inv.apply(external[3:])])
+        self._wrench_of = (self._sample, rot, wrench)
+        return wrench.copy()
 
     def closing_torque_nm(self) -> float | None:
         m_x = float(self.tcp_wrench()[3])
