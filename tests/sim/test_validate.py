@@ -24,8 +24,13 @@ def test_rendered_r15_presses_match_the_real_contact_radius_and_noise(r15_presse
         assert abs(r15_presses["noise"][scale]["error"]) < 0.20, scale
 
 
-def test_the_mini_renders_at_its_calibration_and_its_contact_radius_and_noise_hold():
-    s = summary(validate([1, 8, 15], sensor=SENSORS["gelsight_mini"]))
+@pytest.fixture(scope="module")
+def mini_checks():
+    return validate([1, 8, 15], sensor=SENSORS["gelsight_mini"])
+
+
+def test_the_mini_renders_at_its_calibration_and_its_contact_radius_and_noise_hold(mini_checks):
+    s = summary(mini_checks)
     assert s["frames"] == 3
     assert abs(np.median([b["radius_error_median"] for b in s["radius_bins"]])) < 0.15
     for scale in ("fine", "coarse"):  # presses 1 and 15, held out of the noise fit
@@ -144,3 +149,14 @@ def test_smaller_frames_carry_the_area_averaged_noise():
     small = cv2.resize(full, (160, 120), interpolation=cv2.INTER_AREA)
     drawn = noise_field(scaled(model, 4.0), (120, 160, 3), rng)
     assert drawn.std() == pytest.approx(small.std(), rel=0.15)
+
+
+def test_the_plot_shows_one_press_per_depth_bin(mini_checks, tmp_path):
+    from PIL import Image
+
+    from gripforce.sim.validate import plot_presses
+
+    out = plot_presses(mini_checks, tmp_path / "presses.png", sensor=SENSORS["gelsight_mini"])
+    with Image.open(out) as image:
+        width, height = image.size
+    assert height > 2.5 * 3.4 * 90 and width > 800  # three rows of frames and profiles, at 90 dpi

@@ -242,6 +242,12 @@ def sim_validate(
     ] = None,
     sensor: SensorOption = "gelsight_r15",
     seed: Annotated[int, typer.Option(help="Seed of the rendered frames' noise.")] = 0,
+    plot: Annotated[
+        Path | None,
+        typer.Option(
+            help="Also draw one press per depth bin, real beside rendered, with both radial profiles (PNG)."
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Render taxim's real ball presses of a sensor (48 of the R1.5, 24 of the Mini) at their
@@ -270,6 +276,10 @@ def sim_validate(
             chosen, seed=seed, sensor=spec, progress=lambda k, n: bar.update(task, completed=k, total=n)
         )
     s = summary(checks)
+    if plot is not None:
+        from gripforce.sim.validate import plot_presses
+
+        plot_presses(checks, plot, seed=seed, sensor=spec)
     if as_json:
         print(
             json.dumps({"sensor": spec.name, "frames": [asdict(c) for c in checks], "summary": s}, indent=2)
@@ -328,6 +338,8 @@ def sim_validate(
         f"{n['coarse']['rendered']:.2f} against {n['coarse']['real']:.2f} "
         f"({100 * n['coarse']['error']:+.0f} %)"
     )
+    if plot is not None:
+        console.print(f"plot: {plot}")
 
 
 @sim_app.command("fit-noise")

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -42,6 +43,7 @@ __all__ = [
     "press_height_map",
     "measure",
     "validate",
+    "plot_presses",
     "summary",
     "fit_sensor_noise",
 ]
@@ -175,6 +177,36 @@ class FrameCheck:
         return self.rendered.halo / self.real.halo - 1.0
 
 
+class _PressRenderer:
+    """Renders the presses of one pack beside their rendered background frame."""
+
+    def __init__(self, pack: PressFrames, optics: OpticsConfig) -> None:
+        from gripforce.sim.contact import gel_dome
+
+        self.pack = pack
+        self.renderer = TaximRenderer(optics, pack.sensor)
+        h, w = pack.background.shape[:2]
+        self.gel = np.asarray(gel_dome(w, h, pack.sensor))
+
+    def centre(self, i: int) -> tuple[float, float]:
+        return (float(self.pack.centres_px[i][0]), float(self.pack.centres_px[i][1]))
+
+    def render(self, i: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """Press i and a background frame, each with its own noise drawn from ``seed + i``
+        (uint8, the pack's channel order)."""
+        pack = self.pack
+        h, w = pack.background.shape[:2]
+        maps = np.stack(
+            [
+                press_height_map(self.centre(i), pack.radii_px[i], self.gel, pack.sensor),
+                np.full((h, w), NO_CONTACT_MM, np.float32),
+            ]
+        )
+        plain = [SensorUnit((0.0, 0.0, 0.0))] * 2  # the calibration's unit, no offset
+        pressed, background = self.renderer.render(maps, plain, np.random.default_rng(seed + i))
+        return pressed, background
+
+
 def validate(
     frames: list[int] | None = None,
     optics: OpticsConfig | None = None,
@@ -185,30 +217,13 @@ def validate(
     """Render the chosen presses of ``sensor``'s pack (default: all) and measure them beside the
     real ones; frame i's noise is drawn from ``seed + i``, so a frame measures the same alone or
     among others."""
-    from gripforce.sim.contact import gel_dome
-
     pack = load_presses(sensor)
-    n = len(pack.frames)
-    chosen = list(range(n)) if frames is None else frames
-    bad = [i for i in chosen if not 0 <= i < n]
-    if bad:
-        raise GripforceError(f"press frames {bad}: taxim's {sensor.title} pack has frames 0..{n - 1}")
-    optics = optics or OpticsConfig()
-    renderer = TaximRenderer(optics, sensor)
-    h, w = pack.background.shape[:2]
-    gel = np.asarray(gel_dome(w, h, sensor))
+    chosen = _chosen(pack, frames)
+    presses = _PressRenderer(pack, optics or OpticsConfig())
     out = []
-    plain = [SensorUnit((0.0, 0.0, 0.0))] * 2  # the calibration's unit, no offset
     for k, i in enumerate(chosen):
-        rng = np.random.default_rng(seed + i)
-        centre = (float(pack.centres_px[i][0]), float(pack.centres_px[i][1]))
-        maps = np.stack(
-            [
-                press_height_map(centre, pack.radii_px[i], gel, sensor),
-                np.full((h, w), NO_CONTACT_MM, np.float32),
-            ]
-        )
-        pressed, background = renderer.render(maps, plain, rng)
+        centre = presses.centre(i)
+        pressed, background = presses.render(i, seed)
         real = measure(pack.frames[i], pack.background, centre, contact_px=pack.radii_px[i])
         rendered = measure(
             pressed, background, centre, halo_ring_px=real.radius_px, contact_px=pack.radii_px[i]
@@ -216,6 +231,73 @@ def validate(
         out.append(FrameCheck(i, float(pack.radii_px[i]), pack.depth_mm(i), real, rendered))
         if progress is not None:
             progress(k + 1, len(chosen))
+    return out
+
+
+def _chosen(pack: PressFrames, frames: list[int] | None) -> list[int]:
+    n = len(pack.frames)
+    chosen = list(range(n)) if frames is None else frames
+    bad = [i for i in chosen if not 0 <= i < n]
+    if bad:
+        raise GripforceError(f"press frames {bad}: taxim's {pack.sensor.title} pack has frames 0..{n - 1}")
+    return chosen
+
+
+def plot_presses(
+    checks: list[FrameCheck],
+    out: Path,
+    optics: OpticsConfig | None = None,
+    seed: int = 0,
+    sensor: SensorSpec = _R15,
+) -> Path:
+    """One press per depth bin (the one nearest the bin's median depth) as the real frame, its
+    rendering and the radial profiles of both frames' difference from their background, with
+    the annotated radius and each frame's detected rim marked; PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not checks:
+        raise GripforceError("no press frames to plot")
+    pack = load_presses(sensor)
+    presses = _PressRenderer(pack, optics or OpticsConfig())
+    ordered = sorted(checks, key=lambda c: c.depth_mm)
+    shown = []
+    for part in np.array_split(np.arange(len(ordered)), min(DEPTH_BINS, len(ordered))):
+        group = [ordered[i] for i in part]
+        middle = float(np.median([c.depth_mm for c in group]))
+        shown.append(min(group, key=lambda c: abs(c.depth_mm - middle)))
+    fig, axes = plt.subplots(len(shown), 3, figsize=(11, 3.4 * len(shown)), squeeze=False)
+    for row, c in zip(axes, shown, strict=True):
+        centre = presses.centre(c.index)
+        pressed, background = presses.render(c.index, seed)
+        half = int(3 * c.annotated_radius_px)
+        x0, y0 = max(int(centre[0]) - half, 0), max(int(centre[1]) - half, 0)
+        # the pack's frames are BGR, the renderer's RGB
+        for ax, frame, name in (
+            (row[0], pack.frames[c.index][..., ::-1], "real"),
+            (row[1], pressed, "rendered"),
+        ):
+            ax.imshow(frame[y0 : y0 + 2 * half, x0 : x0 + 2 * half])
+            ax.set_title(f"press {c.index}, {name} (depth {c.depth_mm:.2f} mm)", fontsize=9)
+            ax.axis("off")
+        for frame, bg, name, colour, rim in (
+            (pack.frames[c.index], pack.background, "real", "k", c.real.radius_px),
+            (pressed, background, "rendered", "tab:red", c.rendered.radius_px),
+        ):
+            diff = np.abs(frame.astype(np.float64) - bg.astype(np.float64)).sum(axis=-1)
+            row[2].plot(_profile(diff, centre), color=colour, label=f"{name} (rim {rim:.0f} px)")
+            row[2].axvline(rim, color=colour, ls=":")
+        row[2].axvline(c.annotated_radius_px, color="tab:blue", ls="--", label="annotated radius")
+        row[2].set_xlabel("distance from the centre (px)")
+        row[2].set_ylabel("|frame - background|, RGB summed")
+        row[2].legend(fontsize=8)
+    fig.suptitle(f"{sensor.title}: taxim's real ball presses and their rendering", fontsize=11)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
     return out
 
 
