@@ -128,6 +128,8 @@ def _census_row(r: dict) -> list[str]:
         f"{r['fg_line_residual_n']:.2f}",
         f"{100 * r['deformation_share']:.0f}%",
         f"{r['stick_travel_p95_mm']:.2f}",
+        f"{lv['mean']:+.2f}±{lv['std']:.2f}" if (lv := r["lever_error_vs_truth_mm"]) else "-",
+        f"{tl['std']:.2f}" if (tl := r["true_lever_mm"]) else "-",
     ]
 
 
@@ -143,6 +145,8 @@ _CENSUS_COLUMNS = (
     "F_G line",
     "deform.",
     "stick p95",
+    "lever-truth",
+    "lever spread",
 )
 
 

@@ -18,13 +18,14 @@ from gripforce.baselines import GripFeatures, fit_predict
 from gripforce.config import parse_config, parse_yaml_value
 from gripforce.errors import ConfigError
 from gripforce.experiment.pull import PullLimits, StepProfile, run_pull
-from gripforce.labels import LabelParams, TrialStatus, label_pull
+from gripforce.labels import LabelParams, TrialStatus, label_pull, pull_lever
 from gripforce.rig.base import GripPoseCommand
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import GripMissError
 from gripforce.sim.devices import SimArm, SimGripper, SimWorld
 from gripforce.sim.force_mode import stick_travel_mm
 from gripforce.sim.shapes import Material, PartSpec
+from gripforce.wrench import Z_PULL
 
 __all__ = [
     "FORCES",
@@ -56,6 +57,11 @@ class CensusTrial:
     """At the material a model trained on other parts would assume (:func:`blind_material`)."""
     stick_travel_mm: float
     deformation_n: float
+    lever_mm: float | None = None
+    """The lever the pull's own torque log measures (:func:`gripforce.labels.pull_lever`); None
+    where the pull did not slip or too few samples qualify."""
+    true_lever_mm: float = 0.0
+    """The contact model's lever of the pull's resultant at slip (``SimulatedGrip.lever_mm``)."""
 
 
 def census_trials(
@@ -98,6 +104,12 @@ def census_trials(
                         labels,
                         passed_dz=pulled.stopped_by == "displacement",
                     )
+                    log = pulled.log
+                    lever = (
+                        pull_lever(log.t, log.f_z, log.m_x, lab.t_slip_s)
+                        if lab.status is TrialStatus.OK and log.m_x is not None and lab.t_slip_s is not None
+                        else None
+                    )
                     out.append(
                         CensusTrial(
                             name,
@@ -109,6 +121,8 @@ def census_trials(
                             grip.slip_force_with(blind),
                             stick_travel_mm(grip.slip_force_n, grip.shear_stiffness_n_per_mm),
                             sum(c.deformation_n for c in grip.capacities.values()),
+                            lever,
+                            grip.lever_mm(Z_PULL),
                         )
                     )
                     gripper.release()
@@ -149,7 +163,9 @@ def summarize(trials: list[CensusTrial], dz_mm: float, labels: LabelParams | Non
     the label range, the label noise floor (label - truth), what no image shows (truth - the
     expected material's slip force), the material-blind oracle's error (exact geometry, the
     material of :func:`blind_material`), the residual of a line in F_G alone, the deformation
-    term's share and the stick travel against dz."""
+    term's share, the stick travel against dz, and the lever of the pull's resultant about the
+    closing axis: its label's error (the lever from the pull's torque log, less the contact
+    model's) beside the true levers' spread, what a constant would miss (mm)."""
     labels = labels or LabelParams()
     ok = [t for t in trials if t.status is TrialStatus.OK]
     fm = np.array([t.f_max_n for t in ok], float)
@@ -157,6 +173,8 @@ def summarize(trials: list[CensusTrial], dz_mm: float, labels: LabelParams | Non
     expected = np.array([t.expected_slip_force_n for t in ok], float)
     blind = np.array([t.blind_slip_force_n for t in ok], float)
     travel = np.array([t.stick_travel_mm for t in trials], float)
+    levered = [t for t in ok if t.lever_mm is not None]
+    lever_error = np.array([t.lever_mm - t.true_lever_mm for t in levered], float)
     deformation = np.array([t.deformation_n / t.true_slip_force_n for t in trials], float)
     return {
         "trials": len(trials),
@@ -174,6 +192,8 @@ def summarize(trials: list[CensusTrial], dz_mm: float, labels: LabelParams | Non
         "deformation_share": float(deformation.mean()) if deformation.size else 0.0,
         "stick_travel_p95_mm": float(np.percentile(travel, 95)) if travel.size else 0.0,
         "stick_beyond_dz": float(np.mean(travel > dz_mm)) if travel.size else 0.0,
+        "lever_error_vs_truth_mm": _mean_std(lever_error),
+        "true_lever_mm": _mean_std(np.array([t.true_lever_mm for t in levered], float)),
     }
 
 

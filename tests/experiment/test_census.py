@@ -1,0 +1,38 @@
+"""`gripforce sim census`: the labels per part beside what the contact model knows, the lever of
+the pull's resultant included (no images rendered)."""
+
+import pytest
+
+from gripforce.experiment.census import census_trials, summarize
+from gripforce.labels import TrialStatus
+from gripforce.sim.config import SimConfig
+from gripforce.sim.shapes import builtin_parts
+
+
+def _gear():
+    return {"gear": builtin_parts()["gear"]}
+
+
+@pytest.fixture(scope="module")
+def quiet_wrist():
+    """A wrist whose torque reading is 100 times finer than the UR5e's."""
+    cfg = SimConfig.model_validate({"pull": {"torque_noise_nm": 0.2 / 300.0}})
+    return census_trials(_gear(), per_surface=2, seed=3, cfg=cfg)
+
+
+def test_each_slipped_pull_measures_its_lever_from_its_own_torque(quiet_wrist):
+    ok = [t for t in quiet_wrist if t.status is TrialStatus.OK]
+    assert len(ok) > 20
+    assert all(t.lever_mm is not None for t in ok)
+    s = summarize(quiet_wrist, dz_mm=2.0)
+    err, truth = s["lever_error_vs_truth_mm"], s["true_lever_mm"]
+    assert truth["std"] > 0.3  # the grips' levers differ, mm
+    assert abs(err["mean"]) < 0.1 and err["std"] < 0.2  # a quiet wrist reads each to a tenth of a mm
+
+
+def test_the_ur5es_torque_noise_is_the_levers_noise_floor(quiet_wrist):
+    noisy = summarize(census_trials(_gear(), per_surface=2, seed=3), dz_mm=2.0)
+    quiet = summarize(quiet_wrist, dz_mm=2.0)
+    # the same grips and the same force labels: only the torque reading's noise differs
+    assert noisy["label_error_vs_truth_n"] == quiet["label_error_vs_truth_n"]
+    assert noisy["lever_error_vs_truth_mm"]["std"] > 3 * quiet["lever_error_vs_truth_mm"]["std"]
