@@ -128,9 +128,18 @@ def _census_row(r: dict) -> list[str]:
         f"{r['fg_line_residual_n']:.2f}",
         f"{100 * r['deformation_share']:.0f}%",
         f"{r['stick_travel_p95_mm']:.2f}",
-        f"{lv['mean']:+.2f}±{lv['std']:.2f}" if (lv := r["lever_error_vs_truth_mm"]) else "-",
-        f"{tl['std']:.2f}" if (tl := r["true_lever_mm"]) else "-",
     ]
+
+
+def _lever_row(r: dict) -> list[str]:
+    lv, tl = r["lever_error_vs_truth_mm"], r["true_lever_mm"]
+    return [
+        f"{lv['mean']:+.2f}±{lv['std']:.2f}" if lv else "-",
+        f"{tl['mean']:+.2f}±{tl['std']:.2f}" if tl else "-",
+    ]
+
+
+_LEVER_COLUMNS = ("lever label - truth (mm)", "true lever (mm)")
 
 
 _CENSUS_COLUMNS = (
@@ -145,8 +154,6 @@ _CENSUS_COLUMNS = (
     "F_G line",
     "deform.",
     "stick p95",
-    "lever-truth",
-    "lever spread",
 )
 
 
@@ -203,15 +210,20 @@ def sim_census(
         table = Table(
             name, *_CENSUS_COLUMNS, title=f"sensitivity to {name}, all parts, {materials} materials"
         )
+        levers = Table(name, *_LEVER_COLUMNS, title="the z pull's lever about the closing axis, all parts")
         for value, r in result.items():
             table.add_row(value, *_census_row(r))
+            levers.add_row(value, *_lever_row(r))
     else:
         table = Table(
             "part", "role", *_CENSUS_COLUMNS, title=f"labels per part, simulated rig, {materials} materials"
         )
+        levers = Table("part", "role", *_LEVER_COLUMNS, title="the z pull's lever about the closing axis")
         for part, r in result.items():
             table.add_row(part, r["role"], *_census_row(r))
+            levers.add_row(part, r["role"], *_lever_row(r))
     console.print(table)
+    console.print(levers)
 
 
 @sim_app.command("gallery")
