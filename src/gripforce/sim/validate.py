@@ -193,7 +193,7 @@ class _PressRenderer:
 
     def render(self, i: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """Press i and a background frame, each with its own noise drawn from ``seed + i``
-        (uint8, the pack's channel order)."""
+        (uint8 RGB: the pack's own frames are BGR; the measures sum over channels)."""
         pack = self.pack
         h, w = pack.background.shape[:2]
         maps = np.stack(
