@@ -127,6 +127,45 @@ def test_an_imprint_sliding_over_still_markers_raises_slip():
     assert max(s.imprint_change for s in frames[-1].jaws) > MonitorParams().imprint_change_max
 
 
+def _doubled(frame: np.ndarray) -> np.ndarray:
+    """The frame at twice its size: what a VGA camera shows of the same gel."""
+    return np.repeat(np.repeat(frame, 2, axis=0), 2, axis=1)
+
+
+def test_a_vga_stream_is_watched_at_the_size_its_settings_are_of():
+    ref = lattice()
+    rest = [render(ref, texture(*CENTRE), seed=i) for i in range(8)]
+    moving = [
+        render(
+            rotate(ref, 0.25 * k, CENTRE) + [0.4 * k, 0.25 * k],
+            texture(*(CENTRE + [0.4 * k, 0.25 * k])),
+            seed=100 + k,
+        )
+        for k in range(1, 11)
+    ]
+    small = feed(rest + moving)[-1].jaws[0]
+    big = feed([_doubled(f) for f in rest + moving])[-1].jaws[0]
+    # shrunk back to 320 px wide, the doubled stream reads as the stream itself: the same shift in
+    # the watched frame's pixels, not twice it
+    assert big.shift_px == pytest.approx(small.shift_px, abs=0.3)
+    assert big.rotation_deg == pytest.approx(small.rotation_deg, abs=0.2)
+    assert big.moved == pytest.approx(small.moved, abs=3)
+    # watched at its own size, the same stream's shift is twice as many pixels
+    own = feed([_doubled(f) for f in rest + moving], MonitorParams(watch_width_px=2 * W))[-1].jaws[0]
+    assert own.shift_px == pytest.approx(tuple(2 * v for v in small.shift_px), abs=0.6)
+
+
+def test_a_frame_of_another_size_is_refused_though_it_shrinks_to_the_same():
+    good = render(lattice())
+    monitor = SlipMonitor(25.0)
+    monitor.arm(_doubled(good), _doubled(good))
+    monitor.update(_doubled(good), _doubled(good))
+    with pytest.raises(
+        MonitorError, match=r"^right: frame is 320x240 px: the grip's reference frame is 640x480 px"
+    ):
+        monitor.update(_doubled(good), good)
+
+
 def test_a_still_grip_never_raises_slip():
     frames = feed([render(lattice(), texture(*CENTRE), seed=i) for i in range(40)])
     assert {f.state for f in frames[8:]} == {"stick"}

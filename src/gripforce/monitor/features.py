@@ -19,7 +19,7 @@ import numpy as np
 
 from gripforce.monitor.markers import MarkerParams, MonitorError
 from gripforce.monitor.shear import JawShear, ShearParams, ShearState
-from gripforce.monitor.slip import MonitorParams, Settling, jaw_named, to_gray
+from gripforce.monitor.slip import FrameSize, MonitorParams, Settling, jaw_named, to_gray
 
 __all__ = ["RAW", "WINDOW", "FEATURES", "FEATURE_SETS", "GripFeatures", "GripWatch", "window_vector"]
 
@@ -249,6 +249,7 @@ class GripWatch:
     ) -> None:
         self.params = params = params or MonitorParams()
         self._settling = Settling(fps, params)
+        self._size = FrameSize()
         self._features = GripFeatures(window_frames, params.shear, params.markers, image)
         self._armed = False
 
@@ -259,12 +260,14 @@ class GripWatch:
     def arm(self) -> None:
         """The next pair is the grip's reference, settled or not."""
         self._features.reset()
+        self._size.reset()
         self._armed = True
 
     def rearm(self) -> None:
         """Forgets the grip: waits for the gels to settle again, and arms then."""
         self._features.reset()
         self._settling.reset()
+        self._size.reset()
         self._armed = False
 
     def update(
@@ -282,7 +285,9 @@ class GripWatch:
                 f"right: frame is {right.shape[1]}x{right.shape[0]} px, the left's {left.shape[1]}x"
                 f"{left.shape[0]}: both jaws' frames must be of one size"
             )
-        grays = (to_gray(left), to_gray(right))
+        self._size.check(left, right)
+        width = self.params.watch_width_px
+        grays = (to_gray(left, width), to_gray(right, width))
         if not self._armed:
             if not self._settling.update(grays):
                 return None

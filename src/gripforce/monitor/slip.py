@@ -15,7 +15,16 @@ from gripforce.config import ConfigModel, within
 from gripforce.monitor.markers import MarkerParams, MarkerTracker, MonitorError
 from gripforce.monitor.shear import JawShear, ShearParams, ShearState
 
-__all__ = ["MonitorParams", "MonitorFrame", "SlipMonitor", "Settling", "State", "jaw_named", "to_gray"]
+__all__ = [
+    "MonitorParams",
+    "MonitorFrame",
+    "SlipMonitor",
+    "Settling",
+    "FrameSize",
+    "State",
+    "jaw_named",
+    "to_gray",
+]
 
 State = Literal["waiting", "stick", "slip"]
 
@@ -31,6 +40,12 @@ class MonitorParams(ConfigModel):
     thresholds' defaults are set from the physics, not fitted: ``gripforce bench slip --fit``
     fits them on the slip set's training trials (docs/monitor.md)."""
 
+    watch_width_px: within(32, 4096, int) = 320
+    """Frames wider than this are watched shrunk to it (area averaging, the aspect kept): every
+    pixel setting here, in ``shear`` and in ``markers`` is one of a frame this wide, as the slip
+    set's 320 x 240 Mini frames are. A VGA stream (an R1.5 with a marker gel, a DIGIT's VGA mode)
+    is then watched at the scale the thresholds were set at, and within a 60 fps period
+    (docs/monitor.md, "Speed"). The shear states' pixels are the watched frame's."""
     settle_s: within(0.0, 60.0) = 0.2
     """Unless armed by the caller, the monitor arms once both gels have been still this long."""
     still_px: within(0.0, 100.0) = 0.3
@@ -84,8 +99,37 @@ def jaw_named(side: str) -> Iterator[None]:
         raise MonitorError(f"{side}: {exc}") from None
 
 
-def to_gray(frame: np.ndarray) -> np.ndarray:
-    return frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
+def to_gray(frame: np.ndarray, width_px: int | None = None) -> np.ndarray:
+    """The frame in grey (RGB in, or grey already), shrunk by area averaging to ``width_px``
+    wide (aspect kept) where it is wider: the size the monitor's pixel settings are of."""
+    gray = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
+    h, w = gray.shape[:2]
+    if width_px is None or w <= width_px:
+        return gray
+    return cv2.resize(gray, (width_px, max(1, round(h * width_px / w))), interpolation=cv2.INTER_AREA)
+
+
+class FrameSize:
+    """The size (as given, before :func:`to_gray` shrinks them) of the frames a grip is watched
+    in: set by the first pair since :meth:`reset`, and every later frame must have it."""
+
+    def __init__(self) -> None:
+        self.size: tuple[int, int] | None = None
+
+    def reset(self) -> None:
+        self.size = None
+
+    def check(self, left: np.ndarray, right: np.ndarray) -> None:
+        """Raises MonitorError naming the jaw whose frame is of another size."""
+        for side, frame in (("left", left), ("right", right)):
+            h, w = frame.shape[:2]
+            if self.size is None:
+                self.size = (w, h)
+            elif (w, h) != self.size:
+                raise MonitorError(
+                    f"{side}: frame is {w}x{h} px: the grip's reference frame is "
+                    f"{self.size[0]}x{self.size[1]} px"
+                )
 
 
 class Settling:
@@ -144,16 +188,23 @@ class SlipMonitor:
         self._index = -1
         self._jaws: list[JawShear] | None = None
         self._settling = Settling(fps, params)
+        self._size = FrameSize()
         self._over = 0
         self._slip_since: float | None = None
 
     def arm(self, left: np.ndarray, right: np.ndarray) -> None:
         """Takes this frame pair as the grip's reference and clears SLIP."""
+        self._size.reset()
+        self._size.check(left, right)
+        width = self.params.watch_width_px
+        self._arm([to_gray(left, width), to_gray(right, width)])
+
+    def _arm(self, grays: Sequence[np.ndarray]) -> None:
         p = self.params
         jaws = []
-        for side, f in (("left", left), ("right", right)):
+        for side, g in zip(("left", "right"), grays, strict=True):
             with jaw_named(side):
-                jaws.append(JawShear(to_gray(f), p.shear, p.markers))
+                jaws.append(JawShear(g, p.shear, p.markers))
         self._jaws = jaws
         self._over = 0
         self._slip_since = None
@@ -162,6 +213,7 @@ class SlipMonitor:
         """Forgets the grip: waits for the gels to settle again and arms then (clears SLIP)."""
         self._jaws = None
         self._settling.reset()
+        self._size.reset()
         self._over = 0
         self._slip_since = None
 
@@ -173,11 +225,13 @@ class SlipMonitor:
         """The monitor's answer for the next frame pair."""
         self._index += 1
         t = self._index / self.fps
-        grays = [to_gray(left), to_gray(right)]
+        self._size.check(left, right)
+        width = self.params.watch_width_px
+        grays = [to_gray(left, width), to_gray(right, width)]
         if self._jaws is None:
             if not self._settling.update(grays):
                 return MonitorFrame(self._index, t, "waiting", None, None)
-            self.arm(*grays)
+            self._arm(grays)
         assert self._jaws is not None
         with jaw_named("left"):
             left_state = self._jaws[0].update(grays[0])
