@@ -32,7 +32,7 @@ def demo(
     frame_norm: Annotated[
         FrameNorm | None,
         typer.Option(
-            help=f"Both models' frame_norm, instead of their configs' (per_frame). {FRAME_NORM_HELP}",
+            help=f"Both models' frame_norm, instead of their configs'. {FRAME_NORM_HELP}",
             metavar="dataset|per_frame",
         ),
     ] = None,
