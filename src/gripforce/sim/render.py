@@ -53,7 +53,7 @@ def flat_slope_table(table: np.ndarray) -> np.ndarray:
     Below the first bin (0.72 deg) a surface is flat to the table, and a flat surface's colour
     cannot depend on the direction it does not slope in. The shipped Mini table's first row
     varies with the direction by a std of 2.7 grey levels in its constant term (a calibration
-    artifact: the presses give that bin few samples), so on the Mini's flat gel every pixel's
+    artifact: nothing a flat surface shows depends on it), so on the Mini's flat gel every pixel's
     colour hinged on the direction of its float32-scale slope: a press's faint skirt turned
     the directions of the whole frame, and the frame differed from the background by some
     3 grey levels of fine-scale pattern everywhere, which ``sim validate`` counted as noise.
