@@ -57,10 +57,10 @@ class CensusTrial:
     """At the material a model trained on other parts would assume (:func:`blind_material`)."""
     stick_travel_mm: float
     deformation_n: float
-    lever_mm: float | None = None
+    lever_mm: float | None
     """The lever the pull's own torque log measures (:func:`gripforce.labels.pull_lever`); None
     where the pull did not slip or too few samples qualify."""
-    true_lever_mm: float = 0.0
+    true_lever_mm: float
     """The contact model's lever of the pull's resultant at slip (``SimulatedGrip.lever_mm``)."""
 
 

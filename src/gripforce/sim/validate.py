@@ -36,6 +36,7 @@ from gripforce.sim.unit import SensorUnit
 
 __all__ = [
     "DEPTH_BINS",
+    "depth_bins",
     "FrameCheck",
     "Measured",
     "PressFrames",
@@ -262,10 +263,8 @@ def plot_presses(
         raise GripforceError("no press frames to plot")
     pack = load_presses(sensor)
     presses = _PressRenderer(pack, optics or OpticsConfig())
-    ordered = sorted(checks, key=lambda c: c.depth_mm)
     shown = []
-    for part in np.array_split(np.arange(len(ordered)), min(DEPTH_BINS, len(ordered))):
-        group = [ordered[i] for i in part]
+    for group in depth_bins(checks):
         middle = float(np.median([c.depth_mm for c in group]))
         shown.append(min(group, key=lambda c: abs(c.depth_mm - middle)))
     fig, axes = plt.subplots(len(shown), 3, figsize=(11, 3.4 * len(shown)), squeeze=False)
@@ -305,6 +304,16 @@ DEPTH_BINS = 3
 """The presses are split into this many depth bins of equal count."""
 
 
+def depth_bins(checks: list[FrameCheck]) -> list[list[FrameCheck]]:
+    """The presses by depth, split into :data:`DEPTH_BINS` bins of equal count (fewer where
+    fewer presses are chosen)."""
+    ordered = sorted(checks, key=lambda c: c.depth_mm)
+    return [
+        [ordered[i] for i in part]
+        for part in np.array_split(np.arange(len(ordered)), min(DEPTH_BINS, len(ordered)))
+    ]
+
+
 def _rel(a: float, b: float) -> float:
     return a / b - 1.0
 
@@ -318,10 +327,8 @@ def summary(checks: list[FrameCheck]) -> dict[str, object]:
     presses where only even ones were chosen)."""
     if not checks:
         raise GripforceError("no press frames to summarise")
-    ordered = sorted(checks, key=lambda c: c.depth_mm)
     bins = []
-    for part in np.array_split(np.arange(len(ordered)), min(DEPTH_BINS, len(ordered))):
-        group = [ordered[i] for i in part]
+    for group in depth_bins(checks):
         errors = [c.radius_error for c in group]
         real_radii = [c.real.radius_px for c in group]
         halves = {
