@@ -19,7 +19,13 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 @contextmanager
 def serving(predictor: Predictor):
     """``predictor``'s app on a free port of 127.0.0.1, in a thread, until the block ends."""
-    app = create_app(predictor, token=TOKEN, max_body_bytes=200_000, body_timeout_s=2.0)
+    with serving_app(create_app(predictor, token=TOKEN, max_body_bytes=200_000, body_timeout_s=2.0)) as url:
+        yield url
+
+
+@contextmanager
+def serving_app(app):
+    """``app`` on a free port of 127.0.0.1, in a thread, until the block ends."""
     sock = socket.socket()
     sock.bind(("127.0.0.1", 0))
     port = sock.getsockname()[1]

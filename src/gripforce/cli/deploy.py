@@ -49,6 +49,27 @@ def predict(
             f"(default {SAFETY_MARGIN_N:g} N, {SAFETY_MARGIN_NM:g} N m for a twist run).",
         ),
     ] = None,
+    wrench: Annotated[
+        tuple[float, float, float] | None,
+        typer.Option(
+            metavar="FY FZ MX",
+            help="The process wrench (f_y N, f_z N, m_x N m, gripper frame): PROCEED or REGRIP on the shape "
+            "of three capacities; --run is then the z run, with --run-y and --run-twist (docs/service.md).",
+        ),
+    ] = None,
+    run_y: Annotated[Path | None, typer.Option(help="With --wrench: the run trained with --pull y.")] = None,
+    run_twist: Annotated[
+        Path | None, typer.Option(help="With --wrench: the run trained with --pull twist.")
+    ] = None,
+    centre_box: Annotated[
+        float | None,
+        typer.Option(
+            min=0,
+            max=20,
+            help="With --wrench: the friction centre is taken within +- this of the closing axis, mm "
+            "(default 3).",
+        ),
+    ] = None,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
     variant: Annotated[
         str,
@@ -69,6 +90,24 @@ def predict(
 
     if backend not in ("torch", "onnx", "auto"):
         raise GripforceError(f"--backend {backend!r}: must be torch, onnx or auto")
+    if wrench is not None or run_y is not None or run_twist is not None or centre_box is not None:
+        _predict_wrench(
+            run,
+            run_y,
+            run_twist,
+            wrench,
+            centre_box,
+            left,
+            right,
+            (theta, grip_force, surface, part),
+            required_force,
+            margin,
+            backend,
+            variant,
+            force,
+            as_json,
+        )
+        return
     pred = Predictor.load(run, backend, variant=variant, force=force)  # type: ignore[arg-type]
     frames = (
         read_png(left, "left", pred.frame_size, InputError),
@@ -108,6 +147,67 @@ def predict(
     if "decision" in out:
         d = out["decision"]
         console.print(f"{d['action']}: {d['reason']}")
+
+
+def _predict_wrench(
+    run: Path,
+    run_y: Path | None,
+    run_twist: Path | None,
+    wrench: tuple[float, float, float] | None,
+    centre_box: float | None,
+    left: Path,
+    right: Path,
+    grip: tuple[float | None, float | None, str | None, str | None],
+    required_force: float | None,
+    margin: float | None,
+    backend: str,
+    variant: str,
+    force: bool,
+    as_json: bool,
+) -> None:
+    """``predict --wrench``: the three capacities and the decision on the process wrench."""
+    from gripforce.data.images import read_png
+    from gripforce.deploy.predictor import InputError
+    from gripforce.deploy.wrench_decision import WrenchPredictor, WrenchRule, wrench_answer
+
+    if wrench is None or run_y is None or run_twist is None:
+        missing = [
+            n for n, v in (("--wrench", wrench), ("--run-y", run_y), ("--run-twist", run_twist)) if v is None
+        ]
+        raise GripforceError(
+            f"{', '.join(missing)}: a decision on a process wrench takes --wrench FY FZ MX with the three "
+            "capacity runs (--run for z, --run-y, --run-twist)"
+        )
+    if required_force is not None or margin is not None:
+        raise GripforceError(
+            "--required-force and --margin decide on one force; with --wrench the wrench decides (leave them "
+            "out)"
+        )
+    wp = WrenchPredictor.load({"y": run_y, "z": run, "twist": run_twist}, backend, variant, force)  # type: ignore[arg-type]
+    frames = (
+        read_png(left, "left", wp.frame_size, InputError),
+        read_png(right, "right", wp.frame_size, InputError),
+    )
+    caps = wp.predict(*frames, *grip)
+    rule = WrenchRule() if centre_box is None else WrenchRule(centre_box_mm=centre_box)
+    out = wrench_answer(caps, rule, wrench)
+    if as_json:
+        print(json.dumps(out, indent=2))
+        return
+    for name, label, unit, d in (("y", "F_y", "N", 2), ("z", "F_z", "N", 2), ("twist", "M_x", "N m", 4)):
+        p = getattr(caps, name)
+        console.print(
+            f"{label} {p.force_n:.{d}f} {unit}, interval {p.lower_n:.{d}f} .. {p.upper_n:.{d}f} {unit} "
+            f"(spread {p.spread_n:.{d + 1}f} {unit}; {wp.predictors[name].run})",
+            highlight=False,
+        )
+    dec = out["decision"]
+    scale = dec["safe_scale"]
+    console.print(
+        f"{dec['action']}: wrench ({wrench[0]:g} N, {wrench[1]:g} N, {wrench[2]:g} N m): {dec['reason']}"
+        + (f"; the grip would take {scale:.2f} x this wrench" if scale is not None else ""),
+        highlight=False,
+    )
 
 
 @app.command()
@@ -198,6 +298,19 @@ def serve(
     force: Annotated[
         bool, typer.Option("--ignore-check", help="Serve a variant even where its check does not hold.")
     ] = False,
+    run_y: Annotated[
+        Path | None,
+        typer.Option(
+            help="With --run-twist: serve /v1/predict/wrench, --run as the z run (docs/service.md)."
+        ),
+    ] = None,
+    run_twist: Annotated[
+        Path | None, typer.Option(help="With --run-y: the run trained with --pull twist.")
+    ] = None,
+    centre_box: Annotated[
+        float,
+        typer.Option(min=0, max=20, help="/v1/predict/wrench: the friction centre's box, +- mm."),
+    ] = 3.0,
 ) -> None:
     """Serve grip decisions over HTTP (FastAPI; OpenAPI at /docs) and the slip monitor's stream
     (WebSocket /v1/monitor)."""
@@ -206,6 +319,7 @@ def serve(
     from gripforce.deploy.decision import DecisionRule
     from gripforce.deploy.predictor import Predictor
     from gripforce.deploy.service import create_app, server_config
+    from gripforce.deploy.wrench_decision import WrenchRule
 
     if host not in ("127.0.0.1", "localhost", "::1") and token is None:
         err_console.print(
@@ -219,6 +333,20 @@ def serve(
     learned = None if monitor_model is None else load_model(monitor_model)
     pred = Predictor.load(run, backend, members=members, variant=variant, force=force)  # type: ignore[arg-type]
     err_console.print(f"serving {pred.run}: variant {pred.variant} on {pred.backend}")
+    wrench = None
+    if (run_y is None) != (run_twist is None):
+        raise GripforceError("--run-y and --run-twist: the wrench decision takes both (with --run as z)")
+    if run_y is not None and run_twist is not None:
+        from gripforce.deploy.wrench_decision import WrenchPredictor
+
+        wrench = WrenchPredictor(
+            {
+                "y": Predictor.load(run_y, backend, members=members, variant=variant, force=force),  # type: ignore[arg-type]
+                "z": pred,
+                "twist": Predictor.load(run_twist, backend, members=members, variant=variant, force=force),  # type: ignore[arg-type]
+            }
+        )
+        err_console.print(f"and /v1/predict/wrench with {run_y} (y) and {run_twist} (twist)")
     app = create_app(
         pred,
         token,
@@ -227,5 +355,7 @@ def serve(
         body_timeout_s=timeout,
         monitor=watch,
         monitor_model=learned,
+        wrench=wrench,
+        wrench_rule=None if wrench is None else WrenchRule(centre_box_mm=centre_box),
     )
     uvicorn.Server(server_config(app, host, port, header_timeout_s=timeout, log_level="info")).run()

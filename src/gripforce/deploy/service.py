@@ -6,6 +6,10 @@
                             ``grip_force_n``, ``surface``, ``part``, ``required_force_n``
     POST /v1/predict/raw    JSON: ``left``/``right`` = {"shape": [h, w, 3], "data": base64 of the
                             uint8 RGB bytes}, ...
+    POST /v1/predict/wrench multipart as /v1/predict, with the process wrench ``f_y_n``, ``f_z_n``,
+                            ``m_x_nm`` instead of ``required_force_n``: the three capacities and
+                            PROCEED or REGRIP on it (served with the y and twist runs beside z;
+                            gripforce.deploy.wrench_decision)
     WS   /v1/monitor        the slip monitor: frame pairs in, each one's shear state out
                             (gripforce.deploy.monitor_stream)
     GET  /openapi.json, /docs
@@ -44,6 +48,7 @@ from gripforce.deploy.decision import DecisionRule
 from gripforce.deploy.decision import answer as decision_answer
 from gripforce.deploy.monitor_stream import MonitorStream
 from gripforce.deploy.predictor import MAX_GRIP_FORCE_N, InputError, Predictor
+from gripforce.deploy.wrench_decision import WrenchPredictor, WrenchRule, wrench_answer
 from gripforce.monitor import MonitorParams
 from gripforce.monitor.learned import SlipModel
 from gripforce.parts import SURFACES
@@ -277,8 +282,16 @@ class _Service:
     """The service's state (the predictor, the decision rule, the token) and its endpoints, one
     method each; :func:`create_app` routes them."""
 
-    def __init__(self, predictor: Predictor, token: str | None, rule: DecisionRule) -> None:
+    def __init__(
+        self,
+        predictor: Predictor,
+        token: str | None,
+        rule: DecisionRule,
+        wrench: WrenchPredictor | None = None,
+        wrench_rule: WrenchRule | None = None,
+    ) -> None:
         self.predictor, self.token, self.rule = predictor, token, rule
+        self.wrench, self.wrench_rule = wrench, wrench_rule or WrenchRule()
 
     def authorized(self, request: Request) -> None:
         """A dependency of every endpoint but /health: the bearer token, compared in constant time."""
@@ -313,7 +326,13 @@ class _Service:
         return {"status": "ok", "gripforce": __version__}
 
     def model_info(self) -> dict[str, Any]:
-        return {**self.predictor.describe(), "decision_rule": self.rule.model_dump()}
+        out = {**self.predictor.describe(), "decision_rule": self.rule.model_dump()}
+        if self.wrench is not None:
+            out["wrench"] = {
+                "runs": {name: str(p.run) for name, p in self.wrench.predictors.items()},
+                "rule": self.wrench_rule.model_dump(),
+            }
+        return out
 
     def predict(
         self,
@@ -370,6 +389,55 @@ class _Service:
             raise HTTPException(422, f"{exc}{hint}") from None
         return self.answer(*images, theta_deg, grip_force_n, surface, part, required_force_n, sensor)
 
+    def predict_wrench(
+        self,
+        left: Annotated[
+            UploadFile, File(description="Left jaw's frame: an 8-bit RGB PNG of the models' frame size")
+        ],
+        right: Annotated[UploadFile, File(description="Right jaw's frame, likewise")],
+        f_y_n: Annotated[
+            float, Form(ge=-MAX_FORCE_N, le=MAX_FORCE_N, allow_inf_nan=False, description="Process f_y, N")
+        ],
+        f_z_n: Annotated[
+            float, Form(ge=-MAX_FORCE_N, le=MAX_FORCE_N, allow_inf_nan=False, description="Process f_z, N")
+        ],
+        m_x_nm: Annotated[
+            float,
+            Form(ge=-100, le=100, allow_inf_nan=False, description="Process m_x about the closing axis, N m"),
+        ],
+        theta_deg: Annotated[
+            float, Form(ge=-180, le=180, allow_inf_nan=False, description="Grip rotation, degrees")
+        ] = None,
+        grip_force_n: Annotated[
+            float,
+            Form(ge=0, le=MAX_GRIP_FORCE_N, allow_inf_nan=False, description="Commanded grip force F_G, N"),
+        ] = None,
+        surface: Annotated[
+            Literal[SURFACES], Form(description="The gripped surface (for models that take it)")
+        ] = None,
+        part: Annotated[
+            str, Form(min_length=1, max_length=200, description="The part gripped (its calibrations)")
+        ] = None,
+        sensor: Annotated[
+            Literal[SENSOR_NAMES],
+            Form(description="The frames' sensor model; refused unless it is the runs'"),
+        ] = None,
+    ) -> dict[str, Any]:
+        assert self.wrench is not None  # routed only with a WrenchPredictor
+        size = self.wrench.frame_size
+        t0 = time.perf_counter()
+        try:
+            images = (
+                decode_png(left.file.read(), "left", size, InputError),
+                decode_png(right.file.read(), "right", size, InputError),
+            )
+            caps = self.wrench.predict(*images, theta_deg, grip_force_n, surface, part, sensor)
+            out = wrench_answer(caps, self.wrench_rule, (f_y_n, f_z_n, m_x_nm))
+        except InputError as exc:
+            raise HTTPException(422, str(exc)) from None
+        out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
+        return out
+
     def predict_raw(self, req: Any) -> dict[str, Any]:
         try:
             images = _decode_raw(req.left, "left"), _decode_raw(req.right, "right")
@@ -392,11 +460,15 @@ def create_app(
     body_timeout_s: float = 10.0,
     monitor: MonitorParams | None = None,
     monitor_model: SlipModel | None = None,
+    wrench: WrenchPredictor | None = None,
+    wrench_rule: WrenchRule | None = None,
 ) -> FastAPI:
     """The service's app for ``predictor``; serve it with :func:`server_config`. ``monitor``: the
     slip monitor's settings for /v1/monitor, whose sockets close after ``body_timeout_s`` idle;
-    ``monitor_model``: the learned monitor's model there (default the one gripforce ships)."""
-    service = _Service(predictor, token, rule or DecisionRule())
+    ``monitor_model``: the learned monitor's model there (default the one gripforce ships).
+    ``wrench``: the three capacity runs (``predictor`` among them, as z), which route
+    /v1/predict/wrench under ``wrench_rule``."""
+    service = _Service(predictor, token, rule or DecisionRule(), wrench, wrench_rule)
     app = FastAPI(
         title="gripforce",
         version=__version__,
@@ -408,6 +480,8 @@ def create_app(
     app.get("/health")(service.health)
     app.get("/v1/model", dependencies=guarded, responses={401: _ERRORS[401]})(service.model_info)
     app.post("/v1/predict", dependencies=guarded, responses=_ERRORS)(service.predict)
+    if wrench is not None:
+        app.post("/v1/predict/wrench", dependencies=guarded, responses=_ERRORS)(service.predict_wrench)
     # the request model is made for this predictor's frame size: the endpoint is a function of its
     # own whose annotation FastAPI reads (annotations are strings here, postponed evaluation)
     _, raw_request = _raw_models(*predictor.frame_size)

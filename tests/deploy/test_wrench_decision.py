@@ -1,0 +1,246 @@
+"""The decision on a process wrench: its rule on known capacities, then three real runs end to end."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gripforce.cli import main
+from gripforce.data import Dataset
+from gripforce.deploy.predictor import InputError, Prediction, Predictor
+from gripforce.deploy.wrench_decision import (
+    SHAPE_MARGIN,
+    CapacityPrediction,
+    WrenchPredictor,
+    WrenchRule,
+    decide_wrench,
+    parse_wrench,
+)
+from gripforce.errors import GripforceError
+from gripforce.wrench import ApproxLimitSurface
+
+
+def _pred(value: float, half: float, pull: str, spread: float = 0.0) -> Prediction:
+    return Prediction(
+        value, spread, half / 1.96, value - half, value + half, 1.96, [value], "test", pull=pull
+    )
+
+
+def _caps(f_y=(8.0, 2.0), f_z=(10.0, 2.0), m_x=(0.08, 0.02), spread=0.0) -> CapacityPrediction:
+    return CapacityPrediction(
+        _pred(*f_y, "y", spread), _pred(*f_z, "z", spread), _pred(*m_x, "twist", spread * 0.001)
+    )
+
+
+def test_a_pure_pull_along_z_on_a_centred_shape_is_its_force_over_the_lower_end_shrunk_by_the_margin():
+    rule = WrenchRule(centre_box_mm=0.0)
+    d = decide_wrench(_caps(), (0.0, 4.0, 0.0), rule)
+    assert d.safe_capacities == (6.0, 8.0, 0.06)
+    assert d.load == pytest.approx((1 + SHAPE_MARGIN) * 4.0 / 8.0)
+    assert d.action == "PROCEED" and d.margin == pytest.approx(1 - d.load)
+    # the safe scale is where the decision turns: just inside PROCEED, just beyond REGRIP
+    edge = d.safe_scale * 4.0
+    assert decide_wrench(_caps(), (0.0, edge * 0.999, 0.0), rule).action == "PROCEED"
+    assert decide_wrench(_caps(), (0.0, edge * 1.001, 0.0), rule).action == "REGRIP"
+
+
+def test_a_wrench_outside_the_surface_is_regrip_though_each_component_alone_is_carried():
+    rule = WrenchRule(centre_box_mm=0.0, shape_margin=0.0)
+    caps = _caps()
+    for one in ((5.5, 0.0, 0.0), (0.0, 7.5, 0.0), (0.0, 0.0, 0.055)):
+        assert decide_wrench(caps, one, rule).action == "PROCEED"
+    d = decide_wrench(caps, (5.5, 7.5, 0.055), rule)  # each under its lower end, together far outside
+    assert d.action == "REGRIP" and d.load > 1.5 and d.margin < 0
+    assert "> 1" in d.reason
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.floats(-10, 10),
+    st.floats(-10, 10),
+    st.floats(-0.1, 0.1),
+    st.floats(0.5, 4.0),
+)
+def test_an_unknown_centre_never_lets_more_through_than_the_centred_shape(f_y, f_z, m_x, box):
+    caps = _caps(m_x=(0.2, 0.02))
+    centred = decide_wrench(caps, (f_y, f_z, m_x), WrenchRule(centre_box_mm=0.0))
+    boxed = decide_wrench(caps, (f_y, f_z, m_x), WrenchRule(centre_box_mm=box))
+    assert boxed.load >= centred.load - 1e-12
+    if boxed.action == "PROCEED":
+        assert centred.action == "PROCEED"
+
+
+def test_the_worst_centre_is_the_shape_the_decision_is_built_on():
+    rule = WrenchRule(centre_box_mm=2.0, shape_margin=0.0)
+    caps = _caps(m_x=(0.2, 0.02))
+    w = (0.0, 6.0, 0.0)
+    d = decide_wrench(caps, w, rule)
+    y_c, z_c = d.worst_centre_mm
+    assert abs(y_c) == 2.0  # a pull through the axis turns a contact centred off it: |y_c| is the worst
+    shape = ApproxLimitSurface.from_pulls(6.0, 8.0, 0.18, y_c, -z_c, exponent=rule.exponent)
+    assert d.load == pytest.approx(float(shape.load(np.array(w))))
+    assert d.load > decide_wrench(caps, w, WrenchRule(centre_box_mm=0.0, shape_margin=0.0)).load
+
+
+def test_a_grip_that_cannot_assure_the_twist_or_whose_members_disagree_regrips_naming_why():
+    weak = decide_wrench(_caps(m_x=(0.02, 0.015)), (0.0, 1.0, 0.0), WrenchRule(centre_box_mm=3.0))
+    assert weak.action == "REGRIP" and math.isinf(weak.load) and weak.safe_scale == 0.0
+    assert "no torque about it is assured" in weak.reason
+    assert weak.to_dict()["load"] is None  # JSON has no inf
+    json.dumps(weak.to_dict())
+    none = decide_wrench(_caps(f_z=(1.0, 2.0)), (0.0, 0.1, 0.0))
+    assert none.action == "REGRIP" and "F_z's interval reaches -1 N" in none.reason
+    split = decide_wrench(_caps(spread=6.0), (0.0, 0.1, 0.0))
+    assert split.action == "REGRIP" and "the y run's fold models disagree: spread 6 N > 5 N" in split.reason
+
+
+@pytest.mark.parametrize(
+    ("wrench", "message"),
+    [
+        ((1.0, 2.0), "2 numbers given; must be three"),
+        ((1.0, float("nan"), 0.0), "wrench.f_z_n = nan: must be a finite number"),
+        ((1.0, 2.0, 500.0), "wrench.m_x_nm = 500.0: must lie within +-100"),
+        ((True, 2.0, 0.0), "wrench.f_y_n = True: must be a finite number"),
+        (5.0, "wrench: must be three numbers"),
+    ],
+)
+def test_a_wrench_that_is_not_three_finite_numbers_is_refused_naming_the_component(wrench, message):
+    with pytest.raises(InputError, match=message.replace("+", r"\+")):
+        parse_wrench(wrench)
+
+
+WRENCH_CAMPAIGN = """
+name: wrench
+rig: {kind: simulated, seed: 1, image_size: [64, 48], sim: {pull: {torque_noise_nm: 0.005}}}
+grip: {forces_n: [30, 50]}
+pull: {directions: [z, y, twist]}
+parts:
+  - name: gear
+    surfaces: [face]
+    poses: {face: {y_mm: [-4, 4], z_mm: [28, 32], theta_deg: [0, 0], y_step_mm: 2, z_step_mm: 2}}
+  - {name: gear_2, surfaces: [face], poses: {face: {y_mm: [0, 0], z_mm: [18, 18], theta_deg: [0, 0]}}}
+"""
+
+
+@pytest.fixture(scope="module")
+def wrench_runs(tmp_path_factory) -> tuple[Path, dict[str, Path]]:
+    """A dataset pulled along z and y and twisted, and a tiny run for each capacity."""
+    from tests.conftest import record_campaign
+
+    root = tmp_path_factory.mktemp("wrench")
+    data = record_campaign(root, WRENCH_CAMPAIGN)
+    args = ["--model", "snn", "--folds", "2", "--epochs", "1", "--input-size", "32x24", "--fold-by", "trial"]
+    runs = {}
+    for pull in ("y", "z", "twist"):
+        runs[pull] = root / f"run-{pull}"
+        assert main(["train", "--data", str(data), *args, "--pull", pull, "--out", str(runs[pull])]) == 0
+    return data, runs
+
+
+@pytest.fixture(scope="module")
+def frames(wrench_runs) -> list[str]:
+    data, _ = wrench_runs
+    with Dataset.open(data) as ds:
+        folder = ds.trial_dir(ds.trials(pull="z", status="ok")[0].id)
+    return [str(folder / "left.png"), str(folder / "right.png")]
+
+
+def test_predict_decides_on_a_wrench_from_the_three_runs_capacities(wrench_runs, frames, capsys):
+    _, runs = wrench_runs
+    base = [
+        "predict",
+        *frames,
+        "--run",
+        str(runs["z"]),
+        "--run-y",
+        str(runs["y"]),
+        "--run-twist",
+        str(runs["twist"]),
+    ]
+    assert main([*base, "--wrench", "0", "0.5", "0", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["capacities"]) == {"y", "z", "twist"}
+    assert [out["capacities"][k]["pull"] for k in ("y", "z", "twist")] == ["y", "z", "twist"]
+    low = [out["capacities"][k]["lower_n"] for k in ("y", "z", "twist")]
+    assert out["decision"]["safe_capacities"] == pytest.approx(low)
+    assert out["decision"]["wrench"] == [0.0, 0.5, 0.0] and out["units"]["m_x"] == "N m"
+    assert main([*base, "--wrench", "-500", "900", "50"]) == 0  # far outside any grip: REGRIP, said in words
+    said = capsys.readouterr().out
+    assert "REGRIP: wrench (-500 N, 900 N, 50 N m)" in said and "F_y " in said and "M_x " in said
+
+
+def test_predict_with_a_wrench_needs_all_three_runs_each_of_its_own_direction(wrench_runs, frames, capsys):
+    _, runs = wrench_runs
+    assert main(["predict", *frames, "--run", str(runs["z"]), "--wrench", "0", "1", "0"]) == 1
+    assert "--run-y, --run-twist: a decision on a process wrench takes" in capsys.readouterr().err
+    swapped = ["--run", str(runs["y"]), "--run-y", str(runs["z"]), "--run-twist", str(runs["twist"])]
+    assert main(["predict", *frames, *swapped, "--wrench", "0", "1", "0"]) == 1
+    assert (
+        "learned the capacity along z, not y; give the run trained with --pull y" in capsys.readouterr().err
+    )
+    both = ["--run", str(runs["z"]), "--run-y", str(runs["y"]), "--run-twist", str(runs["twist"])]
+    assert main(["predict", *frames, *both, "--wrench", "0", "1", "0", "--required-force", "3"]) == 1
+    assert "with --wrench the wrench decides" in capsys.readouterr().err
+
+
+def test_the_python_api_refuses_a_grip_parameter_none_of_the_runs_takes(wrench_runs, frames):
+    from gripforce.data.images import read_png
+
+    _, runs = wrench_runs
+    wp = WrenchPredictor.load(runs, "torch")
+    left, right = (
+        read_png(Path(f), side, wp.frame_size, InputError) for f, side in zip(frames, ("left", "right"))
+    )
+    caps = wp.predict(left, right)
+    assert caps.z.lower_n < caps.z.force_n < caps.z.upper_n
+    with pytest.raises(InputError, match="theta_deg = 5.0: none of the three runs takes it"):
+        wp.predict(left, right, theta_deg=5.0)
+    with pytest.raises(GripforceError, match="no run for the twist capacity"):
+        WrenchPredictor({k: Predictor.load(v, "torch") for k, v in runs.items() if k != "twist"})
+
+
+def test_the_service_answers_a_process_wrench_over_http(wrench_runs, frames):
+    from gripforce.deploy.service import create_app
+    from tests.deploy.conftest import AUTH, serving_app
+
+    _, runs = wrench_runs
+    wp = WrenchPredictor.load(runs, "torch")
+    app = create_app(wp.predictors["z"], token="s3cret", wrench=wp, wrench_rule=WrenchRule(centre_box_mm=1.0))
+    files = {
+        side: (Path(f).name, Path(f).read_bytes(), "image/png") for f, side in zip(frames, ("left", "right"))
+    }
+    with serving_app(app) as url:
+        r = httpx.post(
+            f"{url}/v1/predict/wrench",
+            files=files,
+            data={"f_y_n": 0, "f_z_n": 0.5, "m_x_nm": 0},
+            headers=AUTH,
+        )
+        assert r.status_code == 200, r.text
+        body = r.json()
+        assert body["decision"]["action"] in ("PROCEED", "REGRIP") and body["rule"]["centre_box_mm"] == 1.0
+        assert body["decision"]["safe_capacities"][1] == pytest.approx(body["capacities"]["z"]["lower_n"])
+        bad = httpx.post(
+            f"{url}/v1/predict/wrench",
+            files=files,
+            data={"f_y_n": 0, "f_z_n": 0.5, "m_x_nm": 101},
+            headers=AUTH,
+        )
+        assert bad.status_code == 422 and "m_x_nm" in bad.json()["detail"]
+        missing = httpx.post(f"{url}/v1/predict/wrench", files=files, data={"f_z_n": 1}, headers=AUTH)
+        assert missing.status_code == 422 and "f_y_n" in missing.json()["detail"]
+        info = httpx.get(f"{url}/v1/model", headers=AUTH).json()
+        assert set(info["wrench"]["runs"]) == {"y", "z", "twist"}
+    plain = create_app(wp.predictors["z"], token="s3cret")
+    with serving_app(plain) as url:  # served without the y and twist runs, there is no wrench endpoint
+        r = httpx.post(
+            f"{url}/v1/predict/wrench", files=files, data={"f_y_n": 0, "f_z_n": 1, "m_x_nm": 0}, headers=AUTH
+        )
+        assert r.status_code == 404
