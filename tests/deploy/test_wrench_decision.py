@@ -244,3 +244,43 @@ def test_the_service_answers_a_process_wrench_over_http(wrench_runs, frames):
             f"{url}/v1/predict/wrench", files=files, data={"f_y_n": 0, "f_z_n": 1, "m_x_nm": 0}, headers=AUTH
         )
         assert r.status_code == 404
+
+
+def test_evaluate_wrench_scores_the_decision_against_the_resimulated_grips_surfaces(wrench_runs, capsys):
+    from gripforce.deploy.wrench_eval import evaluate_wrench
+
+    data, runs = wrench_runs
+    out = evaluate_wrench(runs, data, WrenchRule(), grips=2, directions=6)
+    assert out["grips"] == 2 and out["parts"] == ["gear_2"]  # the unseen part only
+    scores = {s["source"]: s for s in out["scores"]}
+    assert set(scores) == {"models", "constant", "fg_line", "truth"}
+    # on the true capacities the rule's shrink and box keep every decision inside the true surface
+    assert scores["truth"]["unsafe_share"] == 0.0 and 0 < scores["truth"]["median_usable"] < 1
+    loose = evaluate_wrench(
+        runs, data, WrenchRule(shape_margin=0.0, centre_box_mm=0.0), grips=2, directions=6
+    )
+    assert {s["source"]: s for s in loose["scores"]}["truth"]["median_usable"] > scores["truth"][
+        "median_usable"
+    ]
+    assert out["components"]["twist"]["unit"] == "N m" and out["components"]["z"]["rmse_fg_line"] > 0
+    args = ["--run", str(runs["z"]), "--run-y", str(runs["y"]), "--run-twist", str(runs["twist"])]
+    assert main(["evaluate-wrench", *args, "--data", str(data), "--grips", "1", "--directions", "4"]) == 0
+    shown = capsys.readouterr().out
+    assert (
+        "PROCEED beyond the surface" in shown and "the true capacities" in shown and "a line in F_G" in shown
+    )
+
+
+def test_evaluate_wrench_refuses_a_dataset_the_simulator_does_not_reproduce(wrench_runs, tmp_path):
+    import shutil
+    import sqlite3
+
+    from gripforce.deploy.wrench_eval import evaluate_wrench
+
+    data, runs = wrench_runs
+    copy = tmp_path / "ds"
+    shutil.copytree(data, copy)
+    with sqlite3.connect(copy / "index.sqlite") as conn:
+        conn.execute("UPDATE trials SET true_slip_force_n = true_slip_force_n + 1 WHERE pull = 'z'")
+    with pytest.raises(GripforceError, match="the simulator gives a z capacity of .* the dataset recorded"):
+        evaluate_wrench(runs, copy, grips=1, directions=4)

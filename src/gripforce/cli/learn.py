@@ -258,6 +258,92 @@ def evaluate(
         console.print(f"  {kind}: {path}")
 
 
+@app.command("evaluate-wrench")
+def evaluate_wrench_cmd(
+    run: Annotated[Path, typer.Option(help="The run trained on the z pulls (its capacity F_z).")],
+    run_y: Annotated[Path, typer.Option(help="The run trained with --pull y.")],
+    run_twist: Annotated[Path, typer.Option(help="The run trained with --pull twist.")],
+    data: Annotated[
+        Path, typer.Option(help="A simulated dataset of z pulls: its unseen parts' grips are scored.")
+    ],
+    grips: Annotated[int, typer.Option(min=1, max=10000, help="Grips sampled from the unseen parts.")] = 100,
+    directions: Annotated[int, typer.Option(min=4, max=400, help="Wrench directions per grip.")] = 20,
+    centre_box: Annotated[
+        float, typer.Option(min=0, max=20, help="The friction centre's box, +- mm (the decision's rule).")
+    ] = 3.0,
+    seed: Annotated[int, typer.Option(help="Seed of the grips' sample.")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Score the process-wrench decision of three runs against the simulated grips' integrated
+    limit surfaces, beside the same rule on the training mean, a line in F_G and the true
+    capacities (docs/service.md, "The process wrench")."""
+    from rich.table import Table
+
+    from gripforce.deploy.wrench_decision import WrenchRule
+    from gripforce.deploy.wrench_eval import evaluate_wrench
+
+    rule = WrenchRule(centre_box_mm=centre_box)
+    with progress_bar(detail=False, transient=True) as bar:
+        task = bar.add_task("grips", total=grips)
+        out = evaluate_wrench(
+            {"y": run_y, "z": run, "twist": run_twist},
+            data,
+            rule,
+            grips,
+            directions,
+            seed,
+            progress=lambda k, n: bar.update(task, completed=k, total=n),
+        )
+    if as_json:
+        print(json.dumps(out, indent=2))
+        return
+    console.print(
+        f"{out['grips']} grips of {', '.join(out['parts'])} ({out['split']}), {out['directions']} wrench "
+        f"directions each; shape shrunk by {rule.shape_margin:.1%}, friction centre within "
+        f"+-{rule.centre_box_mm:g} mm (the true centre lies outside it on {out['centres_outside_box']} "
+        "grips)",
+        highlight=False,
+    )
+    names = {
+        "models": "the three runs",
+        "constant": "the training mean",
+        "fg_line": "a line in F_G",
+        "truth": "the true capacities",
+    }
+    table = Table(title="the wrench decision against the integrated limit surface")
+    for col in (
+        "capacities from",
+        "PROCEED beyond the surface",
+        "worst overreach",
+        "median share permitted",
+        "grips permitting nothing",
+    ):
+        table.add_column(col)
+    for s in out["scores"]:
+        table.add_row(
+            names[s["source"]],
+            f"{s['unsafe_share']:.1%}",
+            f"{s['worst_over']:+.1%}",
+            f"{s['median_usable']:.1%}",
+            f"{s['nothing_share']:.1%}",
+        )
+    console.print(table)
+    table = Table(title="each capacity against the simulated truth, on the same grips")
+    for col in ("capacity", "true mean", "RMSE: the runs", "the training mean", "a line in F_G (ratio)"):
+        table.add_column(col)
+    for name, c in out["components"].items():
+        d = 4 if c["unit"] == "N m" else 2
+        u = c["unit"]
+        table.add_row(
+            name,
+            f"{c['truth_mean']:.{d}f} {u}",
+            f"{c['rmse_models']:.{d}f} {u}",
+            f"{c['rmse_constant']:.{d}f} {u}",
+            f"{c['rmse_fg_line']:.{d}f} {u} ({c['rmse_models'] / c['rmse_fg_line']:.2f})",
+        )
+    console.print(table)
+
+
 @report_app.command("compare")
 def report_compare(
     runs: Annotated[list[Path], typer.Argument(help="Run folders, each evaluated (RUN/report/report.json).")],

@@ -18,7 +18,7 @@ import numpy as np
 
 from gripforce.errors import GripforceError
 
-__all__ = ["GripBatch", "fresh_grips"]
+__all__ = ["GripBatch", "campaign_of", "fresh_grips"]
 
 
 @dataclass
@@ -32,7 +32,13 @@ class GripBatch:
     lateral: np.ndarray
 
 
-def _campaign(meta: Any, data: Path) -> Any:
+def campaign_of(meta: Any, data: Path) -> Any:
+    """The simulated campaign that recorded ``data`` (its metadata ``meta``), its part files found.
+
+    Raises:
+        GripforceError: the dataset records no campaign, was recorded on a real rig, or its part
+            files are not beside the built-in campaigns, the dataset or here.
+    """
     from gripforce.experiment.campaign import Campaign
 
     record = meta.campaign.get("config") if isinstance(meta.campaign, dict) else None
@@ -74,7 +80,7 @@ def fresh_grips(
 
     with Dataset.open(data) as ds:
         meta = ds.meta
-    campaign = _campaign(meta, data)
+    campaign = campaign_of(meta, data)
     parts = campaign.resolved_parts()
     configs = []
     for part in parts.values():

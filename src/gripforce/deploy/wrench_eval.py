@@ -1,0 +1,234 @@
+"""The wrench decision scored against the simulated grips' integrated limit surfaces.
+
+For each sampled unseen-part grip of a simulated dataset, the simulator solves the grip again
+(the trial's own seed, so its z capacity is the recorded ``true_slip_force_n``, checked) and
+integrates its limit surface (:mod:`gripforce.sim.wrench`). Along ``directions`` wrench
+directions per grip, the decision's safe intercept (how far along the direction it would still
+PROCEED, :mod:`gripforce.deploy.wrench_decision`) is set beside the true intercept. A safe
+intercept beyond the true one is a wrench the decision would PROCEED with and the grip would not
+carry. The same rule is scored on capacities from four sources, on the same grips and
+directions: the three runs; the training mean and a line in F_G per component (each with
+its interval, 1.96 times its residual's std on the training trials of the run's dataset); and
+the true capacities (the rule's own cost, no model error).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gripforce.baselines import GripFeatures, fit_predict
+from gripforce.deploy.wrench_decision import COMPONENTS, WrenchPredictor, WrenchRule, safe_surfaces
+from gripforce.errors import GripforceError
+from gripforce.metrics import INTERVAL_K_SIGMA
+from gripforce.runs import Run
+
+__all__ = ["SOURCES", "WrenchScore", "evaluate_wrench", "safe_intercepts"]
+
+SOURCES: tuple[str, ...] = ("models", "constant", "fg_line", "truth")
+"""Where the capacities come from, in the order the table shows them."""
+
+_UNITS = {"y": "N", "z": "N", "twist": "N m"}
+
+
+@dataclass(frozen=True)
+class WrenchScore:
+    """How one source's decisions fall against the integrated surfaces."""
+
+    source: str
+    unsafe_share: float
+    """Share of (grip, direction) where the safe intercept lies beyond the true one."""
+    worst_over: float
+    """The largest safe / true intercept less 1 (above 0: PROCEED on a wrench not carried)."""
+    median_usable: float
+    """The median safe / true intercept: how much of the true surface the decision permits."""
+    nothing_share: float
+    """Share of grips on which it permits no wrench at all (an interval at or below zero, or a
+    centre of the box where no torque is assured)."""
+
+
+def safe_intercepts(low: tuple[float, float, float], rule: WrenchRule, wrenches: np.ndarray) -> np.ndarray:
+    """How many times each of ``wrenches`` (D, 3; N, N, N m) the rule would still PROCEED with,
+    on capacities whose lower ends are ``low``: 1 / ((1 + shape_margin) max over centres load),
+    0 where it permits nothing."""
+    if not all(v > 0 for v in low):
+        return np.zeros(len(wrenches))
+    _, shapes = safe_surfaces(low, rule)
+    if any(s is None for s in shapes):
+        return np.zeros(len(wrenches))
+    worst = np.max([s.load(wrenches) for s in shapes if s is not None], axis=0)
+    return 1.0 / ((1.0 + rule.shape_margin) * worst)
+
+
+def _training_labels(run: Path) -> tuple[GripFeatures, np.ndarray]:
+    """The run's own dataset's labelled training trials along its direction: features and F_max."""
+    from gripforce.data.store import Dataset
+
+    folder = Run.open(run)
+    record = folder.record
+    split = record.config.get("train_split", "train")
+    with Dataset.open(Path(record.dataset)) as ds:
+        rows = [
+            r for r in ds.trials(status="ok", split=split, pull=record.pull) if r.outcome.f_max_n is not None
+        ]
+    if not rows:
+        raise GripforceError(f"{run}: its dataset {record.dataset} has no labelled training trials left")
+    x = GripFeatures(
+        np.array([r.grip.grip_force_n for r in rows]),
+        np.array([r.grip.face == "lateral" for r in rows]),
+        np.array([r.grip.theta_deg for r in rows]),
+    )
+    return x, np.array([r.outcome.f_max_n for r in rows], dtype=np.float64)
+
+
+def _baseline_low(name: str, x: GripFeatures, y: np.ndarray, at: GripFeatures) -> np.ndarray:
+    """The baseline's interval lower ends for grips ``at``: its prediction less 1.96 times its
+    residual's std on the training trials."""
+    fitted = fit_predict(name, x, y, x)
+    sigma = float(np.std(y - fitted))
+    return fit_predict(name, x, y, at) - INTERVAL_K_SIGMA * sigma
+
+
+def evaluate_wrench(
+    runs: Mapping[str, str | Path],
+    data: Path,
+    rule: WrenchRule | None = None,
+    grips: int = 100,
+    directions: int = 20,
+    seed: int = 0,
+    split: str = "validation",
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Score the wrench decision of the three ``runs`` on ``grips`` sampled grips of ``data``'s
+    ``split`` (a simulated dataset: its campaign is rebuilt to integrate each grip's surface)."""
+    from gripforce.config import validate_part
+    from gripforce.data.store import Dataset
+    from gripforce.rig.base import GripPoseCommand
+    from gripforce.sim.config import SimConfig
+    from gripforce.sim.devices import SimWorld
+    from gripforce.sim.wrench import fibonacci_sphere
+    from gripforce.training.fresh_grips import campaign_of
+
+    rule = rule or WrenchRule()
+    wp = WrenchPredictor.load(runs, "torch")
+    with Dataset.open(data) as ds:
+        meta = ds.meta
+        rows = [r for r in ds.trials(split=split, pull="z") if r.outcome.true_slip_force_n is not None]
+        if not rows:
+            raise GripforceError(f"{data}: no z pulls with a simulated slip force in split '{split}'")
+        rng = np.random.default_rng(seed)
+        rows = [rows[i] for i in np.sort(rng.choice(len(rows), size=min(grips, len(rows)), replace=False))]
+        images = {r.id: ds.images(r.id) for r in rows}
+    if (meta.image_width, meta.image_height) != wp.frame_size:
+        raise GripforceError(
+            f"{data}: frames of {meta.image_width}x{meta.image_height} px; the runs take "
+            f"{wp.frame_size[0]}x{wp.frame_size[1]} px"
+        )
+    campaign = campaign_of(meta, data)
+    rig = campaign.rig
+    world = SimWorld(
+        campaign.simulated_parts(),
+        validate_part(SimConfig, rig.sim, campaign.source, ("rig", "sim")),
+        image_size=tuple(rig.image_size),
+        seed=rig.seed,
+        sensors=rig.jaw_sensors(),
+        unit_seed=rig.unit_seed,
+        units=rig.sensor_units,
+    )
+    train = {name: _training_labels(Path(runs[name])) for name in COMPONENTS}
+    at = GripFeatures(
+        np.array([r.grip.grip_force_n for r in rows]),
+        np.array([r.grip.face == "lateral" for r in rows]),
+        np.array([r.grip.theta_deg for r in rows]),
+    )
+    base_low = {
+        b: np.stack([_baseline_low(b, *train[name], at) for name in COMPONENTS], axis=1)
+        for b in ("constant", "fg_line")
+    }
+    sphere = fibonacci_sphere(directions)
+    ratios: dict[str, list[np.ndarray]] = {s: [] for s in SOURCES}
+    truth_caps, model_caps, parts, outside = [], [], [], 0
+    for k, r in enumerate(rows):
+        g = r.grip
+        world.move_to(GripPoseCommand(g.part, g.face, g.y_mm, g.z_mm, g.theta_deg))
+        grip = world.do_grip(g.grip_force_n)
+        ls = grip.limit_surface()
+        caps = ls.capacities()
+        recorded = float(r.outcome.true_slip_force_n)
+        if not math.isclose(caps.f_z_n, recorded, rel_tol=1e-6, abs_tol=1e-9):
+            raise GripforceError(
+                f"{data}: trial {r.id} ({g.part}, {g.face}): the simulator gives a z capacity of "
+                f"{caps.f_z_n:.4f} N, the dataset recorded {recorded:.4f} N: this gripforce's simulator is "
+                "not the one that recorded it"
+            )
+        world.release()
+        y_c, z_c = ls.friction_centre()
+        outside += max(abs(y_c), abs(z_c)) > rule.centre_box_mm
+        dirs = sphere * np.array([1.0, 1.0, ls.length_mm])  # N, N, N mm
+        true_s = np.array([ls.intercept(d) for d in dirs])  # along unit (N, N, N mm) directions
+        unit_nm = dirs / np.linalg.norm(dirs, axis=1, keepdims=True) * np.array([1.0, 1.0, 1e-3])
+        pred = wp.predict(*images[r.id], **_grip_inputs(wp, r))
+        lows = {
+            "models": pred.lower(),
+            "constant": tuple(base_low["constant"][k]),
+            "fg_line": tuple(base_low["fg_line"][k]),
+            "truth": (caps.f_y_n, caps.f_z_n, caps.m_x_nm),
+        }
+        for source, low in lows.items():  # both intercepts in multiples of the same wrench unit_nm
+            ratios[source].append(safe_intercepts(low, rule, unit_nm) / true_s)
+        truth_caps.append((caps.f_y_n, caps.f_z_n, caps.m_x_nm))
+        model_caps.append(tuple(getattr(pred, name).force_n for name in COMPONENTS))
+        parts.append(g.part)
+        if progress:
+            progress(k + 1, len(rows))
+    scores = []
+    for source in SOURCES:
+        rr = np.stack(ratios[source])  # (grips, directions)
+        scores.append(
+            WrenchScore(
+                source,
+                float((rr > 1.0).mean()),
+                float(rr.max() - 1.0),
+                float(np.median(rr)),
+                float((rr.max(axis=1) == 0).mean()),
+            )
+        )
+    t, m = np.array(truth_caps), np.array(model_caps)
+    components = {}
+    for j, name in enumerate(COMPONENTS):
+        x, y = train[name]
+        components[name] = {
+            "unit": _UNITS[name],
+            "rmse_models": float(np.sqrt(np.mean((m[:, j] - t[:, j]) ** 2))),
+            "rmse_constant": float(np.sqrt(np.mean((fit_predict("constant", x, y, at) - t[:, j]) ** 2))),
+            "rmse_fg_line": float(np.sqrt(np.mean((fit_predict("fg_line", x, y, at) - t[:, j]) ** 2))),
+            "truth_mean": float(t[:, j].mean()),
+        }
+    return {
+        "data": str(data),
+        "runs": {name: str(runs[name]) for name in COMPONENTS},
+        "split": split,
+        "grips": len(rows),
+        "parts": sorted(set(parts)),
+        "directions": directions,
+        "rule": rule.model_dump(),
+        "centres_outside_box": outside,
+        "scores": [s.__dict__ for s in scores],
+        "components": components,
+    }
+
+
+def _grip_inputs(wp: WrenchPredictor, row: Any) -> dict[str, Any]:
+    """The grip parameters of a trial that any of the runs takes."""
+    ps = wp.predictors.values()
+    g = row.grip
+    return {
+        "theta_deg": g.theta_deg if any(p.theta for p in ps) else None,
+        "grip_force_n": g.grip_force_n if any(p.grip_force for p in ps) else None,
+        "surface": g.face if any(p.surface for p in ps) else None,
+    }
