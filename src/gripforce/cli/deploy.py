@@ -205,7 +205,7 @@ def _predict_wrench(
     scale = dec["safe_scale"]
     console.print(
         f"{dec['action']}: wrench ({wrench[0]:g} N, {wrench[1]:g} N, {wrench[2]:g} N m): {dec['reason']}"
-        + (f"; the grip would take {scale:.2f} x this wrench" if scale is not None else ""),
+        + (f"; it would proceed up to {scale:.2f} x this wrench" if scale is not None else ""),
         highlight=False,
     )
 

@@ -272,6 +272,9 @@ def evaluate_wrench_cmd(
         float, typer.Option(min=0, max=20, help="The friction centre's box, +- mm (the decision's rule).")
     ] = 3.0,
     seed: Annotated[int, typer.Option(help="Seed of the grips' sample.")] = 0,
+    split: Annotated[
+        str, typer.Option(help="The split whose grips are scored (validation: the unseen parts).")
+    ] = "validation",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Score the process-wrench decision of three runs against the simulated grips' integrated
@@ -292,6 +295,7 @@ def evaluate_wrench_cmd(
             grips,
             directions,
             seed,
+            split,
             progress=lambda k, n: bar.update(task, completed=k, total=n),
         )
     if as_json:
@@ -301,7 +305,7 @@ def evaluate_wrench_cmd(
         f"{out['grips']} grips of {', '.join(out['parts'])} ({out['split']}), {out['directions']} wrench "
         f"directions each; shape shrunk by {rule.shape_margin:.1%}, friction centre within "
         f"+-{rule.centre_box_mm:g} mm (the true centre lies outside it on {out['centres_outside_box']} "
-        "grips)",
+        f"grips; 95 % of the true centres lie within +-{out['centre_p95_mm']:.1f} mm)",
         highlight=False,
     )
     names = {

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -152,7 +152,7 @@ def evaluate_wrench(
     }
     sphere = fibonacci_sphere(directions)
     ratios: dict[str, list[np.ndarray]] = {s: [] for s in SOURCES}
-    truth_caps, model_caps, parts, outside = [], [], [], 0
+    truth_caps, model_caps, parts, centres = [], [], [], []
     for k, r in enumerate(rows):
         g = r.grip
         world.move_to(GripPoseCommand(g.part, g.face, g.y_mm, g.z_mm, g.theta_deg))
@@ -167,8 +167,7 @@ def evaluate_wrench(
                 "not the one that recorded it"
             )
         world.release()
-        y_c, z_c = ls.friction_centre()
-        outside += max(abs(y_c), abs(z_c)) > rule.centre_box_mm
+        centres.append(max(abs(c) for c in ls.friction_centre()))
         dirs = sphere * np.array([1.0, 1.0, ls.length_mm])  # N, N, N mm
         true_s = np.array([ls.intercept(d) for d in dirs])  # along unit (N, N, N mm) directions
         unit_nm = dirs / np.linalg.norm(dirs, axis=1, keepdims=True) * np.array([1.0, 1.0, 1e-3])
@@ -217,8 +216,9 @@ def evaluate_wrench(
         "parts": sorted(set(parts)),
         "directions": directions,
         "rule": rule.model_dump(),
-        "centres_outside_box": outside,
-        "scores": [s.__dict__ for s in scores],
+        "centres_outside_box": int((np.array(centres) > rule.centre_box_mm).sum()),
+        "centre_p95_mm": float(np.percentile(centres, 95)),
+        "scores": [asdict(s) for s in scores],
         "components": components,
     }
 
