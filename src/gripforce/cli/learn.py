@@ -333,7 +333,14 @@ def evaluate_wrench_cmd(
         )
     console.print(table)
     table = Table(title="each capacity against the simulated truth, on the same grips")
-    for col in ("capacity", "true mean", "RMSE: the runs", "the training mean", "a line in F_G (ratio)"):
+    for col in (
+        "capacity",
+        "true mean",
+        "RMSE: the runs",
+        "the training mean",
+        "a line in F_G (ratio)",
+        "label noise floor",
+    ):
         table.add_column(col)
     for name, c in out["components"].items():
         d = 4 if c["unit"] == "N m" else 2
@@ -344,6 +351,7 @@ def evaluate_wrench_cmd(
             f"{c['rmse_models']:.{d}f} {u}",
             f"{c['rmse_constant']:.{d}f} {u}",
             f"{c['rmse_fg_line']:.{d}f} {u} ({c['rmse_models'] / c['rmse_fg_line']:.2f})",
+            "none labelled" if c["noise_floor"] is None else f"± {c['noise_floor']:.{d}f} {u}",
         )
     console.print(table)
 

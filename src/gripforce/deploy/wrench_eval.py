@@ -86,6 +86,26 @@ def _training_labels(run: Path) -> tuple[GripFeatures, np.ndarray]:
     return x, np.array([r.outcome.f_max_n for r in rows], dtype=np.float64)
 
 
+def _noise_floor(run: Path, rows: list[Any], pull: str) -> float | None:
+    """The label's RMSE against the simulated truth on the same grips pulled along ``pull`` in the
+    run's own dataset (None where it holds none of them labelled)."""
+    from dataclasses import replace
+
+    from gripforce.data.store import Dataset
+    from gripforce.errors import DatasetError
+
+    errors = []
+    with Dataset.open(Path(Run.open(run).record.dataset)) as ds:
+        for r in rows:
+            try:
+                o = ds.trial_of_key(replace(r.grip, pull=pull).key).outcome
+            except DatasetError:
+                continue
+            if o.f_max_n is not None and o.true_slip_force_n is not None and o.label is not None:
+                errors.append(o.f_max_n - o.true_slip_force_n)
+    return float(np.sqrt(np.mean(np.square(errors)))) if errors else None
+
+
 def _baseline_low(name: str, x: GripFeatures, y: np.ndarray, at: GripFeatures) -> np.ndarray:
     """The baseline's interval lower ends for grips ``at``: its prediction less 1.96 times its
     residual's std on the training trials."""
@@ -207,6 +227,7 @@ def evaluate_wrench(
             "rmse_constant": float(np.sqrt(np.mean((fit_predict("constant", x, y, at) - t[:, j]) ** 2))),
             "rmse_fg_line": float(np.sqrt(np.mean((fit_predict("fg_line", x, y, at) - t[:, j]) ** 2))),
             "truth_mean": float(t[:, j].mean()),
+            "noise_floor": _noise_floor(Path(runs[name]), rows, name),
         }
     return {
         "data": str(data),
