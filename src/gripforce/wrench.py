@@ -26,7 +26,9 @@ from pydantic import BaseModel, BeforeValidator, Field
 from gripforce.errors import ConfigError
 
 __all__ = [
+    "CENTRE_BOX_MM",
     "FITTED_EXPONENT",
+    "SHAPE_MARGIN",
     "ApproxLimitSurface",
     "PullDirection",
     "PullName",
@@ -38,6 +40,17 @@ __all__ = [
 FITTED_EXPONENT = 1.7
 """n as fitted on the simulated training parts' grips (``gripforce sim wrench-census``: the n of
 1.5..2.5 whose largest error over them is smallest; docs/simulator.md, "The permitted wrench")."""
+
+SHAPE_MARGIN = 0.166
+"""The from-the-pulls shape's largest overestimate of the integrated limit surface on the
+*training* parts (``gripforce sim wrench-census --per-surface 3``: the gear, +16.6 %; not the
+validation parts, on which the wrench decision is scored): the share the decision shrinks it by."""
+
+CENTRE_BOX_MM = 3.6
+"""Where the wrench decision takes the friction centre to lie, unknown: within +- this of the
+closing axis in y and z, mm. The 95th percentile of max(|y_c|, |z_c|) over 200 sampled training
+grips of the demo's campaign (``gripforce evaluate-wrench --split train --grips 200``); no model
+predicts the centre yet."""
 
 
 class ApproxLimitSurface(BaseModel):

@@ -16,7 +16,6 @@ from gripforce.cli import main
 from gripforce.data import Dataset
 from gripforce.deploy.predictor import InputError, Prediction, Predictor
 from gripforce.deploy.wrench_decision import (
-    SHAPE_MARGIN,
     CapacityPrediction,
     WrenchPredictor,
     WrenchRule,
@@ -24,7 +23,7 @@ from gripforce.deploy.wrench_decision import (
     parse_wrench,
 )
 from gripforce.errors import GripforceError
-from gripforce.wrench import ApproxLimitSurface
+from gripforce.wrench import SHAPE_MARGIN, ApproxLimitSurface
 
 
 def _pred(value: float, half: float, pull: str, spread: float = 0.0) -> Prediction:

@@ -11,7 +11,7 @@ import typer
 from gripforce.cli._app import app, console, err_console
 from gripforce.errors import GripforceError
 from gripforce.metrics import SAFETY_MARGIN_N, SAFETY_MARGIN_NM
-from gripforce.wrench import PullDirection, unit_digits
+from gripforce.wrench import CENTRE_BOX_MM, PullDirection, unit_digits
 
 
 @app.command()
@@ -67,7 +67,7 @@ def predict(
             min=0,
             max=20,
             help="With --wrench: the friction centre is taken within +- this of the closing axis, mm "
-            "(default 3).",
+            f"(default {CENTRE_BOX_MM:g}).",
         ),
     ] = None,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
@@ -310,7 +310,7 @@ def serve(
     centre_box: Annotated[
         float,
         typer.Option(min=0, max=20, help="/v1/predict/wrench: the friction centre's box, +- mm."),
-    ] = 3.0,
+    ] = CENTRE_BOX_MM,
 ) -> None:
     """Serve grip decisions over HTTP (FastAPI; OpenAPI at /docs) and the slip monitor's stream
     (WebSocket /v1/monitor)."""

@@ -15,7 +15,7 @@ from gripforce.cli.fields import field_options
 from gripforce.errors import GripforceError
 from gripforce.training.config import TrainConfig
 from gripforce.training.space import SearchRun, SearchSpace
-from gripforce.wrench import PullDirection, unit_digits
+from gripforce.wrench import CENTRE_BOX_MM, PullDirection, unit_digits
 
 if TYPE_CHECKING:
     from rich.progress import Progress
@@ -270,7 +270,7 @@ def evaluate_wrench_cmd(
     directions: Annotated[int, typer.Option(min=4, max=400, help="Wrench directions per grip.")] = 20,
     centre_box: Annotated[
         float, typer.Option(min=0, max=20, help="The friction centre's box, +- mm (the decision's rule).")
-    ] = 3.0,
+    ] = CENTRE_BOX_MM,
     seed: Annotated[int, typer.Option(help="Seed of the grips' sample.")] = 0,
     split: Annotated[
         str, typer.Option(help="The split whose grips are scored (validation: the unseen parts).")

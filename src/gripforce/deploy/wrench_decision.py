@@ -29,12 +29,11 @@ from gripforce.config import ConfigModel, within
 from gripforce.deploy.decision import DecisionRule
 from gripforce.deploy.predictor import InputError, Prediction, Predictor
 from gripforce.errors import GripforceError
-from gripforce.wrench import FITTED_EXPONENT, ApproxLimitSurface
+from gripforce.wrench import CENTRE_BOX_MM, FITTED_EXPONENT, SHAPE_MARGIN, ApproxLimitSurface
 
 __all__ = [
     "CENTRE_GRID",
     "COMPONENTS",
-    "SHAPE_MARGIN",
     "CapacityPrediction",
     "WrenchDecision",
     "WrenchPredictor",
@@ -50,15 +49,6 @@ COMPONENTS: tuple[str, ...] = ("y", "z", "twist")
 
 CENTRE_GRID = 5
 """Centres per side of the box the worst case is taken over."""
-
-SHAPE_MARGIN = 0.166
-"""The from-the-pulls shape's largest overestimate of the integrated limit surface on the
-*training* parts (``gripforce sim wrench-census --per-surface 3``: the gear, +16.6 %; the
-validation parts, where the decision is scored, are not used to set it)."""
-
-CENTRE_BOX_MM = 3.0
-"""The default half-width of the box the friction centre is taken to lie in, mm (docs/service.md,
-"The process wrench", gives how often the demo's simulated grips fall outside it)."""
 
 
 class WrenchRule(ConfigModel):
