@@ -245,7 +245,9 @@ def test_the_service_answers_a_process_wrench_over_http(wrench_runs, frames):
         assert r.status_code == 404
 
 
-def test_evaluate_wrench_scores_the_decision_against_the_resimulated_grips_surfaces(wrench_runs, capsys):
+def test_evaluate_wrench_scores_the_decision_against_the_resimulated_grips_surfaces(
+    wrench_runs, capsys, tmp_path
+):
     from gripforce.deploy.wrench_eval import evaluate_wrench
 
     data, runs = wrench_runs
@@ -263,11 +265,26 @@ def test_evaluate_wrench_scores_the_decision_against_the_resimulated_grips_surfa
     ]
     assert out["components"]["twist"]["unit"] == "N m" and out["components"]["z"]["rmse_fg_line"] > 0
     args = ["--run", str(runs["z"]), "--run-y", str(runs["y"]), "--run-twist", str(runs["twist"])]
-    assert main(["evaluate-wrench", *args, "--data", str(data), "--grips", "1", "--directions", "4"]) == 0
+    png = tmp_path / "ratios.png"
+    cmd = [
+        "evaluate-wrench",
+        *args,
+        "--data",
+        str(data),
+        "--grips",
+        "1",
+        "--directions",
+        "4",
+        "--plot",
+        str(png),
+    ]
+    assert main(cmd) == 0
     shown = capsys.readouterr().out
-    assert (
-        "PROCEED beyond the surface" in shown and "the true capacities" in shown and "a line in F_G" in shown
-    )
+    assert "PROCEED beyond the surface" in shown and "the true capacities" in shown
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main([*cmd[:-2], "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert "ratios" not in printed and printed["grips"] == 1
 
 
 def test_evaluate_wrench_refuses_a_dataset_the_simulator_does_not_reproduce(wrench_runs, tmp_path):

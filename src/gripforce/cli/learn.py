@@ -275,6 +275,9 @@ def evaluate_wrench_cmd(
     split: Annotated[
         str, typer.Option(help="The split whose grips are scored (validation: the unseen parts).")
     ] = "validation",
+    plot: Annotated[
+        Path | None, typer.Option(help="Draw each source's safe / true intercepts (PNG).")
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Score the process-wrench decision of three runs against the simulated grips' integrated
@@ -283,7 +286,7 @@ def evaluate_wrench_cmd(
     from rich.table import Table
 
     from gripforce.deploy.wrench_decision import WrenchRule
-    from gripforce.deploy.wrench_eval import evaluate_wrench
+    from gripforce.deploy.wrench_eval import SOURCE_NAMES, evaluate_wrench, plot_ratios
 
     rule = WrenchRule(centre_box_mm=centre_box)
     with progress_bar(detail=False, transient=True) as bar:
@@ -298,8 +301,10 @@ def evaluate_wrench_cmd(
             split,
             progress=lambda k, n: bar.update(task, completed=k, total=n),
         )
+    if plot is not None:
+        err_console.print(f"wrote {plot_ratios(out, plot)}")
     if as_json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps({k: v for k, v in out.items() if k != "ratios"}, indent=2))
         return
     console.print(
         f"{out['grips']} grips of {', '.join(out['parts'])} ({out['split']}), {out['directions']} wrench "
@@ -308,12 +313,6 @@ def evaluate_wrench_cmd(
         f"grips; 95 % of the true centres lie within +-{out['centre_p95_mm']:.1f} mm)",
         highlight=False,
     )
-    names = {
-        "models": "the three runs",
-        "constant": "the training mean",
-        "fg_line": "a line in F_G",
-        "truth": "the true capacities",
-    }
     table = Table(title="the wrench decision against the integrated limit surface")
     for col in (
         "capacities from",
@@ -325,7 +324,7 @@ def evaluate_wrench_cmd(
         table.add_column(col)
     for s in out["scores"]:
         table.add_row(
-            names[s["source"]],
+            SOURCE_NAMES[s["source"]],
             f"{s['unsafe_share']:.1%}",
             f"{s['worst_over']:+.1%}",
             f"{s['median_usable']:.1%}",

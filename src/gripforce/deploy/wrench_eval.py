@@ -28,10 +28,18 @@ from gripforce.errors import GripforceError
 from gripforce.metrics import INTERVAL_K_SIGMA
 from gripforce.runs import Run
 
-__all__ = ["SOURCES", "WrenchScore", "evaluate_wrench", "safe_intercepts"]
+__all__ = ["SOURCE_NAMES", "SOURCES", "WrenchScore", "evaluate_wrench", "plot_ratios", "safe_intercepts"]
 
 SOURCES: tuple[str, ...] = ("models", "constant", "fg_line", "truth")
 """Where the capacities come from, in the order the table shows them."""
+
+SOURCE_NAMES = {
+    "models": "the three runs",
+    "constant": "the training mean",
+    "fg_line": "a line in F_G",
+    "truth": "the true capacities",
+}
+"""How tables and plots name each source."""
 
 _UNITS = {"y": "N", "z": "N", "twist": "N m"}
 
@@ -240,6 +248,7 @@ def evaluate_wrench(
         "centres_outside_box": int((np.array(centres) > rule.centre_box_mm).sum()),
         "centre_p95_mm": float(np.percentile(centres, 95)),
         "scores": [asdict(s) for s in scores],
+        "ratios": {source: np.stack(ratios[source]).tolist() for source in SOURCES},
         "components": components,
     }
 
@@ -253,3 +262,30 @@ def _grip_inputs(wp: WrenchPredictor, row: Any) -> dict[str, Any]:
         "grip_force_n": g.grip_force_n if any(p.grip_force for p in ps) else None,
         "surface": g.face if any(p.surface for p in ps) else None,
     }
+
+
+def plot_ratios(result: dict[str, Any], out: Path) -> Path:
+    """The share of (grip, direction) whose safe / true intercept is at most x, per source: a
+    curve right of 1 is a PROCEED on a wrench the grip does not carry; PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for source in SOURCES:
+        r = np.sort(np.ravel(result["ratios"][source]))
+        ax.step(r, np.arange(1, r.size + 1) / r.size, where="post", label=SOURCE_NAMES[source])
+    ax.axvline(1.0, color="k", lw=1.0, ls="--", label="the true limit surface")
+    ax.set_xlabel("safe intercept / true intercept along the wrench direction")
+    ax.set_ylabel("share of grips and directions at most x")
+    ax.set_xlim(0.0, max(1.2, min(3.0, max(np.max(result["ratios"][s]) for s in SOURCES) * 1.05)))
+    ax.set_title(
+        f"the wrench decision on {result['grips']} grips ({result['split']}), "
+        f"{result['directions']} directions each"
+    )
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
