@@ -26,9 +26,10 @@ from pydantic import BaseModel, BeforeValidator, Field
 from gripforce.errors import ConfigError
 
 __all__ = [
-    "CENTRE_BOX_MM",
+    "CENTRE_RADIUS_MM",
     "FITTED_EXPONENT",
     "SHAPE_MARGIN",
+    "TORQUE_RADIUS_MM",
     "ApproxLimitSurface",
     "PullDirection",
     "PullName",
@@ -46,11 +47,17 @@ SHAPE_MARGIN = 0.166
 *training* parts (``gripforce sim wrench-census --per-surface 3``: the gear, +16.6 %; not the
 validation parts, on which the wrench decision is scored): the share the decision shrinks it by."""
 
-CENTRE_BOX_MM = 3.6
-"""Where the wrench decision takes the friction centre to lie, unknown: within +- this of the
-closing axis in y and z, mm. The 95th percentile of max(|y_c|, |z_c|) over 200 sampled training
-grips of the demo's campaign (``gripforce evaluate-wrench --split train --grips 200``); no model
-predicts the centre yet."""
+CENTRE_RADIUS_MM = 5.7
+"""Where the wrench decision takes the friction centre to lie, unknown: within this distance of
+the closing axis, mm. The 99th percentile of |(y_c, z_c)| over 200 sampled training grips of
+the demo's campaign (``gripforce evaluate-wrench --split train --grips 200``, the line "true
+centres"); no model predicts the centre yet."""
+
+TORQUE_RADIUS_MM = 3.0
+"""The least torque a contact carries turning about its own friction centre, as a length times
+the mean of its two pull capacities, mm: M_c >= this * (F_y + F_z) / 2. The 1st percentile of
+that length over the same training grips (same command and line): a gel contact has area, so
+it resists a turn about its centre (a uniform disc of radius a: 2/3 a)."""
 
 
 class ApproxLimitSurface(BaseModel):
@@ -74,6 +81,7 @@ class ApproxLimitSurface(BaseModel):
         lever_z_mm: float,
         lever_y_mm: float,
         exponent: float = FITTED_EXPONENT,
+        min_m_c_nm: float = 0.0,
     ) -> ApproxLimitSurface:
         """The shape from what the pull experiment measures: the constrained capacities along y,
         along z and about the closing axis (the twist), and the levers of the z and y pulls
@@ -87,14 +95,27 @@ class ApproxLimitSurface(BaseModel):
 
         (the dual of the n-norm; for n = 2, M_c^2 = M_x^2 - (F_y z_c)^2 - (F_z y_c)^2).
 
+        ``min_m_c_nm``: M_c is at least this (a floor the wrench decision takes from how much
+        torque a contact of the simulated parts carries about its own centre, at the least).
+
         Raises:
             ValueError: the twist is weaker than the centre's slides alone would make it (the
-                numbers are not of one contact), naming them.
+                numbers are not of one contact), naming them; not with a floor above zero.
         """
         y_c, z_c = lever_z_mm, -lever_y_mm
         m = exponent / (exponent - 1.0)
         slides = abs(f_y_n * z_c / 1000.0) ** m + abs(f_z_n * y_c / 1000.0) ** m
         rest = m_x_nm**m - slides
+        if min_m_c_nm > 0:
+            m_c = max(rest, 0.0) ** (1.0 / m)
+            return cls(
+                f_y_n=f_y_n,
+                f_z_n=f_z_n,
+                m_c_nm=max(m_c, min_m_c_nm),
+                y_c_mm=y_c,
+                z_c_mm=z_c,
+                exponent=exponent,
+            )
         if not rest > 0:
             raise ValueError(
                 f"M_x = {m_x_nm:.4f} N m is no more than the centre's slides alone make a twist about "

@@ -39,7 +39,7 @@ def _caps(f_y=(8.0, 2.0), f_z=(10.0, 2.0), m_x=(0.08, 0.02), spread=0.0) -> Capa
 
 
 def test_a_pure_pull_along_z_on_a_centred_shape_is_its_force_over_the_lower_end_shrunk_by_the_margin():
-    rule = WrenchRule(centre_box_mm=0.0)
+    rule = WrenchRule(centre_radius_mm=0.0)
     d = decide_wrench(_caps(), (0.0, 4.0, 0.0), rule)
     assert d.safe_capacities == (6.0, 8.0, 0.06)
     assert d.load == pytest.approx((1 + SHAPE_MARGIN) * 4.0 / 8.0)
@@ -51,7 +51,7 @@ def test_a_pure_pull_along_z_on_a_centred_shape_is_its_force_over_the_lower_end_
 
 
 def test_a_wrench_outside_the_surface_is_regrip_though_each_component_alone_is_carried():
-    rule = WrenchRule(centre_box_mm=0.0, shape_margin=0.0)
+    rule = WrenchRule(centre_radius_mm=0.0, shape_margin=0.0)
     caps = _caps()
     for one in ((5.5, 0.0, 0.0), (0.0, 7.5, 0.0), (0.0, 0.0, 0.055)):
         assert decide_wrench(caps, one, rule).action == "PROCEED"
@@ -67,33 +67,46 @@ def test_a_wrench_outside_the_surface_is_regrip_though_each_component_alone_is_c
     st.floats(-0.1, 0.1),
     st.floats(0.5, 4.0),
 )
-def test_an_unknown_centre_never_lets_more_through_than_the_centred_shape(f_y, f_z, m_x, box):
+def test_an_unknown_centre_never_lets_more_through_than_the_centred_shape(f_y, f_z, m_x, radius):
     caps = _caps(m_x=(0.2, 0.02))
-    centred = decide_wrench(caps, (f_y, f_z, m_x), WrenchRule(centre_box_mm=0.0))
-    boxed = decide_wrench(caps, (f_y, f_z, m_x), WrenchRule(centre_box_mm=box))
-    assert boxed.load >= centred.load - 1e-12
-    if boxed.action == "PROCEED":
+    centred = decide_wrench(caps, (f_y, f_z, m_x), WrenchRule(centre_radius_mm=0.0))
+    off = decide_wrench(caps, (f_y, f_z, m_x), WrenchRule(centre_radius_mm=radius))
+    assert off.load >= centred.load - 1e-12
+    if off.action == "PROCEED":
         assert centred.action == "PROCEED"
 
 
 def test_the_worst_centre_is_the_shape_the_decision_is_built_on():
-    rule = WrenchRule(centre_box_mm=2.0, shape_margin=0.0)
+    rule = WrenchRule(centre_radius_mm=2.0, shape_margin=0.0)
     caps = _caps(m_x=(0.2, 0.02))
     w = (0.0, 6.0, 0.0)
     d = decide_wrench(caps, w, rule)
     y_c, z_c = d.worst_centre_mm
-    assert abs(y_c) == 2.0  # a pull through the axis turns a contact centred off it: |y_c| is the worst
-    shape = ApproxLimitSurface.from_pulls(6.0, 8.0, 0.18, y_c, -z_c, exponent=rule.exponent)
+    # a pull through the axis turns a contact centred off it: the worst centre is on the rim at z_c = 0
+    assert abs(y_c) == pytest.approx(2.0) and z_c == pytest.approx(0.0, abs=1e-9)
+    floor = rule.torque_radius_mm * 0.5 * (6.0 + 8.0) / 1000.0
+    shape = ApproxLimitSurface.from_pulls(6.0, 8.0, 0.18, y_c, -z_c, exponent=rule.exponent, min_m_c_nm=floor)
     assert d.load == pytest.approx(float(shape.load(np.array(w))))
-    assert d.load > decide_wrench(caps, w, WrenchRule(centre_box_mm=0.0, shape_margin=0.0)).load
+    assert d.load > decide_wrench(caps, w, WrenchRule(centre_radius_mm=0.0, shape_margin=0.0)).load
 
 
-def test_a_grip_that_cannot_assure_the_twist_or_whose_members_disagree_regrips_naming_why():
-    weak = decide_wrench(_caps(m_x=(0.02, 0.015)), (0.0, 1.0, 0.0), WrenchRule(centre_box_mm=3.0))
-    assert weak.action == "REGRIP" and math.isinf(weak.load) and weak.safe_scale == 0.0
-    assert "no torque about it is assured" in weak.reason
-    assert weak.to_dict()["load"] is None  # JSON has no inf
-    json.dumps(weak.to_dict())
+def test_the_torque_about_the_centre_has_a_floor_and_without_it_a_weak_twist_regrips_naming_why():
+    caps = _caps(
+        m_x=(0.02, 0.015)
+    )  # M_x's lower end 0.005 N m: less than F_z's slide about a centre 3 mm off
+    bare = decide_wrench(caps, (0.0, 1.0, 0.0), WrenchRule(centre_radius_mm=3.0, torque_radius_mm=0.0))
+    assert bare.action == "REGRIP" and math.isinf(bare.load) and bare.safe_scale == 0.0
+    assert "no torque about it is assured" in bare.reason
+    assert bare.to_dict()["load"] is None  # JSON has no inf
+    json.dumps(bare.to_dict())
+    floored = decide_wrench(caps, (0.0, 1.0, 0.0), WrenchRule(centre_radius_mm=3.0, torque_radius_mm=3.0))
+    assert math.isfinite(floored.load) and floored.load > 0
+    # the floor is the torque about the worst centre: 3 mm x the mean of the lower ends 6 and 8 N
+    shape = ApproxLimitSurface.from_pulls(6.0, 8.0, 0.005, 3.0, 0.0, exponent=1.7, min_m_c_nm=0.021)
+    assert shape.m_c_nm == pytest.approx(0.021)
+
+
+def test_a_grip_whose_capacity_or_members_fail_regrips_naming_why():
     none = decide_wrench(_caps(f_z=(1.0, 2.0)), (0.0, 0.1, 0.0))
     assert none.action == "REGRIP" and "F_z's interval reaches -1 N" in none.reason
     split = decide_wrench(_caps(spread=6.0), (0.0, 0.1, 0.0))
@@ -211,7 +224,9 @@ def test_the_service_answers_a_process_wrench_over_http(wrench_runs, frames):
 
     _, runs = wrench_runs
     wp = WrenchPredictor.load(runs, "torch")
-    app = create_app(wp.predictors["z"], token="s3cret", wrench=wp, wrench_rule=WrenchRule(centre_box_mm=1.0))
+    app = create_app(
+        wp.predictors["z"], token="s3cret", wrench=wp, wrench_rule=WrenchRule(centre_radius_mm=1.0)
+    )
     files = {
         side: (Path(f).name, Path(f).read_bytes(), "image/png") for f, side in zip(frames, ("left", "right"))
     }
@@ -224,7 +239,7 @@ def test_the_service_answers_a_process_wrench_over_http(wrench_runs, frames):
         )
         assert r.status_code == 200, r.text
         body = r.json()
-        assert body["decision"]["action"] in ("PROCEED", "REGRIP") and body["rule"]["centre_box_mm"] == 1.0
+        assert body["decision"]["action"] in ("PROCEED", "REGRIP") and body["rule"]["centre_radius_mm"] == 1.0
         assert body["decision"]["safe_capacities"][1] == pytest.approx(body["capacities"]["z"]["lower_n"])
         bad = httpx.post(
             f"{url}/v1/predict/wrench",
@@ -255,10 +270,14 @@ def test_evaluate_wrench_scores_the_decision_against_the_resimulated_grips_surfa
     assert out["grips"] == 2 and out["parts"] == ["gear_2"]  # the unseen part only
     scores = {s["source"]: s for s in out["scores"]}
     assert set(scores) == {"models", "constant", "fg_line", "truth"}
-    # on the true capacities the rule's shrink and box keep every decision inside the true surface
+    # on the true capacities the rule's shrink and disc keep every decision inside the true surface
     assert scores["truth"]["unsafe_share"] == 0.0 and 0 < scores["truth"]["median_usable"] < 1
     loose = evaluate_wrench(
-        runs, data, WrenchRule(shape_margin=0.0, centre_box_mm=0.0), grips=2, directions=6
+        runs,
+        data,
+        WrenchRule(shape_margin=0.0, centre_radius_mm=0.0, torque_radius_mm=0.0),
+        grips=2,
+        directions=6,
     )
     assert {s["source"]: s for s in loose["scores"]}["truth"]["median_usable"] > scores["truth"][
         "median_usable"

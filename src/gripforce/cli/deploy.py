@@ -11,7 +11,7 @@ import typer
 from gripforce.cli._app import app, console, err_console
 from gripforce.errors import GripforceError
 from gripforce.metrics import SAFETY_MARGIN_N, SAFETY_MARGIN_NM
-from gripforce.wrench import CENTRE_BOX_MM, PullDirection, unit_digits
+from gripforce.wrench import CENTRE_RADIUS_MM, PullDirection, unit_digits
 
 
 @app.command()
@@ -61,13 +61,13 @@ def predict(
     run_twist: Annotated[
         Path | None, typer.Option(help="With --wrench: the run trained with --pull twist.")
     ] = None,
-    centre_box: Annotated[
+    centre_radius: Annotated[
         float | None,
         typer.Option(
             min=0,
             max=20,
-            help="With --wrench: the friction centre is taken within +- this of the closing axis, mm "
-            f"(default {CENTRE_BOX_MM:g}).",
+            help="With --wrench: the friction centre is taken within this distance of the closing axis, mm "
+            f"(default {CENTRE_RADIUS_MM:g}).",
         ),
     ] = None,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
@@ -90,13 +90,13 @@ def predict(
 
     if backend not in ("torch", "onnx", "auto"):
         raise GripforceError(f"--backend {backend!r}: must be torch, onnx or auto")
-    if wrench is not None or run_y is not None or run_twist is not None or centre_box is not None:
+    if wrench is not None or run_y is not None or run_twist is not None or centre_radius is not None:
         _predict_wrench(
             run,
             run_y,
             run_twist,
             wrench,
-            centre_box,
+            centre_radius,
             left,
             right,
             (theta, grip_force, surface, part),
@@ -154,7 +154,7 @@ def _predict_wrench(
     run_y: Path | None,
     run_twist: Path | None,
     wrench: tuple[float, float, float] | None,
-    centre_box: float | None,
+    centre_radius: float | None,
     left: Path,
     right: Path,
     grip: tuple[float | None, float | None, str | None, str | None],
@@ -189,7 +189,7 @@ def _predict_wrench(
         read_png(right, "right", wp.frame_size, InputError),
     )
     caps = wp.predict(*frames, *grip)
-    rule = WrenchRule() if centre_box is None else WrenchRule(centre_box_mm=centre_box)
+    rule = WrenchRule() if centre_radius is None else WrenchRule(centre_radius_mm=centre_radius)
     out = wrench_answer(caps, rule, wrench)
     if as_json:
         print(json.dumps(out, indent=2))
@@ -307,10 +307,14 @@ def serve(
     run_twist: Annotated[
         Path | None, typer.Option(help="With --run-y: the run trained with --pull twist.")
     ] = None,
-    centre_box: Annotated[
+    centre_radius: Annotated[
         float,
-        typer.Option(min=0, max=20, help="/v1/predict/wrench: the friction centre's box, +- mm."),
-    ] = CENTRE_BOX_MM,
+        typer.Option(
+            min=0,
+            max=20,
+            help="/v1/predict/wrench: the friction centre's distance from the axis, at most, mm.",
+        ),
+    ] = CENTRE_RADIUS_MM,
 ) -> None:
     """Serve grip decisions over HTTP (FastAPI; OpenAPI at /docs) and the slip monitor's stream
     (WebSocket /v1/monitor)."""
@@ -356,6 +360,6 @@ def serve(
         monitor=watch,
         monitor_model=learned,
         wrench=wrench,
-        wrench_rule=None if wrench is None else WrenchRule(centre_box_mm=centre_box),
+        wrench_rule=None if wrench is None else WrenchRule(centre_radius_mm=centre_radius),
     )
     uvicorn.Server(server_config(app, host, port, header_timeout_s=timeout, log_level="info")).run()

@@ -15,7 +15,7 @@ from gripforce.cli.fields import field_options
 from gripforce.errors import GripforceError
 from gripforce.training.config import TrainConfig
 from gripforce.training.space import SearchRun, SearchSpace
-from gripforce.wrench import CENTRE_BOX_MM, PullDirection, unit_digits
+from gripforce.wrench import CENTRE_RADIUS_MM, PullDirection, unit_digits
 
 if TYPE_CHECKING:
     from rich.progress import Progress
@@ -268,9 +268,12 @@ def evaluate_wrench_cmd(
     ],
     grips: Annotated[int, typer.Option(min=1, max=10000, help="Grips sampled from the unseen parts.")] = 100,
     directions: Annotated[int, typer.Option(min=4, max=400, help="Wrench directions per grip.")] = 20,
-    centre_box: Annotated[
-        float, typer.Option(min=0, max=20, help="The friction centre's box, +- mm (the decision's rule).")
-    ] = CENTRE_BOX_MM,
+    centre_radius: Annotated[
+        float,
+        typer.Option(
+            min=0, max=20, help="The friction centre's distance from the axis, at most, mm (the rule)."
+        ),
+    ] = CENTRE_RADIUS_MM,
     seed: Annotated[int, typer.Option(help="Seed of the grips' sample.")] = 0,
     split: Annotated[
         str, typer.Option(help="The split whose grips are scored (validation: the unseen parts).")
@@ -288,7 +291,7 @@ def evaluate_wrench_cmd(
     from gripforce.deploy.wrench_decision import WrenchRule
     from gripforce.deploy.wrench_eval import SOURCE_NAMES, evaluate_wrench, plot_ratios
 
-    rule = WrenchRule(centre_box_mm=centre_box)
+    rule = WrenchRule(centre_radius_mm=centre_radius)
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("grips", total=grips)
         out = evaluate_wrench(
@@ -309,8 +312,12 @@ def evaluate_wrench_cmd(
     console.print(
         f"{out['grips']} grips of {', '.join(out['parts'])} ({out['split']}), {out['directions']} wrench "
         f"directions each; shape shrunk by {rule.shape_margin:.1%}, friction centre within "
-        f"+-{rule.centre_box_mm:g} mm (the true centre lies outside it on {out['centres_outside_box']} "
-        f"grips; 95 % of the true centres lie within +-{out['centre_p95_mm']:.1f} mm)",
+        f"{rule.centre_radius_mm:g} mm of the axis (the true one lies beyond on {out['centres_outside']} "
+        "grips), "
+        f"M_c at least {rule.torque_radius_mm:g} mm x the mean pull\n"
+        f"true centres on these grips: |(y_c, z_c)| 95th percentile {out['centre_p95_mm']:.2f} mm, 99th "
+        f"{out['centre_p99_mm']:.2f} mm; M_c / mean pull 1st percentile {out['torque_radius_p1_mm']:.2f} mm, "
+        f"median {out['torque_radius_p50_mm']:.2f} mm",
         highlight=False,
     )
     table = Table(title="the wrench decision against the integrated limit surface")

@@ -7,11 +7,13 @@ from one image pair. The decision builds the closed shape of :mod:`gripforce.wre
 capacity's *lower* interval end and answers PROCEED only where w lies inside that shape, shrunk
 by the shape's own largest overestimate:
 
-    PROCEED  iff  (1 + shape_margin) * max over centres c in the box  load_c(w)  <=  1
+    PROCEED  iff  (1 + shape_margin) * max over centres c on the disc  load_c(w)  <=  1
 
-No model predicts the friction centre (y_c, z_c) yet, so it is taken as unknown within a box
-of ``centre_box_mm`` about the closing axis, and the worst centre decides (a grid of
-:data:`CENTRE_GRID` x :data:`CENTRE_GRID` centres over the box, corners included).
+No model predicts the friction centre (y_c, z_c) yet, so it is taken as unknown within
+``centre_radius_mm`` of the closing axis, and the worst centre decides (:data:`RIM` centres on
+the disc's rim, :data:`RIM` // 3 on half its radius, and the axis). At each centre the torque
+the contact carries about it, M_c, follows from M_x (``ApproxLimitSurface.from_pulls``), at
+least ``torque_radius_mm`` times the mean of F_y and F_z: a contact has area.
 """
 
 from __future__ import annotations
@@ -29,10 +31,16 @@ from gripforce.config import ConfigModel, within
 from gripforce.deploy.decision import DecisionRule
 from gripforce.deploy.predictor import InputError, Prediction, Predictor
 from gripforce.errors import GripforceError
-from gripforce.wrench import CENTRE_BOX_MM, FITTED_EXPONENT, SHAPE_MARGIN, ApproxLimitSurface
+from gripforce.wrench import (
+    CENTRE_RADIUS_MM,
+    FITTED_EXPONENT,
+    SHAPE_MARGIN,
+    TORQUE_RADIUS_MM,
+    ApproxLimitSurface,
+)
 
 __all__ = [
-    "CENTRE_GRID",
+    "RIM",
     "COMPONENTS",
     "CapacityPrediction",
     "WrenchDecision",
@@ -47,8 +55,8 @@ __all__ = [
 COMPONENTS: tuple[str, ...] = ("y", "z", "twist")
 """The capacities a wrench decision needs, by the pull direction of the run that predicts each."""
 
-CENTRE_GRID = 5
-"""Centres per side of the box the worst case is taken over."""
+RIM = 24
+"""Centres on the disc's rim the worst case is taken over."""
 
 
 class WrenchRule(ConfigModel):
@@ -59,10 +67,15 @@ class WrenchRule(ConfigModel):
         description="The closed shape is shrunk by 1/(1 + this): its largest overestimate of the integrated "
         "limit surface, as a share.",
     )
-    centre_box_mm: within(0, 20) = Field(
-        CENTRE_BOX_MM,
-        description="The friction centre is taken to lie within +- this of the closing axis in y and z, mm; "
-        "the worst centre decides.",
+    centre_radius_mm: within(0, 20) = Field(
+        CENTRE_RADIUS_MM,
+        description="The friction centre is taken to lie within this distance of the closing axis, mm; the "
+        "worst centre decides.",
+    )
+    torque_radius_mm: within(0, 20) = Field(
+        TORQUE_RADIUS_MM,
+        description="The torque about the friction centre is at least this times the mean of F_y and F_z "
+        "(mm; 0: as the pulls give it, and a centre they leave no torque about regrips).",
     )
     exponent: within(1, 4) = Field(FITTED_EXPONENT, description="The shape's exponent n.")
     max_spread_n: within(0, 100) = Field(
@@ -73,12 +86,20 @@ class WrenchRule(ConfigModel):
     )
 
     def centres(self) -> np.ndarray:
-        """The centres (y_c, z_c) the worst case is taken over, mm: (CENTRE_GRID**2, 2)."""
-        side = np.linspace(-self.centre_box_mm, self.centre_box_mm, CENTRE_GRID)
-        if self.centre_box_mm == 0:
-            side = np.zeros(1)
-        yy, zz = np.meshgrid(side, side, indexing="ij")
-        return np.stack([yy.ravel(), zz.ravel()], axis=1)
+        """The centres (y_c, z_c) the worst case is taken over, mm: (:data:`RIM` + :data:`RIM` // 3
+        + 1, 2), or the axis alone for a radius of 0."""
+        r = self.centre_radius_mm
+        if r == 0:
+            return np.zeros((1, 2))
+        rim = np.linspace(0.0, 2.0 * np.pi, RIM, endpoint=False)
+        half = rim[::3]
+        return np.concatenate(
+            [
+                np.stack([r * np.cos(rim), r * np.sin(rim)], axis=1),
+                np.stack([0.5 * r * np.cos(half), 0.5 * r * np.sin(half)], axis=1),
+                np.zeros((1, 2)),
+            ]
+        )
 
 
 @dataclass(frozen=True)
@@ -123,15 +144,18 @@ def safe_surfaces(
     capacities: tuple[float, float, float], rule: WrenchRule
 ) -> tuple[np.ndarray, list[ApproxLimitSurface | None]]:
     """The closed shape through ``capacities`` (F_y N, F_z N, M_x N m) at each centre of the
-    rule's box, or None at a centre where M_x is no more than the centre's slides make a twist
-    about the axis (no torque about that centre is assured). Returns (centres, shapes)."""
+    rule's disc, M_c at least the rule's floor; None at a centre where, with no floor, M_x is no
+    more than the centre's slides make a twist about the axis. Returns (centres, shapes)."""
     f_y, f_z, m_x = capacities
+    floor = rule.torque_radius_mm * 0.5 * (f_y + f_z) / 1000.0
     centres = rule.centres()
     shapes: list[ApproxLimitSurface | None] = []
     for y_c, z_c in centres:
         try:
             shapes.append(
-                ApproxLimitSurface.from_pulls(f_y, f_z, m_x, float(y_c), float(-z_c), exponent=rule.exponent)
+                ApproxLimitSurface.from_pulls(
+                    f_y, f_z, m_x, float(y_c), float(-z_c), exponent=rule.exponent, min_m_c_nm=floor
+                )
             )
         except ValueError:
             shapes.append(None)
@@ -173,7 +197,7 @@ def decide_wrench(
     caps: CapacityPrediction, wrench: tuple[float, float, float], rule: WrenchRule | None = None
 ) -> WrenchDecision:
     """PROCEED if the members agree on every capacity, every lower end is above zero and the
-    wrench lies inside the shrunk shape through the lower ends at every centre of the box.
+    wrench lies inside the shrunk shape through the lower ends at every centre of the disc.
 
     Raises:
         InputError: ``wrench`` is not three finite numbers within bounds.
@@ -212,8 +236,8 @@ def decide_wrench(
     if not math.isfinite(worst):
         assert at is not None
         return regrip(
-            f"at the friction centre ({at[0]:+.1f}, {at[1]:+.1f}) mm, inside the +-{rule.centre_box_mm:g} mm "
-            "box, "
+            f"at the friction centre ({at[0]:+.1f}, {at[1]:+.1f}) mm, within {rule.centre_radius_mm:g} mm of "
+            "the axis, "
             f"M_x's lower end {low[2]:.4f} N m is no more than the slides of F_y {low[0]:.2f} N and F_z "
             f"{low[1]:.2f} N about it: no torque about it is assured",
             centre=at,
@@ -226,7 +250,8 @@ def decide_wrench(
         f"load {load:.3f} {'<=' if inside else '>'} 1 on the shape through the lower ends F_y {low[0]:.2f} "
         f"N, F_z {low[1]:.2f} N, M_x {low[2]:.4f} N m (n = {rule.exponent:g}, shrunk by "
         f"{rule.shape_margin:.1%}, "
-        f"worst centre ({at[0]:+.1f}, {at[1]:+.1f}) mm of the +-{rule.centre_box_mm:g} mm box)"
+        f"worst centre ({at[0]:+.1f}, {at[1]:+.1f}) mm within {rule.centre_radius_mm:g} mm of the axis, "
+        f"M_c at least {rule.torque_radius_mm:g} mm x the mean pull)"
     )
     return WrenchDecision("PROCEED" if inside else "REGRIP", w, load, margin, scale, low, at, reason)
 

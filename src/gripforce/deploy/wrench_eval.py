@@ -27,6 +27,7 @@ from gripforce.deploy.wrench_decision import COMPONENTS, WrenchPredictor, Wrench
 from gripforce.errors import GripforceError
 from gripforce.metrics import INTERVAL_K_SIGMA
 from gripforce.runs import Run
+from gripforce.wrench import ApproxLimitSurface
 
 __all__ = ["SOURCE_NAMES", "SOURCES", "WrenchScore", "evaluate_wrench", "plot_ratios", "safe_intercepts"]
 
@@ -57,7 +58,7 @@ class WrenchScore:
     """The median safe / true intercept: how much of the true surface the decision permits."""
     nothing_share: float
     """Share of grips on which it permits no wrench at all (an interval at or below zero, or a
-    centre of the box where no torque is assured)."""
+    centre where no torque is assured)."""
 
 
 def safe_intercepts(low: tuple[float, float, float], rule: WrenchRule, wrenches: np.ndarray) -> np.ndarray:
@@ -180,7 +181,7 @@ def evaluate_wrench(
     }
     sphere = fibonacci_sphere(directions)
     ratios: dict[str, list[np.ndarray]] = {s: [] for s in SOURCES}
-    truth_caps, model_caps, parts, centres = [], [], [], []
+    truth_caps, model_caps, parts, centres, torque_radii = [], [], [], [], []
     for k, r in enumerate(rows):
         g = r.grip
         world.move_to(GripPoseCommand(g.part, g.face, g.y_mm, g.z_mm, g.theta_deg))
@@ -195,7 +196,12 @@ def evaluate_wrench(
                 "not the one that recorded it"
             )
         world.release()
-        centres.append(max(abs(c) for c in ls.friction_centre()))
+        y_c, z_c = ls.friction_centre()
+        centres.append(math.hypot(y_c, z_c))
+        at_centre = ApproxLimitSurface.from_pulls(
+            caps.f_y_n, caps.f_z_n, caps.m_x_nm, y_c, -z_c, exponent=rule.exponent, min_m_c_nm=1e-12
+        )
+        torque_radii.append(1000.0 * at_centre.m_c_nm / (0.5 * (caps.f_y_n + caps.f_z_n)))
         dirs = sphere * np.array([1.0, 1.0, ls.length_mm])  # N, N, N mm
         true_s = np.array([ls.intercept(d) for d in dirs])  # along unit (N, N, N mm) directions
         unit_nm = dirs / np.linalg.norm(dirs, axis=1, keepdims=True) * np.array([1.0, 1.0, 1e-3])
@@ -245,8 +251,11 @@ def evaluate_wrench(
         "parts": sorted(set(parts)),
         "directions": directions,
         "rule": rule.model_dump(),
-        "centres_outside_box": int((np.array(centres) > rule.centre_box_mm).sum()),
+        "centres_outside": int((np.array(centres) > rule.centre_radius_mm).sum()),
         "centre_p95_mm": float(np.percentile(centres, 95)),
+        "centre_p99_mm": float(np.percentile(centres, 99)),
+        "torque_radius_p1_mm": float(np.percentile(torque_radii, 1)),
+        "torque_radius_p50_mm": float(np.median(torque_radii)),
         "scores": [asdict(s) for s in scores],
         "ratios": {source: np.stack(ratios[source]).tolist() for source in SOURCES},
         "components": components,
