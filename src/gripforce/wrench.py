@@ -47,17 +47,17 @@ SHAPE_MARGIN = 0.166
 *training* parts (``gripforce sim wrench-census --per-surface 3``: the gear, +16.6 %; not the
 validation parts, on which the wrench decision is scored): the share the decision shrinks it by."""
 
-CENTRE_RADIUS_MM = 5.7
+CENTRE_RADIUS_MM = 6.6
 """Where the wrench decision takes the friction centre to lie, unknown: within this distance of
 the closing axis, mm. The 99th percentile of |(y_c, z_c)| over 200 sampled training grips of
-the demo's campaign (``gripforce evaluate-wrench --split train --grips 200``, the line "true
-centres"); no model predicts the centre yet."""
+the demo's campaign, 6.51 mm, rounded up (``gripforce evaluate-wrench --split train --grips
+200``, the line "true centres"); no model predicts the centre yet."""
 
-TORQUE_RADIUS_MM = 3.0
+TORQUE_RADIUS_MM = 2.8
 """The least torque a contact carries turning about its own friction centre, as a length times
 the mean of its two pull capacities, mm: M_c >= this * (F_y + F_z) / 2. The 1st percentile of
-that length over the same training grips (same command and line): a gel contact has area, so
-it resists a turn about its centre (a uniform disc of radius a: 2/3 a)."""
+that length over the same training grips, 2.83 mm, rounded down (same command and line): a gel
+contact has area, so it resists a turn about its centre (a uniform disc of radius a: 2/3 a)."""
 
 
 class ApproxLimitSurface(BaseModel):
