@@ -109,6 +109,16 @@ def campaign_as_hashed(data: dict[str, Any]) -> dict[str, Any]:
         out["pull"] = pull = {k: v for k, v in pull.items() if k != "twist"}
     if pull == {"directions": ["z"]}:  # the paper's pull alone, as before directions came
         out.pop("pull")
+    elif (
+        isinstance(pull, dict)
+        and len(pull.get("directions", [])) > 1
+        and any(data.get("sample", {}).values())
+    ):
+        # Since session 20, sample draws configurations and pulls each along every direction;
+        # before, it drew from (configuration x direction). Such a campaign's plan changed, so its
+        # fingerprint does: a dataset recorded the old way is refused on resume, never continued
+        # into another plan.
+        out["sample_draws"] = "configurations"
     arm = out["rig"].get("arm")
     if isinstance(arm, dict):  # fields that came later, at their "not given"
         gone = {k for k in ("closing_axis", "torque_noise_nm") if k in arm and arm[k] is None}

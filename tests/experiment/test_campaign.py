@@ -338,6 +338,25 @@ def test_a_campaigns_fingerprint_is_what_its_recorded_datasets_resume_on(name, f
     assert Campaign.load(path).fingerprint()[:16] == fingerprint
 
 
+def test_a_sampled_campaign_pulls_every_configuration_it_draws_along_every_direction(tmp_path):
+    from gripforce.legacy import campaign_as_hashed
+
+    sample = "sample: {train: 4, validation: 2}\nsample_seed: 3\n"
+    z_only = Campaign.load(tiny(tmp_path, sample, name="z.yaml"))
+    camp = Campaign.load(tiny(tmp_path, sample + "pull: {directions: [z, y]}\n", name="zy.yaml"))
+    plan = camp.plan()
+    assert len(plan) == 2 * len(z_only.plan()) == 12
+    configs = {
+        d: [t.grip.key.removesuffix("/pull+0.000") for t in plan if t.grip.pull == d] for d in ("z", "y")
+    }
+    assert (
+        configs["z"] == configs["y"] == [t.grip.key for t in z_only.plan()]
+    )  # the same grips, each pulled twice
+    # the plan of such a campaign changed when this came: its fingerprint says so, one direction's does not
+    assert campaign_as_hashed(camp.model_dump(mode="json"))["sample_draws"] == "configurations"
+    assert "sample_draws" not in campaign_as_hashed(z_only.model_dump(mode="json"))
+
+
 def test_pull_directions_multiply_the_plan_and_are_recorded_per_trial(tmp_path):
     z_only = Campaign.load(tiny(tmp_path))
     camp = Campaign.load(tiny(tmp_path, "pull: {directions: [z, y, '-30.0']}\n", name="dirs.yaml"))

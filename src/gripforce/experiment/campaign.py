@@ -476,9 +476,13 @@ class Campaign(ConfigModel):
 
     def plan(self) -> list[PlannedTrial]:
         """Every trial of the campaign in a fixed order (part, surface, pose, force, repeat, pull
-        direction); ``sample`` draws from all of them."""
+        direction); ``sample`` draws configurations, and each one drawn is pulled along every
+        direction, so the directions' trials share their grips."""
         parts = self.check()
-        by_role: dict[str, list[PlannedTrial]] = {"train": [], "validation": []}
+        by_role: dict[str, list[tuple[str, str, float, float, float, float, int]]] = {
+            "train": [],
+            "validation": [],
+        }
         for part in parts.values():
             for face, pr in part.faces.items():
                 ys, zs, ts = pr.grid()
@@ -487,23 +491,21 @@ class Campaign(ConfigModel):
                         for t in ts:
                             for f in self.grip.forces_n:
                                 for r in range(self.repeats):
-                                    for d in self.pull.directions:
-                                        grip = GripConfig(
-                                            part.name, face, float(y), float(z), float(t), float(f), r, d
-                                        )
-                                        by_role[part.role].append(PlannedTrial(grip, part.role))
+                                    by_role[part.role].append(
+                                        (part.name, face, float(y), float(z), float(t), float(f), r)
+                                    )
         plan = []
         rng = np.random.default_rng(self.sample_seed)
-        for role, trials in by_role.items():
+        for role, configs in by_role.items():
             want = self.sample.get(role)
             if want is not None:
-                if want > len(trials):
+                if want > len(configs):
                     raise ConfigError(
-                        f"sample.{role} = {want}: the grid has only {len(trials)} {role} configurations"
+                        f"sample.{role} = {want}: the grid has only {len(configs)} {role} configurations"
                     )
-                keep = np.sort(rng.choice(len(trials), size=want, replace=False))
-                trials = [trials[i] for i in keep]
-            plan.extend(trials)
+                keep = np.sort(rng.choice(len(configs), size=want, replace=False))
+                configs = [configs[i] for i in keep]
+            plan.extend(PlannedTrial(GripConfig(*c, d), role) for c in configs for d in self.pull.directions)
         return plan
 
 
