@@ -250,6 +250,34 @@ def test_the_service_answers_a_process_wrench_over_http(wrench_runs, frames):
         assert bad.status_code == 422 and "m_x_nm" in bad.json()["detail"]
         missing = httpx.post(f"{url}/v1/predict/wrench", files=files, data={"f_z_n": 1}, headers=AUTH)
         assert missing.status_code == 422 and "f_y_n" in missing.json()["detail"]
+        import base64
+
+        from gripforce.data.images import read_png
+
+        def raw(f: str, side: str) -> dict:
+            img = read_png(Path(f), side, wp.frame_size, InputError)
+            return {"shape": list(img.shape), "data": base64.b64encode(img.tobytes()).decode()}
+
+        body_raw = {"left": raw(frames[0], "left"), "right": raw(frames[1], "right")}
+        r = httpx.post(
+            f"{url}/v1/predict/wrench/raw",
+            json={**body_raw, "f_y_n": 0, "f_z_n": 0.5, "m_x_nm": 0},
+            headers=AUTH,
+        )
+        assert r.status_code == 200, r.text
+        assert r.json()["decision"]["load"] == pytest.approx(
+            body["decision"]["load"]
+        )  # PNG or raw: one answer
+        r = httpx.post(
+            f"{url}/v1/predict/wrench/raw", json={**body_raw, "f_y_n": 0, "f_z_n": 0.5}, headers=AUTH
+        )
+        assert r.status_code == 422 and "m_x_nm" in r.json()["detail"]
+        r = httpx.post(
+            f"{url}/v1/predict/wrench/raw",
+            json={**body_raw, "f_y_n": 0, "f_z_n": 0.5, "m_x_nm": 0, "required_force_n": 3},
+            headers=AUTH,
+        )
+        assert r.status_code == 422 and "required_force_n" in r.json()["detail"]
         info = httpx.get(f"{url}/v1/model", headers=AUTH).json()
         assert set(info["wrench"]["runs"]) == {"y", "z", "twist"}
     plain = create_app(wp.predictors["z"], token="s3cret")

@@ -10,6 +10,7 @@
                             ``m_x_nm`` instead of ``required_force_n``: the three capacities and
                             PROCEED or REGRIP on it (served with the y and twist runs beside z;
                             gripforce.deploy.wrench_decision)
+    POST /v1/predict/wrench/raw  JSON as /v1/predict/raw, with ``f_y_n``, ``f_z_n``, ``m_x_nm``
     WS   /v1/monitor        the slip monitor: frame pairs in, each one's shear state out
                             (gripforce.deploy.monitor_stream)
     GET  /openapi.json, /docs
@@ -39,7 +40,7 @@ import uvicorn
 from fastapi import Depends, FastAPI, File, Form, HTTPException, Request, UploadFile, WebSocket
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from pydantic import BaseModel, Field, Strict, create_model
+from pydantic import BaseModel, ConfigDict, Field, Strict, create_model
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from gripforce import __version__
@@ -134,6 +135,27 @@ def _raw_models(width: int, height: int) -> tuple[type[BaseModel], type[BaseMode
         ),
     )
     return image, request
+
+
+def _raw_wrench_model(request: type[BaseModel]) -> type[BaseModel]:
+    """The raw request with the process wrench, all three components required, in place of
+    ``required_force_n``."""
+
+    def component(bound: float, what: str) -> Any:
+        return (
+            Annotated[float, Strict()],
+            Field(ge=-bound, le=bound, allow_inf_nan=False, description=what),
+        )
+
+    fields = {k: (v.annotation, v) for k, v in request.model_fields.items() if k != "required_force_n"}
+    return create_model(
+        "RawWrenchRequest",
+        __config__=ConfigDict(extra="forbid"),  # a stray required_force_n would decide nothing here
+        **fields,
+        f_y_n=component(MAX_FORCE_N, "Process f_y, N."),
+        f_z_n=component(MAX_FORCE_N, "Process f_z, N."),
+        m_x_nm=component(100.0, "Process m_x about the closing axis, N m."),
+    )
 
 
 def _decode_raw(raw: Any, name: str) -> np.ndarray:
@@ -438,6 +460,20 @@ class _Service:
         out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
         return out
 
+    def predict_wrench_raw(self, req: Any) -> dict[str, Any]:
+        assert self.wrench is not None  # routed only with a WrenchPredictor
+        t0 = time.perf_counter()
+        try:
+            images = _decode_raw(req.left, "left"), _decode_raw(req.right, "right")
+            caps = self.wrench.predict(
+                *images, req.theta_deg, req.grip_force_n, req.surface, req.part, req.sensor
+            )
+            out = wrench_answer(caps, self.wrench_rule, (req.f_y_n, req.f_z_n, req.m_x_nm))
+        except InputError as exc:
+            raise HTTPException(422, str(exc)) from None
+        out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
+        return out
+
     def predict_raw(self, req: Any) -> dict[str, Any]:
         try:
             images = _decode_raw(req.left, "left"), _decode_raw(req.right, "right")
@@ -491,6 +527,13 @@ def create_app(
 
     predict_raw.__annotations__["req"] = raw_request
     app.post("/v1/predict/raw", dependencies=guarded, responses=_ERRORS)(predict_raw)
+    if wrench is not None:
+
+        def predict_wrench_raw(req: Any) -> dict[str, Any]:
+            return service.predict_wrench_raw(req)
+
+        predict_wrench_raw.__annotations__["req"] = _raw_wrench_model(raw_request)
+        app.post("/v1/predict/wrench/raw", dependencies=guarded, responses=_ERRORS)(predict_wrench_raw)
     stream = MonitorStream(token, monitor, idle_timeout_s=body_timeout_s, model=monitor_model)
 
     async def monitor_stream(websocket: WebSocket) -> None:
