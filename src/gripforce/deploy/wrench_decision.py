@@ -171,7 +171,8 @@ class WrenchDecision:
     """The process wrench (f_y N, f_z N, m_x N m)."""
     load: float
     """(1 + shape_margin) times the worst centre's load g(w)^(1/n) on the shape through the lower
-    ends: at most 1 to proceed (inf where some centre assures no torque)."""
+    ends: at most 1 to proceed. inf where no shape could be built: the members disagree, a
+    capacity's lower end is not above zero, or (with no torque floor) a centre has no torque."""
     margin: float
     """1 - load: the share of the safe intercept along the wrench it leaves unused (negative
     beyond it)."""
