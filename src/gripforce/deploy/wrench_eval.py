@@ -95,23 +95,29 @@ def _training_labels(run: Path) -> tuple[GripFeatures, np.ndarray]:
     return x, np.array([r.outcome.f_max_n for r in rows], dtype=np.float64)
 
 
-def _noise_floor(run: Path, rows: list[Any], pull: str) -> float | None:
-    """The label's RMSE against the simulated truth on the same grips pulled along ``pull`` in the
-    run's own dataset (None where it holds none of them labelled)."""
+def _noise_floor(run: Path, data: Path, rows: list[Any], pull: str) -> float | None:
+    """The label's RMSE against the simulated truth on the same grips pulled along ``pull``,
+    found in ``data`` or else in the run's own dataset (None where neither holds them labelled)."""
+    from contextlib import ExitStack
     from dataclasses import replace
 
     from gripforce.data.store import Dataset
     from gripforce.errors import DatasetError
 
     errors = []
-    with Dataset.open(Path(Run.open(run).record.dataset)) as ds:
+    own = Path(Run.open(run).record.dataset)
+    with ExitStack() as stack:
+        sources = [stack.enter_context(Dataset.open(p)) for p in dict.fromkeys([Path(data), own])]
         for r in rows:
-            try:
-                o = ds.trial_of_key(replace(r.grip, pull=pull).key).outcome
-            except DatasetError:
-                continue
-            if o.f_max_n is not None and o.true_slip_force_n is not None and o.label is not None:
-                errors.append(o.f_max_n - o.true_slip_force_n)
+            key = replace(r.grip, pull=pull).key
+            for ds in sources:
+                try:
+                    o = ds.trial_of_key(key).outcome
+                except DatasetError:
+                    continue
+                if o.f_max_n is not None and o.true_slip_force_n is not None and o.label is not None:
+                    errors.append(o.f_max_n - o.true_slip_force_n)
+                break
     return float(np.sqrt(np.mean(np.square(errors)))) if errors else None
 
 
@@ -241,7 +247,7 @@ def evaluate_wrench(
             "rmse_constant": float(np.sqrt(np.mean((fit_predict("constant", x, y, at) - t[:, j]) ** 2))),
             "rmse_fg_line": float(np.sqrt(np.mean((fit_predict("fg_line", x, y, at) - t[:, j]) ** 2))),
             "truth_mean": float(t[:, j].mean()),
-            "noise_floor": _noise_floor(Path(runs[name]), rows, name),
+            "noise_floor": _noise_floor(Path(runs[name]), data, rows, name),
         }
     return {
         "data": str(data),
