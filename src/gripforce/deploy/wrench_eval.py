@@ -8,7 +8,7 @@ PROCEED, :mod:`gripforce.deploy.wrench_decision`) is set beside the true interce
 intercept beyond the true one is a wrench the decision would PROCEED with and the grip would not
 carry. The same rule is scored on capacities from four sources, on the same grips and
 directions: the three runs; the training mean and a line in F_G per component (each with
-its interval, 1.96 times its residual's std on the training trials of the run's dataset); and
+its interval, 2 times its residual's std on the training trials of the run's dataset); and
 the true capacities (the rule's own cost, no model error).
 """
 
@@ -122,7 +122,7 @@ def _noise_floor(run: Path, data: Path, rows: list[Any], pull: str) -> float | N
 
 
 def _baseline_low(name: str, x: GripFeatures, y: np.ndarray, at: GripFeatures) -> np.ndarray:
-    """The baseline's interval lower ends for grips ``at``: its prediction less 1.96 times its
+    """The baseline's interval lower ends for grips ``at``: its prediction less INTERVAL_K_SIGMA (2) times its
     residual's std on the training trials."""
     fitted = fit_predict(name, x, y, x)
     sigma = float(np.std(y - fitted))
