@@ -50,6 +50,7 @@ from gripforce.deploy.decision import answer as decision_answer
 from gripforce.deploy.monitor_stream import MonitorStream
 from gripforce.deploy.predictor import MAX_GRIP_FORCE_N, InputError, Predictor
 from gripforce.deploy.wrench_decision import WrenchPredictor, WrenchRule, wrench_answer
+from gripforce.errors import GripforceError
 from gripforce.monitor import MonitorParams
 from gripforce.monitor.learned import SlipModel
 from gripforce.parts import SURFACES
@@ -399,9 +400,14 @@ class _Service:
             Form(description="The frames' sensor model; refused unless it is the run's"),
         ] = None,
     ) -> dict[str, Any]:
+        images = self.decode_pngs(left, right)
+        return self.answer(*images, theta_deg, grip_force_n, surface, part, required_force_n, sensor)
+
+    def decode_pngs(self, left: UploadFile, right: UploadFile) -> tuple[np.ndarray, np.ndarray]:
+        """Both uploaded frames, of the served frame size (422 naming the jaw otherwise)."""
         size = self.predictor.frame_size
         try:
-            images = (
+            return (
                 decode_png(left.file.read(), "left", size, InputError),
                 decode_png(right.file.read(), "right", size, InputError),
             )
@@ -409,7 +415,24 @@ class _Service:
             wrong_size = f" px: must be {size[0]}x{size[1]} px" in str(exc)  # decode_png's size rule
             hint = f" ({self.predictor.frames_taken()})" if wrong_size else ""
             raise HTTPException(422, f"{exc}{hint}") from None
-        return self.answer(*images, theta_deg, grip_force_n, surface, part, required_force_n, sensor)
+
+    def answer_wrench(
+        self,
+        images: tuple[np.ndarray, np.ndarray],
+        grip: tuple[float | None, float | None, str | None, str | None, str | None],
+        wrench: tuple[float, float, float],
+    ) -> dict[str, Any]:
+        """The three capacities and the decision on ``wrench`` for one grip (theta, F_G, surface,
+        part, sensor), with the time it took."""
+        assert self.wrench is not None  # routed only with a WrenchPredictor
+        t0 = time.perf_counter()
+        try:
+            caps = self.wrench.predict(*images, *grip)
+            out = wrench_answer(caps, self.wrench_rule, wrench)
+        except InputError as exc:
+            raise HTTPException(422, str(exc)) from None
+        out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
+        return out
 
     def predict_wrench(
         self,
@@ -445,34 +468,21 @@ class _Service:
             Form(description="The frames' sensor model; refused unless it is the runs'"),
         ] = None,
     ) -> dict[str, Any]:
-        assert self.wrench is not None  # routed only with a WrenchPredictor
-        size = self.wrench.frame_size
-        t0 = time.perf_counter()
-        try:
-            images = (
-                decode_png(left.file.read(), "left", size, InputError),
-                decode_png(right.file.read(), "right", size, InputError),
-            )
-            caps = self.wrench.predict(*images, theta_deg, grip_force_n, surface, part, sensor)
-            out = wrench_answer(caps, self.wrench_rule, (f_y_n, f_z_n, m_x_nm))
-        except InputError as exc:
-            raise HTTPException(422, str(exc)) from None
-        out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
-        return out
+        images = self.decode_pngs(left, right)
+        return self.answer_wrench(
+            images, (theta_deg, grip_force_n, surface, part, sensor), (f_y_n, f_z_n, m_x_nm)
+        )
 
     def predict_wrench_raw(self, req: Any) -> dict[str, Any]:
-        assert self.wrench is not None  # routed only with a WrenchPredictor
-        t0 = time.perf_counter()
         try:
             images = _decode_raw(req.left, "left"), _decode_raw(req.right, "right")
-            caps = self.wrench.predict(
-                *images, req.theta_deg, req.grip_force_n, req.surface, req.part, req.sensor
-            )
-            out = wrench_answer(caps, self.wrench_rule, (req.f_y_n, req.f_z_n, req.m_x_nm))
         except InputError as exc:
             raise HTTPException(422, str(exc)) from None
-        out["latency_ms"] = 1e3 * (time.perf_counter() - t0)
-        return out
+        return self.answer_wrench(
+            images,
+            (req.theta_deg, req.grip_force_n, req.surface, req.part, req.sensor),
+            (req.f_y_n, req.f_z_n, req.m_x_nm),
+        )
 
     def predict_raw(self, req: Any) -> dict[str, Any]:
         try:
@@ -504,6 +514,11 @@ def create_app(
     ``monitor_model``: the learned monitor's model there (default the one gripforce ships).
     ``wrench``: the three capacity runs (``predictor`` among them, as z), which route
     /v1/predict/wrench under ``wrench_rule``."""
+    if wrench is not None and wrench.frame_size != predictor.frame_size:
+        raise GripforceError(
+            f"the wrench runs take {wrench.frame_size[0]}x{wrench.frame_size[1]} px frames, the served run "
+            f"{predictor.frame_size[0]}x{predictor.frame_size[1]} px: serve them with their own z run"
+        )
     service = _Service(predictor, token, rule or DecisionRule(), wrench, wrench_rule)
     app = FastAPI(
         title="gripforce",

@@ -28,7 +28,6 @@ import numpy as np
 from pydantic import Field
 
 from gripforce.config import ConfigModel, within
-from gripforce.deploy.decision import DecisionRule
 from gripforce.deploy.predictor import InputError, Prediction, Predictor
 from gripforce.errors import GripforceError
 from gripforce.wrench import (
@@ -308,10 +307,6 @@ class WrenchPredictor:
         return cls(
             {name: Predictor.load(path, backend, variant=variant, force=force) for name, path in runs.items()}
         )
-
-    def rules(self) -> dict[str, DecisionRule]:
-        """Each run's own single-capacity rule (its margin and spread in its unit)."""
-        return {name: DecisionRule.for_unit("N m" if name == "twist" else "N") for name in self.predictors}
 
     def predict(
         self,

@@ -31,16 +31,16 @@ from gripforce.wrench import ApproxLimitSurface
 
 __all__ = ["SOURCE_NAMES", "SOURCES", "WrenchScore", "evaluate_wrench", "plot_ratios", "safe_intercepts"]
 
-SOURCES: tuple[str, ...] = ("models", "constant", "fg_line", "truth")
-"""Where the capacities come from, in the order the table shows them."""
-
 SOURCE_NAMES = {
     "models": "the three runs",
     "constant": "the training mean",
     "fg_line": "a line in F_G",
     "truth": "the true capacities",
 }
-"""How tables and plots name each source."""
+"""Where the capacities come from, in the order the table shows them, and how tables and plots
+name each."""
+
+SOURCES: tuple[str, ...] = tuple(SOURCE_NAMES)
 
 _UNITS = {"y": "N", "z": "N", "twist": "N m"}
 
@@ -141,11 +141,9 @@ def evaluate_wrench(
 ) -> dict[str, Any]:
     """Score the wrench decision of the three ``runs`` on ``grips`` sampled grips of ``data``'s
     ``split`` (a simulated dataset: its campaign is rebuilt to integrate each grip's surface)."""
-    from gripforce.config import validate_part
     from gripforce.data.store import Dataset
+    from gripforce.experiment.open_rig import sim_world
     from gripforce.rig.base import GripPoseCommand
-    from gripforce.sim.config import SimConfig
-    from gripforce.sim.devices import SimWorld
     from gripforce.sim.wrench import fibonacci_sphere
     from gripforce.training.fresh_grips import campaign_of
 
@@ -164,17 +162,7 @@ def evaluate_wrench(
             f"{data}: frames of {meta.image_width}x{meta.image_height} px; the runs take "
             f"{wp.frame_size[0]}x{wp.frame_size[1]} px"
         )
-    campaign = campaign_of(meta, data)
-    rig = campaign.rig
-    world = SimWorld(
-        campaign.simulated_parts(),
-        validate_part(SimConfig, rig.sim, campaign.source, ("rig", "sim")),
-        image_size=tuple(rig.image_size),
-        seed=rig.seed,
-        sensors=rig.jaw_sensors(),
-        unit_seed=rig.unit_seed,
-        units=rig.sensor_units,
-    )
+    world = sim_world(campaign_of(meta, data))
     train = {name: _training_labels(Path(runs[name])) for name in COMPONENTS}
     at = GripFeatures(
         np.array([r.grip.grip_force_n for r in rows]),

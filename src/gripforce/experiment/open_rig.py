@@ -11,7 +11,7 @@ from gripforce.errors import ConfigError
 from gripforce.experiment.campaign import Campaign, SimulatedRigConfig
 from gripforce.rig.base import Arm, Gripper, TactileSensor
 
-__all__ = ["Rig", "open_rig"]
+__all__ = ["Rig", "open_rig", "sim_world"]
 
 
 @dataclass
@@ -36,24 +36,37 @@ class Rig:
         self._stack.close()
 
 
+def sim_world(campaign: Campaign, seed: int | None = None) -> Any:
+    """The simulated scene of a campaign on the simulated rig: its parts, simulator settings,
+    image size, sensors and sensor units; ``seed`` (default the rig's) draws other noise on the
+    same sensor units."""
+    from gripforce.sim.config import SimConfig
+    from gripforce.sim.devices import SimWorld
+
+    rig = campaign.rig
+    if not isinstance(rig, SimulatedRigConfig):
+        raise ConfigError(f"{campaign.name}: recorded on a real rig; no simulated scene to rebuild")
+    return SimWorld(
+        campaign.simulated_parts(),
+        validate_part(SimConfig, rig.sim, campaign.source, ("rig", "sim")),
+        image_size=tuple(rig.image_size),
+        seed=rig.seed if seed is None else seed,
+        sensors=rig.jaw_sensors(),
+        unit_seed=rig.seed if rig.unit_seed is None else rig.unit_seed,
+        units=rig.sensor_units,
+    )
+
+
 def open_rig(campaign: Campaign) -> Rig:
     """The rig a campaign names, not yet connected (use it with ``with``)."""
     if isinstance(campaign.rig, SimulatedRigConfig):
         from gripforce import __version__
         from gripforce.legacy import sim_as_recorded
-        from gripforce.sim.config import PullConfig, SimConfig, UnitRange
-        from gripforce.sim.devices import SimArm, SimGripper, SimTactile, SimWorld
+        from gripforce.sim.config import PullConfig, UnitRange
+        from gripforce.sim.devices import SimArm, SimGripper, SimTactile
 
-        cfg = validate_part(SimConfig, campaign.rig.sim, campaign.source, ("rig", "sim"))
-        world = SimWorld(
-            campaign.simulated_parts(),
-            cfg,
-            image_size=tuple(campaign.rig.image_size),
-            seed=campaign.rig.seed,
-            sensors=campaign.rig.jaw_sensors(),
-            unit_seed=campaign.rig.unit_seed,
-            units=campaign.rig.sensor_units,
-        )
+        world = sim_world(campaign)
+        cfg = world.cfg
         description = {
             "kind": "simulated",
             "simulator": f"gripforce {__version__}",

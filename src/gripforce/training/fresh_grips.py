@@ -70,13 +70,11 @@ def fresh_grips(
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[tuple[int, int], GripBatch]:
     """``n`` fresh grips of ``data``'s training parts, at each of ``sizes`` (w, h)."""
-    from gripforce.config import validate_part
     from gripforce.data.preprocess import resize_pair
     from gripforce.data.store import Dataset
+    from gripforce.experiment.open_rig import sim_world
     from gripforce.rig.base import GripPoseCommand
-    from gripforce.sim.config import SimConfig
     from gripforce.sim.contact import GripMissError
-    from gripforce.sim.devices import SimWorld
 
     with Dataset.open(data) as ds:
         meta = ds.meta
@@ -91,16 +89,7 @@ def fresh_grips(
             configs += [(part.name, face, y, z, t) for y in ys for z in zs for t in ts]
     if not configs:
         raise GripforceError(f"{data}: its campaign has no training part to draw fresh grips of")
-    rig = campaign.rig
-    world = SimWorld(
-        campaign.simulated_parts(),
-        validate_part(SimConfig, rig.sim, campaign.source, ("rig", "sim")),
-        image_size=tuple(rig.image_size),
-        seed=rig.seed + 7919 * (seed + 1),  # new noise on every grip ...
-        sensors=rig.jaw_sensors(),
-        unit_seed=rig.seed if rig.unit_seed is None else rig.unit_seed,  # ... on the same sensor units
-        units=rig.sensor_units,
-    )
+    world = sim_world(campaign, campaign.rig.seed + 7919 * (seed + 1))  # new noise, the same units
     rng = np.random.default_rng(seed)
     grid_forces = np.asarray(campaign.grip.forces_n, float)
     out = {s: np.zeros((n, 2, s[1], s[0], 3), np.uint8) for s in sizes}
