@@ -105,6 +105,8 @@ def campaign_as_hashed(data: dict[str, Any]) -> dict[str, Any]:
     """A campaign's JSON (``Campaign.model_dump(mode="json")``) as its fingerprint hashes it."""
     out = {**data, "grip": {**data["grip"], "width_mm": 30.0}, "rig": dict(data["rig"])}
     pull = out.get("pull")
+    if isinstance(pull, dict) and "stream" in pull and pull["stream"] is None:  # as before streams came
+        out["pull"] = pull = {k: v for k, v in pull.items() if k != "stream"}
     if isinstance(pull, dict) and "twist" not in pull.get("directions", []):  # as before the twist came
         out["pull"] = pull = {k: v for k, v in pull.items() if k != "twist"}
     if pull == {"directions": ["z"]}:  # the paper's pull alone, as before directions came
@@ -130,6 +132,8 @@ def campaign_as_hashed(data: dict[str, Any]) -> dict[str, Any]:
     if isinstance(gripper, dict) and gripper.get("kind") == "wsg50":  # the only gripper before the choice
         del out["rig"]["gripper"]
         out["rig"]["gripper_host"], out["rig"]["gripper_port"] = gripper["host"], gripper["port"]
+    if out["rig"].get("marker_gel") is False:  # no markers, as before the marker gel came
+        out["rig"].pop("marker_gel")
     if out["rig"].get("sensor") == "gelsight_r15":  # the only sensor before the choice came
         out["rig"].pop("sensor")
     if out["rig"].get("unit_seed", 0) is None and out["rig"].get("sensor_units") == 1:  # one unit, as before

@@ -82,7 +82,7 @@ def test_a_version_1_dataset_reads_as_z_pulls_keeps_its_fingerprint_and_refuses_
 
 def test_pull_directions_are_recorded_and_keyed(tmp_path, capsys):
     with Dataset.create(tmp_path / "ds", DatasetMeta(**SMALL)) as ds:
-        assert ds.schema_version == 2
+        assert ds.schema_version == 3
         row = add_trial(ds, 0)
         w, h = SMALL["image_width"], SMALL["image_height"]
         for pull in ("y", "30", "-30.0"):

@@ -389,3 +389,98 @@ def bench_monitor(
             f"{r.max_ms:.2f}",
         )
     console.print(table)
+
+
+@bench_app.command("slip-time")
+def bench_slip_time(
+    data: Annotated[Path, typer.Option(help="A gripforce dataset whose campaign recorded pull.stream.")],
+    method: Annotated[
+        str, typer.Option(help="The monitor scored: classical (markers, thresholds) or learned.")
+    ] = "classical",
+    split: Annotated[
+        str | None, typer.Option(help="Score only this split's pulls (train, validation); default all.")
+    ] = None,
+    limit: Annotated[int | None, typer.Option(min=1, help="Score only the first N pulls.")] = None,
+    params: Annotated[
+        Path | None, typer.Option(help="The monitor's settings (YAML); default its own.")
+    ] = None,
+    model: Annotated[
+        Path | None, typer.Option(help="With --method learned: the model (JSON); default the one shipped.")
+    ] = None,
+    early_s: Annotated[
+        float, typer.Option(min=0.0, help="An alarm more than this before T_slip counts as early.")
+    ] = 0.5,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Score a slip monitor's alarm time against each pull's T_slip on the frame streams a
+    campaign recorded, beside "never slips" (docs/monitor.md, "In the pull experiment")."""
+    from gripforce.data.store import Dataset
+    from gripforce.monitor.learned import load_model
+    from gripforce.monitor.pull_slip import never_slips, score_pulls, stream_trials, watch_pulls
+
+    if method not in ("classical", "learned"):
+        raise GripforceError(f"--method: '{method}': must be classical or learned")
+    if model is not None and method != "learned":
+        raise GripforceError("--model: it is the learned monitor's model: give --method learned")
+    settings = _params(params)
+    chosen = load_model(model) if method == "learned" else None
+    with Dataset.open(data) as ds:
+        ids = stream_trials(ds, split)
+        if limit is not None:
+            ids = ids[:limit]
+        with progress_bar(detail=False, transient=True) as bar:
+            task = bar.add_task("watching the pulls' streams", total=len(ids))
+            watches = watch_pulls(ds, ids, settings, chosen, lambda _: bar.advance(task))
+        rate, size = ds.meta.stream_rate_hz, ds.meta.stream_size
+    name = "learned monitor" if chosen is not None else "slip monitor"
+    scores = [score_pulls(name, watches, early_s), score_pulls("never slips", never_slips(watches), early_s)]
+    cost = sum(w.update_ms * w.frames for w in watches) / sum(w.frames for w in watches)
+    if as_json:
+        print(
+            json.dumps(
+                {
+                    "method": method,
+                    "early_s": early_s,
+                    "scores": [asdict(s) for s in scores],
+                    "update_ms": cost,
+                    "pulls": [asdict(w) | {"verdict": w.verdict(early_s)} for w in watches],
+                },
+                indent=2,
+            )
+        )
+        return
+    parts = len({w.part for w in watches})
+    table = Table(
+        "monitor",
+        "caught",
+        "early",
+        "missed",
+        "recall",
+        "false alarms",
+        "delay after T_slip (median, p90)",
+        title=f"{len(watches)} pulls of {parts} parts ({rate:g} Hz, {size[0]}x{size[1]}): "
+        f"{scores[0].slipped} slipped, {scores[0].held} held to the cap",
+    )
+    for s in scores:
+        table.add_row(
+            s.name,
+            str(s.caught),
+            str(s.early),
+            str(s.missed),
+            _figure(s.recall),
+            f"{s.false_alarms} of {s.held}",
+            "n/a" if s.delay_s_median is None else f"{s.delay_s_median:+.2f} s, {s.delay_s_p90:+.2f} s",
+        )
+    console.print(table)
+    console.print(f"monitor update, both jaws: {cost:.2f} ms a frame pair (one process)", highlight=False)
+    for w in watches:
+        v = w.verdict(early_s)
+        if v in ("caught", "quiet"):
+            continue
+        when = "never" if w.alarm_s is None else f"at {w.alarm_s:.2f} s"
+        slip = "held to the cap" if w.t_slip_s is None or not w.slipped else f"T_slip {w.t_slip_s:.2f} s"
+        console.print(
+            f"  {v}: trial {w.trial_id} {w.key} (SLIP {when}; {slip}; {w.frames} frames)",
+            highlight=False,
+            markup=False,
+        )

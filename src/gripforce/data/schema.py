@@ -18,12 +18,14 @@ from gripforce.sensors import JawSensors
 
 __all__ = ["SCHEMA_VERSION", "READABLE_VERSIONS", "DatasetMeta", "DDL"]
 
-SCHEMA_VERSION = 2
-"""The layout this release writes: 2 added each trial's pull direction (``trials.pull``)."""
+SCHEMA_VERSION = 3
+"""The layout this release writes: 2 added each trial's pull direction (``trials.pull``), 3 the
+checksum of its tactile frame stream (``trials.stream_sha256``, ``stream.npz``)."""
 
-READABLE_VERSIONS = (1, 2)
+READABLE_VERSIONS = (1, 2, 3)
 """The layouts this release reads. A version 1 dataset holds pulls along z only (it has no
-``pull`` column) and stays version 1: it takes more z pulls, and refuses other directions."""
+``pull`` column) and stays version 1: it takes more z pulls, and refuses other directions. A
+version 2 dataset stays version 2: it takes more trials, and refuses frame streams."""
 
 
 class DatasetMeta(ConfigModel):
@@ -56,6 +58,12 @@ class DatasetMeta(ConfigModel):
     campaign: dict[str, Any] = Field(
         default_factory=dict, description="The campaign config that produced the trials."
     )
+    stream_rate_hz: positive() | None = Field(
+        None, description="The rate of the pulls' tactile frame streams, Hz (None: the dataset records none)."
+    )
+    stream_size: tuple[positive(int), positive(int)] | None = Field(
+        None, description="The frames' size (w, h) in the pulls' frame streams, px (None: none recorded)."
+    )
     units: dict[str, str] = Field(
         default_factory=lambda: {
             "y_mm": "mm",
@@ -70,6 +78,7 @@ class DatasetMeta(ConfigModel):
             "pull.f_z": "N",
             "pull.z": "mm",
             "pull": "z, y, twist, or deg from +y towards +z",
+            "stream.t": "s, on the pull log's clock",
             "twist": "f_max_n, true_slip_force_n, pull.f_des and pull.f_z in N m, pull.z in deg",
         },
         description="Unit of every column and logged array.",
@@ -117,6 +126,7 @@ CREATE TABLE trials (
     left_sha256       TEXT,
     right_sha256      TEXT,
     pull_sha256       TEXT,
+    stream_sha256     TEXT,
     created_at        TEXT NOT NULL,
     CHECK ((status = 'ok') = (label IS NOT NULL))
 );

@@ -37,6 +37,7 @@ from gripforce import __version__
 from gripforce.data.images import check_rgb, encode_png, read_png
 from gripforce.data.records import GripConfig, PullLog, TrialOutcome, TrialRow
 from gripforce.data.schema import DDL, READABLE_VERSIONS, SCHEMA_VERSION, DatasetMeta
+from gripforce.data.streams import FrameStream
 from gripforce.errors import DatasetError, DuplicateTrialError, SchemaVersionError, TrialDataError
 from gripforce.labels import TrialStatus
 
@@ -49,7 +50,15 @@ TRIALS = "trials"
 CHECKED = "cache/checked.sqlite"
 _CREATE_LEFTOVERS = (".writer.lock", f".{INDEX}.creating", f".{INDEX}.creating-wal", f".{INDEX}.creating-shm")
 FILES = ("left.png", "right.png", "pull.npz")
-_HASH_COLUMNS = {"left.png": "left_sha256", "right.png": "right_sha256", "pull.npz": "pull_sha256"}
+"""The files every trial that was pulled holds."""
+STREAM = "stream.npz"
+"""The trial's tactile frame stream, where the campaign recorded one (schema version 3)."""
+_HASH_COLUMNS = {
+    "left.png": "left_sha256",
+    "right.png": "right_sha256",
+    "pull.npz": "pull_sha256",
+    STREAM: "stream_sha256",
+}
 
 
 def _now() -> str:
@@ -336,11 +345,13 @@ class Dataset:
         right: np.ndarray | None,
         pull: PullLog | None,
         splits: Iterable[str] = (),
+        stream: FrameStream | None = None,
     ) -> TrialRow:
         """Record one complete trial atomically and return its row.
 
         Images (RGB uint8 of the dataset's size) and the pull log are required unless the trial
-        failed before they were taken. ``splits`` names the splits the trial joins.
+        failed before they were taken. ``splits`` names the splits the trial joins; ``stream`` is
+        the pull's tactile frame stream, where one was recorded (schema version 3).
 
         Raises:
             DuplicateTrialError: a trial with the same grip configuration is already recorded.
@@ -354,6 +365,8 @@ class Dataset:
                 payload[name] = encode_png(check_rgb(image, f"{where}: {name}", size))
         if pull is not None:
             payload["pull.npz"] = pull.to_bytes()
+        if stream is not None:
+            payload[STREAM] = stream.to_bytes()
         epsilon = self.meta.rule(grip.pull).epsilon_n if outcome.fault is None and pull is not None else None
         return self.append_files(grip, outcome, payload, splits, epsilon)
 
@@ -365,15 +378,20 @@ class Dataset:
         splits: Iterable[str] = (),
         label_epsilon_n: float | None = None,
     ) -> TrialRow:
-        """Record a trial from its files' bytes (``left.png``, ``right.png``, ``pull.npz``), as
-        :meth:`append` and ``data merge`` do: written, synced and renamed into place before the
-        row commits."""
+        """Record a trial from its files' bytes (``left.png``, ``right.png``, ``pull.npz``, and
+        ``stream.npz`` where it has one), as :meth:`append` and ``data merge`` do: written, synced
+        and renamed into place before the row commits."""
         self._require_writable()
         where = f"trial {grip.key}"
-        unknown = set(payload) - set(FILES)
+        unknown = set(payload) - set(_HASH_COLUMNS)
         if unknown:
             raise TrialDataError(f"{where}: unknown files {sorted(unknown)}")
-        if outcome.status is not TrialStatus.FAILED and len(payload) != len(FILES):
+        if STREAM in payload and self.schema_version < 3:
+            raise TrialDataError(
+                f"{where}: a frame stream: {self.root} is a schema version {self.schema_version} dataset, "
+                "which holds no frame streams; record streams into a new dataset"
+            )
+        if outcome.status is not TrialStatus.FAILED and not set(FILES) <= set(payload):
             missing = [f for f in FILES if f not in payload]
             raise TrialDataError(
                 f"{where}: status {outcome.status.value} needs both images and the pull log; missing "
@@ -386,7 +404,9 @@ class Dataset:
                 f"{where}: a pull along {grip.pull}: {self.root} is a schema version {self.schema_version} "
                 "dataset, which holds pulls along z only; record other directions into a new dataset"
             )
-        columns = {} if self.schema_version < 2 else {"pull": grip.pull}
+        columns: dict[str, str | None] = {} if self.schema_version < 2 else {"pull": grip.pull}
+        if self.schema_version >= 3:
+            columns["stream_sha256"] = None  # set below, once the stream's bytes are hashed
 
         tmp = self.root / TRIALS / f".tmp-{uuid.uuid4().hex}"
         tmp.mkdir()
@@ -396,6 +416,8 @@ class Dataset:
             for name, data in payload.items():
                 _write_synced(tmp / name, data)
                 hashes[_HASH_COLUMNS[name]] = hashlib.sha256(data).hexdigest()
+            if "stream_sha256" in columns:
+                columns["stream_sha256"] = hashes.get("stream_sha256")
             _fsync_dir(tmp)
             with self._transaction() as conn:
                 names = (
@@ -557,7 +579,8 @@ class Dataset:
             seed=r["seed"],
             true_slip_force_n=r["true_slip_force_n"],
         )
-        files = {name: r[col] for name, col in _HASH_COLUMNS.items() if r[col] is not None}
+        present = r.keys()  # a version 1 or 2 index has no stream column
+        files = {name: r[col] for name, col in _HASH_COLUMNS.items() if col in present and r[col] is not None}
         return TrialRow(r["id"], grip, outcome, r["created_at"], r["label_epsilon_n"], files, splits)
 
     def _splits_of(self) -> dict[int, tuple[str, ...]]:
@@ -643,6 +666,13 @@ class Dataset:
         """The trial's pull log."""
         return PullLog.read(self.trial_dir(trial_id) / "pull.npz", f"{self.root}: trial {trial_id}")
 
+    def stream(self, trial_id: int) -> FrameStream | None:
+        """The trial's tactile frame stream; None where none was recorded."""
+        if STREAM not in self.trial(trial_id).files:
+            return None
+        size = self.meta.stream_size
+        return FrameStream.read(self.trial_dir(trial_id) / STREAM, f"{self.root}: trial {trial_id}", size)
+
     def _file_problems(
         self,
         rows: Iterable[TrialRow],
@@ -709,9 +739,10 @@ class Dataset:
         (a key holds the pull's direction where it is not z; the dataset's own schema version is
         hashed, so a version 1 dataset keeps the fingerprint its runs recorded)."""
         h = hashlib.sha256(f"schema {self.schema_version}\n".encode())
+        stream = ", stream_sha256" if self.schema_version >= 3 else ""
         for r in self.conn.execute(
-            "SELECT config_key, status, label, left_sha256, right_sha256, pull_sha256 FROM trials ORDER BY "
-            "config_key"
+            f"SELECT config_key, status, label, left_sha256, right_sha256, pull_sha256{stream} FROM trials "
+            "ORDER BY config_key"
         ):
             h.update(("|".join("" if v is None else str(v) for v in r) + "\n").encode())
         return h.hexdigest()
@@ -788,5 +819,15 @@ class Dataset:
             "twist_label_params": None
             if self.meta.twist_labels is None
             else self.meta.twist_labels.model_dump(),
+            "streams": self._streams_summary(),
             "fingerprint": self.fingerprint(),
         }
+
+    def _streams_summary(self) -> dict[str, Any] | None:
+        """How many trials hold a frame stream, at what rate and size (None: none do)."""
+        if self.schema_version < 3:
+            return None
+        n = self.conn.execute("SELECT COUNT(*) FROM trials WHERE stream_sha256 IS NOT NULL").fetchone()[0]
+        if not n:
+            return None
+        return {"trials": n, "rate_hz": self.meta.stream_rate_hz, "size": list(self.meta.stream_size or ())}

@@ -16,6 +16,7 @@ from pydantic import Discriminator, Field, PrivateAttr, Tag, field_validator, mo
 
 from gripforce.config import ConfigModel, FieldError, Seed, kind_of, positive, validate_part, within
 from gripforce.data.records import GripConfig
+from gripforce.data.streams import StreamCodec
 from gripforce.errors import ConfigError
 from gripforce.experiment.pull import PullLimits, StepProfile, TwistLimits, TwistProfile
 from gripforce.labels import TWIST_LABELS, LabelParams
@@ -36,6 +37,7 @@ __all__ = [
     "PartChoice",
     "GripGrid",
     "PullPlan",
+    "StreamPlan",
     "Campaign",
     "PlannedTrial",
 ]
@@ -79,6 +81,12 @@ class SimulatedRigConfig(ConfigModel):
     )
     image_size: tuple[within(16, 4096, int), within(12, 4096, int)] = Field(
         (640, 480), description="Rendered image size (w, h), px."
+    )
+    marker_gel: bool = Field(
+        False,
+        description="Draw a marker gel's printed dots in every rendered frame, moving with the gel's shear "
+        "in a pull (a GelSight Mini's lattice; docs/simulator.md, 'The marker gel'): what the slip monitor "
+        "follows.",
     )
     part_files: list[Path] = Field(
         default_factory=list,
@@ -252,6 +260,25 @@ class TwistPlan(ConfigModel):
     )
 
 
+class StreamPlan(ConfigModel):
+    """Record each pull's tactile frame stream beside its force log (docs/monitor.md, "In the
+    pull experiment"): both jaws' frames from the first control cycle to the stop."""
+
+    rate_hz: within(1, 120) = Field(
+        25.0, description="Frames a second; at most the sensors' own rate (the Mini's 25, the DIGIT's 60)."
+    )
+    size: tuple[within(16, 1280, int), within(12, 960, int)] = Field(
+        (320, 240),
+        description="The stream's frames (w, h), px: each jaw's frame resized with area averaging (the "
+        "simulated rig renders at this size); 320 x 240 is the size the slip monitor's settings hold at.",
+    )
+    codec: StreamCodec = Field(
+        "jpeg",
+        description="jpeg (quality 95, as a Mini's camera sends its frames) or png (exact, some ten times "
+        "larger).",
+    )
+
+
 class PullPlan(ConfigModel):
     """Which ways each grip is pulled (docs/simulator.md, "The permitted wrench")."""
 
@@ -263,6 +290,9 @@ class PullPlan(ConfigModel):
         "the real rig, other than z needs rig.arm.closing_axis.",
     )
     twist: TwistPlan = Field(default_factory=TwistPlan)
+    stream: StreamPlan | None = Field(
+        None, description="Record each pull's tactile frame stream (None: the grip's two images only)."
+    )
 
     @field_validator("directions")
     @classmethod

@@ -54,6 +54,7 @@ def sim_world(campaign: Campaign, seed: int | None = None) -> Any:
         sensors=rig.jaw_sensors(),
         unit_seed=rig.seed if rig.unit_seed is None else rig.unit_seed,
         units=rig.sensor_units,
+        marker_gel=rig.marker_gel,
     )
 
 
@@ -74,6 +75,7 @@ def open_rig(campaign: Campaign) -> Rig:
             "sensors": campaign.rig.jaw_sensors(),
             "unit_seed": campaign.rig.seed if campaign.rig.unit_seed is None else campaign.rig.unit_seed,
             "sensor_units": campaign.rig.sensor_units,
+            **({"marker_gel": True} if campaign.rig.marker_gel else {}),
             "sim": sim_as_recorded(
                 cfg.model_dump(mode="json"),
                 UnitRange().model_dump(mode="json"),

@@ -11,17 +11,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
 from gripforce.config import ConfigModel, within
 from gripforce.data.records import PullLog
+from gripforce.data.streams import FrameStream
 from gripforce.errors import ConfigError
 from gripforce.labels import force_signal_problem
 from gripforce.rig.base import Arm, DeviceError, ForceModeLimits, SafetyState
 from gripforce.wrench import Z_PULL, PullDirection
+
+if TYPE_CHECKING:
+    from gripforce.experiment.stream import StreamRecorder
 
 __all__ = [
     "StepProfile",
@@ -233,6 +237,8 @@ class SafetyGuard:
 class PullResult:
     log: PullLog
     stopped_by: Literal["displacement", "force_cap", "duration"]
+    stream: FrameStream | None = None
+    """Both jaws' frames over the pull, where a recorder was given."""
 
 
 def run_pull(
@@ -240,14 +246,18 @@ def run_pull(
     profile: StepProfile | TwistProfile,
     limits: PullLimits | TwistLimits,
     direction: PullDirection = Z_PULL,
+    recorder: StreamRecorder | None = None,
 ) -> PullResult:
     """Pull with the step profile until the travel passes its threshold (or the cap is held);
     returns the log. Along ``direction``, the log's F_z and z are the force and the travel along
     the pull; for the twist (with a :class:`TwistProfile` and :class:`TwistLimits`) the torque
-    about the closing axis (N m) and the turn about it (deg).
+    about the closing axis (N m) and the turn about it (deg). ``recorder`` records the tactile
+    frame stream on the log's clock (:mod:`gripforce.experiment.stream`); it is stopped on
+    every exit, after force mode.
 
     Raises:
-        LimitExceeded, DeviceError: a limit broke or a device failed; force mode is stopped first.
+        LimitExceeded, DeviceError: a limit broke or a device failed (the stream's included);
+            force mode is stopped first.
         ForceSignalFault: the force signal was dead, stuck, saturated or flat.
         ConfigError: a twist without the twist's profile and limits, or a pull with them.
     """
@@ -280,6 +290,10 @@ def run_pull(
     arm.zero_ft_sensor()
     t0 = arm.wait_cycle()
     t = 0.0
+    stream: FrameStream | None = None
+    stream_fault: DeviceError | None = None
+    if recorder is not None:
+        recorder.start()
     try:
         while t <= bounds.max_duration_s:
             f_des = guard.command(profile.at(t))
@@ -296,6 +310,8 @@ def run_pull(
             f_z_log.append(f_z)
             z_log.append(z)
             m_x_log.append(m_x)
+            if recorder is not None:
+                recorder.poll(t)
             if z > bounds.stop_travel:
                 stopped_by = "displacement"
                 break
@@ -307,7 +323,14 @@ def run_pull(
             t = now
     finally:
         arm.stop_force_mode()
+        if recorder is not None:
+            try:
+                stream = recorder.stop()
+            except DeviceError as exc:  # raised below, unless the pull is failing already
+                stream_fault = exc
+    if stream_fault is not None:
+        raise stream_fault
     check_force_signal(np.asarray(f_des_log), np.asarray(f_z_log), *_signal_band(profile))
     torque = None if None in m_x_log else m_x_log  # a twist's is its load; or the arm cannot tell its sign
     log = PullLog(t_log, f_des_log, f_z_log, z_log, rate_hz=1.0 / arm.period_s, m_x=torque)
-    return PullResult(log, stopped_by)
+    return PullResult(log, stopped_by, stream)

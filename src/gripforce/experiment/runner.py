@@ -33,6 +33,7 @@ from gripforce.experiment.interlock import ClampedError, Interlock
 from gripforce.experiment.open_rig import Rig, open_rig
 from gripforce.experiment.plan_slice import PlanSlice
 from gripforce.experiment.pull import run_pull
+from gripforce.experiment.stream import stream_recorder
 from gripforce.labels import TrialStatus, label_pull
 from gripforce.rig.base import DeviceError, GripPoseCommand, SafetyState
 
@@ -103,6 +104,8 @@ def open_campaign_dataset(out: Path, campaign: Campaign, rig: Rig) -> Dataset:
         logging_rate_hz=1.0 / rig.arm.period_s,
         labels=campaign.labels,
         twist_labels=campaign.pull.twist.labels if "twist" in campaign.pull.directions else None,
+        stream_rate_hz=None if campaign.pull.stream is None else campaign.pull.stream.rate_hz,
+        stream_size=None if campaign.pull.stream is None else campaign.pull.stream.size,
         campaign={
             "name": campaign.name,
             "fingerprint": fingerprint,
@@ -134,11 +137,13 @@ def _one_trial(
                 f"(tolerance {campaign.rig.width_tolerance_mm:g} mm): wrong part or surface, or not seated?"
             )
         images = rig.left.read().image, rig.right.read().image
+        plan = campaign.pull.stream
+        recorder = None if plan is None else stream_recorder(rig, plan)
         if g.direction.twist:
             twist = campaign.pull.twist
-            result = run_pull(rig.arm, twist.profile, twist.limits, g.direction)
+            result = run_pull(rig.arm, twist.profile, twist.limits, g.direction, recorder)
         else:
-            result = run_pull(rig.arm, campaign.profile, campaign.limits, g.direction)
+            result = run_pull(rig.arm, campaign.profile, campaign.limits, g.direction, recorder)
     except ClampedError as exc:  # the interlock refused a motion: nothing moved
         raise _Stop(f"trial {g.key}: {exc}") from exc
     except GripforceError as exc:  # device faults, grips the pad cannot make, dead force signals
@@ -194,7 +199,7 @@ def _one_trial(
     outcome = TrialOutcome(
         lab.status, lab.f_max_n, lab.t_slip_s, lab.label, lab.reason, seed=seed, true_slip_force_n=true_slip
     )
-    ds.append(g, outcome, images[0], images[1], result.log, splits=(trial.role,))
+    ds.append(g, outcome, images[0], images[1], result.log, splits=(trial.role,), stream=result.stream)
     if halted:
         raise _Stop(halted, recorded=lab.status)
     return lab.status

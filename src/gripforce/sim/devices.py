@@ -29,6 +29,7 @@ from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import NO_CONTACT_MM
 from gripforce.sim.force_mode import Compliance, PullPhysics, SensorNoise
 from gripforce.sim.grip import SIDES, GripPose, SimulatedGrip, height_map, simulate_grip
+from gripforce.sim.marker_gel import GelMotion, gel_motion, lattice_mm, marker_positions_mm, marker_shade
 from gripforce.sim.render import TaximRenderer
 from gripforce.sim.shapes import PartSpec, Side
 from gripforce.sim.unit import draw_units
@@ -39,6 +40,10 @@ __all__ = ["SimWorld", "SimArm", "SimGripper", "SimTactile", "trial_seed"]
 TORQUE_NOISE_STREAM = 0x7A
 """Mixed with the trial's seed for the wrist torque's noise: a stream apart from the trial's own,
 whose draws (the force noise among them) stay as they were before the torque was logged."""
+
+
+STREAM_NOISE_STREAM = 0x5F
+"""Mixed with the trial's seed for the noise of a pull's frame stream (as the torque's)."""
 
 
 def trial_seed(rig_seed: int, part: str, face: str, y: float, z: float, theta: float, force: float) -> int:
@@ -59,6 +64,7 @@ class SimWorld:
         sensors: Mapping[Side, str] | None = None,
         unit_seed: int | None = None,
         units: int = 1,
+        marker_gel: bool = False,
     ) -> None:
         self.parts = parts
         self.cfg = cfg or SimConfig()
@@ -81,6 +87,12 @@ class SimWorld:
         self.current_seed: int | None = None
         self._frames: dict[Side, np.ndarray] = {}
         self.clock = 0.0
+        self.marker_gel = marker_gel
+        """Whether the gels carry printed markers (:mod:`gripforce.sim.marker_gel`)."""
+        self.pull_frame: tuple[float, bool] = (90.0, False)
+        """The running pull's direction (deg from +y towards +z) and whether it is a twist."""
+        self._stream_rng: np.random.Generator | None = None
+        self._frames_key: float | None = None
 
     def move_to(self, pose: GripPoseCommand) -> None:
         if pose.part not in self.parts:
@@ -115,6 +127,9 @@ class SimWorld:
         )
         self.last_grip = self.grip
         self._frames = {}
+        # a stream's frames draw their noise apart from the trial's own stream, so that recording
+        # one changes no force reading, and no label
+        self._stream_rng = np.random.default_rng([self.current_seed, STREAM_NOISE_STREAM])
         return self.grip
 
     def release(self) -> None:
@@ -134,26 +149,63 @@ class SimWorld:
             raise DeviceError("simulated rig: the jaws carry two sensor models; each has its own renderer")
         return self.renderers["left"]
 
+    def motion(self) -> GelMotion:
+        """The gels' motion in the running pull (at rest outside one)."""
+        p = self.physics
+        if p is None or self.grip is None:
+            return GelMotion.at_rest()
+        direction, twist = self.pull_frame
+        return gel_motion(p.z, p.force, p.slip_force_n, p.k_t, p.slipped, twist, direction)
+
     def frame(self, side: Side) -> np.ndarray:
-        """The current image of one jaw; both jaws are rendered together (one batched call where
-        they carry one sensor model)."""
-        if side not in self._frames:
-            w, h = self.image_size
-            if self.grip is None:
-                maps = np.full((2, h, w), NO_CONTACT_MM, np.float32)
-            else:
-                maps = np.stack([height_map(self.grip, s, w, h) for s in SIDES])
-            k = self.unit_index()
-            units = [self.units[s][k] for s in SIDES]
-            if self.renderers["left"] is self.renderers["right"]:
-                images = list(self.renderers["left"].render(maps, units, self.rng))
-            else:
-                images = [
-                    self.renderers[s].render(maps[i : i + 1], units[i : i + 1], self.rng)[0]
-                    for i, s in enumerate(SIDES)
-                ]
-            self._frames = dict(zip(SIDES, images))
+        """The current image of one jaw at the rig's image size; both jaws are rendered together
+        (one batched call where they carry one sensor model). In a pull, the gels as the pull
+        has sheared them and the part as it has slid."""
+        key = None if self.physics is None else self.clock  # a pull moves the gels every cycle
+        if side not in self._frames or self._frames_key != key:
+            self._frames = dict(zip(SIDES, self._render(self.image_size, self.rng)))
+            self._frames_key = key
         return self._frames[side]
+
+    def stream_frames(self, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """Both jaws' frames now, at ``size`` (a pull's frame stream), with noise of their own."""
+        if self._stream_rng is None:
+            self._stream_rng = np.random.default_rng([self.current_seed or 0, STREAM_NOISE_STREAM])
+        left, right = self._render(size, self._stream_rng)
+        return left, right
+
+    def _render(self, size: tuple[int, int], rng: np.random.Generator) -> list[np.ndarray]:
+        w, h = size
+        motion = self.motion()
+        if self.grip is None:
+            maps = np.full((2, h, w), NO_CONTACT_MM, np.float32)
+        else:
+            maps = np.stack([height_map(self.grip, s, w, h, motion) for s in SIDES])
+        shade = self._marker_shade(motion, w, h) if self.marker_gel else None
+        k = self.unit_index()
+        units = [self.units[s][k] for s in SIDES]
+        if self.renderers["left"] is self.renderers["right"]:
+            return list(self.renderers["left"].render(maps, units, rng, shade))
+        return [
+            self.renderers[s].render(
+                maps[i : i + 1], units[i : i + 1], rng, None if shade is None else shade[i : i + 1]
+            )[0]
+            for i, s in enumerate(SIDES)
+        ]
+
+    def _marker_shade(self, motion: GelMotion, w: int, h: int) -> np.ndarray:
+        """Both jaws' dots (2, h, w) where they are now."""
+        out = []
+        for side in SIDES:
+            fov = self.sensors[side].fov_mm
+            if self.grip is None:
+                points = lattice_mm(fov)
+            else:
+                points = marker_positions_mm(
+                    self.grip.contacts[side], motion, fov, self.cfg.gel.thickness_mm, side == "right"
+                )
+            out.append(marker_shade(points, fov, w, h))
+        return np.stack(out)
 
 
 class _Device(Device):
@@ -252,6 +304,7 @@ class SimArm(_Device):
                     np.random.default_rng([seed, TORQUE_NOISE_STREAM]),
                 )
             self._frame = frame
+            self.world.pull_frame = (90.0 + limits.tilt_deg, limits.twist)
         elif frame != self._frame:
             raise DeviceError(
                 f"simulated arm: force mode changed from {_frame_name(self._frame)} to {_frame_name(frame)} "

@@ -12,6 +12,7 @@ import numpy as np
 from gripforce.sensors import SENSORS, SensorSpec
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import NO_CONTACT_MM, Contact, PadGrid, gel_dome, solve_contact
+from gripforce.sim.marker_gel import GelMotion
 from gripforce.sim.shapes import Material, PartSpec, Side
 from gripforce.sim.slip import JawCapacity, expected_material, jaw_capacity, slip_force, trial_material
 from gripforce.sim.wrench import LimitSurface, jaw_cells
@@ -32,16 +33,26 @@ class GripPose:
     theta_deg: float
 
 
-def surface_coords(pose: GripPose, side: Side, grid: PadGrid) -> tuple[np.ndarray, np.ndarray]:
+def surface_coords(
+    pose: GripPose, side: Side, grid: PadGrid, motion: GelMotion | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Surface coordinates ``(a, c)`` (mm) under each pad cell.
 
     The right jaw faces the left one, so its image is the mirror of the left's: its cell at
     image column ``wy`` lies at ``-wy`` in the part's frame. theta turns the pad about the
-    closing axis.
+    closing axis. ``motion``: the pad has slid over the part by ``motion.slide`` along the pull
+    (or turned by it, in degrees, about the closing axis) since the grip.
     """
     wy, wz = grid.coords()
     if side == "right":
         wy = -wy
+    if motion is not None and motion.slide:
+        if motion.twist:
+            r = np.deg2rad(motion.slide)
+            wy, wz = np.cos(r) * wy - np.sin(r) * wz, np.sin(r) * wy + np.cos(r) * wz
+        else:
+            d = np.deg2rad(motion.direction_deg)
+            wy, wz = wy + motion.slide * np.cos(d), wz + motion.slide * np.sin(d)
     t = np.deg2rad(pose.theta_deg)
     a = pose.y_mm + np.cos(t) * wy - np.sin(t) * wz
     c = pose.z_mm + np.sin(t) * wy + np.cos(t) * wz
@@ -270,10 +281,13 @@ def _capacities(
     }
 
 
-def height_map(grip: SimulatedGrip, side: Side, width: int, height: int) -> np.ndarray:
+def height_map(
+    grip: SimulatedGrip, side: Side, width: int, height: int, motion: GelMotion | None = None
+) -> np.ndarray:
     """The part's surface for taxim at ``width`` x ``height``: mm from the dome's top, negative
-    towards the camera, pressed in by the approach solved at the physics grid."""
+    towards the camera, pressed in by the approach solved at the physics grid; with ``motion``,
+    slid over the gel as a pull has slid it."""
     grid = PadGrid(width, height, fov_mm=grip.sensors[side].fov_mm)
-    depth = grip.part.depth(grip.face, side, *surface_coords(grip.pose, side, grid))
+    depth = grip.part.depth(grip.face, side, *surface_coords(grip.pose, side, grid, motion))
     hm = depth - grip.contacts[side].approach_mm
     return np.where(np.isfinite(hm), np.minimum(hm, NO_CONTACT_MM), NO_CONTACT_MM).astype(np.float32)

@@ -146,11 +146,17 @@ class TaximRenderer:
         return self._backgrounds[key]
 
     def render(
-        self, height_maps: np.ndarray, units: Sequence[SensorUnit], rng: np.random.Generator
+        self,
+        height_maps: np.ndarray,
+        units: Sequence[SensorUnit],
+        rng: np.random.Generator,
+        shade: np.ndarray | None = None,
     ) -> np.ndarray:
         """``height_maps`` (n, h, w) float32 mm, one :class:`~gripforce.sim.unit.SensorUnit` per
         map -> (n, h, w, 3) uint8 RGB: the unit's gains on the background and on the contact's
-        difference from it, its offset, and its noise."""
+        difference from it, its offset, and its noise. ``shade`` (n, h, w): factors on the light
+        that reaches the camera, before the offset and the noise (a marker gel's dots,
+        :func:`gripforce.sim.marker_gel.marker_shade`)."""
         raw = np.asarray(
             self._backend().render(height_maps, with_shadow=self.cfg.shadow)
         )  # (n, h, w, 3) in 0..1
@@ -159,6 +165,8 @@ class TaximRenderer:
             bg_gain = np.array([u.background_gain for u in units], np.float32)[:, None, None, :]
             contrast = np.array([u.contrast_gain for u in units], np.float32)[:, None, None, :]
             raw = bg * bg_gain + (raw - bg) * contrast
+        if shade is not None:
+            raw = raw * shade[..., None]
         assert self.sensor.calibration_size is not None
         scale = self.sensor.calibration_size[0] / raw.shape[2]
         models = [u.noise or self.cfg.noise(self.sensor) for u in units]
