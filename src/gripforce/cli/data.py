@@ -75,6 +75,12 @@ def data_info(
         console.print(
             "pulls: " + ", ".join(f"{n} along {d}" for d, n in info["by_pull"].items()), highlight=False
         )
+    if info["streams"]:
+        st = info["streams"]
+        console.print(
+            f"frame streams: {st['trials']} pulls, {st['rate_hz']:g} Hz, {st['size'][0]}x{st['size'][1]}",
+            highlight=False,
+        )
     if info["grip_force_map"] is not None:  # F_G went through a register table: say which
         console.print(
             f"grip force F_G set through {info['gripper']}'s force map: {info['grip_force_map']['source']}",

@@ -10,7 +10,8 @@ stand behind that one call:
   the same driver (and the same per-read timeout) as ``acquire``; the control loop never waits
   for a camera. A frame is kept where it is at least a period after the last one kept (a
   sensor slower than the rate gives what it gives). Its time is its arrival (monotonic) less the
-  pull's start. At the stop each left frame is paired with the right frame nearest in time.
+  pull's start; a frame that arrived before the start (a driver reads one ahead) is dropped.
+  At the stop each left frame is paired with the right frame nearest in time.
 
 A stream that fails (a sensor stalls past its timeout, or delivers nothing) fails the trial, as
 any device fault does: the trial's label is not recorded without the stream it was asked with.
@@ -98,7 +99,8 @@ class _JawReader:
             while not self._stop.is_set():
                 frame = self.sensor.read()  # the driver's own timeout bounds it
                 t = frame.timestamp - self._t0
-                if t >= last + self.period_s - 1e-6:
+                # a driver holds a frame ahead: one that arrived before the pull is not of it
+                if t >= 0 and t >= last + self.period_s - 1e-6:
                     self.frames.append((t, _resized(frame.image, self.size)))
                     last = t
         except Exception as exc:  # the driver's faults: reported by stop()
