@@ -29,7 +29,7 @@ def streamed(tmp_path_factory):
     return record_campaign(tmp_path_factory.mktemp("slip-time"), CAMPAIGN)
 
 
-def test_the_monitor_is_scored_against_each_pulls_slip_time(streamed, capsys):
+def test_the_monitor_is_scored_against_each_pulls_slip_time(streamed, capsys, tmp_path):
     assert main(["bench", "slip-time", "--data", str(streamed), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     pulls = {p["key"].split("/")[1]: p for p in out["pulls"]}
@@ -41,8 +41,9 @@ def test_the_monitor_is_scored_against_each_pulls_slip_time(streamed, capsys):
     assert face["slipped"] and face["verdict"] == "missed" and face["alarm_s"] is None
     monitor, never = out["scores"]
     assert (monitor["caught"], monitor["missed"], never["caught"], never["missed"]) == (1, 1, 0, 2)
-    assert main(["bench", "slip-time", "--data", str(streamed)]) == 0
+    assert main(["bench", "slip-time", "--data", str(streamed), "--plot", str(tmp_path / "a.png")]) == 0
     text = capsys.readouterr().out
+    assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"
     assert "2 pulls of 1 parts (12.5 Hz, 320x240): 2 slipped, 0 held to the cap" in text
     assert "missed: trial" in text and "gear/face" in text
 

@@ -410,6 +410,9 @@ def bench_slip_time(
     early_s: Annotated[
         float, typer.Option(min=0.0, help="An alarm more than this before T_slip counts as early.")
     ] = 0.5,
+    plot: Annotated[
+        Path | None, typer.Option(help="Also draw every pull's T_slip and alarm over its time (PNG).")
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Score a slip monitor's alarm time against each pull's T_slip on the frame streams a
@@ -435,6 +438,17 @@ def bench_slip_time(
     name = "learned monitor" if chosen is not None else "slip monitor"
     scores = [score_pulls(name, watches, early_s), score_pulls("never slips", never_slips(watches), early_s)]
     cost = sum(w.update_ms * w.frames for w in watches) / sum(w.frames for w in watches)
+    if plot is not None:
+        from gripforce.monitor.plots import plot_pull_alarms
+
+        drawn = plot_pull_alarms(
+            watches,
+            f"{name} on {len(watches)} pulls: {scores[0].caught} of {scores[0].slipped} caught",
+            plot,
+            early_s,
+        )
+        if not as_json:
+            console.print(f"wrote {drawn}", highlight=False)
     if as_json:
         print(
             json.dumps(
