@@ -118,3 +118,16 @@ def test_a_stalled_sensor_fails_the_pull_naming_its_jaw_after_force_mode_stops()
         good.close()
         stalled.close()
     assert not arm.in_force_mode
+
+
+def test_streamed_shards_merge_into_the_single_run(tmp_path):
+    from gripforce.data.merge import merge_datasets
+
+    camp = Campaign.load(tiny(tmp_path, STREAM + "sample: {train: 2, validation: 2}\n"))
+    run_campaign(camp, tmp_path / "single")
+    for i in (0, 1):
+        run_campaign(camp, tmp_path / f"s{i}", PlanSlice(shard=f"{i}/2"))
+    assert merge_datasets(tmp_path / "merged", [tmp_path / "s0", tmp_path / "s1"]) == 4
+    with Dataset.open(tmp_path / "single") as a, Dataset.open(tmp_path / "merged") as b:
+        assert a.fingerprint() == b.fingerprint() and b.verify() == []
+        assert b.summary()["streams"]["trials"] == 4

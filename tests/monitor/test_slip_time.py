@@ -53,3 +53,23 @@ def test_a_dataset_without_streams_is_refused_with_how_to_record_one(small_datas
     assert (
         "no trial holds a frame stream: record one with the campaign's pull.stream" in capsys.readouterr().err
     )
+
+
+def test_a_pulls_stream_is_drawn_with_the_dots_motion(streamed, tmp_path):
+    from gripforce.data.store import Dataset
+    from gripforce.monitor.plots import plot_stream
+
+    with Dataset.open(streamed) as ds:
+        row = ds.trials()[0]
+        stream = ds.stream(row.id)
+    out = plot_stream(stream, row.outcome.t_slip_s, None, "a pull", tmp_path / "s.png")
+    assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.slow
+def test_sim_pull_records_watches_and_draws_its_stream(tmp_path, capsys):
+    args = ["sim", "pull", "--part", "gear", "--surface", "lateral", "--grip-force", "40", "--y", "-4"]
+    assert main([*args, "--theta", "30", "--stream", str(tmp_path / "p.png"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["stream"]["frames"] > 50 and (tmp_path / "p.png").is_file()
+    assert abs(out["stream"]["alarm_s"] - out["t_slip_s"]) < 0.5

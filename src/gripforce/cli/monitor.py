@@ -106,8 +106,9 @@ def _frames_from_rig(
     rig = Campaign.load(campaign_path(campaign)).rig
     if not isinstance(rig, RealRigConfig):
         raise GripforceError(
-            "monitor --campaign: the campaign's rig is simulated, and the simulator renders no marker "
-            "gel to watch; give two recorded videos with --left and --right"
+            "monitor --campaign: the campaign's rig is simulated, and nothing moves its gels outside a "
+            "pull: record the pulls' frame streams (pull.stream, with rig.marker_gel) and score them with "
+            "'gripforce bench slip-time', or give two recorded videos with --left and --right"
         )
     names = rig.jaw_sensors()
     rate = min(sensor_spec(names[s]).native_fps for s in ("left", "right"))

@@ -576,13 +576,24 @@ def sim_pull(
         ),
     ] = None,
     seed: Annotated[int, typer.Option(help="Rig seed.")] = 0,
+    sensor: Annotated[
+        str, typer.Option(help="With --stream: the jaws' sensor, gelsight_mini or gelsight_r15.")
+    ] = "gelsight_mini",
+    stream: Annotated[
+        Path | None,
+        typer.Option(
+            help="Also record the pull's frame stream on a marker gel (25 Hz, 320 x 240), watch it with the "
+            "slip monitor, and draw three of its frames with the dots' motion (PNG)."
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """One pull on the simulated rig along a direction of the contact plane, or one twist, as a
     campaign makes it (the staircase, the safety limits, the label rule), beside that direction's
-    true capacity."""
+    true capacity; with --stream, its tactile video on a marker gel, watched by the slip monitor."""
     from gripforce.experiment.campaign import TwistPlan
     from gripforce.experiment.pull import PullLimits, StepProfile, run_pull
+    from gripforce.experiment.stream import SimStreamRecorder
     from gripforce.labels import LabelParams, label_pull, pull_lever
     from gripforce.sim.devices import SimArm
     from gripforce.sim.snapshot import grip_on_rig
@@ -590,7 +601,15 @@ def sim_pull(
 
     spec = _part(part, mesh)
     pull_dir = PullDirection.parse(direction)
-    world, grip = grip_on_rig(spec, surface, y, z, theta, grip_force, seed=seed)  # the arm is there, gripping
+    if stream is not None:  # a marker gel, rendered at the monitor's size
+        world, grip = grip_on_rig(spec, surface, y, z, theta, grip_force, (320, 240), seed, sensor=sensor)
+        world.marker_gel = True
+        recorder = SimStreamRecorder(world, 25.0, (320, 240))
+    else:
+        world, grip = grip_on_rig(
+            spec, surface, y, z, theta, grip_force, seed=seed
+        )  # the arm is there, gripping
+        recorder = None
     if torque_noise is not None:
         world.cfg = world.cfg.model_copy(
             update={"pull": world.cfg.pull.model_copy(update={"torque_noise_nm": torque_noise})}
@@ -600,9 +619,9 @@ def sim_pull(
     truth = grip.capacity_along(pull_dir)
     twist = TwistPlan()
     if pull_dir.twist:
-        pulled = run_pull(arm, twist.profile, twist.limits, pull_dir)
+        pulled = run_pull(arm, twist.profile, twist.limits, pull_dir, recorder)
     else:
-        pulled = run_pull(arm, StepProfile(), PullLimits(), pull_dir)
+        pulled = run_pull(arm, StepProfile(), PullLimits(), pull_dir, recorder)
     label = label_pull(
         pulled.log.t,
         pulled.log.f_des,
@@ -632,6 +651,8 @@ def sim_pull(
             None if label.t_slip_s is None else pull_lever(log.t, log.f_z, log.m_x, label.t_slip_s)
         )
         result["true_lever_mm"] = grip.lever_mm(pull_dir)
+    if pulled.stream is not None and stream is not None:
+        result["stream"] = _watch_stream(pulled.stream, label.t_slip_s, spec.name, surface, stream)
     if as_json:
         print(json.dumps(result, indent=2))
         return
@@ -661,3 +682,23 @@ def sim_pull(
             f"  lever about the closing axis from the wrist's torque (noise {noise:.3g} N m): {read}; "
             f"the contact's true lever {result['true_lever_mm']:+.2f} mm"
         )
+    if "stream" in result:
+        st = result["stream"]
+        alarm = "never" if st["alarm_s"] is None else f"at {st['alarm_s']:.2f} s"
+        console.print(
+            f"  frame stream: {st['frames']} frames at 25 Hz on a marker gel; the slip monitor raised SLIP "
+            f"{alarm}; wrote {st['figure']}",
+            highlight=False,
+        )
+
+
+def _watch_stream(stream, t_slip_s, part: str, surface: str, out: Path) -> dict:  # type: ignore[no-untyped-def]
+    """The classical slip monitor over a pull's stream, armed on its first frame, and the figure."""
+    from gripforce.monitor.plots import plot_stream
+    from gripforce.monitor.slip import SlipMonitor
+
+    monitor = SlipMonitor(stream.rate_hz)
+    monitor.arm(stream.left[0], stream.right[0])
+    alarm = next((t for t, a, b in stream.pairs() if monitor.update(a, b).state == "slip"), None)
+    drawn = plot_stream(stream, t_slip_s, alarm, f"{part} {surface}: the simulated marker gel in a pull", out)
+    return {"frames": len(stream), "alarm_s": alarm, "figure": str(drawn)}

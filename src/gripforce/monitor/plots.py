@@ -6,10 +6,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
+from gripforce.data.streams import FrameStream
 from gripforce.monitor.bench import FPS, TrialResult
 from gripforce.monitor.pull_slip import EARLY_S, PullWatch
 
-__all__ = ["plot_alarms", "plot_pull_alarms"]
+__all__ = ["plot_alarms", "plot_pull_alarms", "plot_stream"]
 
 
 def plot_alarms(results: Sequence[TrialResult], title: str, out: Path, fps: float = FPS) -> Path:
@@ -74,5 +77,69 @@ def plot_pull_alarms(watches: Sequence[PullWatch], title: str, out: Path, early_
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def plot_stream(
+    stream: FrameStream,
+    t_slip_s: float | None,
+    alarm_s: float | None,
+    title: str,
+    out: Path,
+    gain: float = 5.0,
+) -> Path:
+    """Three frames of a pull's stream, both jaws: at the grip, the last before T_slip and the
+    last; on each, the dots' displacement since the grip as the slip monitor's tracker reads it,
+    drawn ``gain`` times longer than it is. PNG."""
+    import cv2
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gripforce.monitor.markers import MarkerTracker
+
+    n = len(stream)
+    before = n - 1 if t_slip_s is None else max(int(np.searchsorted(stream.t, t_slip_s)) - 1, 0)
+    picks = sorted({0, before, n - 1})
+    shown: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {k: [] for k in picks}
+    for side in ("left", "right"):
+        frames = getattr(stream, side)
+        gray = [cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in frames]
+        tracker = MarkerTracker(gray[0])
+        for k in range(n):
+            moved = tracker.update(gray[k]) if k else np.zeros_like(tracker.reference)
+            if k in shown:
+                shown[k].append((tracker.reference.copy(), moved.copy()))
+    fig, axes = plt.subplots(2, len(picks), figsize=(3.2 * len(picks), 5.0), squeeze=False)
+    for col, k in enumerate(picks):
+        for row, side in enumerate(("left", "right")):
+            ax = axes[row][col]
+            ax.imshow(getattr(stream, side)[k])
+            ref, moved = shown[k][row]
+            ax.quiver(
+                ref[:, 0],
+                ref[:, 1],
+                gain * moved[:, 0],
+                gain * moved[:, 1],
+                color="yellow",
+                angles="xy",
+                scale_units="xy",
+                scale=1,
+                width=0.006,
+            )
+            ax.set_xticks([])
+            ax.set_yticks([])
+            what = "grip" if k == 0 else ("before T_slip" if k == before else "last")
+            ax.set_title(f"{side}, {what}: t = {stream.t[k]:.2f} s", fontsize=8)
+    slip = "none" if t_slip_s is None else f"{t_slip_s:.2f} s"
+    alarm = "never" if alarm_s is None else f"{alarm_s:.2f} s"
+    fig.suptitle(
+        f"{title}\nT_slip {slip}; SLIP raised {alarm}; arrows: the dots' motion x{gain:g}", fontsize=9
+    )
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
