@@ -95,3 +95,17 @@ def test_without_rerun_the_error_names_the_extra(tmp_path, monkeypatch):
     with pytest.raises(MissingPackageError, match=r"pip install 'gripforce\[rerun\]'"):
         TrialRecorder(str(tmp_path / "a.rrd"))
     assert issubclass(MissingPackageError, GripforceError)
+
+
+def test_a_pulls_frame_stream_is_logged_on_the_pull_clock(tmp_path, capsys):
+    (tmp_path / "tiny.yaml").write_text(TINY_CAMPAIGN + "pull: {stream: {rate_hz: 10, size: [40, 30]}}\n")
+    rrd = tmp_path / "campaign.rrd"
+    code = main(["acquire", str(tmp_path / "tiny.yaml"), "--out", str(tmp_path / "ds"), "--rerun", str(rrd)])
+    assert code == 0
+    assert "/trials/000001/stream/left" in entities(rrd) and "/trials/000002/stream/right" in entities(rrd)
+    view = rerun_dataframe.load_recording(rrd).view(index="pull_time", contents="/trials/000001/stream/left")
+    times = view.select().read_all().column("pull_time").to_pylist()
+    with Dataset.open(tmp_path / "ds") as ds:
+        stream = ds.stream(1)
+    assert stream is not None and len(times) == len(stream)
+    assert [t.total_seconds() for t in times] == pytest.approx(list(stream.t), abs=1e-6)

@@ -11,7 +11,9 @@ list in order):
   on the ``pull_time`` timeline (seconds from the start of the pull); a twist's in N m and
   degrees; ``.../m_x`` (N m), the wrist's torque about the closing axis, where the log has it;
 - ``trials/<id>/contact/left`` and ``.../right``: on the simulated rig, during ``acquire``, each
-  jaw's solved contact (the penetration map p(x, y) in mm) as a depth image.
+  jaw's solved contact (the penetration map p(x, y) in mm) as a depth image;
+- ``trials/<id>/stream/left`` and ``.../right``: the pull's tactile frame stream, where the
+  campaign recorded one, on the ``pull_time`` timeline (JPEG-compressed in the recording).
 
 Everything is logged at ``trial`` = the trial's id (a sequence timeline), so the viewer steps
 through a campaign trial by trial.
@@ -28,6 +30,7 @@ import numpy as np
 
 from gripforce.data.records import PullLog, TrialRow
 from gripforce.data.store import Dataset
+from gripforce.data.streams import FrameStream
 from gripforce.errors import GripforceError, MissingPackageError
 
 __all__ = ["TrialRecorder", "entity_of", "log_stored_trial", "watch_campaign"]
@@ -91,9 +94,10 @@ class TrialRecorder:
         images: tuple[np.ndarray, np.ndarray] | None,
         pull: PullLog | None,
         contacts: Mapping[str, np.ndarray] | None = None,
+        stream: FrameStream | None = None,
     ) -> None:
-        """Log one trial: its values, image pair and pull log where it has them, and the
-        simulated contact maps (jaw -> penetration in mm, height x width) where given."""
+        """Log one trial: its values, image pair, pull log and frame stream where it has them,
+        and the simulated contact maps (jaw -> penetration in mm, height x width) where given."""
         rr, rec = self._rr, self.rec
         base = entity_of(row.id)
         g, o = row.grip, row.outcome
@@ -135,6 +139,11 @@ class TrialRecorder:
                 rec.send_columns(
                     f"{base}/pull/{name}", indexes=[trial, times], columns=rr.Scalars.columns(scalars=values)
                 )
+        if stream is not None:
+            for t, left, right in stream.pairs():
+                rec.set_time("pull_time", duration=t)
+                for jaw, frame in (("left", left), ("right", right)):
+                    rec.log(f"{base}/stream/{jaw}", rr.Image(frame).compress(jpeg_quality=95))
         self.logged += 1
 
     def close(self) -> None:
@@ -155,7 +164,7 @@ def log_stored_trial(
     """Log trial ``row`` of ``ds`` as it is stored (images and log where it has them)."""
     images = ds.images(row.id) if {"left.png", "right.png"} <= set(row.files) else None
     pull = ds.pull(row.id) if "pull.npz" in row.files else None
-    rec.log_trial(row, images, pull, contacts)
+    rec.log_trial(row, images, pull, contacts, ds.stream(row.id))
 
 
 def watch_campaign(rec: TrialRecorder) -> Callable[[Dataset, Any, Any], None]:
