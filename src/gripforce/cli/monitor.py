@@ -487,6 +487,17 @@ def bench_slip_time(
             "n/a" if s.delay_s_median is None else f"{s.delay_s_median:+.2f} s, {s.delay_s_p90:+.2f} s",
         )
     console.print(table)
+    groups = Table(
+        "pulls", "slipped", "caught", "early", "missed", "held", "false alarms", title=f"{name}, by pull"
+    )
+    for what, key in (("direction", lambda w: w.pull), ("surface", lambda w: w.face)):
+        for value in sorted({key(w) for w in watches}):
+            s = score_pulls(name, [w for w in watches if key(w) == value], early_s)
+            groups.add_row(
+                f"{what} {value}",
+                *(str(n) for n in (s.slipped, s.caught, s.early, s.missed, s.held, s.false_alarms)),
+            )
+    console.print(groups)
     console.print(f"monitor update, both jaws: {cost:.2f} ms a frame pair (one process)", highlight=False)
     for w in watches:
         v = w.verdict(early_s)

@@ -48,6 +48,9 @@ class PullWatch:
     trial_id: int
     key: str
     part: str
+    pull: str
+    """The pull's direction (``z``, ``y``, ``twist``, an angle)."""
+    face: str
     slipped: bool
     """The pull slipped (status ok); else it held to the cap."""
     t_slip_s: float | None
@@ -144,6 +147,8 @@ def watch_pull(
         trial_id=trial_id,
         key=row.grip.key,
         part=row.part,
+        pull=row.grip.pull,
+        face=row.grip.face,
         slipped=row.status is TrialStatus.OK,
         t_slip_s=row.outcome.t_slip_s,
         f_max_n=row.outcome.f_max_n,
