@@ -322,12 +322,16 @@ def run_pull(
                     break
             t = now
     finally:
-        arm.stop_force_mode()
-        if recorder is not None:
-            try:
-                stream = recorder.stop()
-            except DeviceError as exc:  # raised below, unless the pull is failing already
-                stream_fault = exc
+        try:
+            arm.stop_force_mode()
+        finally:  # the stream's readers end even where force mode's stop raised
+            if recorder is not None:
+                try:
+                    stream = recorder.stop()
+                except Exception as exc:  # raised below, unless the pull is failing already
+                    stream_fault = (
+                        exc if isinstance(exc, DeviceError) else DeviceError(f"frame stream: {exc}")
+                    )
     if stream_fault is not None:
         raise stream_fault
     check_force_signal(np.asarray(f_des_log), np.asarray(f_z_log), *_signal_band(profile))

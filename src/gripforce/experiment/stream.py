@@ -21,13 +21,17 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import cv2
 import numpy as np
 
-from gripforce.data.streams import FrameStream
+from gripforce.data.streams import FrameStream, StreamCodec
 from gripforce.rig.base import DeviceError, TactileSensor
+
+if TYPE_CHECKING:
+    from gripforce.experiment.campaign import StreamPlan
+    from gripforce.experiment.open_rig import Rig
 
 __all__ = ["StreamRecorder", "SimStreamRecorder", "ThreadedStreamRecorder", "stream_recorder"]
 
@@ -55,7 +59,9 @@ def _resized(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 class SimStreamRecorder:
     """The simulated rig's: renders at the pull's clock (see the module)."""
 
-    def __init__(self, world: Any, rate_hz: float, size: tuple[int, int], codec: str = "jpeg") -> None:
+    def __init__(
+        self, world: Any, rate_hz: float, size: tuple[int, int], codec: StreamCodec = "jpeg"
+    ) -> None:
         self.world, self.rate_hz, self.size, self.codec = world, rate_hz, tuple(size), codec
         self._t: list[float] = []
         self._frames: list[tuple[np.ndarray, np.ndarray]] = []
@@ -75,7 +81,7 @@ class SimStreamRecorder:
             [f[0] for f in self._frames],
             [f[1] for f in self._frames],
             self.rate_hz,
-            self.codec,  # type: ignore[arg-type]
+            self.codec,
         )
 
 
@@ -122,7 +128,7 @@ class ThreadedStreamRecorder:
         right: TactileSensor,
         rate_hz: float,
         size: tuple[int, int],
-        codec: str = "jpeg",
+        codec: StreamCodec = "jpeg",
     ) -> None:
         self.rate_hz, self.size, self.codec = rate_hz, tuple(size), codec
         self._sensors = {"left": left, "right": right}
@@ -156,11 +162,11 @@ class ThreadedStreamRecorder:
             [f for _, f in left],
             [right[k][1] for k in nearest],
             self.rate_hz,
-            self.codec,  # type: ignore[arg-type]
+            self.codec,
         )
 
 
-def stream_recorder(rig: Any, plan: Any) -> StreamRecorder:
+def stream_recorder(rig: Rig, plan: StreamPlan) -> StreamRecorder:
     """The recorder of ``rig`` (:class:`~gripforce.experiment.open_rig.Rig`) for a campaign's
     ``pull.stream`` (:class:`~gripforce.experiment.campaign.StreamPlan`)."""
     if rig.world is not None:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -162,8 +162,6 @@ def watch_pull(
 
 def never_slips(watches: Sequence[PullWatch]) -> list[PullWatch]:
     """The trivial monitor's watches of the same pulls: no alarm ever."""
-    from dataclasses import replace
-
     return [replace(w, alarm_s=None, load_at_alarm_n=None, update_ms=0.0) for w in watches]
 
 

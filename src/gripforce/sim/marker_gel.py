@@ -124,7 +124,7 @@ def _sample(field: np.ndarray, points: np.ndarray, fov_mm: tuple[float, float]) 
     return field[row, col]
 
 
-def carried_share(
+def _carried_share(
     contact: Contact,
     points: np.ndarray,
     fov_mm: tuple[float, float],
@@ -159,7 +159,7 @@ def marker_positions_mm(
         return rest
     flip = np.array([-1.0 if mirrored else 1.0, 1.0])
     frame = rest * flip  # into the left jaw's frame, where the pull's direction is given
-    share = carried_share(contact, rest, fov_mm, motion.stick_share, motion.stick_share == 0.0, gel_mm)
+    share = _carried_share(contact, rest, fov_mm, motion.stick_share, motion.stick_share == 0.0, gel_mm)
     if motion.twist:
         angle = -np.deg2rad(motion.shear * share)
         c, s = np.cos(angle), np.sin(angle)
