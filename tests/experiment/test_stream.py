@@ -131,3 +131,17 @@ def test_streamed_shards_merge_into_the_single_run(tmp_path):
     with Dataset.open(tmp_path / "single") as a, Dataset.open(tmp_path / "merged") as b:
         assert a.fingerprint() == b.fingerprint() and b.verify() == []
         assert b.summary()["streams"]["trials"] == 4
+
+
+def test_a_stream_faster_than_the_jaws_camera_is_refused(tmp_path):
+    from gripforce.errors import ConfigError
+    from tests.experiment.test_campaign import TINY
+
+    mini = TINY.replace("rig: {kind: simulated,", "rig: {kind: simulated, sensor: gelsight_mini,")
+    (tmp_path / "fast.yaml").write_text(mini + "pull: {stream: {rate_hz: 30}}\n")
+    with pytest.raises(
+        ConfigError, match=r"pull\.stream\.rate_hz = 30.*at most 25 Hz, the frame rate of the left"
+    ):
+        Campaign.load(tmp_path / "fast.yaml")
+    (tmp_path / "ok.yaml").write_text(mini + "pull: {stream: {rate_hz: 25}}\n")
+    assert Campaign.load(tmp_path / "ok.yaml").pull.stream.rate_hz == 25

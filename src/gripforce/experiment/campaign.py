@@ -265,7 +265,9 @@ class StreamPlan(ConfigModel):
     pull experiment"): both jaws' frames from the first control cycle to the stop."""
 
     rate_hz: within(1, 120) = Field(
-        25.0, description="Frames a second; at most the sensors' own rate (the Mini's 25, the DIGIT's 60)."
+        25.0,
+        description="Frames a second; at most each jaw's sensor's frame rate (the Mini's 25, the R1.5's 30, "
+        "the DIGIT's 60).",
     )
     size: tuple[within(16, 1280, int), within(12, 960, int)] = Field(
         (320, 240),
@@ -340,6 +342,25 @@ class Campaign(ConfigModel):
         dupes = sorted({n for n in names if names.count(n) > 1})
         if dupes:
             raise ValueError(f"parts: {dupes} listed more than once")
+        return self
+
+    @model_validator(mode="after")
+    def _stream_within_the_sensors_rate(self) -> Campaign:
+        """A stream faster than a jaw's camera would repeat its frames (a real rig) or invent
+        frames no sensor of that model delivers (the simulated one)."""
+        from gripforce.sensors import sensor_spec
+
+        plan = self.pull.stream
+        if plan is None:
+            return self
+        for side, name in self.rig.jaw_sensors().items():
+            spec = sensor_spec(name)
+            if plan.rate_hz > spec.native_fps:
+                raise FieldError(
+                    ("pull", "stream", "rate_hz"),
+                    f"{plan.rate_hz:g} Hz: must be at most {spec.native_fps:g} Hz, the frame rate of the "
+                    f"{side} jaw's {spec.title}",
+                )
         return self
 
     @classmethod
