@@ -145,3 +145,41 @@ def test_a_stream_faster_than_the_jaws_camera_is_refused(tmp_path):
         Campaign.load(tmp_path / "fast.yaml")
     (tmp_path / "ok.yaml").write_text(mini + "pull: {stream: {rate_hz: 25}}\n")
     assert Campaign.load(tmp_path / "ok.yaml").pull.stream.rate_hz == 25
+
+
+class _Recorder:
+    """A recorder that counts its calls; ``fail`` is raised by its stop."""
+
+    def __init__(self, fail: Exception | None = None) -> None:
+        self.polls, self.stopped, self.fail = 0, False, fail
+
+    def start(self) -> None:
+        pass
+
+    def poll(self, t: float) -> None:
+        self.polls += 1
+
+    def stop(self):
+        self.stopped = True
+        if self.fail is not None:
+            raise self.fail
+        return None
+
+
+def test_the_recorder_is_stopped_even_where_force_modes_stop_raises(monkeypatch):
+    arm, rec = _gripping_arm(), _Recorder()
+
+    def refuse() -> None:
+        raise DeviceError("RTDE: no answer to forceModeStop")
+
+    monkeypatch.setattr(arm, "stop_force_mode", refuse)
+    with pytest.raises(DeviceError, match="no answer to forceModeStop"):
+        run_pull(arm, StepProfile(), PullLimits(), recorder=rec)
+    assert rec.stopped and rec.polls > 100
+
+
+def test_a_recorder_that_breaks_fails_the_pull_as_a_device_fault():
+    arm, rec = _gripping_arm(), _Recorder(ValueError("bad frame"))
+    with pytest.raises(DeviceError, match="frame stream: bad frame"):
+        run_pull(arm, StepProfile(), PullLimits(), recorder=rec)
+    assert not arm.in_force_mode
