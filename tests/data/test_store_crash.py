@@ -111,8 +111,18 @@ def test_killed_at_random_moments_then_resumed(tmp_path):
     n = 600  # a few hundred appends per second here: the kills land mid-campaign
     interrupted = 0
     for _ in range(5):
+        with Dataset.open(root) as ds:
+            before = len(ds)
         proc = run_writer(root, n)
-        time.sleep(rnd.uniform(0.4, 0.9))  # interpreter start-up is ~0.3 s; kill while it appends
+        # kill while it appends: once its first trial of this round has committed (the start-up
+        # takes from 0.3 s to over a second on a loaded machine), within the next 0.3 s
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:
+            with Dataset.open(root) as ds:
+                if len(ds) > before:
+                    break
+            time.sleep(0.02)
+        time.sleep(rnd.uniform(0.0, 0.3))
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=60)
         check_consistent(root)
