@@ -140,3 +140,17 @@ def prior_run(learn_data, tmp_path_factory) -> Path:
     cfg = TrainConfig(**TINY_RUN, prior="configuration")
     train_run(learn_data, cfg, out)
     return out
+
+
+def gripping_sim_arm(size=(64, 48), sensor: str = "gelsight_r15", marker_gel: bool = False):
+    """A simulated world and its connected arm holding the gear's face (y -8, z 22, theta -45,
+    F_G 20 N: the first grip of a gear campaign's plan), ready to pull."""
+    from gripforce.sim.devices import SimArm
+    from gripforce.sim.shapes import builtin_parts
+    from gripforce.sim.snapshot import grip_on_rig
+
+    world, _ = grip_on_rig(builtin_parts()["gear"], "face", -8.0, 22.0, -45.0, 20.0, size, sensor=sensor)
+    world.marker_gel = marker_gel
+    arm = SimArm(world)
+    arm.connect()
+    return world, arm

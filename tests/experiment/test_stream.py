@@ -11,14 +11,13 @@ import pytest
 
 from gripforce.data.store import Dataset
 from gripforce.experiment.campaign import Campaign
-from gripforce.experiment.open_rig import sim_world
 from gripforce.experiment.plan_slice import PlanSlice
 from gripforce.experiment.pull import PullLimits, StepProfile, run_pull
 from gripforce.experiment.runner import run_campaign
 from gripforce.experiment.stream import ThreadedStreamRecorder
-from gripforce.rig.base import DeviceError, GripPoseCommand
+from gripforce.rig.base import DeviceError
 from gripforce.rig.tactile import GelSightMini
-from gripforce.sim.devices import SimArm
+from tests.conftest import gripping_sim_arm
 from tests.experiment.test_campaign import tiny
 from tests.fakes.mjpeg import FakeMJPEG
 
@@ -68,18 +67,9 @@ def test_a_stream_plan_out_of_range_names_the_field(tmp_path):
         Campaign.load(tiny(tmp_path, "pull: {stream: {rate_hz: 500}}\n"))
 
 
-def _gripping_arm() -> SimArm:
+def _gripping_arm():
     """A simulated arm holding a gear, ready to pull."""
-    camp = Campaign.model_validate(
-        {"rig": {"kind": "simulated", "image_size": [64, 48]}, "parts": [{"name": "gear"}]}
-    )
-    world = sim_world(camp)
-    arm = SimArm(world)
-    arm.connect()
-    g = camp.plan()[0].grip
-    arm.move_to(GripPoseCommand(g.part, g.face, g.y_mm, g.z_mm, g.theta_deg))
-    world.do_grip(g.grip_force_n)
-    return arm
+    return gripping_sim_arm()[1]
 
 
 def _mini(url: str, timeout_s: float = 0.6) -> GelSightMini:

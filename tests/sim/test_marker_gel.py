@@ -19,6 +19,7 @@ from gripforce.sim.marker_gel import (
     lattice_mm,
     marker_positions_mm,
 )
+from tests.conftest import gripping_sim_arm
 
 MINI_FOV = (20.288, 15.216)
 
@@ -64,24 +65,7 @@ def test_dots_in_the_stick_region_move_with_the_part_those_at_the_edge_lag_and_o
 @pytest.fixture(scope="module")
 def gripped():
     """A simulated Mini with a marker gel, gripping a gear at 320 x 240."""
-    campaign = Campaign.model_validate(
-        {
-            "rig": {
-                "kind": "simulated",
-                "sensor": "gelsight_mini",
-                "marker_gel": True,
-                "image_size": [320, 240],
-            },
-            "parts": [{"name": "gear"}],
-        }
-    )
-    world = sim_world(campaign)
-    arm = SimArm(world)
-    arm.connect()
-    g = campaign.plan()[0].grip
-    arm.move_to(GripPoseCommand(g.part, g.face, g.y_mm, g.z_mm, g.theta_deg))
-    world.do_grip(g.grip_force_n)
-    return world, arm
+    return gripping_sim_arm((320, 240), "gelsight_mini", marker_gel=True)
 
 
 def test_the_monitors_tracker_reads_the_rendered_dots_and_the_shear_the_model_put_on_them(gripped):

@@ -41,11 +41,7 @@ def plot_alarms(results: Sequence[TrialResult], title: str, out: Path, fps: floa
     ax.set_xlabel("time in the trial's video, s")
     ax.set_title(f"{title}\nred: slipped, blue: did not; triangles: SLIP raised", fontsize=9)
     ax.grid(axis="x", alpha=0.3)
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(fig, out, 120)
 
 
 def plot_pull_alarms(watches: Sequence[PullWatch], title: str, out: Path, early_s: float = EARLY_S) -> Path:
@@ -74,11 +70,7 @@ def plot_pull_alarms(watches: Sequence[PullWatch], title: str, out: Path, early_
         fontsize=9,
     )
     ax.grid(axis="x", alpha=0.3)
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(fig, out, 120)
 
 
 def plot_stream(
@@ -138,8 +130,15 @@ def plot_stream(
     fig.suptitle(
         f"{title}\nT_slip {slip}; SLIP raised {alarm}; arrows: the dots' motion x{gain:g}", fontsize=9
     )
+    return _save(fig, out, 80)
+
+
+def _save(fig, out: Path, dpi: int) -> Path:  # type: ignore[no-untyped-def]
+    """Lay ``fig`` out, write it to ``out`` (its folder made), close it."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=80)
+    fig.savefig(out, dpi=dpi)
     plt.close(fig)
     return out
