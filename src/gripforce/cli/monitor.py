@@ -483,7 +483,7 @@ def bench_slip_time(
             str(s.early),
             str(s.missed),
             _figure(s.recall),
-            f"{s.false_alarms} of {s.held}",
+            f"{s.false_alarms} of {s.held}" + (f" ({s.held_min:.1f} min)" if s.held else ""),
             "n/a" if s.delay_s_median is None else f"{s.delay_s_median:+.2f} s, {s.delay_s_p90:+.2f} s",
         )
     console.print(table)

@@ -92,6 +92,8 @@ class PullSlipScore:
     missed: int
     held: int
     false_alarms: int
+    held_min: float
+    """Minutes of stream over the pulls that held (what the false alarms are counted in)."""
     delay_s_median: float | None
     """Median alarm time after T_slip over the caught pulls."""
     delay_s_p90: float | None
@@ -179,6 +181,7 @@ def score_pulls(name: str, watches: Sequence[PullWatch], early_s: float = EARLY_
         missed=verdicts.count("missed"),
         held=sum(not w.slipped for w in watches),
         false_alarms=verdicts.count("false alarm"),
+        held_min=sum(w.duration_s for w in watches if not w.slipped) / 60.0,
         delay_s_median=float(np.median(d)) if d.size else None,
         delay_s_p90=float(np.percentile(d, 90)) if d.size else None,
     )
