@@ -46,6 +46,7 @@ from gripforce.errors import LabelError
 __all__ = [
     "LabelParams",
     "TWIST_LABELS",
+    "LEVER_LABELS",
     "TrialStatus",
     "PullLabel",
     "UntrackedPullError",
@@ -104,6 +105,13 @@ TWIST_LABELS = LabelParams(epsilon_n=0.015, f_min_n=0.0, f_max_norm_n=0.2)
 0.005 N m increments, as the paper's 3 N are three of its 1 N), the label's unit 0.2 N m (above all
 but a few of the simulated parts' twist capacities, 0.04-0.22 N m at F_G 20-60 N, as 35 N is above
 their pulls')."""
+
+
+LEVER_LABELS = LabelParams(epsilon_n=3.0, f_min_n=-10.0, f_max_norm_n=10.0)
+"""A lever run's rule (``TrainConfig.target: lever``), in mm: label 0 is -10 mm, label 1 +10 mm
+(:func:`pull_lever`'s reading, clipped there). The simulated parts' levers spread by 1.6 mm about
+zero and reach 7 mm at the most; the gripper's pads are 20 mm wide. ``epsilon_n`` labels nothing:
+a lever is read from the stick, not from where the force leaves its band."""
 
 
 class UntrackedPullError(LabelError):

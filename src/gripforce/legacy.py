@@ -48,7 +48,7 @@ __all__ = [
 ]
 
 
-RUN_CONFIG_ADDED: dict[str, Any] = {"pull": "z", "frame_norm": "dataset"}
+RUN_CONFIG_ADDED: dict[str, Any] = {"pull": "z", "frame_norm": "dataset", "target": "capacity"}
 """Training-config fields added with a default other than None, and the value a run recorded
 before each came had (what a resume compares its record with)."""
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, Field
@@ -34,7 +34,9 @@ __all__ = [
     "PullDirection",
     "PullName",
     "TWIST",
+    "Target",
     "Z_PULL",
+    "quantity_unit",
     "unit_digits",
 ]
 
@@ -51,7 +53,8 @@ CENTRE_RADIUS_MM = 6.6
 """Where the wrench decision takes the friction centre to lie, unknown: within this distance of
 the closing axis, mm. The 99th percentile of |(y_c, z_c)| over 200 sampled training grips of
 the demo's campaign, 6.51 mm, rounded up (``gripforce evaluate-wrench --split train --grips
-200``, the line "true centres"); no model predicts the centre yet."""
+200``, the line "true centres"). Where two lever runs predict the centre, the box of their
+intervals takes this disc's place (:mod:`gripforce.deploy.wrench_decision`)."""
 
 TORQUE_RADIUS_MM = 2.8
 """The least torque a contact carries turning about its own friction centre, as a length times
@@ -239,6 +242,19 @@ Z_PULL = PullDirection()
 
 TWIST = PullDirection(twist=True)
 """The twist about the closing axis."""
+
+
+Target = Literal["capacity", "lever"]
+"""What a run learns of the trials along its pull: ``capacity``, the load at slip (N, or N m for
+the twist; the paper's), or ``lever``, where that load's resultant acts across the pull (mm, a
+translation only; :func:`gripforce.labels.pull_lever`): the friction centre's y_c for a z pull,
+-z_c for a y pull."""
+
+
+def quantity_unit(pull: str, target: str = "capacity") -> str:
+    """The unit of what a run along ``pull`` learns: its direction's (:attr:`PullDirection.unit`),
+    or ``mm`` for a lever."""
+    return "mm" if target == "lever" else PullDirection.parse(pull).unit
 
 
 def unit_digits(unit: str) -> int:

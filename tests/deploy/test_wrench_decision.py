@@ -347,3 +347,119 @@ def test_evaluate_wrench_refuses_a_dataset_the_simulator_does_not_reproduce(wren
         conn.execute("UPDATE trials SET true_slip_force_n = true_slip_force_n + 1 WHERE pull = 'z'")
     with pytest.raises(GripforceError, match="the simulator gives a z capacity of .* the dataset recorded"):
         evaluate_wrench(runs, copy, grips=1, directions=4)
+
+
+# -- the friction centre from two lever runs ------------------------------------------------------
+
+
+def _lever(value: float, half: float, pull: str) -> Prediction:
+    return Prediction(
+        value, 0.0, half / 1.96, value - half, value + half, 1.96, [value], "test", pull=pull, target="lever"
+    )
+
+
+def test_levers_put_the_centre_in_their_box_and_a_narrow_box_permits_more_than_the_disc():
+    disc = _caps()
+    near = CapacityPrediction(disc.y, disc.z, disc.twist, _lever(0.5, 0.3, "z"), _lever(-0.2, 0.3, "y"))
+    (y_lo, y_hi), (z_lo, z_hi) = near.centre_box()
+    assert (y_lo, y_hi, z_lo, z_hi) == pytest.approx((0.2, 0.8, -0.1, 0.5))
+    rule = WrenchRule()
+    centres = rule.centres(near.centre_box())
+    assert centres.shape == (25, 2) and centres[:, 0].min() == pytest.approx(0.2)
+    assert centres[:, 1].max() == pytest.approx(0.5)
+    w = (0.0, 2.0, 0.01)
+    on_disc, in_box = decide_wrench(disc, w, rule), decide_wrench(near, w, rule)
+    assert in_box.load < on_disc.load  # the disc's worst centre lies 6.6 mm out; the box's within 1 mm
+    assert "within the levers' intervals (y_c +0.2..+0.8, z_c -0.1..+0.5 mm)" in in_box.reason
+    y_c, z_c = in_box.worst_centre_mm
+    assert 0.2 - 1e-9 <= y_c <= 0.8 + 1e-9 and -0.1 - 1e-9 <= z_c <= 0.5 + 1e-9
+    # a box beyond the disc, on the side the torque adds to, costs more: the centre is where the levers say
+    far = CapacityPrediction(disc.y, disc.z, disc.twist, _lever(-9.0, 0.3, "z"), _lever(0.0, 0.3, "y"))
+    assert decide_wrench(far, w, rule).load > on_disc.load
+
+
+def test_a_lever_run_whose_members_disagree_regrips_naming_it():
+    c = _caps()
+    wide = _lever(0.0, 1.0, "z")
+    wide = Prediction(**{**wide.to_dict(), "spread_n": 3.0})
+    d = decide_wrench(CapacityPrediction(c.y, c.z, c.twist, wide, _lever(0.0, 1.0, "y")), (0.0, 1.0, 0.0))
+    assert d.action == "REGRIP" and "the z lever run's fold models disagree: spread 3 mm > 2 mm" in d.reason
+
+
+def test_a_lever_prediction_decides_nothing_on_a_required_force():
+    from gripforce.deploy.decision import DecisionRule, answer, decide
+
+    lever = _lever(1.0, 0.5, "z")
+    with pytest.raises(GripforceError, match="a lever run predicts where the z pull's resistance acts"):
+        decide(lever, 1.0)
+    with pytest.raises(GripforceError, match="alone it decides nothing"):
+        answer(lever, DecisionRule())
+
+
+@pytest.fixture(scope="module")
+def lever_runs(wrench_runs) -> dict[str, Path]:
+    """Tiny lever runs on the wrench dataset's z and y pulls."""
+    data, runs = wrench_runs
+    args = ["--model", "snn", "--folds", "2", "--epochs", "1", "--input-size", "32x24", "--fold-by", "trial"]
+    out = {}
+    for pull in ("z", "y"):
+        out[f"lever_{pull}"] = runs["z"].parent / f"run-lever-{pull}"
+        cmd = ["train", "--data", str(data), *args, "--pull", pull, "--target", "lever"]
+        assert main([*cmd, "--out", str(out[f"lever_{pull}"])]) == 0
+    return out
+
+
+def test_predict_takes_the_centre_from_the_lever_runs(wrench_runs, lever_runs, frames, capsys):
+    _, runs = wrench_runs
+    base = [
+        "predict",
+        *frames,
+        "--run",
+        str(runs["z"]),
+        "--run-y",
+        str(runs["y"]),
+        "--run-twist",
+        str(runs["twist"]),
+    ]
+    levers = ["--run-lever-z", str(lever_runs["lever_z"]), "--run-lever-y", str(lever_runs["lever_y"])]
+    assert main([*base, *levers, "--wrench", "0", "0.5", "0", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    lz, ly = out["capacities"]["lever_z"], out["capacities"]["lever_y"]
+    assert (lz["pull"], lz["target"], ly["pull"], ly["target"]) == ("z", "lever", "y", "lever")
+    y_c, z_c = out["decision"]["worst_centre_mm"]
+    assert lz["lower_n"] - 1e-9 <= y_c <= lz["upper_n"] + 1e-9
+    assert -ly["upper_n"] - 1e-9 <= z_c <= -ly["lower_n"] + 1e-9
+    # swapped, or one alone: refused by name
+    swapped = ["--run-lever-z", str(lever_runs["lever_y"]), "--run-lever-y", str(lever_runs["lever_z"])]
+    assert main([*base, *swapped, "--wrench", "0", "0.5", "0"]) == 1
+    assert (
+        "learned the lever along y, not z; give the run trained with --pull z --target lever"
+        in capsys.readouterr().err
+    )
+    assert main([*base, *levers[:2], "--wrench", "0", "0.5", "0"]) == 1
+    assert "a lever run along z alone; the friction centre takes both" in capsys.readouterr().err
+    # a lever run alone says where the pull acts, in mm, and decides nothing
+    assert main(["predict", *frames, "--run", str(lever_runs["lever_z"])]) == 0
+    assert "lever of the z pull (the friction centre's y_c)" in capsys.readouterr().out
+    assert main(["predict", *frames, "--run", str(lever_runs["lever_z"]), "--required-force", "2"]) == 1
+    assert "a lever run predicts where the pull's resistance acts" in capsys.readouterr().err
+
+
+def test_a_lever_run_is_not_served_as_the_capacity_run(lever_runs):
+    from gripforce.deploy.service import create_app
+
+    with pytest.raises(GripforceError, match="a lever run \\(target lever\\) decides nothing alone"):
+        create_app(Predictor.load(lever_runs["lever_z"], "torch"))
+
+
+def test_evaluate_wrench_with_levers_scores_the_centre_they_give(wrench_runs, lever_runs):
+    from gripforce.deploy.wrench_eval import evaluate_wrench
+
+    data, runs = wrench_runs
+    out = evaluate_wrench({**runs, **lever_runs}, data, WrenchRule(), grips=2, directions=6)
+    scores = {s["source"]: s for s in out["scores"]}
+    assert set(scores) == {"models", "models_levers", "constant", "fg_line", "truth", "truth_centre"}
+    # the true capacities at the true centre permit more than at the disc's worst centre
+    assert scores["truth_centre"]["median_usable"] > scores["truth"]["median_usable"]
+    lever = out["components"]["lever_z"]
+    assert lever["unit"] == "mm" and lever["noise_floor"] is not None and lever["rmse_constant"] > 0

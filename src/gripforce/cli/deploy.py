@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -12,6 +12,9 @@ from gripforce.cli._app import app, console, err_console
 from gripforce.errors import GripforceError
 from gripforce.metrics import SAFETY_MARGIN_N, SAFETY_MARGIN_NM
 from gripforce.wrench import CENTRE_RADIUS_MM, PullDirection, unit_digits
+
+if TYPE_CHECKING:
+    from gripforce.deploy.predictor import Prediction
 
 
 @app.command()
@@ -61,13 +64,21 @@ def predict(
     run_twist: Annotated[
         Path | None, typer.Option(help="With --wrench: the run trained with --pull twist.")
     ] = None,
+    run_lever_z: Annotated[
+        Path | None,
+        typer.Option(help="With --wrench: the run trained with --pull z --target lever (the centre's y_c)."),
+    ] = None,
+    run_lever_y: Annotated[
+        Path | None,
+        typer.Option(help="With --wrench: the run trained with --pull y --target lever (minus its z_c)."),
+    ] = None,
     centre_radius: Annotated[
         float | None,
         typer.Option(
             min=0,
             max=20,
-            help="With --wrench: the friction centre is taken within this distance of the closing axis, mm "
-            f"(default {CENTRE_RADIUS_MM:g}).",
+            help="With --wrench and no lever runs: the friction centre is taken within this distance of the "
+            f"closing axis, mm (default {CENTRE_RADIUS_MM:g}).",
         ),
     ] = None,
     backend: Annotated[str, typer.Option(help="torch, onnx or auto.")] = "auto",
@@ -90,11 +101,14 @@ def predict(
 
     if backend not in ("torch", "onnx", "auto"):
         raise GripforceError(f"--backend {backend!r}: must be torch, onnx or auto")
-    if wrench is not None or run_y is not None or run_twist is not None or centre_radius is not None:
+    runs = {"y": run_y, "z": run, "twist": run_twist, "lever_z": run_lever_z, "lever_y": run_lever_y}
+    if (
+        wrench is not None
+        or centre_radius is not None
+        or any(v is not None for k, v in runs.items() if k != "z")
+    ):
         _predict_wrench(
-            run,
-            run_y,
-            run_twist,
+            runs,
             wrench,
             centre_radius,
             left,
@@ -114,6 +128,9 @@ def predict(
         read_png(right, "right", pred.frame_size, InputError),
     )
     p = pred.predict(*frames, theta, grip_force, surface, part)
+    if p.target == "lever":
+        _print_lever(p, pred.members, required_force, margin, as_json)
+        return
     u = PullDirection.parse(p.pull).unit
     rule = DecisionRule.for_unit(u, margin)
     out = answer(p, rule, required_force)
@@ -149,10 +166,27 @@ def predict(
         console.print(f"{d['action']}: {d['reason']}")
 
 
+def _print_lever(
+    p: Prediction, members: int, required_force: float | None, margin: float | None, as_json: bool
+) -> None:
+    """``predict`` with a lever run: where its pull's resistance acts, with the interval; no decision."""
+    if required_force is not None or margin is not None:
+        raise GripforceError(
+            "--required-force, --margin: a lever run predicts where the pull's resistance acts, not a "
+            "capacity; it decides nothing alone (give it to --wrench as --run-lever-z or --run-lever-y)"
+        )
+    if as_json:
+        print(json.dumps({"lever_mm": p.force_n, "unit": "mm", "prediction": p.to_dict()}, indent=2))
+        return
+    what = "the friction centre's y_c" if p.pull == "z" else "minus the friction centre's z_c"
+    console.print(
+        f"lever of the {p.pull} pull ({what}) {p.force_n:+.2f} mm, interval {p.lower_n:+.2f} .. "
+        f"{p.upper_n:+.2f} mm ({members} members, spread {p.spread_n:.3f} mm, {p.backend})"
+    )
+
+
 def _predict_wrench(
-    run: Path,
-    run_y: Path | None,
-    run_twist: Path | None,
+    runs: dict[str, Path | None],
     wrench: tuple[float, float, float] | None,
     centre_radius: float | None,
     left: Path,
@@ -170,9 +204,11 @@ def _predict_wrench(
     from gripforce.deploy.predictor import InputError
     from gripforce.deploy.wrench_decision import WrenchPredictor, WrenchRule, wrench_answer
 
-    if wrench is None or run_y is None or run_twist is None:
+    if wrench is None or runs["y"] is None or runs["twist"] is None:
         missing = [
-            n for n, v in (("--wrench", wrench), ("--run-y", run_y), ("--run-twist", run_twist)) if v is None
+            n
+            for n, v in (("--wrench", wrench), ("--run-y", runs["y"]), ("--run-twist", runs["twist"]))
+            if v is None
         ]
         raise GripforceError(
             f"{', '.join(missing)}: a decision on a process wrench takes --wrench FY FZ MX with the three "
@@ -183,7 +219,8 @@ def _predict_wrench(
             "--required-force and --margin decide on one force; with --wrench the wrench decides (leave them "
             "out)"
         )
-    wp = WrenchPredictor.load({"y": run_y, "z": run, "twist": run_twist}, backend, variant, force)  # type: ignore[arg-type]
+    given = {k: v for k, v in runs.items() if v is not None}
+    wp = WrenchPredictor.load(given, backend, variant, force)  # type: ignore[arg-type]
     frames = (
         read_png(left, "left", wp.frame_size, InputError),
         read_png(right, "right", wp.frame_size, InputError),
@@ -194,8 +231,17 @@ def _predict_wrench(
     if as_json:
         print(json.dumps(out, indent=2))
         return
-    for name, label, unit, d in (("y", "F_y", "N", 2), ("z", "F_z", "N", 2), ("twist", "M_x", "N m", 4)):
+    shown = (
+        ("y", "F_y", "N", 2),
+        ("z", "F_z", "N", 2),
+        ("twist", "M_x", "N m", 4),
+        ("lever_z", "lever of the z pull (y_c)", "mm", 2),
+        ("lever_y", "lever of the y pull (-z_c)", "mm", 2),
+    )
+    for name, label, unit, d in shown:
         p = getattr(caps, name)
+        if p is None:
+            continue
         console.print(
             f"{label} {p.force_n:.{d}f} {unit}, interval {p.lower_n:.{d}f} .. {p.upper_n:.{d}f} {unit} "
             f"(spread {p.spread_n:.{d + 1}f} {unit}; {wp.predictors[name].run})",
@@ -307,6 +353,14 @@ def serve(
     run_twist: Annotated[
         Path | None, typer.Option(help="With --run-y: the run trained with --pull twist.")
     ] = None,
+    run_lever_z: Annotated[
+        Path | None,
+        typer.Option(help="With --run-y and --run-twist: the run trained with --pull z --target lever."),
+    ] = None,
+    run_lever_y: Annotated[
+        Path | None,
+        typer.Option(help="With --run-lever-z: the run trained with --pull y --target lever."),
+    ] = None,
     centre_radius: Annotated[
         float,
         typer.Option(
@@ -340,17 +394,24 @@ def serve(
     wrench = None
     if (run_y is None) != (run_twist is None):
         raise GripforceError("--run-y and --run-twist: the wrench decision takes both (with --run as z)")
+    if run_y is None and (run_lever_z is not None or run_lever_y is not None):
+        raise GripforceError(
+            "--run-lever-z, --run-lever-y: only with the wrench decision's --run-y and --run-twist"
+        )
     if run_y is not None and run_twist is not None:
         from gripforce.deploy.wrench_decision import WrenchPredictor
 
-        wrench = WrenchPredictor(
-            {
-                "y": Predictor.load(run_y, backend, members=members, variant=variant, force=force),  # type: ignore[arg-type]
-                "z": pred,
-                "twist": Predictor.load(run_twist, backend, members=members, variant=variant, force=force),  # type: ignore[arg-type]
-            }
+        others = {"y": run_y, "twist": run_twist, "lever_z": run_lever_z, "lever_y": run_lever_y}
+        loaded = {
+            k: Predictor.load(v, backend, members=members, variant=variant, force=force)  # type: ignore[arg-type]
+            for k, v in others.items()
+            if v is not None
+        }
+        wrench = WrenchPredictor({"z": pred, **loaded})
+        err_console.print(
+            "and /v1/predict/wrench with "
+            + ", ".join(f"{v} ({k})" for k, v in others.items() if v is not None)
         )
-        err_console.print(f"and /v1/predict/wrench with {run_y} (y) and {run_twist} (twist)")
     app = create_app(
         pred,
         token,

@@ -15,7 +15,7 @@ from gripforce.cli.fields import field_options
 from gripforce.errors import GripforceError
 from gripforce.training.config import TrainConfig
 from gripforce.training.space import SearchRun, SearchSpace
-from gripforce.wrench import CENTRE_RADIUS_MM, PullDirection, unit_digits
+from gripforce.wrench import CENTRE_RADIUS_MM, unit_digits
 
 if TYPE_CHECKING:
     from rich.progress import Progress
@@ -94,7 +94,7 @@ def train(
             mixed_sensors=mixed_sensors,
         )
     if result is not None and result.trials:
-        u = PullDirection.parse(cfg.pull).unit
+        u = cfg.unit
         d = unit_digits(u)
         base = ", ".join(f"{b['what']} {b['rmse_n']:.{d}f} {u}" for b in result.baselines.values())
         console.print(
@@ -130,7 +130,7 @@ class _TrainingProgress:
 
     def __init__(self, bar: Progress, cfg: TrainConfig, folds: int, board: Any) -> None:
         self.bar, self.cfg, self.board = bar, cfg, board
-        self.unit = PullDirection.parse(cfg.pull).unit
+        self.unit = cfg.unit
         self.total = folds * cfg.epochs
         self.epochs_done = 0
         self.cache_task = bar.add_task(f"caching {cfg.input_size[0]}x{cfg.input_size[1]}", total=None)
@@ -266,6 +266,12 @@ def evaluate_wrench_cmd(
     data: Annotated[
         Path, typer.Option(help="A simulated dataset of z pulls: its unseen parts' grips are scored.")
     ],
+    run_lever_z: Annotated[
+        Path | None, typer.Option(help="The run trained with --pull z --target lever (with --run-lever-y).")
+    ] = None,
+    run_lever_y: Annotated[
+        Path | None, typer.Option(help="The run trained with --pull y --target lever (with --run-lever-z).")
+    ] = None,
     grips: Annotated[int, typer.Option(min=1, max=10000, help="Grips sampled from the unseen parts.")] = 100,
     directions: Annotated[int, typer.Option(min=4, max=400, help="Wrench directions per grip.")] = 20,
     centre_radius: Annotated[
@@ -292,10 +298,15 @@ def evaluate_wrench_cmd(
     from gripforce.deploy.wrench_eval import SOURCE_NAMES, evaluate_wrench, plot_ratios
 
     rule = WrenchRule(centre_radius_mm=centre_radius)
+    runs = {"y": run_y, "z": run, "twist": run_twist}
+    if (run_lever_z is None) != (run_lever_y is None):
+        raise GripforceError("--run-lever-z and --run-lever-y: the friction centre takes both")
+    if run_lever_z is not None and run_lever_y is not None:
+        runs |= {"lever_z": run_lever_z, "lever_y": run_lever_y}
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("grips", total=grips)
         out = evaluate_wrench(
-            {"y": run_y, "z": run, "twist": run_twist},
+            runs,
             data,
             rule,
             grips,
@@ -313,7 +324,9 @@ def evaluate_wrench_cmd(
         f"{out['grips']} grips of {', '.join(out['parts'])} ({out['split']}), {out['directions']} wrench "
         f"directions each; shape shrunk by {rule.shape_margin:.1%}, friction centre within "
         f"{rule.centre_radius_mm:g} mm of the axis (the true one lies beyond on {out['centres_outside']} "
-        "grips), "
+        "grips)"
+        + (", or within the levers' intervals (the runs and their levers)" if "lever_z" in runs else "")
+        + ", "
         f"M_c at least {rule.torque_radius_mm:g} mm x the mean pull\n"
         f"true centres on these grips: |(y_c, z_c)| 95th percentile {out['centre_p95_mm']:.2f} mm, 99th "
         f"{out['centre_p99_mm']:.2f} mm; M_c / mean pull 1st percentile {out['torque_radius_p1_mm']:.2f} mm, "
@@ -338,7 +351,7 @@ def evaluate_wrench_cmd(
             f"{s['nothing_share']:.1%}",
         )
     console.print(table)
-    table = Table(title="each capacity against the simulated truth, on the same grips")
+    table = Table(title="each capacity (and lever) against the simulated truth, on the same grips")
     for col in (
         "capacity",
         "true mean",
@@ -349,7 +362,7 @@ def evaluate_wrench_cmd(
     ):
         table.add_column(col)
     for name, c in out["components"].items():
-        d = 4 if c["unit"] == "N m" else 2
+        d = unit_digits(c["unit"])
         u = c["unit"]
         table.add_row(
             name,

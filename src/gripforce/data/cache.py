@@ -18,12 +18,14 @@ import numpy as np
 
 from gripforce.baselines import GripFeatures
 from gripforce.data.preprocess import resize_pair
+from gripforce.data.records import TrialRow
 from gripforce.data.relabel import check_labels as check_trial_labels
 from gripforce.data.store import Dataset
-from gripforce.labels import TrialStatus
+from gripforce.errors import DatasetError
+from gripforce.labels import LEVER_LABELS, LabelParams, TrialStatus, normalize, pull_lever
 from gripforce.wrench import PullDirection
 
-__all__ = ["PairCache", "build_cache", "CACHE_VERSION"]
+__all__ = ["PairCache", "build_cache", "target_rule", "CACHE_VERSION"]
 
 CACHE_VERSION = 2
 """Bumped when the cache's per-row record changes (2: grip force and surface for the baselines)."""
@@ -73,10 +75,12 @@ def build_cache(
     progress: Callable[[int, int], None] | None = None,
     check_labels: bool = True,
     pull: str = "z",
+    target: str = "capacity",
 ) -> PairCache:
     """The cache of ``ds`` at ``size`` (w, h), built if missing or stale: its ok trials along
     ``pull`` (a direction's canonical name; z, the paper's pull, by default), whose capacity a
-    run learns (``TrainConfig.pull``).
+    run learns (``TrainConfig.pull``); with ``target`` ``lever``, their levers instead
+    (:func:`lever_labels`), and only the trials whose log gives one.
 
     The trials' files are checked against the index's sha256 first, cache or no cache
     (:meth:`Dataset.check_files`, remembered per file), so a file changed after the cache was
@@ -91,18 +95,22 @@ def build_cache(
     fp = fingerprint[:16]
     folder = ds.root / "cache"
     part = PullDirection.parse(pull).key_part
-    along = f"-{part}" if part else ""
+    along = (f"-{part}" if part else "") + ("-lever" if target == "lever" else "")
     stem = f"pairs-{size[0]}x{size[1]}{along}-{fp}-v{CACHE_VERSION}"
     npy, meta_path = folder / f"{stem}.npy", folder / f"{stem}.json"
     if not (npy.is_file() and meta_path.is_file()):
         folder.mkdir(exist_ok=True)
         rows = ds.trials(status=TrialStatus.OK, pull=pull)
+        rule = target_rule(ds, pull, target)  # the twist's in N m, a lever's in mm
+        if target == "lever":
+            rows, labels, truths = lever_labels(ds, rows, rule)
+        else:
+            labels = [r.outcome.label for r in rows]
+            truths = [_clipped(r.outcome.true_slip_force_n, rule) for r in rows]
         tmp = folder / f".{stem}.{os.getpid()}.npy"
         arr = np.lib.format.open_memmap(
             tmp, mode="w+", dtype=np.uint8, shape=(len(rows), 2, size[1], size[0], 3)
         )
-        rule = ds.meta.rule(pull)  # the twist's in N m
-        scale = rule.scale_n
         for k, row in enumerate(rows):
             arr[k] = resize_pair(*ds.images(row.id), size)
             if progress is not None:
@@ -111,18 +119,13 @@ def build_cache(
         del arr
         meta = {
             "ids": [r.id for r in rows],
-            "labels": [r.outcome.label for r in rows],
+            "labels": labels,
             "theta": [r.grip.theta_deg for r in rows],
             "grip_force_n": [r.grip.grip_force_n for r in rows],
             "lateral": [r.grip.face == "lateral" for r in rows],
             "parts": [r.part for r in rows],
             "splits": [list(r.splits) for r in rows],
-            "true_labels": [
-                None
-                if r.outcome.true_slip_force_n is None
-                else min(max((r.outcome.true_slip_force_n - rule.f_min_n) / scale, 0.0), 1.0)
-                for r in rows
-            ],
+            "true_labels": truths,
         }
         meta_tmp = folder / f".{stem}.{os.getpid()}.json"
         meta_tmp.write_text(json.dumps(meta))
@@ -133,7 +136,7 @@ def build_cache(
             if (
                 old.name.startswith(prefix)
                 and not old.name.startswith(stem + ".")
-                and not old.name[len(prefix) :].startswith("pull")
+                and not old.name[len(prefix) :].startswith(("pull", "lever"))
             ):
                 old.unlink(missing_ok=True)
     meta = json.loads(meta_path.read_text())
@@ -150,3 +153,47 @@ def build_cache(
         fingerprint=fingerprint,
         size=size,
     )
+
+
+def target_rule(ds: Dataset, pull: str, target: str = "capacity") -> LabelParams:
+    """The rule that maps what a run along ``pull`` learns to its label scale: the dataset's rule
+    for the direction (:meth:`DatasetMeta.rule`), or :data:`~gripforce.labels.LEVER_LABELS`."""
+    return LEVER_LABELS if target == "lever" else ds.meta.rule(pull)
+
+
+def _clipped(value: float | None, rule: LabelParams) -> float | None:
+    return (
+        None
+        if value is None
+        else min(max(float(normalize(value, rule.f_min_n, rule.f_max_norm_n)), 0.0), 1.0)
+    )
+
+
+def lever_labels(
+    ds: Dataset, rows: list[TrialRow], rule: LabelParams = LEVER_LABELS
+) -> tuple[list[TrialRow], list[float], list[float | None]]:
+    """The trials of ``rows`` whose pull log gives a lever (:func:`gripforce.labels.pull_lever`
+    over the stick, up to the recorded slip time), each lever on ``rule``'s scale (clipped to
+    0..1), and its simulated truth there (``true_lever_mm``; None where unknown).
+
+    Raises:
+        DatasetError: none of ``rows`` gives a lever (logs recorded without the wrist's torque,
+            or a rig that logs none), naming the dataset.
+    """
+    kept, labels, truths = [], [], []
+    for r in rows:
+        log = ds.pull(r.id)
+        if log.m_x is None or r.outcome.t_slip_s is None:
+            continue
+        lever = pull_lever(log.t, log.f_z, log.m_x, r.outcome.t_slip_s)
+        if lever is None:
+            continue
+        kept.append(r)
+        labels.append(_clipped(lever, rule))
+        truths.append(_clipped(r.outcome.true_lever_mm, rule))
+    if rows and not kept:
+        raise DatasetError(
+            f"{ds.root}: none of its {len(rows)} labelled pulls logs the wrist's torque about the closing "
+            "axis, so none gives a lever (docs/campaign.md, 'The lever of a pull')"
+        )
+    return kept, labels, truths

@@ -107,8 +107,9 @@ FEATURES: dict[str, tuple[dict[str, Any], str]] = {
         "seed (-1 where none)",
     ),
     "trial.values": (
-        _vector("float64", "true_slip_force_n", "log_rate_hz"),
-        "simulated rig: the contact model's slip force (N); the log's recorded rate (Hz); NaN where none",
+        _vector("float64", "true_slip_force_n", "log_rate_hz", "true_lever_mm"),
+        "simulated rig: the contact model's slip force (N); the log's recorded rate (Hz); the contact "
+        "model's lever of the pull (mm; exports from before it hold the first two); NaN where none",
     ),
     "trial.splits": (_STR, "the splits it belongs to, comma-separated"),
     "trial.sensors": (_STR, "each jaw's sensor model, left,right (docs/sensors.md)"),
@@ -329,7 +330,9 @@ def _episode(ds: Dataset, row: TrialRow, buffer: dict[str, Any], fps: int) -> in
         "label.reason": o.reason,
         "label.fault": o.fault or "",
         "trial.ids": np.array([row.id, g.repeat, -1 if o.seed is None else o.seed], dtype=np.int64),
-        "trial.values": np.array([_none_nan(o.true_slip_force_n), _none_nan(log.rate_hz)]),
+        "trial.values": np.array(
+            [_none_nan(o.true_slip_force_n), _none_nan(log.rate_hz), _none_nan(o.true_lever_mm)]
+        ),
         "trial.splits": ",".join(row.splits),
         "trial.sensors": f"{ds.meta.sensors.left},{ds.meta.sensors.right}",
         # the stored PNGs by path: LeRobot embeds their bytes, unchanged, on every frame
@@ -591,7 +594,7 @@ def _read_episodes(
             state = np.asarray(chunk.column("observation.state").to_pylist(), dtype=np.float64)
             action = np.asarray(chunk.column("action").to_pylist(), dtype=np.float64).reshape(len(state), -1)
             ids = one.get("trial.ids", [0, 0, -1])
-            values = one.get("trial.values", [math.nan, math.nan])
+            values = [*one.get("trial.values", []), math.nan, math.nan, math.nan]  # older exports hold fewer
             m_x = np.asarray(chunk.column("pull.m_x_nm").to_pylist(), dtype=np.float64) if torque else None
             log = PullLog(
                 np.asarray(chunk.column("pull.t_s").to_pylist(), dtype=np.float64),
@@ -621,6 +624,7 @@ def _read_episodes(
                     one.get("label.fault") or None,
                     None if ids[2] < 0 else int(ids[2]),
                     _nan_none(values[0]),
+                    _nan_none(values[2]),
                 )
             except (ValueError, DatasetError) as exc:
                 raise DatasetError(f"{where}: {exc}") from None

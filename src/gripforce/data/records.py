@@ -85,6 +85,10 @@ class TrialOutcome:
     seed: int | None = None
     true_slip_force_n: float | None = None
     """Simulated rig only: the slip force of the contact model, for the label noise floor."""
+    true_lever_mm: float | None = None
+    """Simulated rig only, a pull along a translation: the contact model's lever of the pull's
+    resultant at slip (mm; what :func:`gripforce.labels.pull_lever` reads from the log), for a
+    lever run's noise floor."""
 
     def __post_init__(self) -> None:
         if (self.status is TrialStatus.OK) != (self.label is not None):

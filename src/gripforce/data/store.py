@@ -50,6 +50,10 @@ TRIALS = "trials"
 CHECKED = "cache/checked.sqlite"
 _CREATE_LEFTOVERS = (".writer.lock", f".{INDEX}.creating", f".{INDEX}.creating-wal", f".{INDEX}.creating-shm")
 FILES = ("left.png", "right.png", "pull.npz")
+OPTIONAL_COLUMNS = frozenset({"true_lever_mm"})
+"""Columns added within a schema version, since no reader of the layout without them misreads it:
+an index written before lacks them (its trials read them as None, and trials appended to it
+record none)."""
 """The files every trial that was pulled holds."""
 STREAM = "stream.npz"
 """The trial's tactile frame stream, where the campaign recorded one (schema version 3)."""
@@ -177,6 +181,9 @@ class Dataset:
         self._lock = lock
         self.schema_version = schema_version
         """The layout of this dataset's index (:data:`~gripforce.data.schema.READABLE_VERSIONS`)."""
+        self._optional = frozenset(r[1] for r in conn.execute("PRAGMA table_info(trials)")) & OPTIONAL_COLUMNS
+        """The optional columns this index has: an index written before one was added lacks it, and
+        reads it as unknown (None)."""
 
     # -- opening -------------------------------------------------------------------------------
 
@@ -404,9 +411,11 @@ class Dataset:
                 f"{where}: a pull along {grip.pull}: {self.root} is a schema version {self.schema_version} "
                 "dataset, which holds pulls along z only; record other directions into a new dataset"
             )
-        columns: dict[str, str | None] = {} if self.schema_version < 2 else {"pull": grip.pull}
+        columns: dict[str, str | float | None] = {} if self.schema_version < 2 else {"pull": grip.pull}
         if self.schema_version >= 3:
             columns["stream_sha256"] = None  # set below, once the stream's bytes are hashed
+        if "true_lever_mm" in self._optional:
+            columns["true_lever_mm"] = outcome.true_lever_mm
 
         tmp = self.root / TRIALS / f".tmp-{uuid.uuid4().hex}"
         tmp.mkdir()
@@ -578,6 +587,7 @@ class Dataset:
             fault=r["fault"],
             seed=r["seed"],
             true_slip_force_n=r["true_slip_force_n"],
+            true_lever_mm=r["true_lever_mm"] if "true_lever_mm" in self._optional else None,
         )
         present = r.keys()  # a version 1 or 2 index has no stream column
         files = {name: r[col] for name, col in _HASH_COLUMNS.items() if col in present and r[col] is not None}

@@ -10,10 +10,11 @@ from pydantic import Field
 
 from gripforce.config import ConfigModel, within
 from gripforce.deploy.predictor import InputError, Prediction
+from gripforce.errors import GripforceError
 from gripforce.metrics import SAFETY_MARGIN_N, safety_margin
 from gripforce.wrench import PullDirection, unit_digits
 
-__all__ = ["DecisionRule", "Decision", "decide", "safe_force", "answer"]
+__all__ = ["check_capacity", "DecisionRule", "Decision", "decide", "safe_force", "answer"]
 
 
 class DecisionRule(ConfigModel):
@@ -52,12 +53,28 @@ class Decision:
         return asdict(self)
 
 
+def check_capacity(pred: Prediction) -> None:
+    """A decision on a required force needs a capacity.
+
+    Raises:
+        GripforceError: ``pred`` is a lever run's (``TrainConfig.target: lever``).
+    """
+    if pred.target == "lever":
+        raise GripforceError(
+            f"a lever run predicts where the {pred.pull} pull's resistance acts ({pred.force_n:+.2f} mm), "
+            "not a capacity: alone it decides nothing; give it to the wrench decision (predict --wrench with "
+            "--run-lever-z and --run-lever-y)"
+        )
+
+
 def decide(pred: Prediction, required_force_n: float, rule: DecisionRule | None = None) -> Decision:
     """PROCEED if ``lower - margin >= required`` and the members agree; REGRIP otherwise.
 
     Raises:
         InputError: ``required_force_n`` is not a finite number >= 0.
+        GripforceError: ``pred`` is a lever's (:func:`check_capacity`).
     """
+    check_capacity(pred)
     u = PullDirection.parse(pred.pull).unit
     rule = rule or DecisionRule.for_unit(u)
     if not (
@@ -100,7 +117,9 @@ def safe_force(pred: Prediction, rule: DecisionRule | None = None) -> float:
 
 def answer(pred: Prediction, rule: DecisionRule, required_force_n: float | None = None) -> dict[str, Any]:
     """What ``gripforce predict --json`` and the service return, the safe force first: a
-    robot that reads one number should read that one, not the point estimate."""
+    robot that reads one number should read that one, not the point estimate (a lever run's
+    prediction is refused, :func:`check_capacity`)."""
+    check_capacity(pred)
     out: dict[str, Any] = {
         "safe_force_n": safe_force(pred, rule),
         "unit": PullDirection.parse(pred.pull).unit,

@@ -77,6 +77,9 @@ class Prediction:
     members' force as it is (``force_n`` and the interval are then the uncalibrated ones)."""
     pull: str = "z"
     """The pull direction the force is along (the run's ``TrainConfig.pull``; z, the paper's)."""
+    target: str = "capacity"
+    """What the run predicts (``TrainConfig.target``): the capacity, or for ``lever`` the
+    pull's lever, whose ``force_n`` and interval are then in mm."""
 
     @property
     def calibrated(self) -> bool:
@@ -134,6 +137,8 @@ class Predictor:
         """Each jaw's sensor model the run was trained on."""
         self.pull = folder.record.pull
         """The pull direction whose capacity the run predicts (z: the paper's pull)."""
+        self.target = folder.record.target
+        """What it predicts of that pull: its capacity, or its lever (mm)."""
         self._feed = onnx_feeder(runner) if backend.startswith("onnx") else None
         labels = LabelParams.model_validate(info["labels"])
         self.scale, self.offset = labels.scale_n, labels.f_min_n
@@ -361,6 +366,7 @@ class Predictor:
                 self.backend,
                 part,
                 pull=self.pull,
+                target=self.target,
             )
         half = calibrated_half_width(mean, spread, self.cv_precision_n, cal.scale, cal.scale_sd, self.k_sigma)
         mean, out = cal.scale * mean, cal.scale * out
@@ -376,6 +382,7 @@ class Predictor:
             part,
             {"scale": cal.scale, "scale_sd": cal.scale_sd, "pulls": cal.pulls},
             pull=self.pull,
+            target=self.target,
         )
 
     def describe(self) -> dict[str, Any]:
@@ -388,6 +395,7 @@ class Predictor:
             "grip_force": self.grip_force,
             "surface": self.surface,
             "pull": self.pull,
+            "target": self.target,
             "members": self.members,
             "backend": self.backend,
             "variant": self.variant,

@@ -87,7 +87,7 @@ def export_int8(run: Path, progress: Callable[[str], None] | None = None) -> tup
         size = tuple(info["preprocess"]["input_size"])
         say("the calibration frames")
         with Dataset.open(Path(record.dataset)) as ds:
-            cache = build_cache(ds, size, pull=record.pull)  # type: ignore[arg-type]
+            cache = build_cache(ds, size, pull=record.pull, target=record.target)  # type: ignore[arg-type]
         if cache.fingerprint != record.data_fingerprint:
             raise GripforceError(
                 f"{record.dataset}: changed since {folder.root} was trained on it (its fingerprint differs); "

@@ -514,6 +514,11 @@ def create_app(
     ``monitor_model``: the learned monitor's model there (default the one gripforce ships).
     ``wrench``: the three capacity runs (``predictor`` among them, as z), which route
     /v1/predict/wrench under ``wrench_rule``."""
+    if predictor.target == "lever":
+        raise GripforceError(
+            f"{predictor.run}: a lever run (target lever) decides nothing alone; serve the z capacity's run "
+            "and give the lever runs with --run-lever-z and --run-lever-y"
+        )
     if wrench is not None and wrench.frame_size != predictor.frame_size:
         raise GripforceError(
             f"the wrench runs take {wrench.frame_size[0]}x{wrench.frame_size[1]} px frames, the served run "

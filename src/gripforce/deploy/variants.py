@@ -248,7 +248,7 @@ def check_variant(
     import onnx
 
     from gripforce.baselines import design_matrix
-    from gripforce.data.cache import build_cache
+    from gripforce.data.cache import build_cache, target_rule
     from gripforce.data.preprocess import PreprocessSpec
     from gripforce.data.store import Dataset
     from gripforce.training.trainer import predict_rows, resolve_device
@@ -270,13 +270,15 @@ def check_variant(
     say = progress or (lambda what: None)
     with Dataset.open(data) as ds:
         say("caching the frames")
-        cache = build_cache(ds, tuple(spec.input_size), pull=folder.record.pull)
+        cache = build_cache(ds, tuple(spec.input_size), pull=folder.record.pull, target=folder.record.target)
         v_cache = (
             cache
             if v_spec.input_size == spec.input_size
-            else build_cache(ds, tuple(v_spec.input_size), pull=folder.record.pull)
+            else build_cache(
+                ds, tuple(v_spec.input_size), pull=folder.record.pull, target=folder.record.target
+            )
         )
-        label_scale = ds.meta.rule(folder.record.pull).scale_n
+        label_scale = target_rule(ds, folder.record.pull, folder.record.target).scale_n
     rows = cache.rows("validation")
     if rows.size == 0:
         raise GripforceError(f"{data}: no trial of split 'validation': a variant is checked on unseen parts")

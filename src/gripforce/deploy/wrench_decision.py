@@ -9,7 +9,10 @@ by the shape's own largest overestimate:
 
     PROCEED  iff  (1 + shape_margin) * max over centres c on the disc  load_c(w)  <=  1
 
-No model predicts the friction centre (y_c, z_c) yet, so it is taken as unknown within
+The friction centre (y_c, z_c) decides as well: a contact off the closing axis turns under a
+load through it. Given two lever runs (``train --target lever``, along z and along y), the
+centre lies within the box of their intervals, y_c = lever_z and z_c = -lever_y, and the worst
+of :data:`BOX` x :data:`BOX` centres over it decides. Without them it is taken as unknown within
 ``centre_radius_mm`` of the closing axis, and the worst centre decides (:data:`RIM` centres on
 the disc's rim, :data:`RIM` // 3 on half its radius, and the axis). At each centre the torque
 the contact carries about it, M_c, follows from M_x (``ApproxLimitSurface.from_pulls``), at
@@ -39,6 +42,8 @@ from gripforce.wrench import (
 )
 
 __all__ = [
+    "BOX",
+    "LEVERS",
     "RIM",
     "COMPONENTS",
     "CapacityPrediction",
@@ -54,8 +59,15 @@ __all__ = [
 COMPONENTS: tuple[str, ...] = ("y", "z", "twist")
 """The capacities a wrench decision needs, by the pull direction of the run that predicts each."""
 
+LEVERS: tuple[str, ...] = ("lever_z", "lever_y")
+"""The optional lever runs of a wrench decision, by their key: the z pull's (y_c) and the y
+pull's (-z_c), each trained with ``--target lever``."""
+
 RIM = 24
 """Centres on the disc's rim the worst case is taken over."""
+
+BOX = 5
+"""Centres along each side of the levers' box the worst case is taken over (a BOX x BOX grid)."""
 
 
 class WrenchRule(ConfigModel):
@@ -83,10 +95,18 @@ class WrenchRule(ConfigModel):
     max_spread_nm: within(0, 100) = Field(
         0.03, description="Regrip whenever the twist run's fold models disagree by more (std), N m."
     )
+    max_spread_mm: within(0, 20) = Field(
+        2.0, description="Regrip whenever a lever run's fold models disagree by more (std), mm."
+    )
 
-    def centres(self) -> np.ndarray:
-        """The centres (y_c, z_c) the worst case is taken over, mm: (:data:`RIM` + :data:`RIM` // 3
-        + 1, 2), or the axis alone for a radius of 0."""
+    def centres(self, box: tuple[tuple[float, float], tuple[float, float]] | None = None) -> np.ndarray:
+        """The centres (y_c, z_c) the worst case is taken over, mm. With ``box`` (the levers'
+        ranges of y_c and of z_c), a :data:`BOX` x :data:`BOX` grid over it; else the disc of
+        ``centre_radius_mm``: (:data:`RIM` + :data:`RIM` // 3 + 1, 2), the axis alone for a
+        radius of 0."""
+        if box is not None:
+            ys, zs = (np.linspace(lo, hi, BOX) for lo, hi in box)
+            return np.stack(np.meshgrid(ys, zs, indexing="ij"), axis=-1).reshape(-1, 2)
         r = self.centre_radius_mm
         if r == 0:
             return np.zeros((1, 2))
@@ -103,18 +123,31 @@ class WrenchRule(ConfigModel):
 
 @dataclass(frozen=True)
 class CapacityPrediction:
-    """One grip's three capacities, each its run's prediction."""
+    """One grip's three capacities, each its run's prediction, and its levers where lever runs
+    predict them (their ``force_n`` and interval are in mm)."""
 
     y: Prediction
     z: Prediction
     twist: Prediction
+    lever_z: Prediction | None = None
+    """The z pull's lever: the friction centre's y_c, mm."""
+    lever_y: Prediction | None = None
+    """The y pull's lever: minus the friction centre's z_c, mm."""
 
     def lower(self) -> tuple[float, float, float]:
         """The interval's lower ends (F_y N, F_z N, M_x N m)."""
         return (self.y.lower_n, self.z.lower_n, self.twist.lower_n)
 
+    def centre_box(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        """Where the levers' intervals put the friction centre: ((y_c low, high), (z_c low,
+        high)), mm; None without lever runs."""
+        if self.lever_z is None or self.lever_y is None:
+            return None
+        return (self.lever_z.lower_n, self.lever_z.upper_n), (-self.lever_y.upper_n, -self.lever_y.lower_n)
+
     def to_dict(self) -> dict[str, Any]:
-        return {name: getattr(self, name).to_dict() for name in COMPONENTS}
+        names = COMPONENTS + tuple(k for k in LEVERS if getattr(self, k) is not None)
+        return {name: getattr(self, name).to_dict() for name in names}
 
 
 def parse_wrench(values: Any, name: str = "wrench") -> tuple[float, float, float]:
@@ -140,14 +173,17 @@ def parse_wrench(values: Any, name: str = "wrench") -> tuple[float, float, float
 
 
 def safe_surfaces(
-    capacities: tuple[float, float, float], rule: WrenchRule
+    capacities: tuple[float, float, float],
+    rule: WrenchRule,
+    box: tuple[tuple[float, float], tuple[float, float]] | None = None,
 ) -> tuple[np.ndarray, list[ApproxLimitSurface | None]]:
-    """The closed shape through ``capacities`` (F_y N, F_z N, M_x N m) at each centre of the
-    rule's disc, M_c at least the rule's floor; None at a centre where, with no floor, M_x is no
-    more than the centre's slides make a twist about the axis. Returns (centres, shapes)."""
+    """The closed shape through ``capacities`` (F_y N, F_z N, M_x N m) at each centre the worst
+    case is taken over (:meth:`WrenchRule.centres`: the levers' ``box``, else the rule's disc),
+    M_c at least the rule's floor; None at a centre where, with no floor, M_x is no more than the
+    centre's slides make a twist about the axis. Returns (centres, shapes)."""
     f_y, f_z, m_x = capacities
     floor = rule.torque_radius_mm * 0.5 * (f_y + f_z) / 1000.0
-    centres = rule.centres()
+    centres = rule.centres(box)
     shapes: list[ApproxLimitSurface | None] = []
     for y_c, z_c in centres:
         try:
@@ -213,19 +249,28 @@ def decide_wrench(
             "REGRIP", w, load, 1.0 - load, 1.0 / load if load > 0 else math.inf, low, centre, reason
         )
 
+    box = caps.centre_box()
     for name, pred, limit, unit in (
         ("y", caps.y, rule.max_spread_n, "N"),
         ("z", caps.z, rule.max_spread_n, "N"),
         ("twist", caps.twist, rule.max_spread_nm, "N m"),
+        ("z lever", caps.lever_z, rule.max_spread_mm, "mm"),
+        ("y lever", caps.lever_y, rule.max_spread_mm, "mm"),
     ):
-        if pred.spread_n > limit:
+        if pred is not None and pred.spread_n > limit:
             return regrip(
                 f"the {name} run's fold models disagree: spread {pred.spread_n:.4g} {unit} > {limit:g} {unit}"
             )
     for label, value, unit in zip(("F_y", "F_z", "M_x"), low, ("N", "N", "N m"), strict=True):
         if not value > 0:
             return regrip(f"{label}'s interval reaches {value:.4g} {unit}: no capacity is assured")
-    centres, shapes = safe_surfaces(low, rule)
+    centres, shapes = safe_surfaces(low, rule, box)
+    within = (
+        f"within {rule.centre_radius_mm:g} mm of the axis"
+        if box is None
+        else f"within the levers' intervals (y_c {box[0][0]:+.1f}..{box[0][1]:+.1f}, z_c "
+        f"{box[1][0]:+.1f}..{box[1][1]:+.1f} mm)"
+    )
     worst, at = 0.0, None
     for (y_c, z_c), shape in zip(centres, shapes, strict=True):
         load = math.inf if shape is None else float(shape.load(np.asarray(w)))
@@ -236,8 +281,7 @@ def decide_wrench(
     if not math.isfinite(worst):
         assert at is not None
         return regrip(
-            f"at the friction centre ({at[0]:+.1f}, {at[1]:+.1f}) mm, within {rule.centre_radius_mm:g} mm of "
-            "the axis, "
+            f"at the friction centre ({at[0]:+.1f}, {at[1]:+.1f}) mm, {within}, "
             f"M_x's lower end {low[2]:.4f} N m is no more than the slides of F_y {low[0]:.2f} N and F_z "
             f"{low[1]:.2f} N about it: no torque about it is assured",
             centre=at,
@@ -250,7 +294,7 @@ def decide_wrench(
         f"load {load:.3f} {'<=' if inside else '>'} 1 on the shape through the lower ends F_y {low[0]:.2f} "
         f"N, F_z {low[1]:.2f} N, M_x {low[2]:.4f} N m (n = {rule.exponent:g}, shrunk by "
         f"{rule.shape_margin:.1%}, "
-        f"worst centre ({at[0]:+.1f}, {at[1]:+.1f}) mm within {rule.centre_radius_mm:g} mm of the axis, "
+        f"worst centre ({at[0]:+.1f}, {at[1]:+.1f}) mm {within}, "
         f"M_c at least {rule.torque_radius_mm:g} mm x the mean pull)"
     )
     return WrenchDecision("PROCEED" if inside else "REGRIP", w, load, margin, scale, low, at, reason)
@@ -271,19 +315,32 @@ def wrench_answer(
 
 
 class WrenchPredictor:
-    """The three capacity runs of one sensor and frame size, loaded together; :meth:`predict`
-    gives one grip's :class:`CapacityPrediction` from one image pair."""
+    """The three capacity runs of one sensor and frame size, and optionally the two lever runs,
+    loaded together; :meth:`predict` gives one grip's :class:`CapacityPrediction` from one image
+    pair."""
 
     def __init__(self, predictors: Mapping[str, Predictor]) -> None:
         self.predictors = dict(predictors)
         for name in COMPONENTS:
             if name not in self.predictors:
                 raise GripforceError(f"wrench decision: no run for the {name} capacity")
+        unknown = set(self.predictors) - set(COMPONENTS) - set(LEVERS)
+        if unknown:
+            raise GripforceError(f"wrench decision: {sorted(unknown)}: runs are keyed {COMPONENTS + LEVERS}")
+        levers = [k for k in LEVERS if k in self.predictors]
+        if levers and len(levers) != len(LEVERS):
+            raise GripforceError(
+                f"wrench decision: a lever run along {levers[0].removeprefix('lever_')} alone; the friction "
+                "centre takes both (the z pull's lever and the y pull's)"
+            )
         for name, p in self.predictors.items():
-            if p.pull != name:
+            pull, target = (name.removeprefix("lever_"), "lever") if name in LEVERS else (name, "capacity")
+            if (p.pull, p.target) != (pull, target):
+                wanted = pull if p.target == target else f"the {target} along {pull}"
+                flags = f"--pull {pull}" + (" --target lever" if target == "lever" else "")
                 raise GripforceError(
-                    f"{p.run}: learned the capacity along {p.pull}, not {name}; give the run trained with "
-                    f"--pull {name}"
+                    f"{p.run}: learned the {p.target} along {p.pull}, not {wanted}; give the run trained "
+                    f"with {flags}"
                 )
         z = self.predictors["z"]
         for p in self.predictors.values():
@@ -303,7 +360,8 @@ class WrenchPredictor:
         variant: str = "auto",
         force: bool = False,
     ) -> WrenchPredictor:
-        """Each of ``runs`` (``{"y": ..., "z": ..., "twist": ...}``) as a :class:`Predictor`."""
+        """Each of ``runs`` (``{"y": ..., "z": ..., "twist": ...}``, and optionally ``"lever_z"``
+        and ``"lever_y"``) as a :class:`Predictor`."""
         return cls(
             {name: Predictor.load(path, backend, variant=variant, force=force) for name, path in runs.items()}
         )
@@ -330,7 +388,7 @@ class WrenchPredictor:
             if value is not None and not any(takes[key](p) for p in self.predictors.values()):
                 raise InputError(f"{key} = {value!r}: none of the three runs takes it; leave it out")
         out = {}
-        for name in COMPONENTS:
+        for name in self.predictors:
             p = self.predictors[name]
             mine = {k: (v if takes[k](p) else None) for k, v in given.items()}
             out[name] = p.predict(left, right, part=part, sensor=sensor, **mine)

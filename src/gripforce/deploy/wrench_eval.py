@@ -9,7 +9,9 @@ intercept beyond the true one is a wrench the decision would PROCEED with and th
 carry. The same rule is scored on capacities from four sources, on the same grips and
 directions: the three runs; the training mean and a line in F_G per component (each with
 its interval, 2 times its residual's std on the training trials of the run's dataset); and
-the true capacities (the rule's own cost, no model error).
+the true capacities (the rule's own cost, no model error). Given the two lever runs, two more:
+the three runs with the centre in the levers' intervals, and the true capacities at the true
+centre (the shape's own cost).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from gripforce.baselines import GripFeatures, fit_predict
-from gripforce.deploy.wrench_decision import COMPONENTS, WrenchPredictor, WrenchRule, safe_surfaces
+from gripforce.deploy.wrench_decision import COMPONENTS, LEVERS, WrenchPredictor, WrenchRule, safe_surfaces
 from gripforce.errors import GripforceError
 from gripforce.metrics import INTERVAL_K_SIGMA
 from gripforce.runs import Run
@@ -33,16 +35,21 @@ __all__ = ["SOURCE_NAMES", "SOURCES", "WrenchScore", "evaluate_wrench", "plot_ra
 
 SOURCE_NAMES = {
     "models": "the three runs",
+    "models_levers": "the runs and their levers",
     "constant": "the training mean",
     "fg_line": "a line in F_G",
     "truth": "the true capacities",
+    "truth_centre": "and the true centre",
 }
-"""Where the capacities come from, in the order the table shows them, and how tables and plots
-name each."""
+"""Where the capacities (and the centre) come from, in the order the table shows them, and how
+tables and plots name each."""
 
 SOURCES: tuple[str, ...] = tuple(SOURCE_NAMES)
 
-_UNITS = {"y": "N", "z": "N", "twist": "N m"}
+LEVER_SOURCES = ("models_levers", "truth_centre")
+"""The sources scored only where lever runs are given."""
+
+_UNITS = {"y": "N", "z": "N", "twist": "N m", "lever_z": "mm", "lever_y": "mm"}
 
 
 @dataclass(frozen=True)
@@ -61,13 +68,18 @@ class WrenchScore:
     centre where no torque is assured)."""
 
 
-def safe_intercepts(low: tuple[float, float, float], rule: WrenchRule, wrenches: np.ndarray) -> np.ndarray:
+def safe_intercepts(
+    low: tuple[float, float, float],
+    rule: WrenchRule,
+    wrenches: np.ndarray,
+    box: tuple[tuple[float, float], tuple[float, float]] | None = None,
+) -> np.ndarray:
     """How many times each of ``wrenches`` (D, 3; N, N, N m) the rule would still PROCEED with,
-    on capacities whose lower ends are ``low``: 1 / ((1 + shape_margin) max over centres load),
-    0 where it permits nothing."""
+    on capacities whose lower ends are ``low`` and the centre in ``box`` (else the rule's disc):
+    1 / ((1 + shape_margin) max over centres load), 0 where it permits nothing."""
     if not all(v > 0 for v in low):
         return np.zeros(len(wrenches))
-    _, shapes = safe_surfaces(low, rule)
+    _, shapes = safe_surfaces(low, rule, box)
     if any(s is None for s in shapes):
         return np.zeros(len(wrenches))
     worst = np.max([s.load(wrenches) for s in shapes if s is not None], axis=0)
@@ -75,7 +87,8 @@ def safe_intercepts(low: tuple[float, float, float], rule: WrenchRule, wrenches:
 
 
 def _training_labels(run: Path) -> tuple[GripFeatures, np.ndarray]:
-    """The run's own dataset's labelled training trials along its direction: features and F_max."""
+    """The run's own dataset's labelled training trials along its direction: features and F_max
+    (a lever run's: the levers its logs give, mm)."""
     from gripforce.data.store import Dataset
 
     folder = Run.open(run)
@@ -85,6 +98,12 @@ def _training_labels(run: Path) -> tuple[GripFeatures, np.ndarray]:
         rows = [
             r for r in ds.trials(status="ok", split=split, pull=record.pull) if r.outcome.f_max_n is not None
         ]
+        if record.target == "lever":
+            levers = [_lever(ds, r) for r in rows]
+            rows = [r for r, v in zip(rows, levers, strict=True) if v is not None]
+            y = np.array([v for v in levers if v is not None], dtype=np.float64)
+        else:
+            y = np.array([r.outcome.f_max_n for r in rows], dtype=np.float64)
     if not rows:
         raise GripforceError(f"{run}: its dataset {record.dataset} has no labelled training trials left")
     x = GripFeatures(
@@ -92,12 +111,23 @@ def _training_labels(run: Path) -> tuple[GripFeatures, np.ndarray]:
         np.array([r.grip.face == "lateral" for r in rows]),
         np.array([r.grip.theta_deg for r in rows]),
     )
-    return x, np.array([r.outcome.f_max_n for r in rows], dtype=np.float64)
+    return x, y
 
 
-def _noise_floor(run: Path, data: Path, rows: list[Any], pull: str) -> float | None:
+def _lever(ds: Any, row: Any) -> float | None:
+    """The lever a trial's pull log gives, mm (None where it gives none)."""
+    from gripforce.labels import pull_lever
+
+    log = ds.pull(row.id)
+    if log.m_x is None or row.outcome.t_slip_s is None:
+        return None
+    return pull_lever(log.t, log.f_z, log.m_x, row.outcome.t_slip_s)
+
+
+def _noise_floor(run: Path, data: Path, rows: list[Any], pull: str, lever: bool = False) -> float | None:
     """The label's RMSE against the simulated truth on the same grips pulled along ``pull``,
-    found in ``data`` or else in the run's own dataset (None where neither holds them labelled)."""
+    found in ``data`` or else in the run's own dataset (None where neither holds them labelled);
+    with ``lever``, the logs' levers against the contact's (``true_lever_mm``)."""
     from contextlib import ExitStack
     from dataclasses import replace
 
@@ -112,10 +142,15 @@ def _noise_floor(run: Path, data: Path, rows: list[Any], pull: str) -> float | N
             key = replace(r.grip, pull=pull).key
             for ds in sources:
                 try:
-                    o = ds.trial_of_key(key).outcome
+                    row = ds.trial_of_key(key)
                 except DatasetError:
                     continue
-                if o.f_max_n is not None and o.true_slip_force_n is not None and o.label is not None:
+                o = row.outcome
+                if lever:
+                    read = _lever(ds, row) if o.label is not None else None
+                    if read is not None and o.true_lever_mm is not None:
+                        errors.append(read - o.true_lever_mm)
+                elif o.f_max_n is not None and o.true_slip_force_n is not None and o.label is not None:
                     errors.append(o.f_max_n - o.true_slip_force_n)
                 break
     return float(np.sqrt(np.mean(np.square(errors)))) if errors else None
@@ -139,8 +174,9 @@ def evaluate_wrench(
     split: str = "validation",
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
-    """Score the wrench decision of the three ``runs`` on ``grips`` sampled grips of ``data``'s
-    ``split`` (a simulated dataset: its campaign is rebuilt to integrate each grip's surface)."""
+    """Score the wrench decision of the three ``runs`` (and the two lever runs, where ``runs``
+    holds them) on ``grips`` sampled grips of ``data``'s ``split`` (a simulated dataset: its
+    campaign is rebuilt to integrate each grip's surface)."""
     from gripforce.data.store import Dataset
     from gripforce.experiment.open_rig import sim_world
     from gripforce.rig.base import GripPoseCommand
@@ -163,7 +199,10 @@ def evaluate_wrench(
             f"{wp.frame_size[0]}x{wp.frame_size[1]} px"
         )
     world = sim_world(campaign_of(meta, data))
-    train = {name: _training_labels(Path(runs[name])) for name in COMPONENTS}
+    levers = all(k in runs for k in LEVERS)
+    sources = [s for s in SOURCES if levers or s not in LEVER_SOURCES]
+    names = COMPONENTS + (LEVERS if levers else ())
+    train = {name: _training_labels(Path(runs[name])) for name in names}
     at = GripFeatures(
         np.array([r.grip.grip_force_n for r in rows]),
         np.array([r.grip.face == "lateral" for r in rows]),
@@ -174,7 +213,7 @@ def evaluate_wrench(
         for b in ("constant", "fg_line")
     }
     sphere = fibonacci_sphere(directions)
-    ratios: dict[str, list[np.ndarray]] = {s: [] for s in SOURCES}
+    ratios: dict[str, list[np.ndarray]] = {s: [] for s in sources}
     truth_caps, model_caps, parts, centres, torque_radii = [], [], [], [], []
     for k, r in enumerate(rows):
         g = r.grip
@@ -200,21 +239,25 @@ def evaluate_wrench(
         true_s = np.array([ls.intercept(d) for d in dirs])  # along unit (N, N, N mm) directions
         unit_nm = dirs / np.linalg.norm(dirs, axis=1, keepdims=True) * np.array([1.0, 1.0, 1e-3])
         pred = wp.predict(*images[r.id], **_grip_inputs(wp, r))
+        true_caps = (caps.f_y_n, caps.f_z_n, caps.m_x_nm)
         lows = {
-            "models": pred.lower(),
-            "constant": tuple(base_low["constant"][k]),
-            "fg_line": tuple(base_low["fg_line"][k]),
-            "truth": (caps.f_y_n, caps.f_z_n, caps.m_x_nm),
+            "models": (pred.lower(), None),
+            "models_levers": (pred.lower(), pred.centre_box()),
+            "constant": (tuple(base_low["constant"][k]), None),
+            "fg_line": (tuple(base_low["fg_line"][k]), None),
+            "truth": (true_caps, None),
+            "truth_centre": (true_caps, ((y_c, y_c), (z_c, z_c))),
         }
-        for source, low in lows.items():  # both intercepts in multiples of the same wrench unit_nm
-            ratios[source].append(safe_intercepts(low, rule, unit_nm) / true_s)
-        truth_caps.append((caps.f_y_n, caps.f_z_n, caps.m_x_nm))
-        model_caps.append(tuple(getattr(pred, name).force_n for name in COMPONENTS))
+        for source in sources:  # both intercepts in multiples of the same wrench unit_nm
+            low, box = lows[source]
+            ratios[source].append(safe_intercepts(low, rule, unit_nm, box) / true_s)
+        truth_caps.append(true_caps + ((y_c, -z_c) if levers else ()))
+        model_caps.append(tuple(getattr(pred, name).force_n for name in names))
         parts.append(g.part)
         if progress:
             progress(k + 1, len(rows))
     scores = []
-    for source in SOURCES:
+    for source in sources:
         rr = np.stack(ratios[source])  # (grips, directions)
         scores.append(
             WrenchScore(
@@ -227,7 +270,7 @@ def evaluate_wrench(
         )
     t, m = np.array(truth_caps), np.array(model_caps)
     components = {}
-    for j, name in enumerate(COMPONENTS):
+    for j, name in enumerate(names):
         x, y = train[name]
         components[name] = {
             "unit": _UNITS[name],
@@ -235,11 +278,14 @@ def evaluate_wrench(
             "rmse_constant": float(np.sqrt(np.mean((fit_predict("constant", x, y, at) - t[:, j]) ** 2))),
             "rmse_fg_line": float(np.sqrt(np.mean((fit_predict("fg_line", x, y, at) - t[:, j]) ** 2))),
             "truth_mean": float(t[:, j].mean()),
-            "noise_floor": _noise_floor(Path(runs[name]), data, rows, name),
+            "noise_floor": _noise_floor(
+                Path(runs[name]), data, rows, name.removeprefix("lever_"), lever=name in LEVERS
+            ),
         }
     return {
         "data": str(data),
-        "runs": {name: str(runs[name]) for name in COMPONENTS},
+        "runs": {name: str(runs[name]) for name in names},
+        "sources": sources,
         "split": split,
         "grips": len(rows),
         "parts": sorted(set(parts)),
@@ -251,7 +297,7 @@ def evaluate_wrench(
         "torque_radius_p1_mm": float(np.percentile(torque_radii, 1)),
         "torque_radius_p50_mm": float(np.median(torque_radii)),
         "scores": [asdict(s) for s in scores],
-        "ratios": {source: np.stack(ratios[source]).tolist() for source in SOURCES},
+        "ratios": {source: np.stack(ratios[source]).tolist() for source in sources},
         "components": components,
     }
 
@@ -276,13 +322,14 @@ def plot_ratios(result: dict[str, Any], out: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for source in SOURCES:
+    shown = list(result["ratios"])
+    for source in shown:
         r = np.sort(np.ravel(result["ratios"][source]))
         ax.step(r, np.arange(1, r.size + 1) / r.size, where="post", label=SOURCE_NAMES[source])
     ax.axvline(1.0, color="k", lw=1.0, ls="--", label="the true limit surface")
     ax.set_xlabel("safe intercept / true intercept along the wrench direction")
     ax.set_ylabel("share of grips and directions at most x")
-    ax.set_xlim(0.0, max(1.2, min(3.0, max(np.max(result["ratios"][s]) for s in SOURCES) * 1.05)))
+    ax.set_xlim(0.0, max(1.2, min(3.0, max(np.max(result["ratios"][s]) for s in shown) * 1.05)))
     ax.set_title(
         f"the wrench decision on {result['grips']} grips ({result['split']}), "
         f"{result['directions']} directions each"

@@ -42,7 +42,16 @@ def part_pulls(
     run: Run, data: Path, parts: list[str] | None = None, device: str = "auto"
 ) -> dict[str, PartPulls]:
     """The pulls of ``parts`` (default: every part of split 'validation') in ``data``, in trial
-    id order, each predicted by the mean of the run's fold models."""
+    id order, each predicted by the mean of the run's fold models.
+
+    Raises:
+        GripforceError: a lever run (a part's calibration scales a capacity; a lever is a length).
+    """
+    if run.record.target == "lever":
+        raise GripforceError(
+            f"{run.root}: a lever run (target lever); a part's calibration scales a capacity, not where "
+            "it acts"
+        )
     models, infos = run.load_models()
     spec = PreprocessSpec.model_validate(infos[0]["preprocess"])
     labels = LabelParams.model_validate(infos[0]["labels"])

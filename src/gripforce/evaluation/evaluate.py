@@ -22,6 +22,7 @@ from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
 from gripforce.errors import GripforceError
 from gripforce.labels import LabelParams
+from gripforce.legacy import RUN_CONFIG_ADDED
 from gripforce.metrics import (
     INTERVAL_K_SIGMA,
     SAFETY_MARGIN_N,
@@ -45,7 +46,7 @@ from gripforce.runs.results import (
     SplitResult,
 )
 from gripforce.training.trainer import predict_rows, resolve_device
-from gripforce.wrench import PullDirection
+from gripforce.wrench import quantity_unit
 
 __all__ = ["Evaluation", "Split", "coverage", "evaluate_run", "summarize"]
 
@@ -90,8 +91,9 @@ class Evaluation:
 
     @property
     def unit(self) -> str:
-        """The unit of its forces: N, or N m for a run on the twist."""
-        return PullDirection.parse(self.info["config"].get("pull", "z")).unit
+        """The unit of its forces: N, N m for a run on the twist, mm for a lever run."""
+        cfg = {**RUN_CONFIG_ADDED, **self.info["config"]}
+        return quantity_unit(cfg["pull"], cfg["target"])
 
     @property
     def model_name(self) -> str:
@@ -139,7 +141,13 @@ def evaluate_run(
                 f"{data}: recorded with {describe_jaws(meta.sensors.model_dump())}, but {run} was trained on "
                 f"{describe_jaws(folder.record.jaw_sensors)}: a model scores only frames of its own sensor"
             )
-        cache = build_cache(ds, tuple(spec.input_size), check_labels=check_labels, pull=folder.record.pull)
+        cache = build_cache(
+            ds,
+            tuple(spec.input_size),
+            check_labels=check_labels,
+            pull=folder.record.pull,
+            target=folder.record.target,
+        )
     step("predicting the held-out folds")
     record, cv = folder.record, folder.cv()  # each read once
     ev = Evaluation(

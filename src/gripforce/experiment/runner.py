@@ -158,6 +158,9 @@ def _one_trial(
         if world is not None and world.grip is not None and fault is None
         else None
     )
+    true_lever = (  # the simulated contact's lever of that pull's resultant, what the wrist's torque reads
+        world.grip.lever_mm(g.direction) if true_slip is not None and not g.direction.twist else None
+    )
     left, right = images if images is not None else (None, None)
     try:
         halted = _make_safe(rig, lock, nominal)
@@ -197,7 +200,14 @@ def _one_trial(
         unit=g.direction.unit,
     )
     outcome = TrialOutcome(
-        lab.status, lab.f_max_n, lab.t_slip_s, lab.label, lab.reason, seed=seed, true_slip_force_n=true_slip
+        lab.status,
+        lab.f_max_n,
+        lab.t_slip_s,
+        lab.label,
+        lab.reason,
+        seed=seed,
+        true_slip_force_n=true_slip,
+        true_lever_mm=true_lever,
     )
     ds.append(g, outcome, images[0], images[1], result.log, splits=(trial.role,), stream=result.stream)
     if halted:

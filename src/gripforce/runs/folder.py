@@ -31,6 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from gripforce.errors import GripforceError
 from gripforce.legacy import RUN_CONFIG_ADDED
 from gripforce.runs.results import EvaluationReport, read_report
+from gripforce.wrench import quantity_unit
 
 __all__ = ["CVSummary", "FoldFiles", "PartCalibration", "Run", "RunRecord"]
 
@@ -81,6 +82,17 @@ class RunRecord(BaseModel):
     def pull(self) -> str:
         """The pull direction whose capacity the run learned (z for runs from before the choice)."""
         return str(self.config.get("pull", RUN_CONFIG_ADDED["pull"]))
+
+    @property
+    def target(self) -> str:
+        """What the run learned of its pull's trials: ``capacity`` (runs from before the choice)
+        or ``lever`` (``TrainConfig.target``)."""
+        return str(self.config.get("target", RUN_CONFIG_ADDED["target"]))
+
+    @property
+    def unit(self) -> str:
+        """The unit of what it predicts: N, N m for the twist, mm for a lever."""
+        return quantity_unit(self.pull, self.target)
 
 
 class CVSummary(BaseModel):

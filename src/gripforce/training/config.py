@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, Field
+from pydantic import AfterValidator, Field, model_validator
 
 from gripforce.config import ConfigModel, Seed, StrictBool, positive, within
 from gripforce.data.preprocess import FRAME_NORM_HELP, FrameNorm
 from gripforce.errors import ConfigError
-from gripforce.wrench import PullName
+from gripforce.wrench import PullDirection, PullName, Target, quantity_unit
 
 __all__ = ["ModelName", "TrainConfig"]
 
@@ -97,6 +97,12 @@ class TrainConfig(ConfigModel):
         description="The pull direction whose capacity the run learns, from the dataset's trials along it: z "
         "(the paper's pull), y, or an angle in degrees from +y towards +z (docs/campaign.md).",
     )
+    target: Target = Field(
+        "capacity",
+        description="What the run learns of those trials: 'capacity', the load at slip (N; N m for the "
+        "twist), or 'lever', where that load's resultant acts across the pull (mm, from each log's wrist "
+        "torque; a translation only): the friction centre the wrench decision needs (docs/training.md).",
+    )
     frame_norm: FrameNorm = Field("dataset", description=FRAME_NORM_HELP)
     max_trials: positive(int) | None = Field(
         None, description="Use at most this many training trials (seeded sample)."
@@ -123,6 +129,19 @@ class TrainConfig(ConfigModel):
         description="With init_run: train only the dense head (the interpreter); the image encoder's weights "
         "stay as the init run left them (its batch-norm statistics still follow the new images).",
     )
+
+    @model_validator(mode="after")
+    def _lever_of_a_translation(self) -> TrainConfig:
+        if self.target == "lever" and PullDirection.parse(self.pull).twist:
+            raise ValueError(
+                "target lever: a twist has no lever (its load is the torque itself); pull z or y"
+            )
+        return self
+
+    @property
+    def unit(self) -> str:
+        """The unit of what the run learns (:func:`gripforce.wrench.quantity_unit`)."""
+        return quantity_unit(self.pull, self.target)
 
     def arch_args(self) -> dict[str, Any]:
         """The registered model's constructor arguments."""

@@ -115,8 +115,9 @@ def distill_run(
     t_size = tuple(PreprocessSpec.model_validate(record.preprocess).input_size)
     s_size = tuple(cfg.input_size or t_size)
     with Dataset.open(data) as ds:
-        t_cache = build_cache(ds, t_size, pull=record.pull)  # type: ignore[arg-type]
-        s_cache = t_cache if s_size == t_size else build_cache(ds, s_size, pull=record.pull)  # type: ignore[arg-type]
+        along = {"pull": record.pull, "target": record.target}
+        t_cache = build_cache(ds, t_size, **along)  # type: ignore[arg-type]
+        s_cache = t_cache if s_size == t_size else build_cache(ds, s_size, **along)  # type: ignore[arg-type]
     if t_cache.fingerprint != record.data_fingerprint:
         raise GripforceError(
             f"{data}: changed since {folder.root} was trained on it (its fingerprint differs): a student "

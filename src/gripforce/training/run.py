@@ -13,7 +13,7 @@ import numpy as np
 
 from gripforce import __version__
 from gripforce.baselines import BASELINES, describe, fit_coefficients, fit_predict
-from gripforce.data.cache import PairCache, build_cache
+from gripforce.data.cache import PairCache, build_cache, target_rule
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError
@@ -92,7 +92,9 @@ def plan_run(
     progress: Callable[[int, int], None] | None = None,
     check_labels: bool = True,
 ) -> RunPlan:
-    cache = build_cache(ds, tuple(cfg.input_size), progress, check_labels=check_labels, pull=cfg.pull)
+    cache = build_cache(
+        ds, tuple(cfg.input_size), progress, check_labels=check_labels, pull=cfg.pull, target=cfg.target
+    )
     rows = cache.rows(cfg.train_split)
     if rows.size == 0:
         raise ConfigError(
@@ -154,7 +156,7 @@ def train_run(
                     f"init_run {cfg.init_run}: frame_norm {plan.spec.frame_norm!r} there, "
                     f"{cfg.frame_norm!r} here; an encoder keeps the normalisation it learnt on"
                 )
-        labels = ds.meta.rule(cfg.pull)  # the twist's in N m
+        labels = target_rule(ds, cfg.pull, cfg.target)  # the twist's in N m, a lever's in mm
         record = RunRecord(
             gripforce=__version__,
             dataset=str(Path(data).resolve()),

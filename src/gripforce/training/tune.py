@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from gripforce.data.cache import target_rule
 from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError
 from gripforce.training.run import plan_run
@@ -44,7 +45,7 @@ def _objective(
         trial.set_user_attr("config", cfg.model_dump(mode="json"))
         with Dataset.open(data) as ds:
             plan = plan_run(ds, cfg)
-            labels = ds.meta.rule(cfg.pull)
+            labels = target_rule(ds, cfg.pull, cfg.target)
         dev = resolve_device(device)
         trainers = []
         for k in range(cfg.folds):
