@@ -107,7 +107,9 @@ SAFETY_MARGIN_NM = 0.01
 
 def safety_margin(unit: str) -> float:
     """The default margin in a run's unit: :data:`SAFETY_MARGIN_N`, or for a twist (N m)
-    :data:`SAFETY_MARGIN_NM`."""
+    :data:`SAFETY_MARGIN_NM`; none for a lever (mm), which has no safe value."""
+    if unit == "mm":
+        return 0.0
     return SAFETY_MARGIN_NM if unit == "N m" else SAFETY_MARGIN_N
 
 

@@ -52,6 +52,8 @@ def test_a_lever_run_trains_and_is_scored_in_mm_beside_its_baselines_and_noise_f
     assert report["unit"] == "mm"
     unseen = report["splits"]["unseen"]
     assert unseen["label_noise_floor"]["precision_n"] > 0 and "constant" in unseen["baselines"]
+    md = (out / "report" / "report.md").read_text()  # a lever has an interval and no safe value below it
+    assert "Coverage of the interval (mean ± 2 sqrt(spread² + " in md and "below the safe" not in md
 
 
 def test_a_lever_of_a_twist_and_a_dataset_whose_logs_hold_no_torque_are_refused(small_dataset, tmp_path):

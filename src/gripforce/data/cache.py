@@ -25,7 +25,7 @@ from gripforce.errors import DatasetError
 from gripforce.labels import LEVER_LABELS, LabelParams, TrialStatus, normalize, pull_lever
 from gripforce.wrench import PullDirection
 
-__all__ = ["PairCache", "build_cache", "target_rule", "CACHE_VERSION"]
+__all__ = ["PairCache", "build_cache", "lever_labels", "target_rule", "trial_lever", "CACHE_VERSION"]
 
 CACHE_VERSION = 2
 """Bumped when the cache's per-row record changes (2: grip force and surface for the baselines)."""
@@ -169,6 +169,18 @@ def _clipped(value: float | None, rule: LabelParams) -> float | None:
     )
 
 
+def trial_lever(ds: Dataset, row: TrialRow) -> float | None:
+    """The lever a trial's pull log gives, mm (:func:`gripforce.labels.pull_lever` over the
+    stick, up to its recorded slip time); None where the log holds no wrist torque, the trial
+    has no slip time, or too few samples qualify."""
+    if row.outcome.t_slip_s is None:
+        return None
+    log = ds.pull(row.id)
+    if log.m_x is None:
+        return None
+    return pull_lever(log.t, log.f_z, log.m_x, row.outcome.t_slip_s)
+
+
 def lever_labels(
     ds: Dataset, rows: list[TrialRow], rule: LabelParams = LEVER_LABELS
 ) -> tuple[list[TrialRow], list[float], list[float | None]]:
@@ -182,10 +194,7 @@ def lever_labels(
     """
     kept, labels, truths = [], [], []
     for r in rows:
-        log = ds.pull(r.id)
-        if log.m_x is None or r.outcome.t_slip_s is None:
-            continue
-        lever = pull_lever(log.t, log.f_z, log.m_x, r.outcome.t_slip_s)
+        lever = trial_lever(ds, r)
         if lever is None:
             continue
         kept.append(r)

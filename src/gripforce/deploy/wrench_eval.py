@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from gripforce.baselines import GripFeatures, fit_predict
+from gripforce.data.cache import trial_lever
 from gripforce.deploy.wrench_decision import COMPONENTS, LEVERS, WrenchPredictor, WrenchRule, safe_surfaces
 from gripforce.errors import GripforceError
 from gripforce.metrics import INTERVAL_K_SIGMA
@@ -99,7 +100,7 @@ def _training_labels(run: Path) -> tuple[GripFeatures, np.ndarray]:
             r for r in ds.trials(status="ok", split=split, pull=record.pull) if r.outcome.f_max_n is not None
         ]
         if record.target == "lever":
-            levers = [_lever(ds, r) for r in rows]
+            levers = [trial_lever(ds, r) for r in rows]
             rows = [r for r, v in zip(rows, levers, strict=True) if v is not None]
             y = np.array([v for v in levers if v is not None], dtype=np.float64)
         else:
@@ -112,16 +113,6 @@ def _training_labels(run: Path) -> tuple[GripFeatures, np.ndarray]:
         np.array([r.grip.theta_deg for r in rows]),
     )
     return x, y
-
-
-def _lever(ds: Any, row: Any) -> float | None:
-    """The lever a trial's pull log gives, mm (None where it gives none)."""
-    from gripforce.labels import pull_lever
-
-    log = ds.pull(row.id)
-    if log.m_x is None or row.outcome.t_slip_s is None:
-        return None
-    return pull_lever(log.t, log.f_z, log.m_x, row.outcome.t_slip_s)
 
 
 def _noise_floor(run: Path, data: Path, rows: list[Any], pull: str, lever: bool = False) -> float | None:
@@ -147,7 +138,7 @@ def _noise_floor(run: Path, data: Path, rows: list[Any], pull: str, lever: bool 
                     continue
                 o = row.outcome
                 if lever:
-                    read = _lever(ds, row) if o.label is not None else None
+                    read = trial_lever(ds, row) if o.label is not None else None
                     if read is not None and o.true_lever_mm is not None:
                         errors.append(read - o.true_lever_mm)
                 elif o.f_max_n is not None and o.true_slip_force_n is not None and o.label is not None:

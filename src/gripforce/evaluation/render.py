@@ -164,10 +164,11 @@ def _folds_table(folds: list[FoldResult], u: str) -> Table:
 
 
 def _coverage_blocks(cov: CoverageResult, u: str) -> list[Block]:
+    lever = u == "mm"  # where a pull acts: no safe value, no margin below it
     what = "torque" if u == "N m" else "force"
-    title = (
-        f"Coverage of the interval (mean ± {cov.k_sigma:g} sqrt(spread² + "
-        f"{cov.cv_precision_n:.{unit_digits(u)}f}²) {u}; safe {what} = lower bound - {cov.margin_n:g} {u})"
+    p = f"{cov.cv_precision_n:.{unit_digits(u)}f}"
+    title = f"Coverage of the interval (mean ± {cov.k_sigma:g} sqrt(spread² + {p}²) {u}" + (
+        ")" if lever else f"; safe {what} = lower bound - {cov.margin_n:g} {u})"
     )
     rows = [
         [
@@ -175,7 +176,7 @@ def _coverage_blocks(cov: CoverageResult, u: str) -> list[Block]:
             str(c.trials),
             f"{100 * c.inside:.1f} %",
             f"{100 * c.below:.1f} %",
-            f"{100 * c.below_safe:.1f} %",
+            *([] if lever else [f"{100 * c.below_safe:.1f} %"]),
         ]
         for part, c in cov.per_part.items()
     ]
@@ -189,7 +190,9 @@ def _coverage_blocks(cov: CoverageResult, u: str) -> list[Block]:
     return [
         Heading(title),
         Table(
-            ["part", "trials", "inside the interval", "below its lower bound", f"below the safe {what}"], rows
+            ["part", "trials", "inside the interval", "below its lower bound"]
+            + ([] if lever else [f"below the safe {what}"]),
+            rows,
         ),
         Paragraph.plain(note),
     ]
