@@ -10,7 +10,7 @@ import pytest
 from gripforce.cli import main
 from gripforce.data import Dataset
 from gripforce.data.cache import build_cache
-from gripforce.errors import DatasetError
+from gripforce.errors import DatasetError, GripforceError
 from gripforce.labels import LEVER_LABELS, TrialStatus, denormalize, pull_lever
 from gripforce.runs import Run
 from gripforce.training.config import TrainConfig
@@ -54,6 +54,10 @@ def test_a_lever_run_trains_and_is_scored_in_mm_beside_its_baselines_and_noise_f
     assert unseen["label_noise_floor"]["precision_n"] > 0 and "constant" in unseen["baselines"]
     md = (out / "report" / "report.md").read_text()  # a lever has an interval and no safe value below it
     assert "Coverage of the interval (mean ± 2 sqrt(spread² + " in md and "below the safe" not in md
+    from gripforce.evaluation.calibrate_part import part_pulls
+
+    with pytest.raises(GripforceError, match="a lever run .*scales a capacity"):
+        part_pulls(Run.open(out), learn_data)
 
 
 def test_a_lever_of_a_twist_and_a_dataset_whose_logs_hold_no_torque_are_refused(small_dataset, tmp_path):
