@@ -156,6 +156,11 @@ def wrench_runs(tmp_path_factory) -> tuple[Path, dict[str, Path]]:
     return data, runs
 
 
+def _capacity_runs(runs: dict[str, Path]) -> list[str]:
+    """The three capacity runs as the wrench commands take them."""
+    return ["--run", str(runs["z"]), "--run-y", str(runs["y"]), "--run-twist", str(runs["twist"])]
+
+
 @pytest.fixture(scope="module")
 def frames(wrench_runs) -> list[str]:
     data, _ = wrench_runs
@@ -166,16 +171,7 @@ def frames(wrench_runs) -> list[str]:
 
 def test_predict_decides_on_a_wrench_from_the_three_runs_capacities(wrench_runs, frames, capsys):
     _, runs = wrench_runs
-    base = [
-        "predict",
-        *frames,
-        "--run",
-        str(runs["z"]),
-        "--run-y",
-        str(runs["y"]),
-        "--run-twist",
-        str(runs["twist"]),
-    ]
+    base = ["predict", *frames, *_capacity_runs(runs)]
     assert main([*base, "--wrench", "0", "0.5", "0", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out["capacities"]) == {"y", "z", "twist"}
@@ -197,7 +193,7 @@ def test_predict_with_a_wrench_needs_all_three_runs_each_of_its_own_direction(wr
     assert (
         "learned the capacity along z, not y; give the run trained with --pull y" in capsys.readouterr().err
     )
-    both = ["--run", str(runs["z"]), "--run-y", str(runs["y"]), "--run-twist", str(runs["twist"])]
+    both = _capacity_runs(runs)
     assert main(["predict", *frames, *both, "--wrench", "0", "1", "0", "--required-force", "3"]) == 1
     assert "with --wrench the wrench decides" in capsys.readouterr().err
 
@@ -311,7 +307,7 @@ def test_evaluate_wrench_scores_the_decision_against_the_resimulated_grips_surfa
         "median_usable"
     ]
     assert out["components"]["twist"]["unit"] == "N m" and out["components"]["z"]["rmse_fg_line"] > 0
-    args = ["--run", str(runs["z"]), "--run-y", str(runs["y"]), "--run-twist", str(runs["twist"])]
+    args = _capacity_runs(runs)
     png = tmp_path / "ratios.png"
     cmd = [
         "evaluate-wrench",
@@ -411,16 +407,7 @@ def lever_runs(wrench_runs) -> dict[str, Path]:
 
 def test_predict_takes_the_centre_from_the_lever_runs(wrench_runs, lever_runs, frames, capsys):
     _, runs = wrench_runs
-    base = [
-        "predict",
-        *frames,
-        "--run",
-        str(runs["z"]),
-        "--run-y",
-        str(runs["y"]),
-        "--run-twist",
-        str(runs["twist"]),
-    ]
+    base = ["predict", *frames, *_capacity_runs(runs)]
     levers = ["--run-lever-z", str(lever_runs["lever_z"]), "--run-lever-y", str(lever_runs["lever_y"])]
     assert main([*base, *levers, "--wrench", "0", "0.5", "0", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from gripforce.cli._app import app, console, err_console
+from gripforce.cli.options import LeverRunY, LeverRunZ
 from gripforce.errors import GripforceError
 from gripforce.metrics import SAFETY_MARGIN_N, SAFETY_MARGIN_NM
 from gripforce.wrench import CENTRE_RADIUS_MM, PullDirection, unit_digits
@@ -64,14 +65,8 @@ def predict(
     run_twist: Annotated[
         Path | None, typer.Option(help="With --wrench: the run trained with --pull twist.")
     ] = None,
-    run_lever_z: Annotated[
-        Path | None,
-        typer.Option(help="With --wrench: the run trained with --pull z --target lever (the centre's y_c)."),
-    ] = None,
-    run_lever_y: Annotated[
-        Path | None,
-        typer.Option(help="With --wrench: the run trained with --pull y --target lever (minus its z_c)."),
-    ] = None,
+    run_lever_z: LeverRunZ = None,
+    run_lever_y: LeverRunY = None,
     centre_radius: Annotated[
         float | None,
         typer.Option(
@@ -353,14 +348,8 @@ def serve(
     run_twist: Annotated[
         Path | None, typer.Option(help="With --run-y: the run trained with --pull twist.")
     ] = None,
-    run_lever_z: Annotated[
-        Path | None,
-        typer.Option(help="With --run-y and --run-twist: the run trained with --pull z --target lever."),
-    ] = None,
-    run_lever_y: Annotated[
-        Path | None,
-        typer.Option(help="With --run-lever-z: the run trained with --pull y --target lever."),
-    ] = None,
+    run_lever_z: LeverRunZ = None,
+    run_lever_y: LeverRunY = None,
     centre_radius: Annotated[
         float,
         typer.Option(

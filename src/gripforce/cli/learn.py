@@ -12,6 +12,7 @@ from rich.table import Table
 
 from gripforce.cli._app import app, console, err_console, progress_bar, report_app
 from gripforce.cli.fields import field_options
+from gripforce.cli.options import LeverRunY, LeverRunZ
 from gripforce.errors import GripforceError
 from gripforce.training.config import TrainConfig
 from gripforce.training.space import SearchRun, SearchSpace
@@ -266,12 +267,8 @@ def evaluate_wrench_cmd(
     data: Annotated[
         Path, typer.Option(help="A simulated dataset of z pulls: its unseen parts' grips are scored.")
     ],
-    run_lever_z: Annotated[
-        Path | None, typer.Option(help="The run trained with --pull z --target lever (with --run-lever-y).")
-    ] = None,
-    run_lever_y: Annotated[
-        Path | None, typer.Option(help="The run trained with --pull y --target lever (with --run-lever-z).")
-    ] = None,
+    run_lever_z: LeverRunZ = None,
+    run_lever_y: LeverRunY = None,
     grips: Annotated[int, typer.Option(min=1, max=10000, help="Grips sampled from the unseen parts.")] = 100,
     directions: Annotated[int, typer.Option(min=4, max=400, help="Wrench directions per grip.")] = 20,
     centre_radius: Annotated[
@@ -298,11 +295,8 @@ def evaluate_wrench_cmd(
     from gripforce.deploy.wrench_eval import SOURCE_NAMES, evaluate_wrench, plot_ratios
 
     rule = WrenchRule(centre_radius_mm=centre_radius)
-    runs = {"y": run_y, "z": run, "twist": run_twist}
-    if (run_lever_z is None) != (run_lever_y is None):
-        raise GripforceError("--run-lever-z and --run-lever-y: the friction centre takes both")
-    if run_lever_z is not None and run_lever_y is not None:
-        runs |= {"lever_z": run_lever_z, "lever_y": run_lever_y}
+    given = {"y": run_y, "z": run, "twist": run_twist, "lever_z": run_lever_z, "lever_y": run_lever_y}
+    runs = {k: v for k, v in given.items() if v is not None}  # a lever run alone: WrenchPredictor says so
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("grips", total=grips)
         out = evaluate_wrench(

@@ -5,11 +5,32 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
+from typing import Annotated
+
+import typer
 
 from gripforce.config import parse_wxh
 from gripforce.errors import ConfigError, GripforceError
 
-__all__ = ["parse_size", "campaign_path"]
+__all__ = ["LeverRunY", "LeverRunZ", "parse_size", "campaign_path"]
+
+LeverRunZ = Annotated[
+    Path | None,
+    typer.Option(
+        help="The run trained with --pull z --target lever: the friction centre's y_c for the wrench "
+        "decision (with --run-lever-y)."
+    ),
+]
+"""The z pull's lever run of a wrench decision (``predict``, ``serve``, ``evaluate-wrench``)."""
+
+LeverRunY = Annotated[
+    Path | None,
+    typer.Option(
+        help="The run trained with --pull y --target lever: minus the friction centre's z_c (with "
+        "--run-lever-z)."
+    ),
+]
+"""The y pull's lever run of a wrench decision."""
 
 
 def parse_size(

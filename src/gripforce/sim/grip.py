@@ -130,8 +130,14 @@ class SimulatedGrip:
         if direction.twist:
             raise ValueError("a twist has no lever: its load is the torque about the closing axis")
         if direction.beta_deg == 90.0:
-            return self.limit_surface(along_z_only=True).lever_mm(90.0)
+            return self._z_surface.lever_mm(90.0)
         return self._own_surface.lever_mm(direction.beta_deg)
+
+    @cached_property
+    def _z_surface(self) -> LimitSurface:
+        """The limit surface along +z alone with this trial's material, made once (the simulated
+        wrist and the recorded truth both ask it for the z pull's lever)."""
+        return self._surface(self.material, along_z_only=True)
 
     @cached_property
     def _own_surface(self) -> LimitSurface:
