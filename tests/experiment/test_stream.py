@@ -4,6 +4,7 @@ and from real sensor drivers (MJPEG streams on 127.0.0.1; a stalled one fails th
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -92,12 +93,42 @@ def test_real_sensors_stream_in_threads_of_their_own_at_the_rate_asked():
     assert stream.t[0] >= 0 and stream.t[-1] < 1.5
 
 
+class _Watched:
+    """A sensor whose failed read is signalled (``failed``), so that a test waits on the fault
+    itself rather than on how long the simulated pull happens to last."""
+
+    def __init__(self, sensor: GelSightMini) -> None:
+        self.sensor, self.failed = sensor, threading.Event()
+
+    def read(self):
+        try:
+            return self.sensor.read()
+        except Exception:
+            self.failed.set()
+            raise
+
+
+class _HeldUntil(ThreadedStreamRecorder):
+    """A threaded recorder whose pull is held at its first control cycle until ``event`` is set
+    (at most 5 s): the stall falls within the pull however fast the simulated pull runs."""
+
+    def __init__(self, event: threading.Event, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._event, self._held = event, False
+
+    def poll(self, t: float) -> None:
+        if not self._held:
+            self._held = True
+            assert self._event.wait(5.0), "the stalled sensor never timed out"
+
+
 def test_a_stalled_sensor_fails_the_pull_naming_its_jaw_after_force_mode_stops():
     good, stalled = FakeMJPEG(fps=60.0, size=(80, 60)), FakeMJPEG(fps=60.0, size=(80, 60), stall_after=4)
     arm = _gripping_arm()
     try:
         with _mini(good.url) as left, _mini(stalled.url) as right:
-            rec = ThreadedStreamRecorder(left, right, 20.0, (40, 30))
+            watched = _Watched(right)
+            rec = _HeldUntil(watched.failed, left, watched, 20.0, (40, 30))
             start = time.monotonic()
             with pytest.raises(
                 DeviceError, match=r"frame stream, right sensor: DeviceTimeout: .*no new frame"
