@@ -58,6 +58,15 @@ def test_a_lever_run_trains_and_is_scored_in_mm_beside_its_baselines_and_noise_f
 
     with pytest.raises(GripforceError, match="a lever run .*scales a capacity"):
         part_pulls(Run.open(out), learn_data)
+    # its fast variant is checked and printed in mm, against a loss allowed in mm
+    assert (
+        main(["export", "--run", str(out), "--variant", "int8", "--data", str(learn_data), "--ignore-check"])
+        == 0
+    )
+    said = capsys.readouterr().out
+    assert "unseen RMSE mm" in said and "unseen RMSE N" not in said and "one prediction from two" in said
+    check = Run.open(out).read_variants()["int8"]
+    assert check["unit"] == "mm" and check["max_rmse_loss_n"] == 0.06
 
 
 def test_a_lever_of_a_twist_and_a_dataset_whose_logs_hold_no_torque_are_refused(small_dataset, tmp_path):

@@ -18,24 +18,26 @@ __all__ = ["print_checks", "check_and_report"]
 def print_checks(checks: list) -> None:  # type: ignore[type-arg]
     """The variants beside their ensemble: unseen-part RMSE and coverage, baselines, latency."""
     from gripforce.baselines import describe
+    from gripforce.wrench import unit_digits
 
     if not checks:
         return
     c0 = checks[0]
+    d = unit_digits(c0.unit)
     table = Table(
         "",
-        "unseen RMSE N",
+        f"unseen RMSE {c0.unit}",
         "worst part inside interval",
         "p50 ms",
         "p99 ms",
         "holds",
-        title=f"unseen parts of {c0.data} ({c0.trials} trials); one decision from two raw frames on this "
-        "machine",
+        title=f"unseen parts of {c0.data} ({c0.trials} trials); one "
+        f"{'prediction' if c0.unit == 'mm' else 'decision'} from two raw frames on this machine",
     )
     worst = min(c0.ensemble_coverage.items(), key=lambda kv: kv[1])
     table.add_row(
         f"ensemble ({c0.ensemble_backend})",
-        f"{c0.ensemble_rmse_n:.2f}",
+        f"{c0.ensemble_rmse_n:.{d}f}",
         f"{worst[0]} {100 * worst[1]:.0f} %",
         f"{c0.ensemble_p50_ms:.1f}",
         f"{c0.ensemble_p99_ms:.1f}",
@@ -45,16 +47,16 @@ def print_checks(checks: list) -> None:  # type: ignore[type-arg]
         part, share = min(c.coverage.items(), key=lambda kv: kv[1])
         table.add_row(
             c.variant,
-            f"{c.rmse_n:.2f}",
+            f"{c.rmse_n:.{d}f}",
             f"{part} {100 * share:.0f} %",
             f"{c.p50_ms:.1f}",
             f"{c.p99_ms:.1f}",
             "yes" if c.holds else "no",
         )
     for name, value in c0.baselines_rmse_n.items():
-        table.add_row(f"baseline: {describe(name)}", f"{value:.2f}", "", "", "", "")
+        table.add_row(f"baseline: {describe(name)}", f"{value:.{d}f}", "", "", "", "")
     if c0.floor_n is not None:
-        table.add_row("label noise floor", f"{c0.floor_n:.2f}", "", "", "", "")
+        table.add_row("label noise floor", f"{c0.floor_n:.{d}f}", "", "", "", "")
     console.print(table)
     for c in checks:
         if not c.holds:

@@ -26,13 +26,14 @@ from pydantic import BaseModel, ConfigDict, Field
 from gripforce.errors import GripforceError
 from gripforce.metrics import INTERVAL_K_SIGMA, SAFETY_MARGIN_N, coverage_by_group, interval_half_width, rmse
 from gripforce.runs import Run
-from gripforce.wrench import PullDirection
+from gripforce.wrench import quantity_unit, unit_digits
 
 __all__ = [
     "VARIANTS",
     "FAST_VARIANTS",
     "MAX_RMSE_LOSS_N",
     "MAX_RMSE_LOSS_NM",
+    "MAX_RMSE_LOSS_MM",
     "MIN_COVERAGE",
     "VariantCheck",
     "VariantRefused",
@@ -50,6 +51,9 @@ MAX_RMSE_LOSS_N = 0.1
 """A variant may lose at most this much unseen-part RMSE against its ensemble, N."""
 MAX_RMSE_LOSS_NM = 0.0006
 """... and for a twist run, N m: to its 0.2 N m label unit what 0.1 N is to the pull's 35 N."""
+MAX_RMSE_LOSS_MM = 0.06
+"""... and for a lever run, mm: to its 20 mm label unit (:data:`gripforce.labels.LEVER_LABELS`)
+what 0.1 N is to the pull's 35 N."""
 MIN_COVERAGE = 0.90
 """... and its interval must keep at least this share of the labels on every unseen part."""
 
@@ -69,8 +73,12 @@ class VariantCheck(BaseModel):
     data: str = Field(description="The dataset whose unseen parts ('validation') it was scored on.")
     data_fingerprint: str
     trials: int
-    rmse_n: float = Field(description="The variant's unseen-part RMSE against the labels, N.")
-    ensemble_rmse_n: float = Field(description="The ensemble's, on the same trials, N.")
+    unit: str = Field(
+        "N",
+        description="The unit of every RMSE, floor and loss here: the run's (N; N m a twist; mm a lever).",
+    )
+    rmse_n: float = Field(description="The variant's unseen-part RMSE against the labels, in ``unit``.")
+    ensemble_rmse_n: float = Field(description="The ensemble's, on the same trials, in ``unit``.")
     baselines_rmse_n: dict[str, float] = Field(
         default_factory=dict, description="Each baseline's RMSE on the same trials, N (fitted at training)."
     )
@@ -89,9 +97,7 @@ class VariantCheck(BaseModel):
         description="What the ensemble was timed on: ONNX Runtime, its fastest form (a scratch export where "
         "the run has none)."
     )
-    max_rmse_loss_n: float = Field(
-        MAX_RMSE_LOSS_N, description="The loss allowed, in the run's unit (N, N m)."
-    )
+    max_rmse_loss_n: float = Field(MAX_RMSE_LOSS_N, description="The loss allowed, in ``unit``.")
     min_coverage: float = MIN_COVERAGE
     holds: bool
     why: list[str] = Field(default_factory=list, description="What fails, where it does not hold.")
@@ -154,7 +160,8 @@ def chosen_variant(run: Run) -> str:
 
 
 def time_decisions(pred: Any, frames: tuple[np.ndarray, np.ndarray], n: int) -> dict[str, float]:
-    """One decision's latency from two raw frames (resize, normalise, the graph, the decision), ms."""
+    """One decision's latency from two raw frames (resize, normalise, the graph, the decision), ms.
+    A lever run decides nothing alone: its prediction is timed, what the wrench decision takes."""
     import time
 
     from gripforce.deploy.decision import decide
@@ -165,7 +172,9 @@ def time_decisions(pred: Any, frames: tuple[np.ndarray, np.ndarray], n: int) -> 
     times = []
     for _ in range(n):
         t0 = time.perf_counter()
-        decide(pred.predict(*frames, theta, 40.0, "face"), 10.0)
+        answer = pred.predict(*frames, theta, 40.0, "face")
+        if pred.target == "capacity":
+            decide(answer, 10.0)
         times.append(time.perf_counter() - t0)
     ms = np.array(times) * 1e3
     return {
@@ -312,9 +321,9 @@ def check_variant(
     v_rmse, e_rmse = rmse(labels, v_mean, label_scale), rmse(labels, e_mean, label_scale)
     coverage = covered(v_mean, v_spread)
     why = []
-    pull = PullDirection.parse(folder.record.pull)
-    u, d = pull.unit, pull.digits
-    max_loss = MAX_RMSE_LOSS_NM if pull.twist else MAX_RMSE_LOSS_N
+    u = quantity_unit(folder.record.pull, folder.record.target)
+    d = unit_digits(u)
+    max_loss = {"N m": MAX_RMSE_LOSS_NM, "mm": MAX_RMSE_LOSS_MM}.get(u, MAX_RMSE_LOSS_N)
     if v_rmse > e_rmse + max_loss:
         why.append(
             f"unseen-part RMSE {v_rmse:.{d}f} {u} against the ensemble's {e_rmse:.{d}f} {u} (at most "
@@ -332,6 +341,7 @@ def check_variant(
         data=str(data.resolve()),
         data_fingerprint=cache.fingerprint,
         trials=int(rows.size),
+        unit=u,
         rmse_n=v_rmse,
         ensemble_rmse_n=e_rmse,
         baselines_rmse_n=baselines,

@@ -31,6 +31,7 @@ from gripforce.config import ConfigModel, Seed, positive, within
 from gripforce.errors import GripforceError
 from gripforce.runs import Run
 from gripforce.training.fresh_grips import GripBatch, fresh_grips
+from gripforce.wrench import quantity_unit, unit_digits
 
 __all__ = ["DistillConfig", "distill_run"]
 
@@ -217,6 +218,8 @@ def distill_run(
             "teacher_spread_n": float(spread.mean() * labels.scale_n),
         }
 
+    unit = quantity_unit(record.pull, record.target)
+    digits = unit_digits(unit)
     history = []
     for epoch in range(cfg.epochs):
         student.train()
@@ -238,7 +241,9 @@ def distill_run(
             row["held_out"] = against_teacher(held_s, h_mean, h_spread)
         history.append(row)
         said = (
-            f", held-out trials {row['held_out']['mean_rmse_n']:.2f} N off the teacher" if held.size else ""
+            f", held-out trials {row['held_out']['mean_rmse_n']:.{digits}f} {unit} off the teacher"
+            if held.size
+            else ""
         )
         tell(epoch + 2, steps, f"epoch {epoch + 1}/{cfg.epochs}: loss {row['loss']:.2e}{said}")
     student.eval()
