@@ -29,6 +29,7 @@ __all__ = [
     "CENTRE_RADIUS_MM",
     "FITTED_EXPONENT",
     "SHAPE_MARGIN",
+    "TORQUE_EXPONENT",
     "TORQUE_RADIUS_MM",
     "ApproxLimitSurface",
     "PullDirection",
@@ -40,13 +41,21 @@ __all__ = [
     "unit_digits",
 ]
 
-FITTED_EXPONENT = 1.7
-"""n as fitted on the simulated training parts' grips (``gripforce sim wrench-census``: the n of
-1.5..2.5 whose largest error over them is smallest; docs/simulator.md, "The permitted wrench")."""
+FITTED_EXPONENT = 1.65
+"""n of the shape made from what the pulls measure (:meth:`ApproxLimitSurface.from_pulls`), fitted
+with :data:`TORQUE_EXPONENT` on the simulated training parts' grips (``gripforce sim
+wrench-census``: the pair of n in 1.5..2.5 and m in 1.5..3 whose largest error over them is
+smallest; docs/simulator.md, "The permitted wrench")."""
 
-SHAPE_MARGIN = 0.166
+TORQUE_EXPONENT = 1.9
+"""m of M_c's derivation from M_x in :meth:`ApproxLimitSurface.from_pulls`, fitted with
+:data:`FITTED_EXPONENT` (same command). The shape's own dual n/(n-1), 2.5 at n = 1.65, made M_c
+too large where the centre lies off the axis, so the shape overestimated those grips most
+(docs/simulator.md)."""
+
+SHAPE_MARGIN = 0.135
 """The from-the-pulls shape's largest overestimate of the integrated limit surface on the
-*training* parts (``gripforce sim wrench-census --per-surface 3``: the gear, +16.6 %; not the
+*training* parts (``gripforce sim wrench-census --per-surface 3``: the gear, +13.5 %; not the
 validation parts, on which the wrench decision is scored): the share the decision shrinks it by."""
 
 CENTRE_RADIUS_MM = 6.6
@@ -56,11 +65,12 @@ the demo's campaign, 6.51 mm, rounded up (``gripforce evaluate-wrench --split tr
 200``, the line "true centres"). Where two lever runs predict the centre, the box of their
 intervals takes this disc's place (:mod:`gripforce.deploy.wrench_decision`)."""
 
-TORQUE_RADIUS_MM = 2.8
+TORQUE_RADIUS_MM = 2.3
 """The least torque a contact carries turning about its own friction centre, as a length times
 the mean of its two pull capacities, mm: M_c >= this * (F_y + F_z) / 2. The 1st percentile of
-that length over the same training grips, 2.83 mm, rounded down (same command and line): a gel
-contact has area, so it resists a turn about its centre (a uniform disc of radius a: 2/3 a)."""
+that length over the same training grips, 2.35 mm, rounded down (same command and line: the
+integrated surface's own torque about its centre): a gel contact has area, so it resists a turn
+about its centre (a uniform disc of radius a: 2/3 a)."""
 
 
 class ApproxLimitSurface(BaseModel):
@@ -85,6 +95,7 @@ class ApproxLimitSurface(BaseModel):
         lever_y_mm: float,
         exponent: float = FITTED_EXPONENT,
         min_m_c_nm: float = 0.0,
+        torque_exponent: float | None = TORQUE_EXPONENT,
     ) -> ApproxLimitSurface:
         """The shape from what the pull experiment measures: the constrained capacities along y,
         along z and about the closing axis (the twist), and the levers of the z and y pulls
@@ -96,7 +107,10 @@ class ApproxLimitSurface(BaseModel):
 
             (|F_y z_c|^m + |F_z y_c|^m + M_c^m)^(1/m) = M_x,   1/m + 1/n = 1
 
-        (the dual of the n-norm; for n = 2, M_c^2 = M_x^2 - (F_y z_c)^2 - (F_z y_c)^2).
+        (the dual of the n-norm; for n = 2, M_c^2 = M_x^2 - (F_y z_c)^2 - (F_z y_c)^2). That m
+        recovers a shape of this family from its own pulls exactly (``torque_exponent=None``); an
+        integrated surface is no such shape, and the m fitted on the simulated training parts
+        with n (:data:`TORQUE_EXPONENT`, the default) follows it more closely.
 
         ``min_m_c_nm``: M_c is at least this (a floor the wrench decision takes from how much
         torque a contact of the simulated parts carries about its own centre, at the least).
@@ -106,7 +120,7 @@ class ApproxLimitSurface(BaseModel):
                 numbers are not of one contact), naming them; not with a floor above zero.
         """
         y_c, z_c = lever_z_mm, -lever_y_mm
-        m = exponent / (exponent - 1.0)
+        m = exponent / (exponent - 1.0) if torque_exponent is None else torque_exponent
         slides = abs(f_y_n * z_c / 1000.0) ** m + abs(f_z_n * y_c / 1000.0) ** m
         rest = m_x_nm**m - slides
         if min_m_c_nm > 0:

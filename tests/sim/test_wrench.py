@@ -1,6 +1,7 @@
 """The limit surface (sim/wrench.py) against the closed forms of soft-contact mechanics, and
 against today's pull where the wrench is a pure f_z."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -12,8 +13,8 @@ from gripforce.sim.contact import Contact, PadGrid
 from gripforce.sim.grip import GripPose, simulate_grip
 from gripforce.sim.shapes import Material, builtin_parts
 from gripforce.sim.wrench import LimitSurface, jaw_cells, unit_twist
-from gripforce.sim.wrench_census import closed_forms
-from gripforce.wrench import ApproxLimitSurface, PullDirection
+from gripforce.sim.wrench_census import best_superellipsoid, closed_forms, symmetric_floor
+from gripforce.wrench import FITTED_EXPONENT, TORQUE_EXPONENT, ApproxLimitSurface, PullDirection
 
 MU, N, A_MM = 0.3, 40.0, 4.0
 GRID = PadGrid(300, 300, fov_mm=(10.0, 10.0))  # 0.033 mm cells: 120 across the 4 mm patch radius
@@ -176,11 +177,62 @@ def test_a_shape_is_made_again_from_its_own_pulls_and_levers(exponent):
         lever_z_mm=1000 * w_z[2] / w_z[1],
         lever_y_mm=1000 * w_y[2] / w_y[0],
         exponent=exponent,
+        torque_exponent=None,  # the shape's own dual: exact for a shape of the family
     )
     assert made.y_c_mm == pytest.approx(1.5, abs=0.02) and made.z_c_mm == pytest.approx(-2.0, abs=0.02)
     assert made.m_c_nm == pytest.approx(0.06, rel=0.02)
+    # by default M_c follows M_x by the m fitted on the simulator, not the shape's own dual
+    fitted = ApproxLimitSurface.from_pulls(
+        w_y[0], w_z[1], w_t[2], 1000 * w_z[2] / w_z[1], 1000 * w_y[2] / w_y[0], exponent=exponent
+    )
+    m = TORQUE_EXPONENT
+    slides = abs(w_y[0] * made.z_c_mm / 1000) ** m + abs(w_z[1] * made.y_c_mm / 1000) ** m
+    assert fitted.m_c_nm == pytest.approx((w_t[2] ** m - slides) ** (1 / m), rel=1e-9)
+    assert fitted.m_c_nm < made.m_c_nm  # m below the dual: less torque left about an off-axis centre
     with pytest.raises(ValueError, match="not the pulls of one contact"):
         ApproxLimitSurface.from_pulls(20.0, 25.0, 0.01, lever_z_mm=1.5, lever_y_mm=2.0)
+
+
+def _disc_surface(deform: bool) -> LimitSurface:
+    """A uniform 3 mm disc at 30 N, mu 0.3, 1.5 mm off the axis in y: pure Coulomb, or with a
+    deformation term that resists a slide towards +y only (a tooth on that side)."""
+    grid = PadGrid(60, 60, fov_mm=(10.0, 10.0))
+    wy, wz = grid.coords()
+    disc = np.where(np.hypot(wy - 1.5, wz) < 3.0, 1.0, 0.0)
+    pen = disc * 30.0 / (disc.sum() * grid.cell_area_mm2)
+    jaw = jaw_cells(Contact(float(pen.max()), pen, pen > 0, 1.0, grid.cell_area_mm2), wy, wz, None, 0.3, 0.0)
+    if deform:
+        towards_y = np.array([1.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5])  # the 8 exact slide directions
+        jaw = dataclasses.replace(jaw, deformation_n=np.outer(jaw.friction_n * 0.3, towards_y))
+    return LimitSurface((jaw,))
+
+
+def test_the_census_floors_no_centrally_symmetric_shape_beats_an_asymmetric_contact():
+    coulomb, toothed = _disc_surface(False), _disc_surface(True)
+    # Coulomb friction resists a slide and its reverse alike: nothing keeps a symmetric shape off it
+    assert symmetric_floor(coulomb, directions=12) < 2e-3
+    floor = symmetric_floor(toothed, directions=12)
+    assert floor > 0.03  # a slide towards +y costs 30 % more than one away from it
+    best, shape = best_superellipsoid(toothed, toothed.approximation(), directions=12)
+    assert best >= floor - 1e-6  # the fitted superellipsoid is symmetric: it cannot beat the floor
+    made, _ = best_superellipsoid(coulomb, coulomb.approximation(), directions=12)
+    assert made < 0.05 and shape.y_c_mm == pytest.approx(1.5, abs=1.0)
+
+
+def test_the_census_fits_n_and_m_on_the_training_grips_that_all_make_a_shape():
+    from gripforce.sim.wrench_census import EXPONENTS, TORQUE_EXPONENTS, GripShapeErrors, _fitted_pair
+
+    def grip(role: str, best: tuple[int, int], nan_at: tuple[int, int] | None = None) -> GripShapeErrors:
+        errors = np.full((len(EXPONENTS), len(TORQUE_EXPONENTS), 4), 0.2)
+        errors[best] = 0.05
+        if nan_at is not None:
+            errors[nan_at] = np.nan
+            errors[nan_at][0] = 0.0  # would win, were a grip whose shape is not made left out
+        z = np.zeros(4)
+        return GripShapeErrors("p", role, "face", (0, 0, 0), (1, 1, 0.1), (0, 0), z, z, errors[:, 0], errors)
+
+    train = [grip("train", (3, 5)), grip("train", (3, 5), nan_at=(1, 1))]
+    assert _fitted_pair(train) == (3, 5)
 
 
 def test_the_closed_forms_table_is_within_two_percent():
@@ -195,9 +247,17 @@ def test_sim_wrench_cli_gives_each_pull_and_the_shape_s_error(tmp_path, capsys):
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["pulls"]["z_n"] == pytest.approx(out["slip_force_n"], rel=1e-9)
-    assert out["pulls"]["twist_nm"] > 0 and out["shape"]["exponent"] == 1.7
-    assert set(out["error"]) == {"ellipsoid_max", "centred_max", "n1.7_max", "from_pulls_n1.7_max"}
-    assert out["error"]["from_pulls_n1.7_max"] > 0  # the shape from what the pulls measure, scored too
+    n, m = FITTED_EXPONENT, TORQUE_EXPONENT
+    assert out["pulls"]["twist_nm"] > 0 and out["shape"]["exponent"] == n
+    assert set(out["error"]) == {
+        "ellipsoid_max",
+        "centred_max",
+        f"n{n:g}_max",
+        f"from_pulls_n{n:g}_m{m:g}_max",
+    }
+    assert (
+        out["error"][f"from_pulls_n{n:g}_m{m:g}_max"] > 0
+    )  # the shape from what the pulls measure, scored too
     assert (tmp_path / "ls.png").stat().st_size > 10_000
     assert main([*args[:5], "lateral_oops", *args[6:]]) == 1
     assert "no surface 'lateral_oops'" in capsys.readouterr().err

@@ -417,9 +417,12 @@ def sim_wrench(
     ls = grip.limit_surface()
     ellipsoid, centred, by_exponent, from_pulls, approx = shape_errors(ls, directions)
     approx = approx.model_copy(update={"exponent": exponent})
-    from gripforce.sim.wrench_census import EXPONENTS
+    from gripforce.sim.wrench_census import EXPONENTS, TORQUE_EXPONENTS
+    from gripforce.wrench import TORQUE_EXPONENT
 
     k = min(range(len(EXPONENTS)), key=lambda i: abs(EXPONENTS[i] - exponent))
+    j = min(range(len(TORQUE_EXPONENTS)), key=lambda i: abs(TORQUE_EXPONENTS[i] - TORQUE_EXPONENT))
+    m = TORQUE_EXPONENTS[j]
     pulls = {
         "y_n": approx.f_y_n,
         "z_n": approx.f_z_n,
@@ -438,8 +441,8 @@ def sim_wrench(
             "ellipsoid_max": float(abs(ellipsoid).max()),
             "centred_max": float(abs(centred).max()),
             f"n{EXPONENTS[k]:g}_max": float(abs(by_exponent[k]).max()),
-            f"from_pulls_n{EXPONENTS[k]:g}_max": (
-                None if np.isnan(from_pulls[k]).any() else float(abs(from_pulls[k]).max())
+            f"from_pulls_n{EXPONENTS[k]:g}_m{m:g}_max": (
+                None if np.isnan(from_pulls[k, j]).any() else float(abs(from_pulls[k, j]).max())
             ),
         },
     }
@@ -466,10 +469,10 @@ def sim_wrench(
         f"ellipsoid through the pulls {result['error']['ellipsoid_max']:.1%}, moved to the friction centre "
         f"{result['error']['centred_max']:.1%}, with n = {EXPONENTS[k]:g} {abs(by_exponent[k]).max():.1%}"
     )
-    made = result["error"][f"from_pulls_n{EXPONENTS[k]:g}_max"]
+    made = result["error"][f"from_pulls_n{EXPONENTS[k]:g}_m{m:g}_max"]
     console.print(
         f"from what the pulls measure (their capacities and the levers {approx.y_c_mm:+.2f}, "
-        f"{-approx.z_c_mm:+.2f} mm), with n = {EXPONENTS[k]:g}: "
+        f"{-approx.z_c_mm:+.2f} mm), with n = {EXPONENTS[k]:g} and m = {m:g}: "
         + ("not of one contact" if made is None else f"largest error {made:.1%}")
     )
     if plot is not None:
@@ -481,10 +484,18 @@ def sim_wrench_census(
     per_surface: Annotated[int, typer.Option(min=1, help="Random grid poses per part surface.")] = 3,
     grip_force: Annotated[float, typer.Option(help="Grip force F_G per jaw, N.")] = 40.0,
     seed: Annotated[int, typer.Option(help="Rig seed.")] = 0,
+    bounds: Annotated[
+        bool,
+        typer.Option(
+            "--bounds",
+            help="Also each part's floors: half the surface's own asymmetry, and the superellipsoid fitted "
+            "to each grip's own surface (about twice the time).",
+        ),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """The closed forms of circular patches, then how far each closed shape of the permitted
-    wrench lies from the integrated limit surface on every built-in part (the exponent fitted
+    wrench lies from the integrated limit surface on every built-in part (the exponents fitted
     on the training parts only)."""
     from gripforce.sim.shapes import builtin_parts
     from gripforce.sim.wrench_census import wrench_census
@@ -493,7 +504,9 @@ def sim_wrench_census(
     total = sum(len(p.faces) for p in parts.values()) * per_surface
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("grips", total=total)
-        result = wrench_census(parts, per_surface, grip_force, seed, progress=lambda n: bar.advance(task, n))
+        result = wrench_census(
+            parts, per_surface, grip_force, seed, progress=lambda n: bar.advance(task, n), bounds=bounds
+        )
     if as_json:
         print(json.dumps(result, indent=2))
         return
@@ -514,7 +527,7 @@ def sim_wrench_census(
             f"{r['pull_n'] / r['mu_n']:.6f}",
         )
     console.print(closed)
-    n = result["exponent"]
+    n, n_fp, m = result["exponent"], result["from_pulls_exponent"], result["torque_exponent"]
     table = Table(
         "part",
         "role",
@@ -524,10 +537,10 @@ def sim_wrench_census(
         f"and n = {n:g}",
         f"n = {n:g}: median",
         f"n = {n:g}: most outside",
-        f"from the pulls and levers, n = {n:g}",
+        f"from the pulls and levers, n = {n_fp:g}, m = {m:g}",
         "its most outside",
         title=f"largest error of each closed shape over {result['directions']} wrench directions, "
-        f"F_G {grip_force:g} N (n fitted on {', '.join(result['exponent_fitted_on'])})",
+        f"F_G {grip_force:g} N (n, and n and m, fitted on {', '.join(result['exponent_fitted_on'])})",
     )
     for name, r in result["parts"].items():
         table.add_row(
@@ -546,8 +559,27 @@ def sim_wrench_census(
     failed = sum(r["from_pulls_failed"] for r in result["parts"].values())
     if failed:
         console.print(
-            f"{failed} grips' pulls were not of one contact at n = {n:g} (no shape made; left out above)"
+            f"{failed} grips' pulls were not of one contact at n = {n_fp:g}, m = {m:g} (no shape made; left "
+            "out above)"
         )
+    if bounds:
+        floors = Table(
+            "part",
+            "role",
+            f"from the pulls, n = {n_fp:g}, m = {m:g}",
+            "any centrally symmetric shape, at least",
+            "the superellipsoid fitted to each grip's own surface",
+            title="what no shape of this family beats: the largest error on each part",
+        )
+        for name, r in result["parts"].items():
+            floors.add_row(
+                name,
+                r["role"],
+                "n/a" if r["from_pulls_max"] is None else f"{r['from_pulls_max']:.1%}",
+                f"{r['symmetric_floor_max']:.1%}",
+                f"{r['best_fit_max']:.1%}",
+            )
+        console.print(floors)
 
 
 @sim_app.command("pull")

@@ -37,6 +37,7 @@ from gripforce.wrench import (
     CENTRE_RADIUS_MM,
     FITTED_EXPONENT,
     SHAPE_MARGIN,
+    TORQUE_EXPONENT,
     TORQUE_RADIUS_MM,
     ApproxLimitSurface,
 )
@@ -89,6 +90,9 @@ class WrenchRule(ConfigModel):
         "(mm; 0: as the pulls give it, and a centre they leave no torque about regrips).",
     )
     exponent: within(1, 4) = Field(FITTED_EXPONENT, description="The shape's exponent n.")
+    torque_exponent: within(1, 4) = Field(
+        TORQUE_EXPONENT, description="m of the torque about the centre's derivation from M_x (from_pulls)."
+    )
     max_spread_n: within(0, 100) = Field(
         5.0, description="Regrip whenever the y or z run's fold models disagree by more (std), N."
     )
@@ -189,7 +193,14 @@ def safe_surfaces(
         try:
             shapes.append(
                 ApproxLimitSurface.from_pulls(
-                    f_y, f_z, m_x, float(y_c), float(-z_c), exponent=rule.exponent, min_m_c_nm=floor
+                    f_y,
+                    f_z,
+                    m_x,
+                    float(y_c),
+                    float(-z_c),
+                    exponent=rule.exponent,
+                    min_m_c_nm=floor,
+                    torque_exponent=rule.torque_exponent,
                 )
             )
         except ValueError:
@@ -292,7 +303,8 @@ def decide_wrench(
     scale = 1.0 / load if load > 0 else math.inf
     reason = (
         f"load {load:.3f} {'<=' if inside else '>'} 1 on the shape through the lower ends F_y {low[0]:.2f} "
-        f"N, F_z {low[1]:.2f} N, M_x {low[2]:.4f} N m (n = {rule.exponent:g}, shrunk by "
+        f"N, F_z {low[1]:.2f} N, M_x {low[2]:.4f} N m (n = {rule.exponent:g}, m = {rule.torque_exponent:g}, "
+        f"shrunk by "
         f"{rule.shape_margin:.1%}, "
         f"worst centre ({at[0]:+.1f}, {at[1]:+.1f}) mm {within}, "
         f"M_c at least {rule.torque_radius_mm:g} mm x the mean pull)"

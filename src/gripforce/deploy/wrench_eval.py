@@ -30,7 +30,6 @@ from gripforce.deploy.wrench_decision import COMPONENTS, LEVERS, WrenchPredictor
 from gripforce.errors import GripforceError
 from gripforce.metrics import INTERVAL_K_SIGMA
 from gripforce.runs import Run
-from gripforce.wrench import ApproxLimitSurface
 
 __all__ = ["SOURCE_NAMES", "SOURCES", "WrenchScore", "evaluate_wrench", "plot_ratios", "safe_intercepts"]
 
@@ -222,10 +221,8 @@ def evaluate_wrench(
         world.release()
         y_c, z_c = ls.friction_centre()
         centres.append(math.hypot(y_c, z_c))
-        at_centre = ApproxLimitSurface.from_pulls(
-            caps.f_y_n, caps.f_z_n, caps.m_x_nm, y_c, -z_c, exponent=rule.exponent, min_m_c_nm=1e-12
-        )
-        torque_radii.append(1000.0 * at_centre.m_c_nm / (0.5 * (caps.f_y_n + caps.f_z_n)))
+        # the torque the contact carries turning about its own centre (N mm) over its mean pull (N)
+        torque_radii.append(ls.torque_about(y_c, z_c) / (0.5 * (caps.f_y_n + caps.f_z_n)))
         dirs = sphere * np.array([1.0, 1.0, ls.length_mm])  # N, N, N mm
         true_s = np.array([ls.intercept(d) for d in dirs])  # along unit (N, N, N mm) directions
         unit_nm = dirs / np.linalg.norm(dirs, axis=1, keepdims=True) * np.array([1.0, 1.0, 1e-3])

@@ -5,8 +5,13 @@ surface's intercept (:meth:`~gripforce.sim.wrench.LimitSurface.intercept`) along
 wrench directions is set beside each shape's: the ellipsoid through the three constrained pulls'
 capacities (F_y, F_z, M_x about the closing axis), the ellipsoid moved to the friction centre
 (n = 2), and the same with an exponent n fitted on the training parts' grips only (the one that
-makes their largest error smallest), then scored on every part. The closed forms of circular
-patches come first (:func:`closed_forms`).
+makes their largest error smallest), then scored on every part; the shape made from what the
+pulls measure (:meth:`~gripforce.wrench.ApproxLimitSurface.from_pulls`) with its n and its torque
+exponent m fitted the same way. With ``bounds``, two floors no shape of the family can beat on a
+grip: half the surface's own asymmetry (the intercept along w against the one along -w; every
+shape of :mod:`gripforce.wrench` is centrally symmetric about its centre) and the error of the
+superellipsoid fitted to that grip's own surface, all six numbers free. The closed forms of
+circular patches come first (:func:`closed_forms`).
 """
 
 from __future__ import annotations
@@ -22,11 +27,14 @@ from gripforce.sim.contact import Contact, GripMissError, PadGrid
 from gripforce.sim.grip import GripPose, simulate_grip
 from gripforce.sim.shapes import PartSpec
 from gripforce.sim.wrench import LimitSurface, fibonacci_sphere, jaw_cells
-from gripforce.wrench import ApproxLimitSurface
+from gripforce.wrench import FITTED_EXPONENT, ApproxLimitSurface
 
 __all__ = [
     "DIRECTIONS",
     "EXPONENTS",
+    "TORQUE_EXPONENTS",
+    "best_superellipsoid",
+    "symmetric_floor",
     "GripShapeErrors",
     "closed_forms",
     "shape_errors",
@@ -36,9 +44,12 @@ __all__ = [
 
 DIRECTIONS = 40
 """Wrench directions per grip, spread evenly on the sphere in units where a torque of one
-friction-weighted radius (:attr:`~gripforce.sim.wrench.LimitSurface.length_mm`) counts as a force."""
+friction-weighted radius (:attr:`~gripforce.sim.wrench.LimitSurface.length_mm`) counts as a force:
+20 and their reverses."""
 EXPONENTS = tuple(round(1.5 + 0.05 * k, 2) for k in range(21))
 """The exponents n tried for the fitted shape: 1.5 to 2.5."""
+TORQUE_EXPONENTS = tuple(round(1.5 + 0.1 * k, 1) for k in range(16))
+"""The torque exponents m tried for the shape from the pulls: 1.5 to 3.0."""
 
 
 def closed_forms(
@@ -89,20 +100,23 @@ class GripShapeErrors:
     by_exponent: np.ndarray
     """Shape (len(EXPONENTS), DIRECTIONS): the moved shape's error at each exponent."""
     from_pulls: np.ndarray
-    """Shape (len(EXPONENTS), DIRECTIONS): at each exponent, the error of the shape made from
-    what the pulls measure (:meth:`ApproxLimitSurface.from_pulls`); NaN where they are not of
-    one contact at that exponent."""
+    """Shape (len(EXPONENTS), len(TORQUE_EXPONENTS), DIRECTIONS): at each n and m, the error of
+    the shape made from what the pulls measure (:meth:`ApproxLimitSurface.from_pulls`); NaN
+    where they are not of one contact there."""
+    symmetric_floor: float | None = None
+    """With bounds: the least largest error any centrally symmetric shape has on this grip."""
+    best_fit: float | None = None
+    """With bounds: the largest error of the superellipsoid fitted to this grip's own surface."""
 
 
 def shape_errors(
-    ls: LimitSurface, directions: int = DIRECTIONS
+    ls: LimitSurface, directions: int = DIRECTIONS, truth: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, ApproxLimitSurface]:
     """(ellipsoid, centred, by_exponent, from_pulls) errors of one integrated surface along
     ``directions`` wrench directions, as in :class:`GripShapeErrors`, and the centred shape at
-    n = 2."""
-    length = ls.length_mm
-    dirs = fibonacci_sphere(directions) * np.array([1.0, 1.0, length])  # N, N, N mm
-    truth = np.array([ls.intercept(d) for d in dirs])  # along the unit (N, N, N mm) direction
+    n = 2. ``truth`` as for :func:`symmetric_floor`."""
+    # intercepts along the unit (N, N, N mm) directions
+    dirs, truth = _truth(ls, directions) if truth is None else (_truth_dirs(ls, directions), truth)
     unit_nm = dirs / np.linalg.norm(dirs, axis=1, keepdims=True) * np.array([1.0, 1.0, 1e-3])
     approx = ls.approximation()
     m_x = ls.constrained("twist") / 1000.0
@@ -113,14 +127,93 @@ def shape_errors(
         [1.0 / approx.model_copy(update={"exponent": n}).load(unit_nm) / truth - 1.0 for n in EXPONENTS]
     )
     levers = (approx.y_c_mm, -approx.z_c_mm)  # the z and y pulls' levers are the centre, by its definition
-    from_pulls = np.full_like(by_exponent, np.nan)
+    from_pulls = np.full((len(EXPONENTS), len(TORQUE_EXPONENTS), len(dirs)), np.nan)
     for k, n in enumerate(EXPONENTS):
-        try:
-            measured = ApproxLimitSurface.from_pulls(approx.f_y_n, approx.f_z_n, m_x, *levers, exponent=n)
-        except ValueError:
-            continue
-        from_pulls[k] = 1.0 / measured.load(unit_nm) / truth - 1.0
+        for j, m in enumerate(TORQUE_EXPONENTS):
+            try:
+                measured = ApproxLimitSurface.from_pulls(
+                    approx.f_y_n, approx.f_z_n, m_x, *levers, exponent=n, torque_exponent=m
+                )
+            except ValueError:
+                continue
+            from_pulls[k, j] = 1.0 / measured.load(unit_nm) / truth - 1.0
     return ellipsoid, centred, by_exponent, from_pulls, approx
+
+
+def _truth_dirs(ls: LimitSurface, directions: int) -> np.ndarray:
+    """The census's wrench directions for ``ls``, (directions, 3) in N, N, N mm: evenly on the
+    sphere where a torque of one friction-weighted radius counts as a force, in opposite pairs
+    (the first half, then its reverse; an odd count drops the last reverse)."""
+    half = fibonacci_sphere((directions + 1) // 2)
+    return np.concatenate([half, -half])[:directions] * np.array([1.0, 1.0, ls.length_mm])
+
+
+def _truth(ls: LimitSurface, directions: int) -> tuple[np.ndarray, np.ndarray]:
+    """The census's directions and the integrated intercepts along them."""
+    dirs = _truth_dirs(ls, directions)
+    return dirs, np.array([ls.intercept(d) for d in dirs])
+
+
+def symmetric_floor(ls: LimitSurface, directions: int = DIRECTIONS, truth: np.ndarray | None = None) -> float:
+    """The least largest error a centrally symmetric shape can have on ``ls`` along the census's
+    directions (an even count: opposite pairs). A shape with one intercept s along w and -w,
+    against the true r+ and r-, errs by at least (r_max - r_min) / (r_max + r_min) there (s = 2
+    r+ r- / (r+ + r-)). ``truth``: the intercepts along the directions, where already found."""
+    if directions % 2:
+        raise ValueError(f"directions = {directions}: the floor takes opposite pairs, an even count")
+    _, truth = _truth(ls, directions) if truth is None else (None, truth)
+    plus, minus = truth[: directions // 2], truth[directions // 2 :]
+    return float(np.max(np.abs(plus - minus) / (plus + minus)))
+
+
+def best_superellipsoid(
+    ls: LimitSurface,
+    approx: ApproxLimitSurface,
+    directions: int = DIRECTIONS,
+    truth: np.ndarray | None = None,
+) -> tuple[float, ApproxLimitSurface]:
+    """The shape of :class:`ApproxLimitSurface` whose largest error along the census's directions
+    on ``ls`` is smallest, all six numbers free (F_y, F_z, M_c on a log scale, the centre, n in
+    1..4): Nelder-Mead on that largest error from ``approx`` at the fitted n, restarted twice.
+    ``truth`` as for :func:`symmetric_floor`. Returns (its largest error, the shape)."""
+    from scipy.optimize import minimize
+
+    dirs, truth = _truth(ls, directions) if truth is None else (_truth_dirs(ls, directions), truth)
+    unit_nm = dirs / np.linalg.norm(dirs, axis=1, keepdims=True) * np.array([1.0, 1.0, 1e-3])
+
+    def shape(x: np.ndarray) -> ApproxLimitSurface:
+        return ApproxLimitSurface(
+            f_y_n=float(np.exp(x[0])),
+            f_z_n=float(np.exp(x[1])),
+            m_c_nm=float(np.exp(x[2])),
+            y_c_mm=float(x[3]),
+            z_c_mm=float(x[4]),
+            exponent=float(np.clip(x[5], 1.0, 4.0)),
+        )
+
+    def worst(x: np.ndarray) -> float:
+        return float(np.abs(1.0 / shape(x).load(unit_nm) / truth - 1.0).max())
+
+    x = np.log([approx.f_y_n, approx.f_z_n, approx.m_c_nm]).tolist()
+    x = np.array([*x, approx.y_c_mm, approx.z_c_mm, FITTED_EXPONENT])
+    for _ in range(3):
+        x = minimize(
+            worst, x, method="Nelder-Mead", options={"maxiter": 4000, "xatol": 1e-5, "fatol": 1e-7}
+        ).x
+    return worst(x), shape(x)
+
+
+def _fitted_pair(train: list[GripShapeErrors]) -> tuple[int, int]:
+    """The (n, m) indices whose largest error over the training grips is smallest, among those
+    that make every training grip's shape."""
+    worst = np.full((len(EXPONENTS), len(TORQUE_EXPONENTS)), np.inf)
+    for k in range(len(EXPONENTS)):
+        for j in range(len(TORQUE_EXPONENTS)):
+            errors = [g.from_pulls[k, j] for g in train]
+            if not any(np.isnan(e).any() for e in errors):
+                worst[k, j] = max(np.abs(e).max() for e in errors)
+    k, j = np.unravel_index(int(np.argmin(worst)), worst.shape)
+    return int(k), int(j)
 
 
 def _worst(errors: Iterable[np.ndarray], signed: bool = False) -> float | None:
@@ -138,9 +231,11 @@ def wrench_census(
     seed: int = 0,
     cfg: SimConfig | None = None,
     progress: Callable[[int], None] | None = None,
+    bounds: bool = False,
 ) -> dict[str, object]:
     """Every part surface's ``per_surface`` random grid poses: each shape's largest error per part,
-    the exponent fitted on the training parts, and the closed forms."""
+    the exponents fitted on the training parts, and the closed forms; with ``bounds``, each part's
+    floors (:func:`symmetric_floor`, :func:`best_superellipsoid`; twice the time)."""
     cfg = cfg or SimConfig()
     rng = np.random.default_rng(seed)
     grips: list[GripShapeErrors] = []
@@ -156,7 +251,8 @@ def wrench_census(
                         progress(1)
                     continue
                 ls = grip.limit_surface()
-                ellipsoid, centred, by_exponent, from_pulls, approx = shape_errors(ls)
+                _, truth = _truth(ls, DIRECTIONS)
+                ellipsoid, centred, by_exponent, from_pulls, approx = shape_errors(ls, truth=truth)
                 grips.append(
                     GripShapeErrors(
                         name,
@@ -169,6 +265,8 @@ def wrench_census(
                         centred,
                         by_exponent,
                         from_pulls,
+                        symmetric_floor(ls, truth=truth) if bounds else None,
+                        best_superellipsoid(ls, approx, truth=truth)[0] if bounds else None,
                     )
                 )
                 if progress:
@@ -178,6 +276,7 @@ def wrench_census(
         [max(np.abs(g.by_exponent[k]).max() for g in train) for k in range(len(EXPONENTS))]
     )
     k_best = int(np.argmin(worst_train))
+    k_fp, j_fp = _fitted_pair(train)
     per_part: dict[str, dict[str, object]] = {}
     for name in parts:
         mine = [g for g in grips if g.part == name]
@@ -191,9 +290,14 @@ def wrench_census(
             "fitted_max": float(max(np.abs(g.by_exponent[k_best]).max() for g in mine)),
             "fitted_median": float(np.median(np.concatenate([np.abs(g.by_exponent[k_best]) for g in mine]))),
             "fitted_outside": float(max(g.by_exponent[k_best].max() for g in mine)),
-            "from_pulls_max": _worst(g.from_pulls[k_best] for g in mine),
-            "from_pulls_outside": _worst((g.from_pulls[k_best] for g in mine), signed=True),
-            "from_pulls_failed": sum(bool(np.isnan(g.from_pulls[k_best]).any()) for g in mine),
+            "from_pulls_max": _worst(g.from_pulls[k_fp, j_fp] for g in mine),
+            "from_pulls_median": float(
+                np.nanmedian(np.concatenate([np.abs(g.from_pulls[k_fp, j_fp]) for g in mine]))
+            ),
+            "from_pulls_outside": _worst((g.from_pulls[k_fp, j_fp] for g in mine), signed=True),
+            "from_pulls_failed": sum(bool(np.isnan(g.from_pulls[k_fp, j_fp]).any()) for g in mine),
+            "symmetric_floor_max": max(g.symmetric_floor for g in mine) if bounds else None,
+            "best_fit_max": max(g.best_fit for g in mine) if bounds else None,
         }
     return {
         "closed_forms": closed_forms(),
@@ -201,6 +305,9 @@ def wrench_census(
         "per_surface": per_surface,
         "directions": DIRECTIONS,
         "exponent": EXPONENTS[k_best],
+        "from_pulls_exponent": EXPONENTS[k_fp],
+        "torque_exponent": TORQUE_EXPONENTS[j_fp],
+        "from_pulls_train_outside": _worst((g.from_pulls[k_fp, j_fp] for g in train), signed=True),
         "exponent_fitted_on": sorted({g.part for g in train}),
         "parts": per_part,
         "grips": [
@@ -213,7 +320,9 @@ def wrench_census(
                 "ellipsoid_max": float(np.abs(g.ellipsoid).max()),
                 "centred_max": float(np.abs(g.centred).max()),
                 "fitted_max": float(np.abs(g.by_exponent[k_best]).max()),
-                "from_pulls_max": _worst([g.from_pulls[k_best]]),
+                "from_pulls_max": _worst([g.from_pulls[k_fp, j_fp]]),
+                "symmetric_floor": g.symmetric_floor,
+                "best_fit": g.best_fit,
             }
             for g in grips
         ],
