@@ -296,3 +296,21 @@ def test_a_pull_s_lever_is_the_friction_centre_and_the_z_pull_s_needs_no_depth_q
     assert grip.lever_mm(PullDirection.parse("y")) == pytest.approx(-z_c, rel=1e-9, abs=1e-12)
     with pytest.raises(ValueError, match="a twist has no lever"):
         grip.lever_mm(PullDirection.parse("twist"))
+
+
+def test_the_census_with_bounds_reports_each_parts_floors_beside_the_fitted_shapes():
+    from gripforce.sim.wrench_census import wrench_census
+
+    parts = {  # one face each: a training part and a validation part, two grips
+        k: v.model_copy(update={"faces": {"face": v.faces["face"]}})
+        for k, v in builtin_parts().items()
+        if k in ("ball_bearing", "gear_2")
+    }
+    result = wrench_census(parts, per_surface=1, bounds=True)
+    assert result["exponent_fitted_on"] == ["ball_bearing"]  # the validation part fits nothing
+    assert result["from_pulls_train_outside"] is not None
+    for name, r in result["parts"].items():
+        assert 0 <= r["symmetric_floor_max"] < 0.2, name
+        # the fitted superellipsoid is centrally symmetric and scored on opposite pairs: at the floor or above
+        assert r["best_fit_max"] >= r["symmetric_floor_max"] - 1e-9, name
+    assert all(g["best_fit"] is not None and g["symmetric_floor"] is not None for g in result["grips"])
