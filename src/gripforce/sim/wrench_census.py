@@ -216,6 +216,12 @@ def _fitted_pair(train: list[GripShapeErrors]) -> tuple[int, int]:
     return int(k), int(j)
 
 
+def _median(errors: Iterable[np.ndarray]) -> float | None:
+    """The median size of the errors over the grips whose shape could be made."""
+    made = [np.abs(e) for e in errors if not np.isnan(e).any()]
+    return float(np.median(np.concatenate(made))) if made else None
+
+
 def _worst(errors: Iterable[np.ndarray], signed: bool = False) -> float | None:
     """The largest error (or overestimate, ``signed``) over the grips whose shape could be made."""
     made = [e for e in errors if not np.isnan(e).any()]
@@ -291,9 +297,7 @@ def wrench_census(
             "fitted_median": float(np.median(np.concatenate([np.abs(g.by_exponent[k_best]) for g in mine]))),
             "fitted_outside": float(max(g.by_exponent[k_best].max() for g in mine)),
             "from_pulls_max": _worst(g.from_pulls[k_fp, j_fp] for g in mine),
-            "from_pulls_median": float(
-                np.nanmedian(np.concatenate([np.abs(g.from_pulls[k_fp, j_fp]) for g in mine]))
-            ),
+            "from_pulls_median": _median(g.from_pulls[k_fp, j_fp] for g in mine),
             "from_pulls_outside": _worst((g.from_pulls[k_fp, j_fp] for g in mine), signed=True),
             "from_pulls_failed": sum(bool(np.isnan(g.from_pulls[k_fp, j_fp]).any()) for g in mine),
             "symmetric_floor_max": max(g.symmetric_floor for g in mine) if bounds else None,
