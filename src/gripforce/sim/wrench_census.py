@@ -116,7 +116,7 @@ def shape_errors(
     ``directions`` wrench directions, as in :class:`GripShapeErrors`, and the centred shape at
     n = 2. ``truth`` as for :func:`symmetric_floor`."""
     # intercepts along the unit (N, N, N mm) directions
-    dirs, truth = _truth(ls, directions) if truth is None else (_truth_dirs(ls, directions), truth)
+    dirs, truth = _truth(ls, directions, truth)
     unit_nm = dirs / np.linalg.norm(dirs, axis=1, keepdims=True) * np.array([1.0, 1.0, 1e-3])
     approx = ls.approximation()
     m_x = ls.constrained("twist") / 1000.0
@@ -140,18 +140,16 @@ def shape_errors(
     return ellipsoid, centred, by_exponent, from_pulls, approx
 
 
-def _truth_dirs(ls: LimitSurface, directions: int) -> np.ndarray:
-    """The census's wrench directions for ``ls``, (directions, 3) in N, N, N mm: evenly on the
-    sphere where a torque of one friction-weighted radius counts as a force, in opposite pairs
-    (the first half, then its reverse; an odd count drops the last reverse)."""
+def _truth(
+    ls: LimitSurface, directions: int, truth: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The census's wrench directions for ``ls``, (directions, 3) in N, N, N mm, and the
+    integrated intercepts along them (``truth`` where already found). The directions lie evenly
+    on the sphere where a torque of one friction-weighted radius counts as a force, in opposite
+    pairs (the first half, then its reverse; an odd count drops the last reverse)."""
     half = fibonacci_sphere((directions + 1) // 2)
-    return np.concatenate([half, -half])[:directions] * np.array([1.0, 1.0, ls.length_mm])
-
-
-def _truth(ls: LimitSurface, directions: int) -> tuple[np.ndarray, np.ndarray]:
-    """The census's directions and the integrated intercepts along them."""
-    dirs = _truth_dirs(ls, directions)
-    return dirs, np.array([ls.intercept(d) for d in dirs])
+    dirs = np.concatenate([half, -half])[:directions] * np.array([1.0, 1.0, ls.length_mm])
+    return dirs, (np.array([ls.intercept(d) for d in dirs]) if truth is None else truth)
 
 
 def symmetric_floor(ls: LimitSurface, directions: int = DIRECTIONS, truth: np.ndarray | None = None) -> float:
@@ -161,7 +159,7 @@ def symmetric_floor(ls: LimitSurface, directions: int = DIRECTIONS, truth: np.nd
     r+ r- / (r+ + r-)). ``truth``: the intercepts along the directions, where already found."""
     if directions % 2:
         raise ValueError(f"directions = {directions}: the floor takes opposite pairs, an even count")
-    _, truth = _truth(ls, directions) if truth is None else (None, truth)
+    _, truth = _truth(ls, directions, truth)
     plus, minus = truth[: directions // 2], truth[directions // 2 :]
     return float(np.max(np.abs(plus - minus) / (plus + minus)))
 
@@ -178,7 +176,7 @@ def best_superellipsoid(
     ``truth`` as for :func:`symmetric_floor`. Returns (its largest error, the shape)."""
     from scipy.optimize import minimize
 
-    dirs, truth = _truth(ls, directions) if truth is None else (_truth_dirs(ls, directions), truth)
+    dirs, truth = _truth(ls, directions, truth)
     unit_nm = dirs / np.linalg.norm(dirs, axis=1, keepdims=True) * np.array([1.0, 1.0, 1e-3])
 
     def shape(x: np.ndarray) -> ApproxLimitSurface:
