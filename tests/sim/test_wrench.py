@@ -314,3 +314,23 @@ def test_the_census_with_bounds_reports_each_parts_floors_beside_the_fitted_shap
         # the fitted superellipsoid is centrally symmetric and scored on opposite pairs: at the floor or above
         assert r["best_fit_max"] >= r["symmetric_floor_max"] - 1e-9, name
     assert all(g["best_fit"] is not None and g["symmetric_floor"] is not None for g in result["grips"])
+
+
+def test_the_census_scores_the_contact_map_shape_at_each_map_size_beside_the_closed_ones():
+    from gripforce.sim.wrench_census import wrench_census
+
+    parts = {
+        "gear": builtin_parts()["gear"].model_copy(
+            update={"faces": {"face": builtin_parts()["gear"].faces["face"]}}
+        )
+    }
+    result = wrench_census(parts, per_surface=1, contact_map=True)
+    r = result["parts"]["gear"]
+    assert set(r["contact_map_max"]) == {"physics", "128x96"}
+    for key, worst in r["contact_map_max"].items():
+        # a face grip of the gear: the map surface follows the integrated one far closer than the
+        # closed shape from the same three pulls does
+        assert worst < 0.05 < r["from_pulls_max"], key
+        assert r["contact_map_outside"][key] <= worst
+    (grip,) = result["grips"]
+    assert grip["contact_map_max"] == r["contact_map_max"]

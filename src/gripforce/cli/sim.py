@@ -492,11 +492,19 @@ def sim_wrench_census(
             "to each grip's own surface (about twice the time).",
         ),
     ] = False,
+    contact_map: Annotated[
+        bool,
+        typer.Option(
+            "--contact-map",
+            help="Also the shape of another kind: the surface from both jaws' indentation maps, weighted "
+            "to the three pulls, at the physics grid and at 128x96 (about five times the time).",
+        ),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """The closed forms of circular patches, then how far each closed shape of the permitted
     wrench lies from the integrated limit surface on every built-in part (the exponents fitted
-    on the training parts only)."""
+    on the training parts only); with --contact-map, the surface from the contact maps beside."""
     from gripforce.sim.shapes import builtin_parts
     from gripforce.sim.wrench_census import wrench_census
 
@@ -505,7 +513,13 @@ def sim_wrench_census(
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("grips", total=total)
         result = wrench_census(
-            parts, per_surface, grip_force, seed, progress=lambda n: bar.advance(task, n), bounds=bounds
+            parts,
+            per_surface,
+            grip_force,
+            seed,
+            progress=lambda n: bar.advance(task, n),
+            bounds=bounds,
+            contact_map=contact_map,
         )
     if as_json:
         print(json.dumps(result, indent=2))
@@ -580,6 +594,32 @@ def sim_wrench_census(
                 f"{r['best_fit_max']:.1%}",
             )
         console.print(floors)
+    if contact_map:
+        sizes = list(next(iter(result["parts"].values()))["contact_map_max"])
+        maps = Table(
+            "part",
+            "role",
+            f"from the pulls, n = {n_fp:g}, m = {m:g}",
+            *(c for k in sizes for c in (f"from the contact maps, {_map_label(k)}", "its most outside")),
+            title="a shape of another kind: the surface from both jaws' indentation maps, weighted to the "
+            "three pulls (largest error on each part)",
+        )
+        for name, r in result["parts"].items():
+            maps.add_row(
+                name,
+                r["role"],
+                "n/a" if r["from_pulls_max"] is None else f"{r['from_pulls_max']:.1%}",
+                *(
+                    c
+                    for k in sizes
+                    for c in (f"{r['contact_map_max'][k]:.1%}", f"{r['contact_map_outside'][k]:+.1%}")
+                ),
+            )
+        console.print(maps)
+
+
+def _map_label(key: str) -> str:
+    return "the physics grid" if key == "physics" else f"at {key.replace('x', ' x ')}"
 
 
 @sim_app.command("pull")

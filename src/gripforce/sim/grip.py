@@ -9,6 +9,7 @@ from functools import cached_property
 
 import numpy as np
 
+from gripforce.contact_map import JawMap
 from gripforce.sensors import SENSORS, SensorSpec
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import NO_CONTACT_MM, Contact, PadGrid, gel_dome, solve_contact
@@ -187,6 +188,17 @@ class SimulatedGrip:
                 )
             )
         return LimitSurface(tuple(jaws))
+
+    def contact_maps(self) -> tuple[JawMap, JawMap]:
+        """Each jaw's indentation map at the physics grid, with its gel's dome: what a perfect
+        depth reconstruction of its tactile frame shows (:mod:`gripforce.contact_map`)."""
+        maps = []
+        for side in SIDES:
+            sensor = self.sensors[side]
+            grid = PadGrid(*self.cfg.gel.physics_grid, fov_mm=sensor.fov_mm)
+            dome = gel_dome(grid.width, grid.height, sensor)
+            maps.append(JawMap(self.contacts[side].penetration_mm, sensor.fov_mm, side == "right", dome))
+        return maps[0], maps[1]
 
     def summary(self) -> dict[str, float | dict[str, float]]:
         """Indentation, area and capacity terms per jaw, and the slip force (for JSON)."""

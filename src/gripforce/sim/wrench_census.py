@@ -10,8 +10,11 @@ pulls measure (:meth:`~gripforce.wrench.ApproxLimitSurface.from_pulls`) with its
 exponent m fitted the same way. With ``bounds``, two floors no shape of the family can beat on a
 grip: half the surface's own asymmetry (the intercept along w against the one along -w; every
 shape of :mod:`gripforce.wrench` is centrally symmetric about its centre) and the error of the
-superellipsoid fitted to that grip's own surface, all six numbers free. The closed forms of
-circular patches come first (:func:`closed_forms`).
+superellipsoid fitted to that grip's own surface, all six numbers free. With ``contact_map``, the
+shape of another kind: the surface computed from both jaws' indentation maps
+(:class:`~gripforce.contact_map.ContactMapSurface`), weighted to the three true pulls, at the
+physics grid and at each of ``map_sizes``. The closed forms of circular patches come first
+(:func:`closed_forms`).
 """
 
 from __future__ import annotations
@@ -22,15 +25,17 @@ from pathlib import Path
 
 import numpy as np
 
+from gripforce.contact_map import ContactMapSurface
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import Contact, GripMissError, PadGrid
-from gripforce.sim.grip import GripPose, simulate_grip
+from gripforce.sim.grip import GripPose, SimulatedGrip, simulate_grip
 from gripforce.sim.shapes import PartSpec
 from gripforce.sim.wrench import LimitSurface, fibonacci_sphere, jaw_cells
 from gripforce.wrench import FITTED_EXPONENT, ApproxLimitSurface
 
 __all__ = [
     "DIRECTIONS",
+    "MAP_SIZES",
     "EXPONENTS",
     "TORQUE_EXPONENTS",
     "best_superellipsoid",
@@ -50,6 +55,9 @@ EXPONENTS = tuple(round(1.5 + 0.05 * k, 2) for k in range(21))
 """The exponents n tried for the fitted shape: 1.5 to 2.5."""
 TORQUE_EXPONENTS = tuple(round(1.5 + 0.1 * k, 1) for k in range(16))
 """The torque exponents m tried for the shape from the pulls: 1.5 to 3.0."""
+MAP_SIZES: tuple[tuple[int, int], ...] = ((128, 96),)
+"""Map sizes (w, h) the contact-map shape is also scored at, beside the physics grid: the demo's
+stored frame (an R1.5's 640 x 480 shrunk five times)."""
 
 
 def closed_forms(
@@ -107,6 +115,31 @@ class GripShapeErrors:
     """With bounds: the least largest error any centrally symmetric shape has on this grip."""
     best_fit: float | None = None
     """With bounds: the largest error of the superellipsoid fitted to this grip's own surface."""
+    contact_map: dict[str, np.ndarray] | None = None
+    """With contact_map: per map size ("physics", "128x96", ...), the error of the surface from
+    the jaws' indentation maps (:func:`contact_map_errors`), shape (DIRECTIONS,)."""
+
+
+def contact_map_errors(
+    grip: SimulatedGrip,
+    ls: LimitSurface,
+    sizes: Iterable[tuple[int, int]] = MAP_SIZES,
+    directions: int = DIRECTIONS,
+    truth: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
+    """The error along the census's directions of the surface computed from ``grip``'s two
+    indentation maps, weighted to its three true pulls (``ls``'s), at the physics grid
+    ("physics") and area-averaged to each of ``sizes`` ("WxH"). ``truth`` as for
+    :func:`symmetric_floor`."""
+    dirs, truth = _truth(ls, directions, truth)
+    caps = ls.capacities()
+    maps = grip.contact_maps()
+    out = {}
+    for key, size in (("physics", None), *((f"{w}x{h}", (w, h)) for w, h in sizes)):
+        jaws = maps if size is None else tuple(m.resized(size) for m in maps)
+        shape = ContactMapSurface.fit(jaws, caps.f_y_n, caps.f_z_n, caps.m_x_nm).surface
+        out[key] = np.array([shape.intercept(d) for d in dirs]) / truth - 1.0
+    return out
 
 
 def shape_errors(
@@ -228,6 +261,15 @@ def _worst(errors: Iterable[np.ndarray], signed: bool = False) -> float | None:
     return float(max(e.max() if signed else np.abs(e).max() for e in made))
 
 
+def _per_map(grips: list[GripShapeErrors], signed: bool) -> dict[str, float]:
+    """The contact-map shape's largest error (or overestimate) over ``grips``, per map size."""
+    keys = grips[0].contact_map or {}
+    return {
+        k: float(max(g.contact_map[k].max() if signed else np.abs(g.contact_map[k]).max() for g in grips))
+        for k in keys
+    }
+
+
 def wrench_census(
     parts: dict[str, PartSpec],
     per_surface: int = 3,
@@ -236,10 +278,13 @@ def wrench_census(
     cfg: SimConfig | None = None,
     progress: Callable[[int], None] | None = None,
     bounds: bool = False,
+    contact_map: bool = False,
 ) -> dict[str, object]:
     """Every part surface's ``per_surface`` random grid poses: each shape's largest error per part,
     the exponents fitted on the training parts, and the closed forms; with ``bounds``, each part's
-    floors (:func:`symmetric_floor`, :func:`best_superellipsoid`; twice the time)."""
+    floors (:func:`symmetric_floor`, :func:`best_superellipsoid`; twice the time); with
+    ``contact_map``, the surface from the indentation maps (:func:`contact_map_errors`; five
+    times the time)."""
     cfg = cfg or SimConfig()
     rng = np.random.default_rng(seed)
     grips: list[GripShapeErrors] = []
@@ -271,6 +316,7 @@ def wrench_census(
                         from_pulls,
                         symmetric_floor(ls, truth=truth) if bounds else None,
                         best_superellipsoid(ls, approx, truth=truth)[0] if bounds else None,
+                        contact_map_errors(grip, ls, truth=truth) if contact_map else None,
                     )
                 )
                 if progress:
@@ -300,6 +346,8 @@ def wrench_census(
             "from_pulls_failed": sum(bool(np.isnan(g.from_pulls[k_fp, j_fp]).any()) for g in mine),
             "symmetric_floor_max": max(g.symmetric_floor for g in mine) if bounds else None,
             "best_fit_max": max(g.best_fit for g in mine) if bounds else None,
+            "contact_map_max": _per_map(mine, signed=False) if contact_map else None,
+            "contact_map_outside": _per_map(mine, signed=True) if contact_map else None,
         }
     return {
         "closed_forms": closed_forms(),
@@ -325,6 +373,9 @@ def wrench_census(
                 "from_pulls_max": _worst([g.from_pulls[k_fp, j_fp]]),
                 "symmetric_floor": g.symmetric_floor,
                 "best_fit": g.best_fit,
+                "contact_map_max": (
+                    {k: float(np.abs(e).max()) for k, e in g.contact_map.items()} if g.contact_map else None
+                ),
             }
             for g in grips
         ],
