@@ -39,7 +39,7 @@ from scipy.optimize import lsq_linear
 
 from gripforce.limit_surface import DIRECTIONS_DEG, JawCells, LimitSurface, unit_twist
 
-__all__ = ["PRIOR_RATIOS", "PRIOR_WEIGHT", "SLIDE_MM", "JawMap", "ContactMapSurface"]
+__all__ = ["MAP_MARGIN", "PRIOR_RATIOS", "PRIOR_WEIGHT", "SLIDE_MM", "JawMap", "ContactMapSurface"]
 
 SLIDE_MM = 0.06
 """h, the virtual slide that measures the deformation's work (the simulator's
@@ -53,6 +53,13 @@ gel's alpha 0.2 on a gel of k = 1 N/mm³)."""
 PRIOR_WEIGHT = 0.1
 """How hard the fit holds :data:`PRIOR_RATIOS`, against a relative misfit of the capacities: a
 ratio off by its own size costs what a capacity missed by this share does."""
+
+
+MAP_MARGIN = 0.026
+"""The map surface's largest overestimate of the integrated one on the *training* parts at the
+demo's 128 x 96 frame (``gripforce sim wrench-census --per-surface 3 --contact-map``: the gear,
++2.6 %; not the validation parts, on which a decision is scored): the share a decision on it
+shrinks it by."""
 
 
 @dataclass(frozen=True)

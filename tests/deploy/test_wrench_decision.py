@@ -450,3 +450,18 @@ def test_evaluate_wrench_with_levers_scores_the_centre_they_give(wrench_runs, le
     assert scores["truth_centre"]["median_usable"] > scores["truth"]["median_usable"]
     lever = out["components"]["lever_z"]
     assert lever["unit"] == "mm" and lever["noise_floor"] is not None and lever["rmse_constant"] > 0
+
+
+def test_evaluate_wrench_on_the_contact_maps_needs_no_centre_and_permits_more(wrench_runs):
+    from gripforce.deploy.wrench_eval import evaluate_wrench
+
+    data, runs = wrench_runs
+    out = evaluate_wrench(runs, data, WrenchRule(), grips=2, directions=6, contact_map=True)
+    scores = {s["source"]: s for s in out["scores"]}
+    assert {"models_map", "truth_map"} <= set(scores) and out["frame"] == [64, 48]
+    # the true capacities on the maps: within the map shape's margin of the true surface, and far
+    # more of it than the closed shape with its centre unknown on the disc leaves
+    assert scores["truth_map"]["worst_over"] <= 0.0
+    assert scores["truth_map"]["median_usable"] > max(0.8, scores["truth"]["median_usable"])
+    ratios = np.asarray(out["ratios"]["truth_map"])
+    assert ratios.shape == (2, 6) and (ratios > 0).all()

@@ -284,6 +284,14 @@ def evaluate_wrench_cmd(
     plot: Annotated[
         Path | None, typer.Option(help="Draw each source's safe / true intercepts (PNG).")
     ] = None,
+    contact_map: Annotated[
+        bool,
+        typer.Option(
+            "--contact-map",
+            help="Also the surface from each grip's indentation maps (the simulator's, at the frame "
+            "size), weighted to the runs' lower ends and to the true capacities (some five times the time).",
+        ),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Score the process-wrench decision of three runs against the simulated grips' integrated
@@ -308,6 +316,7 @@ def evaluate_wrench_cmd(
             seed,
             split,
             progress=lambda k, n: bar.update(task, completed=k, total=n),
+            contact_map=contact_map,
         )
     if plot is not None:
         err_console.print(f"wrote {plot_ratios(out, plot)}")
@@ -324,7 +333,13 @@ def evaluate_wrench_cmd(
         f"M_c at least {rule.torque_radius_mm:g} mm x the mean pull\n"
         f"true centres on these grips: |(y_c, z_c)| 95th percentile {out['centre_p95_mm']:.2f} mm, 99th "
         f"{out['centre_p99_mm']:.2f} mm; M_c / mean pull 1st percentile {out['torque_radius_p1_mm']:.2f} mm, "
-        f"median {out['torque_radius_p50_mm']:.2f} mm",
+        f"median {out['torque_radius_p50_mm']:.2f} mm"
+        + (
+            ""
+            if out["map_margin"] is None
+            else f"\non the contact maps ({out['frame'][0]}x{out['frame'][1]}, the simulator's): the surface "
+            f"from them shrunk by {out['map_margin']:.1%}, no centre assumed"
+        ),
         highlight=False,
     )
     table = Table(title="the wrench decision against the integrated limit surface")

@@ -11,7 +11,11 @@ directions: the three runs; the training mean and a line in F_G per component (e
 its interval, 2 times its residual's std on the training trials of the run's dataset); and
 the true capacities (the rule's own cost, no model error). Given the two lever runs, two more:
 the three runs with the centre in the levers' intervals, and the true capacities at the true
-centre (the shape's own cost).
+centre (the shape's own cost). With ``contact_map``, two more of another shape: the surface
+computed from the grip's two indentation maps (:mod:`gripforce.contact_map`; the simulator's
+maps at the dataset's frame size, what a perfect depth reconstruction of the frames would give)
+weighted to the runs' lower ends, and to the true capacities; it needs no centre, the maps place
+the contact.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from gripforce.baselines import GripFeatures, fit_predict
+from gripforce.contact_map import MAP_MARGIN, ContactMapSurface, JawMap
 from gripforce.data.cache import trial_lever
 from gripforce.deploy.wrench_decision import COMPONENTS, LEVERS, WrenchPredictor, WrenchRule, safe_surfaces
 from gripforce.errors import GripforceError
@@ -40,6 +45,8 @@ SOURCE_NAMES = {
     "fg_line": "a line in F_G",
     "truth": "the true capacities",
     "truth_centre": "and the true centre",
+    "models_map": "the three runs on the contact maps",
+    "truth_map": "the true capacities on the contact maps",
 }
 """Where the capacities (and the centre) come from, in the order the table shows them, and how
 tables and plots name each."""
@@ -48,6 +55,9 @@ SOURCES: tuple[str, ...] = tuple(SOURCE_NAMES)
 
 LEVER_SOURCES = ("models_levers", "truth_centre")
 """The sources scored only where lever runs are given."""
+
+MAP_SOURCES = ("models_map", "truth_map")
+"""The sources scored only with ``contact_map``."""
 
 _UNITS = {"y": "N", "z": "N", "twist": "N m", "lever_z": "mm", "lever_y": "mm"}
 
@@ -84,6 +94,18 @@ def safe_intercepts(
         return np.zeros(len(wrenches))
     worst = np.max([s.load(wrenches) for s in shapes if s is not None], axis=0)
     return 1.0 / ((1.0 + rule.shape_margin) * worst)
+
+
+def safe_map_intercepts(
+    low: tuple[float, float, float], maps: tuple[JawMap, ...], dirs: np.ndarray, margin: float = MAP_MARGIN
+) -> np.ndarray:
+    """How far along each of ``dirs`` (D, 3; N, N, N mm) the surface from ``maps``, weighted to
+    the lower ends ``low`` (F_y N, F_z N, M_x N m) and shrunk by ``margin``, still PROCEEDs, in
+    multiples of the unit direction; 0 where a lower end is not above zero."""
+    if not all(v > 0 for v in low):
+        return np.zeros(len(dirs))
+    surface = ContactMapSurface.fit(maps, *low).surface
+    return np.array([surface.intercept(d) for d in dirs]) / (1.0 + margin)
 
 
 def _training_labels(run: Path) -> tuple[GripFeatures, np.ndarray]:
@@ -163,10 +185,12 @@ def evaluate_wrench(
     seed: int = 0,
     split: str = "validation",
     progress: Callable[[int, int], None] | None = None,
+    contact_map: bool = False,
 ) -> dict[str, Any]:
     """Score the wrench decision of the three ``runs`` (and the two lever runs, where ``runs``
     holds them) on ``grips`` sampled grips of ``data``'s ``split`` (a simulated dataset: its
-    campaign is rebuilt to integrate each grip's surface)."""
+    campaign is rebuilt to integrate each grip's surface); with ``contact_map``, the surface from
+    the grips' indentation maps beside (:data:`MAP_SOURCES`; some five times the time)."""
     from gripforce.data.store import Dataset
     from gripforce.experiment.open_rig import sim_world
     from gripforce.rig.base import GripPoseCommand
@@ -190,7 +214,10 @@ def evaluate_wrench(
         )
     world = sim_world(campaign_of(meta, data))
     levers = all(k in runs for k in LEVERS)
-    sources = [s for s in SOURCES if levers or s not in LEVER_SOURCES]
+    sources = [
+        s for s in SOURCES if (levers or s not in LEVER_SOURCES) and (contact_map or s not in MAP_SOURCES)
+    ]
+    frame = (meta.image_width, meta.image_height)
     names = COMPONENTS + (LEVERS if levers else ())
     train = {name: _training_labels(Path(runs[name])) for name in names}
     at = GripFeatures(
@@ -236,7 +263,14 @@ def evaluate_wrench(
             "truth": (true_caps, None),
             "truth_centre": (true_caps, ((y_c, y_c), (z_c, z_c))),
         }
+        if contact_map:  # the simulator's maps at the frame size: a perfect depth reconstruction
+            maps = tuple(m.resized(frame) for m in grip.contact_maps())
+            along = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
         for source in sources:  # both intercepts in multiples of the same wrench unit_nm
+            if source in MAP_SOURCES:
+                low = pred.lower() if source == "models_map" else true_caps
+                ratios[source].append(safe_map_intercepts(low, maps, along) / true_s)
+                continue
             low, box = lows[source]
             ratios[source].append(safe_intercepts(low, rule, unit_nm, box) / true_s)
         truth_caps.append(true_caps + ((y_c, -z_c) if levers else ()))
@@ -279,6 +313,8 @@ def evaluate_wrench(
         "parts": sorted(set(parts)),
         "directions": directions,
         "rule": rule.model_dump(),
+        "map_margin": MAP_MARGIN if contact_map else None,
+        "frame": list(frame),
         "centres_outside": int((np.array(centres) > rule.centre_radius_mm).sum()),
         "centre_p95_mm": float(np.percentile(centres, 95)),
         "centre_p99_mm": float(np.percentile(centres, 99)),
