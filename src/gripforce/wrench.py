@@ -1,8 +1,8 @@
 """A grip's permitted wrench in its contact plane, approximated by five numbers and an exponent.
 
-The integrated limit surface of a simulated grip is in :mod:`gripforce.sim.wrench`; this is the
+The limit surface integrated over contact cells is in :mod:`gripforce.limit_surface`; this is the
 closed shape that a model's prediction and the decision use. A wrench w = (f_y, f_z, m_x) (N,
-N, N m; the arm's load on the gripper, frame of :mod:`gripforce.sim.wrench`) is carried when
+N, N m; the arm's load on the gripper, frame of :mod:`gripforce.limit_surface`) is carried when
 
     g(w) = |f_y / F_y|^n + |f_z / F_z|^n + |(m_x - y_c f_z + z_c f_y) / M_c|^n  <=  1
 

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 from gripforce.cli import main
+from gripforce.limit_surface import LimitSurface, unit_twist
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import Contact, PadGrid
 from gripforce.sim.grip import GripPose, simulate_grip
 from gripforce.sim.shapes import Material, builtin_parts
-from gripforce.sim.wrench import LimitSurface, jaw_cells, unit_twist
+from gripforce.sim.wrench import jaw_cells
 from gripforce.sim.wrench_census import best_superellipsoid, closed_forms, symmetric_floor
 from gripforce.wrench import FITTED_EXPONENT, TORQUE_EXPONENT, ApproxLimitSurface, PullDirection
 

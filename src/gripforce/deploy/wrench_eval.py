@@ -2,7 +2,7 @@
 
 For each sampled unseen-part grip of a simulated dataset, the simulator solves the grip again
 (the trial's own seed, so its z capacity is the recorded ``true_slip_force_n``, checked) and
-integrates its limit surface (:mod:`gripforce.sim.wrench`). Along ``directions`` wrench
+integrates its limit surface (:mod:`gripforce.limit_surface`). Along ``directions`` wrench
 directions per grip, the decision's safe intercept (how far along the direction it would still
 PROCEED, :mod:`gripforce.deploy.wrench_decision`) is set beside the true intercept. A safe
 intercept beyond the true one is a wrench the decision would PROCEED with and the grip would not
@@ -33,6 +33,7 @@ from gripforce.contact_map import MAP_MARGIN, ContactMapSurface, JawMap
 from gripforce.data.cache import trial_lever
 from gripforce.deploy.wrench_decision import COMPONENTS, LEVERS, WrenchPredictor, WrenchRule, safe_surfaces
 from gripforce.errors import GripforceError
+from gripforce.limit_surface import fibonacci_sphere
 from gripforce.metrics import INTERVAL_K_SIGMA
 from gripforce.runs import Run
 
@@ -194,7 +195,6 @@ def evaluate_wrench(
     from gripforce.data.store import Dataset
     from gripforce.experiment.open_rig import sim_world
     from gripforce.rig.base import GripPoseCommand
-    from gripforce.sim.wrench import fibonacci_sphere
     from gripforce.training.fresh_grips import campaign_of
 
     rule = rule or WrenchRule()

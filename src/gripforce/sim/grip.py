@@ -10,13 +10,14 @@ from functools import cached_property
 import numpy as np
 
 from gripforce.contact_map import JawMap
+from gripforce.limit_surface import LimitSurface
 from gripforce.sensors import SENSORS, SensorSpec
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import NO_CONTACT_MM, Contact, PadGrid, gel_dome, solve_contact
 from gripforce.sim.marker_gel import GelMotion
 from gripforce.sim.shapes import Material, PartSpec, Side
 from gripforce.sim.slip import JawCapacity, expected_material, jaw_capacity, slip_force, trial_material
-from gripforce.sim.wrench import LimitSurface, jaw_cells
+from gripforce.sim.wrench import jaw_cells
 from gripforce.wrench import PullDirection
 
 __all__ = ["GripPose", "SimulatedGrip", "surface_coords", "simulate_grip", "height_map"]
@@ -147,7 +148,7 @@ class SimulatedGrip:
         return self._surface(self.material, along_z_only=False)
 
     def limit_surface(self, material: Material | None = None, along_z_only: bool = False) -> LimitSurface:
-        """Both jaws' limit surface (:mod:`gripforce.sim.wrench`) with this trial's material, or
+        """Both jaws' limit surface (:mod:`gripforce.limit_surface`) with this trial's material, or
         ``material``. Costs eight depth queries per jaw (the deformation's slide directions), once
         per grip for its own material; with ``along_z_only`` none, the deformation known along +z
         alone (from the grip's own slid clearance): then only a slide along +z may be asked of it."""

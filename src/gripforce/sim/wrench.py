@@ -1,7 +1,7 @@
 """The cells of a simulated grip's limit surface: eq. (7)'s terms from each jaw's solved contact.
 
-The surface itself, its dissipation, capacities and intercepts, is :mod:`gripforce.limit_surface`
-(re-exported here); this module builds its cells from the simulator's contact (:func:`jaw_cells`),
+The surface itself, its dissipation, capacities and intercepts, is :mod:`gripforce.limit_surface`;
+this module builds its cells from the simulator's contact (:func:`jaw_cells`),
 where the part's surface under every cell after a slide is known exactly.
 """
 
@@ -11,25 +11,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from gripforce.limit_surface import (
-    DIRECTIONS_DEG,
-    Capacities,
-    JawCells,
-    LimitSurface,
-    fibonacci_sphere,
-    unit_twist,
-)
+from gripforce.limit_surface import DIRECTIONS_DEG, JawCells
 from gripforce.sim.contact import Contact
 
-__all__ = [
-    "DIRECTIONS_DEG",
-    "JawCells",
-    "LimitSurface",
-    "Capacities",
-    "fibonacci_sphere",
-    "jaw_cells",
-    "unit_twist",
-]
+__all__ = ["jaw_cells"]
 
 
 def jaw_cells(

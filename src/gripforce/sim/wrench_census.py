@@ -26,11 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from gripforce.contact_map import ContactMapSurface
+from gripforce.limit_surface import LimitSurface, fibonacci_sphere
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import Contact, GripMissError, PadGrid
 from gripforce.sim.grip import GripPose, SimulatedGrip, simulate_grip
 from gripforce.sim.shapes import PartSpec
-from gripforce.sim.wrench import LimitSurface, fibonacci_sphere, jaw_cells
+from gripforce.sim.wrench import jaw_cells
 from gripforce.wrench import FITTED_EXPONENT, ApproxLimitSurface
 
 __all__ = [
