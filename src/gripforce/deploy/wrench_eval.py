@@ -37,7 +37,16 @@ from gripforce.limit_surface import fibonacci_sphere
 from gripforce.metrics import INTERVAL_K_SIGMA
 from gripforce.runs import Run
 
-__all__ = ["SOURCE_NAMES", "SOURCES", "WrenchScore", "evaluate_wrench", "plot_ratios", "safe_intercepts"]
+__all__ = [
+    "MAP_SOURCES",
+    "SOURCE_NAMES",
+    "SOURCES",
+    "WrenchScore",
+    "evaluate_wrench",
+    "plot_ratios",
+    "safe_intercepts",
+    "safe_map_intercepts",
+]
 
 SOURCE_NAMES = {
     "models": "the three runs",

@@ -13,7 +13,7 @@ shape of :mod:`gripforce.wrench` is centrally symmetric about its centre) and th
 superellipsoid fitted to that grip's own surface, all six numbers free. With ``contact_map``, the
 shape of another kind: the surface computed from both jaws' indentation maps
 (:class:`~gripforce.contact_map.ContactMapSurface`), weighted to the three true pulls, at the
-physics grid and at each of ``map_sizes``. The closed forms of circular patches come first
+physics grid and at each of :data:`MAP_SIZES`. The closed forms of circular patches come first
 (:func:`closed_forms`).
 """
 
@@ -40,6 +40,7 @@ __all__ = [
     "EXPONENTS",
     "TORQUE_EXPONENTS",
     "best_superellipsoid",
+    "contact_map_errors",
     "symmetric_floor",
     "GripShapeErrors",
     "closed_forms",
