@@ -16,6 +16,8 @@ LAYERS = {  # bottom to top; modules of one layer may import each other, except 
     "baselines": 1,
     "scale_fit": 1,
     "wrench": 1,
+    "limit_surface": 1,
+    "contact_map": 1,
     "models": 1,
     "data": 2,
     "runs": 2,
