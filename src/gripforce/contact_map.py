@@ -37,7 +37,7 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 from scipy.optimize import lsq_linear
 
-from gripforce.limit_surface import DIRECTIONS_DEG, JawCells, LimitSurface, unit_twist
+from gripforce.limit_surface import DIRECTIONS_DEG, JawCells, LimitSurface, deformation_work, unit_twist
 
 __all__ = ["MAP_MARGIN", "PRIOR_RATIOS", "PRIOR_WEIGHT", "SLIDE_MM", "JawMap", "ContactMapSurface"]
 
@@ -136,7 +136,7 @@ class JawMap:
             slid = map_coordinates(p, at, order=1, mode="constant", cval=0.0)
             # the gel under the cell stays where it is: slid = p(r + h e) + gel(r) - gel(r + h e)
             slid = np.where(slid > 0, slid + gel - map_coordinates(gel, at, order=1, mode="nearest"), 0.0)
-            deform[..., k] = 0.5 * np.maximum(0.0, slid**2 - p**2) * dA / slide_mm
+            deform[..., k] = deformation_work(slid, p, dA, slide_mm)
         touching = p > 0
         active = touching | (deform > 0).any(axis=-1)
         yy, zz = self.coords()

@@ -60,6 +60,7 @@ __all__ = [
     "JawCells",
     "LimitSurface",
     "Capacities",
+    "deformation_work",
     "fibonacci_sphere",
     "unit_twist",
 ]
@@ -106,6 +107,14 @@ class JawCells:
             phi = np.arctan2(ez[..., rows], ey[..., rows])
             c[..., rows] += _interp_directions(self.deformation_n[rows], phi)
         return c
+
+
+def deformation_work(
+    slid_mm: np.ndarray, penetration_mm: np.ndarray, cell_area_mm2: float, slide_mm: float
+) -> np.ndarray:
+    """Eq. (7)'s deformation term per unit of alpha k: max(0, p(h e)^2 - p^2) dA / 2h, the
+    elastic work a slide of h puts into each cell (mm³), from its penetration before and after."""
+    return 0.5 * np.maximum(0.0, slid_mm**2 - penetration_mm**2) * cell_area_mm2 / slide_mm
 
 
 def _interp_directions(table: np.ndarray, phi: np.ndarray) -> np.ndarray:

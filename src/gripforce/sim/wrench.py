@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from gripforce.limit_surface import DIRECTIONS_DEG, JawCells
+from gripforce.limit_surface import DIRECTIONS_DEG, JawCells, deformation_work
 from gripforce.sim.contact import Contact
 
 __all__ = ["jaw_cells"]
@@ -44,8 +44,8 @@ def jaw_cells(
             if not np.isfinite(clearance).any():  # no material under any cell: no deformation
                 continue
             slid = np.maximum(0.0, contact.approach_mm - clearance)
-            loading = np.maximum(0.0, slid**2 - contact.penetration_mm**2)
-            deform[..., k] = hysteresis_alpha * 0.5 * contact.stiffness * loading * dA / slide_mm
+            work = deformation_work(slid, contact.penetration_mm, dA, slide_mm)
+            deform[..., k] = hysteresis_alpha * contact.stiffness * work
     touching = contact.penetration_mm > 0
     active = touching | (deform > 0).any(axis=-1)
     return JawCells(
