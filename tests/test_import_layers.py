@@ -18,6 +18,7 @@ LAYERS = {  # bottom to top; modules of one layer may import each other, except 
     "wrench": 1,
     "limit_surface": 1,
     "contact_map": 1,
+    "photometric": 1,
     "models": 1,
     "data": 2,
     "runs": 2,

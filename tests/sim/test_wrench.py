@@ -335,3 +335,23 @@ def test_the_census_scores_the_contact_map_shape_at_each_map_size_beside_the_clo
         assert r["contact_map_outside"][key] <= worst
     (grip,) = result["grips"]
     assert grip["contact_map_max"] == r["contact_map_max"]
+
+
+@pytest.mark.slow
+def test_the_maps_from_a_grip_s_frames_place_the_contact_where_the_true_maps_do():
+    from gripforce.sim.wrench_census import FrameMaps, contact_map_errors
+
+    cfg = SimConfig()
+    part = builtin_parts()["gear"]
+    pr = part.faces["face"]
+    pose = GripPose(float(np.mean(pr.y_mm)), float(np.mean(pr.z_mm)), 0.0)
+    grip = simulate_grip(part, "face", pose, 40.0, cfg, np.random.default_rng(0))
+    made = FrameMaps(cfg, (128, 96))
+    for true, rebuilt in zip(grip.contact_maps(), made(grip, np.random.default_rng(1)), strict=True):
+        a, b = true.resized((128, 96)).penetration_mm > 0, rebuilt.penetration_mm > 0
+        assert (a & b).sum() / (a | b).sum() > 0.6  # the contact, as the frames show it
+        assert rebuilt.mirrored == true.mirrored and rebuilt.fov_mm == true.fov_mm
+    errors = contact_map_errors(grip, grip.limit_surface(), directions=12, frames=[made])
+    assert set(errors) == {"physics", "128x96", "frames 128x96"}
+    # off by more than the true maps, as docs/simulator.md measures, but the same surface
+    assert np.abs(errors["128x96"]).max() < np.abs(errors["frames 128x96"]).max() < 0.25

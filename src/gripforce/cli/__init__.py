@@ -24,6 +24,7 @@ for _module in (
     "deploy",
     "fast",
     "monitor",
+    "depth",
     "demo",
     "sim",
     "rig",

@@ -500,11 +500,21 @@ def sim_wrench_census(
             "to the three pulls, at the physics grid and at 128x96 (about five times the time).",
         ),
     ] = False,
+    from_frames: Annotated[
+        bool,
+        typer.Option(
+            "--from-frames",
+            help="With it (implies --contact-map), that surface from the maps a rig would have: each grip's "
+            "frames at 128x96 turned into depth by photometric stereo, calibrated on the simulated "
+            "sensor's ball presses (docs/simulator.md).",
+        ),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """The closed forms of circular patches, then how far each closed shape of the permitted
     wrench lies from the integrated limit surface on every built-in part (the exponents fitted
-    on the training parts only); with --contact-map, the surface from the contact maps beside."""
+    on the training parts only); with --contact-map, the surface from the contact maps beside,
+    and with --from-frames, from the maps the grips' frames give."""
     from gripforce.sim.shapes import builtin_parts
     from gripforce.sim.wrench_census import wrench_census
 
@@ -519,8 +529,10 @@ def sim_wrench_census(
             seed,
             progress=lambda n: bar.advance(task, n),
             bounds=bounds,
-            contact_map=contact_map,
+            contact_map=contact_map or from_frames,
+            from_frames=from_frames,
         )
+    contact_map = contact_map or from_frames
     if as_json:
         print(json.dumps(result, indent=2))
         return
@@ -619,7 +631,11 @@ def sim_wrench_census(
 
 
 def _map_label(key: str) -> str:
-    return "the physics grid" if key == "physics" else f"at {key.replace('x', ' x ')}"
+    if key == "physics":
+        return "the physics grid"
+    if key.startswith("frames "):
+        return f"from the frames at {key.removeprefix('frames ').replace('x', ' x ')}"
+    return f"at {key.replace('x', ' x ')}"
 
 
 @sim_app.command("pull")

@@ -20,13 +20,14 @@ model is fitted on the even presses (``gripforce sim fit-noise``); the noise fig
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from gripforce.errors import GripforceError
+from gripforce.photometric import BallPress
 from gripforce.sensors import SENSORS, NoiseModel, SensorSpec
 from gripforce.sim.config import OpticsConfig
 from gripforce.sim.contact import NO_CONTACT_MM
@@ -47,6 +48,7 @@ __all__ = [
     "plot_presses",
     "summary",
     "fit_sensor_noise",
+    "ball_presses",
 ]
 
 _PROFILE_PX = 200
@@ -80,9 +82,10 @@ def cap_depth_mm(contact_radius_mm: float, ball_radius_mm: float) -> float:
     return float(ball_radius_mm - np.sqrt(ball_radius_mm**2 - a * a))
 
 
-def load_presses(sensor: SensorSpec = _R15) -> PressFrames:
-    """The sensor's ``dataPack.npz``: the background frame, the ball presses, their annotations."""
-    path = sensor.calibration_dir() / "dataPack.npz"
+def load_presses(sensor: SensorSpec = _R15, path: Path | None = None) -> PressFrames:
+    """The sensor's ``dataPack.npz`` (or another pack of taxim's format at ``path``, of a unit
+    of that sensor): the background frame, the ball presses, their annotations."""
+    path = path or sensor.calibration_dir() / "dataPack.npz"
     try:
         pack = np.load(path, allow_pickle=False)
         return PressFrames(
@@ -386,3 +389,54 @@ def fit_sensor_noise(sensor: SensorSpec, seed: int = 0) -> tuple[NoiseModel, Noi
     assert mask is not None
     model, own = fit_noise(real, pack.background.shape[:2], mask, seed)
     return model, real, own
+
+
+def ball_presses(
+    sensor: SensorSpec,
+    size: tuple[int, int],
+    source: str = "simulated",
+    frames: Sequence[int] | None = None,
+    optics: OpticsConfig | None = None,
+    seed: int = 0,
+    pack_path: Path | None = None,
+) -> list[BallPress]:
+    """The presses of ``sensor``'s pack at ``size`` (w, h) as depth-calibration presses
+    (:mod:`gripforce.photometric`): ``real``, the pack's own frames area-averaged to ``size``;
+    ``simulated``, the simulated sensor's rendering of the same presses there (each at its
+    annotated centre and depth, with a background frame of its own noise, as
+    :func:`validate` renders them). Chosen by index (default: all). ``pack_path``: another pack of
+    taxim's format, of a unit of ``sensor`` (real presses only)."""
+    import cv2
+
+    from gripforce.sim.contact import gel_dome
+
+    if source not in ("real", "simulated"):
+        raise GripforceError(f"ball presses: source {source!r} is not 'real' or 'simulated'")
+    if pack_path is not None and source != "real":
+        raise GripforceError("ball presses: a pack of your own holds real presses (source 'real')")
+    pack = load_presses(sensor, pack_path)
+    chosen = _chosen(pack, list(frames) if frames is not None else None)
+    w, h = size
+    s = w / pack.background.shape[1]
+    mm = sensor.mm_per_px(w)
+    assert sensor.ball_radius_mm is not None
+
+    def small(img: np.ndarray) -> np.ndarray:
+        return cv2.resize(img[..., ::-1], (w, h), interpolation=cv2.INTER_AREA)  # BGR -> RGB
+
+    renderer = TaximRenderer(optics or OpticsConfig(), sensor) if source == "simulated" else None
+    gel = np.asarray(gel_dome(w, h, sensor))
+    out = []
+    for i in chosen:
+        centre = (float(pack.centres_px[i][0]) * s, float(pack.centres_px[i][1]) * s)
+        radius = float(pack.radii_px[i]) * s
+        if renderer is None:
+            frame, background = small(pack.frames[i]), small(pack.background)
+        else:
+            maps = np.stack(
+                [press_height_map(centre, radius, gel, sensor), np.full((h, w), NO_CONTACT_MM, np.float32)]
+            )
+            plain = [SensorUnit((0.0, 0.0, 0.0))] * 2
+            frame, background = renderer.render(maps, plain, np.random.default_rng(seed + i))
+        out.append(BallPress(frame, background, centre, radius, sensor.ball_radius_mm, mm))
+    return out

@@ -13,7 +13,11 @@ shape of :mod:`gripforce.wrench` is centrally symmetric about its centre) and th
 superellipsoid fitted to that grip's own surface, all six numbers free. With ``contact_map``, the
 shape of another kind: the surface computed from both jaws' indentation maps
 (:class:`~gripforce.contact_map.ContactMapSurface`), weighted to the three true pulls, at the
-physics grid and at each of :data:`MAP_SIZES`. The closed forms of circular patches come first
+physics grid and at each of :data:`MAP_SIZES`; with ``from_frames`` too, that surface from the
+maps a rig would have: each grip's frames at each of :data:`MAP_SIZES`, rendered on the
+calibration's unit beside background frames, turned into depth by photometric stereo
+(:mod:`gripforce.photometric`, calibrated on the simulated sensor's own ball presses at that
+size) and cut at :data:`~gripforce.photometric.CONTACT_MM`. The closed forms of circular patches come first
 (:func:`closed_forms`).
 """
 
@@ -25,12 +29,15 @@ from pathlib import Path
 
 import numpy as np
 
-from gripforce.contact_map import ContactMapSurface
+from gripforce.contact_map import ContactMapSurface, JawMap
 from gripforce.limit_surface import LimitSurface, fibonacci_sphere
+from gripforce.photometric import DepthModel, fit_depth_model, jaw_map
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import Contact, GripMissError, PadGrid
-from gripforce.sim.grip import GripPose, SimulatedGrip, simulate_grip
+from gripforce.sim.grip import SIDES, GripPose, SimulatedGrip, height_map, simulate_grip
+from gripforce.sim.render import TaximRenderer
 from gripforce.sim.shapes import PartSpec
+from gripforce.sim.unit import SensorUnit
 from gripforce.sim.wrench import jaw_cells
 from gripforce.wrench import FITTED_EXPONENT, ApproxLimitSurface
 
@@ -41,6 +48,7 @@ __all__ = [
     "TORQUE_EXPONENTS",
     "best_superellipsoid",
     "contact_map_errors",
+    "FrameMaps",
     "symmetric_floor",
     "GripShapeErrors",
     "closed_forms",
@@ -122,23 +130,73 @@ class GripShapeErrors:
     the jaws' indentation maps (:func:`contact_map_errors`), shape (DIRECTIONS,)."""
 
 
+class FrameMaps:
+    """Each jaw's contact map as a rig would have it, from the grip's rendered frames at one size:
+    a depth model calibrated on the simulated sensor's ball presses there (fitted on first use),
+    the frames and background frames rendered on the calibration's unit with their noise."""
+
+    def __init__(self, cfg: SimConfig, size: tuple[int, int], seed: int = 0) -> None:
+        self.cfg = cfg
+        self.size = size
+        self.seed = seed
+        self._models: dict[str, tuple[TaximRenderer, DepthModel]] = {}
+
+    def _model(self, grip: SimulatedGrip) -> tuple[TaximRenderer, DepthModel]:
+        from gripforce.sim.validate import ball_presses
+
+        sensor = grip.sensors["left"]
+        if grip.sensors["right"] != sensor:
+            raise ValueError("maps from frames: both jaws must carry one sensor model")
+        if sensor.name not in self._models:
+            presses = ball_presses(sensor, self.size, "simulated", optics=self.cfg.optics, seed=self.seed)
+            self._models[sensor.name] = (
+                TaximRenderer(self.cfg.optics, sensor),
+                fit_depth_model(presses, sensor.name, seed=self.seed),
+            )
+        return self._models[sensor.name]
+
+    def __call__(self, grip: SimulatedGrip, rng: np.random.Generator) -> tuple[JawMap, ...]:
+        from gripforce.sim.contact import NO_CONTACT_MM, gel_dome
+
+        renderer, model = self._model(grip)
+        w, h = self.size
+        heights = [height_map(grip, side, w, h) for side in SIDES]
+        flat = np.full((h, w), NO_CONTACT_MM, np.float32)
+        frames = renderer.render(np.stack([*heights, flat, flat]), [SensorUnit((0.0, 0.0, 0.0))] * 4, rng)
+        return tuple(
+            jaw_map(
+                model.depth(frames[k], frames[k + 2]),
+                grip.sensors[side].fov_mm,
+                side == "right",
+                np.asarray(gel_dome(w, h, grip.sensors[side])),
+            )
+            for k, side in enumerate(SIDES)
+        )
+
+
 def contact_map_errors(
     grip: SimulatedGrip,
     ls: LimitSurface,
     sizes: Iterable[tuple[int, int]] = MAP_SIZES,
     directions: int = DIRECTIONS,
     truth: np.ndarray | None = None,
+    frames: Iterable[FrameMaps] = (),
+    rng: np.random.Generator | None = None,
 ) -> dict[str, np.ndarray]:
     """The error along the census's directions of the surface computed from ``grip``'s two
     indentation maps, weighted to its three true pulls (``ls``'s), at the physics grid
-    ("physics") and area-averaged to each of ``sizes`` ("WxH"). ``truth`` as for
+    ("physics") and area-averaged to each of ``sizes`` ("WxH"), and from each of ``frames``'
+    maps ("frames WxH", the frames' noise drawn from ``rng``). ``truth`` as for
     :func:`symmetric_floor`."""
     dirs, truth = _truth(ls, directions, truth)
     caps = ls.capacities()
     maps = grip.contact_maps()
+    sources: list[tuple[str, tuple[JawMap, ...]]] = [("physics", maps)]
+    sources += [(f"{w}x{h}", tuple(m.resized((w, h)) for m in maps)) for w, h in sizes]
+    for made in frames:
+        sources.append((f"frames {made.size[0]}x{made.size[1]}", made(grip, rng or np.random.default_rng(0))))
     out = {}
-    for key, size in (("physics", None), *((f"{w}x{h}", (w, h)) for w, h in sizes)):
-        jaws = maps if size is None else tuple(m.resized(size) for m in maps)
+    for key, jaws in sources:
         shape = ContactMapSurface.fit(jaws, caps.f_y_n, caps.f_z_n, caps.m_x_nm).surface
         out[key] = np.array([shape.intercept(d) for d in dirs]) / truth - 1.0
     return out
@@ -281,14 +339,18 @@ def wrench_census(
     progress: Callable[[int], None] | None = None,
     bounds: bool = False,
     contact_map: bool = False,
+    from_frames: bool = False,
 ) -> dict[str, object]:
     """Every part surface's ``per_surface`` random grid poses: each shape's largest error per part,
     the exponents fitted on the training parts, and the closed forms; with ``bounds``, each part's
     floors (:func:`symmetric_floor`, :func:`best_superellipsoid`; twice the time); with
     ``contact_map``, the surface from the indentation maps (:func:`contact_map_errors`; five
-    times the time)."""
+    times the time), and with ``from_frames`` also from the maps of the grips' frames at each
+    of :data:`MAP_SIZES` (:class:`FrameMaps`)."""
     cfg = cfg or SimConfig()
     rng = np.random.default_rng(seed)
+    frames = [FrameMaps(cfg, size, seed) for size in MAP_SIZES] if contact_map and from_frames else []
+    frame_rng = np.random.default_rng([seed, 1])  # the frames' noise: the grips' draws stay as they were
     grips: list[GripShapeErrors] = []
     for name, part in parts.items():
         for face, pr in part.faces.items():
@@ -318,7 +380,11 @@ def wrench_census(
                         from_pulls,
                         symmetric_floor(ls, truth=truth) if bounds else None,
                         best_superellipsoid(ls, approx, truth=truth)[0] if bounds else None,
-                        contact_map_errors(grip, ls, truth=truth) if contact_map else None,
+                        (
+                            contact_map_errors(grip, ls, truth=truth, frames=frames, rng=frame_rng)
+                            if contact_map
+                            else None
+                        ),
                     )
                 )
                 if progress:
