@@ -41,6 +41,7 @@ __all__ = [
     "INNER_SHARE",
     "OUTER_SHARE",
     "CONTACT_MM",
+    "FRAME_MAP_MARGIN",
     "jaw_map",
 ]
 
@@ -55,6 +56,13 @@ CONTACT_MM = 0.02
 """The depth below which a reconstructed cell counts as out of contact, mm (chosen on the
 simulated training parts' grips, ``gripforce sim wrench-census --contact-map --from-frames``;
 0.2 of the deepest cell did as well there, 0.3 of it worse)."""
+
+FRAME_MAP_MARGIN = 0.185
+"""The largest overestimate of the surface from the frames' maps (:func:`jaw_map`, weighted to
+the three true pulls) on the simulated *training* parts at the demo's 128 x 96 frame
+(``gripforce sim wrench-census --contact-map --from-frames``; not the validation parts, on which a
+decision is scored): the share a decision on those maps shrinks the surface by. It holds for the
+simulator's rendering; no real grip has been measured."""
 
 _FORMAT = "gripforce-depth-model/1"
 

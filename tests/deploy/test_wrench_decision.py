@@ -465,3 +465,19 @@ def test_evaluate_wrench_on_the_contact_maps_needs_no_centre_and_permits_more(wr
     assert scores["truth_map"]["median_usable"] > max(0.8, scores["truth"]["median_usable"])
     ratios = np.asarray(out["ratios"]["truth_map"])
     assert ratios.shape == (2, 6) and (ratios > 0).all()
+
+
+@pytest.mark.slow
+def test_evaluate_wrench_on_the_frames_maps_renders_each_grip_and_shrinks_by_its_margin(wrench_runs):
+    from gripforce.deploy.wrench_eval import evaluate_wrench
+    from gripforce.photometric import FRAME_MAP_MARGIN
+
+    data, runs = wrench_runs
+    out = evaluate_wrench(runs, data, WrenchRule(), grips=2, directions=6, from_frames=True)
+    scores = {s["source"]: s for s in out["scores"]}
+    assert {"models_frames", "truth_frames"} <= set(scores) and "truth_map" not in scores
+    assert out["frame_map_margin"] == FRAME_MAP_MARGIN and out["map_margin"] is None
+    ratios = np.asarray(out["ratios"]["truth_frames"])
+    assert ratios.shape == (2, 6) and np.isfinite(ratios).all() and (ratios > 0).all()
+    # the runs' lower ends are below the true capacities: the same maps permit less on them
+    assert scores["models_frames"]["median_usable"] < scores["truth_frames"]["median_usable"]

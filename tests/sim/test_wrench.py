@@ -339,7 +339,8 @@ def test_the_census_scores_the_contact_map_shape_at_each_map_size_beside_the_clo
 
 @pytest.mark.slow
 def test_the_maps_from_a_grip_s_frames_place_the_contact_where_the_true_maps_do():
-    from gripforce.sim.wrench_census import FrameMaps, contact_map_errors
+    from gripforce.sim.frame_maps import FrameMaps
+    from gripforce.sim.wrench_census import contact_map_errors
 
     cfg = SimConfig()
     part = builtin_parts()["gear"]

@@ -292,6 +292,14 @@ def evaluate_wrench_cmd(
             "size), weighted to the runs' lower ends and to the true capacities (some five times the time).",
         ),
     ] = False,
+    from_frames: Annotated[
+        bool,
+        typer.Option(
+            "--from-frames",
+            help="Also that surface from the maps a rig would have: each grip's frames turned into depth "
+            'by photometric stereo (docs/service.md, "From the frames").',
+        ),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Score the process-wrench decision of three runs against the simulated grips' integrated
@@ -317,6 +325,7 @@ def evaluate_wrench_cmd(
             split,
             progress=lambda k, n: bar.update(task, completed=k, total=n),
             contact_map=contact_map,
+            from_frames=from_frames,
         )
     if plot is not None:
         err_console.print(f"wrote {plot_ratios(out, plot)}")
@@ -339,6 +348,12 @@ def evaluate_wrench_cmd(
             if out["map_margin"] is None
             else f"\non the contact maps ({out['frame'][0]}x{out['frame'][1]}, the simulator's): the surface "
             f"from them shrunk by {out['map_margin']:.1%}, no centre assumed"
+        )
+        + (
+            ""
+            if out["frame_map_margin"] is None
+            else f"\non the frames' maps ({out['frame'][0]}x{out['frame'][1]}, photometric stereo): the "
+            f"surface from them shrunk by {out['frame_map_margin']:.1%}, no centre assumed"
         ),
         highlight=False,
     )

@@ -15,7 +15,10 @@ centre (the shape's own cost). With ``contact_map``, two more of another shape: 
 computed from the grip's two indentation maps (:mod:`gripforce.contact_map`; the simulator's
 maps at the dataset's frame size, what a perfect depth reconstruction of the frames would give)
 weighted to the runs' lower ends, and to the true capacities; it needs no centre, the maps place
-the contact.
+the contact. With ``from_frames`` too, that surface from the maps a rig would have: each grip's
+frames rendered again and turned into depth by photometric stereo
+(:class:`~gripforce.sim.frame_maps.FrameMaps`), shrunk by
+:data:`~gripforce.photometric.FRAME_MAP_MARGIN`.
 """
 
 from __future__ import annotations
@@ -35,9 +38,11 @@ from gripforce.deploy.wrench_decision import COMPONENTS, LEVERS, WrenchPredictor
 from gripforce.errors import GripforceError
 from gripforce.limit_surface import fibonacci_sphere
 from gripforce.metrics import INTERVAL_K_SIGMA
+from gripforce.photometric import FRAME_MAP_MARGIN
 from gripforce.runs import Run
 
 __all__ = [
+    "FRAME_SOURCES",
     "MAP_SOURCES",
     "SOURCE_NAMES",
     "SOURCES",
@@ -57,6 +62,8 @@ SOURCE_NAMES = {
     "truth_centre": "and the true centre",
     "models_map": "the three runs on the contact maps",
     "truth_map": "the true capacities on the contact maps",
+    "models_frames": "the three runs on the frames' maps",
+    "truth_frames": "the true capacities on the frames' maps",
 }
 """Where the capacities (and the centre) come from, in the order the table shows them, and how
 tables and plots name each."""
@@ -68,6 +75,9 @@ LEVER_SOURCES = ("models_levers", "truth_centre")
 
 MAP_SOURCES = ("models_map", "truth_map")
 """The sources scored only with ``contact_map``."""
+
+FRAME_SOURCES = ("models_frames", "truth_frames")
+"""The sources scored only with ``from_frames``."""
 
 _UNITS = {"y": "N", "z": "N", "twist": "N m", "lever_z": "mm", "lever_y": "mm"}
 
@@ -196,11 +206,13 @@ def evaluate_wrench(
     split: str = "validation",
     progress: Callable[[int, int], None] | None = None,
     contact_map: bool = False,
+    from_frames: bool = False,
 ) -> dict[str, Any]:
     """Score the wrench decision of the three ``runs`` (and the two lever runs, where ``runs``
     holds them) on ``grips`` sampled grips of ``data``'s ``split`` (a simulated dataset: its
     campaign is rebuilt to integrate each grip's surface); with ``contact_map``, the surface from
-    the grips' indentation maps beside (:data:`MAP_SOURCES`; some five times the time)."""
+    the grips' indentation maps beside (:data:`MAP_SOURCES`; some five times the time), and with
+    ``from_frames`` also from the maps of the grips' frames (:data:`FRAME_SOURCES`)."""
     from gripforce.data.store import Dataset
     from gripforce.experiment.open_rig import sim_world
     from gripforce.rig.base import GripPoseCommand
@@ -224,9 +236,17 @@ def evaluate_wrench(
     world = sim_world(campaign_of(meta, data))
     levers = all(k in runs for k in LEVERS)
     sources = [
-        s for s in SOURCES if (levers or s not in LEVER_SOURCES) and (contact_map or s not in MAP_SOURCES)
+        s
+        for s in SOURCES
+        if (levers or s not in LEVER_SOURCES)
+        and (contact_map or s not in MAP_SOURCES)
+        and (from_frames or s not in FRAME_SOURCES)
     ]
     frame = (meta.image_width, meta.image_height)
+    if from_frames:
+        from gripforce.sim.frame_maps import FrameMaps
+
+        made = FrameMaps(world.cfg, frame, seed)
     names = COMPONENTS + (LEVERS if levers else ())
     train = {name: _training_labels(Path(runs[name])) for name in names}
     at = GripFeatures(
@@ -272,13 +292,17 @@ def evaluate_wrench(
             "truth": (true_caps, None),
             "truth_centre": (true_caps, ((y_c, y_c), (z_c, z_c))),
         }
+        along = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+        maps = {}
         if contact_map:  # the simulator's maps at the frame size: a perfect depth reconstruction
-            maps = tuple(m.resized(frame) for m in grip.contact_maps())
-            along = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+            maps["map"] = (tuple(m.resized(frame) for m in grip.contact_maps()), MAP_MARGIN)
+        if from_frames:  # what the grip's frames show, its noise drawn for this trial alone
+            maps["frames"] = (made(grip, np.random.default_rng([seed, 2, r.id])), FRAME_MAP_MARGIN)
         for source in sources:  # both intercepts in multiples of the same wrench unit_nm
-            if source in MAP_SOURCES:
-                low = pred.lower() if source == "models_map" else true_caps
-                ratios[source].append(safe_map_intercepts(low, maps, along) / true_s)
+            if source in MAP_SOURCES or source in FRAME_SOURCES:
+                low = pred.lower() if source.startswith("models") else true_caps
+                jaws, margin = maps[source.split("_")[1]]
+                ratios[source].append(safe_map_intercepts(low, jaws, along, margin) / true_s)
                 continue
             low, box = lows[source]
             ratios[source].append(safe_intercepts(low, rule, unit_nm, box) / true_s)
@@ -323,6 +347,7 @@ def evaluate_wrench(
         "directions": directions,
         "rule": rule.model_dump(),
         "map_margin": MAP_MARGIN if contact_map else None,
+        "frame_map_margin": FRAME_MAP_MARGIN if from_frames else None,
         "frame": list(frame),
         "centres_outside": int((np.array(centres) > rule.centre_radius_mm).sum()),
         "centre_p95_mm": float(np.percentile(centres, 95)),

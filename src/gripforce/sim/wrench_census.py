@@ -14,10 +14,8 @@ superellipsoid fitted to that grip's own surface, all six numbers free. With ``c
 shape of another kind: the surface computed from both jaws' indentation maps
 (:class:`~gripforce.contact_map.ContactMapSurface`), weighted to the three true pulls, at the
 physics grid and at each of :data:`MAP_SIZES`; with ``from_frames`` too, that surface from the
-maps a rig would have: each grip's frames at each of :data:`MAP_SIZES`, rendered on the
-calibration's unit beside background frames, turned into depth by photometric stereo
-(:mod:`gripforce.photometric`, calibrated on the simulated sensor's own ball presses at that
-size) and cut at :data:`~gripforce.photometric.CONTACT_MM`. The closed forms of circular patches come first
+maps a rig would have, from each grip's frames at each of :data:`MAP_SIZES`
+(:class:`~gripforce.sim.frame_maps.FrameMaps`). The closed forms of circular patches come first
 (:func:`closed_forms`).
 """
 
@@ -31,13 +29,11 @@ import numpy as np
 
 from gripforce.contact_map import ContactMapSurface, JawMap
 from gripforce.limit_surface import LimitSurface, fibonacci_sphere
-from gripforce.photometric import DepthModel, fit_depth_model, jaw_map
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import Contact, GripMissError, PadGrid
-from gripforce.sim.grip import SIDES, GripPose, SimulatedGrip, height_map, simulate_grip
-from gripforce.sim.render import TaximRenderer
+from gripforce.sim.frame_maps import FrameMaps
+from gripforce.sim.grip import GripPose, SimulatedGrip, simulate_grip
 from gripforce.sim.shapes import PartSpec
-from gripforce.sim.unit import SensorUnit
 from gripforce.sim.wrench import jaw_cells
 from gripforce.wrench import FITTED_EXPONENT, ApproxLimitSurface
 
@@ -48,7 +44,6 @@ __all__ = [
     "TORQUE_EXPONENTS",
     "best_superellipsoid",
     "contact_map_errors",
-    "FrameMaps",
     "symmetric_floor",
     "GripShapeErrors",
     "closed_forms",
@@ -128,50 +123,6 @@ class GripShapeErrors:
     contact_map: dict[str, np.ndarray] | None = None
     """With contact_map: per map size ("physics", "128x96", ...), the error of the surface from
     the jaws' indentation maps (:func:`contact_map_errors`), shape (DIRECTIONS,)."""
-
-
-class FrameMaps:
-    """Each jaw's contact map as a rig would have it, from the grip's rendered frames at one size:
-    a depth model calibrated on the simulated sensor's ball presses there (fitted on first use),
-    the frames and background frames rendered on the calibration's unit with their noise."""
-
-    def __init__(self, cfg: SimConfig, size: tuple[int, int], seed: int = 0) -> None:
-        self.cfg = cfg
-        self.size = size
-        self.seed = seed
-        self._models: dict[str, tuple[TaximRenderer, DepthModel]] = {}
-
-    def _model(self, grip: SimulatedGrip) -> tuple[TaximRenderer, DepthModel]:
-        from gripforce.sim.validate import ball_presses
-
-        sensor = grip.sensors["left"]
-        if grip.sensors["right"] != sensor:
-            raise ValueError("maps from frames: both jaws must carry one sensor model")
-        if sensor.name not in self._models:
-            presses = ball_presses(sensor, self.size, "simulated", optics=self.cfg.optics, seed=self.seed)
-            self._models[sensor.name] = (
-                TaximRenderer(self.cfg.optics, sensor),
-                fit_depth_model(presses, sensor.name, seed=self.seed),
-            )
-        return self._models[sensor.name]
-
-    def __call__(self, grip: SimulatedGrip, rng: np.random.Generator) -> tuple[JawMap, ...]:
-        from gripforce.sim.contact import NO_CONTACT_MM, gel_dome
-
-        renderer, model = self._model(grip)
-        w, h = self.size
-        heights = [height_map(grip, side, w, h) for side in SIDES]
-        flat = np.full((h, w), NO_CONTACT_MM, np.float32)
-        frames = renderer.render(np.stack([*heights, flat, flat]), [SensorUnit((0.0, 0.0, 0.0))] * 4, rng)
-        return tuple(
-            jaw_map(
-                model.depth(frames[k], frames[k + 2]),
-                grip.sensors[side].fov_mm,
-                side == "right",
-                np.asarray(gel_dome(w, h, grip.sensors[side])),
-            )
-            for k, side in enumerate(SIDES)
-        )
 
 
 def contact_map_errors(
@@ -346,7 +297,7 @@ def wrench_census(
     floors (:func:`symmetric_floor`, :func:`best_superellipsoid`; twice the time); with
     ``contact_map``, the surface from the indentation maps (:func:`contact_map_errors`; five
     times the time), and with ``from_frames`` also from the maps of the grips' frames at each
-    of :data:`MAP_SIZES` (:class:`FrameMaps`)."""
+    of :data:`MAP_SIZES` (:class:`~gripforce.sim.frame_maps.FrameMaps`)."""
     cfg = cfg or SimConfig()
     rng = np.random.default_rng(seed)
     frames = [FrameMaps(cfg, size, seed) for size in MAP_SIZES] if contact_map and from_frames else []
