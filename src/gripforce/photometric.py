@@ -53,11 +53,11 @@ OUTER_SHARE = 2.0
 gel bends from the ball to its rest and the annotation is least sure, is left out."""
 
 CONTACT_MM = 0.02
-"""The depth below which a reconstructed cell counts as out of contact, mm (chosen on the
-simulated training parts' grips, ``gripforce sim wrench-census --contact-map --from-frames``;
-0.2 of the deepest cell did as well there, 0.3 of it worse)."""
+"""The depth below which a reconstructed cell counts as out of contact, mm: chosen on the
+simulated training parts' grips of a prototype census (session 25; 0.2 of the deepest cell did
+as well there, 0.3 of it worse), which printed the validation parts' beside them."""
 
-FRAME_MAP_MARGIN = 0.185
+FRAME_MAP_MARGIN = 0.246
 """The largest overestimate of the surface from the frames' maps (:func:`jaw_map`, weighted to
 the three true pulls) on the simulated *training* parts at the demo's 128 x 96 frame
 (``gripforce sim wrench-census --contact-map --from-frames``; not the validation parts, on which a
