@@ -100,22 +100,22 @@ class BallPress:
 
     def depth_mm(self) -> np.ndarray:
         """The indentation the ball leaves, (h, w) mm: the cap below the gel's rest."""
-        h, w = np.shape(self.frame)[:2]
-        yy, xx = np.mgrid[:h, :w]
-        r = np.hypot(xx - self.centre_px[0], yy - self.centre_px[1]) * self.mm_per_px
+        r = self.distance_px() * self.mm_per_px
         R = self.ball_radius_mm
         cap = R - np.sqrt(np.clip(R * R - r * r, 0.0, None))
         return np.maximum(self.cap_depth_mm - np.where(r < R, cap, np.inf), 0.0)
 
-    def slopes_and_trust(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The known slopes (d depth / dx, d depth / dy; (h, w) each) and where they are known."""
-        depth = self.depth_mm()
-        gy, gx = np.gradient(depth, self.mm_per_px)
-        h, w = depth.shape
+    def distance_px(self) -> np.ndarray:
+        """Each pixel's distance from the contact's centre, (h, w) px."""
+        h, w = np.shape(self.frame)[:2]
         yy, xx = np.mgrid[:h, :w]
-        d = np.hypot(xx - self.centre_px[0], yy - self.centre_px[1])
-        trusted = (d < INNER_SHARE * self.radius_px) | (d > OUTER_SHARE * self.radius_px)
-        return gx, gy, trusted
+        return np.hypot(xx - self.centre_px[0], yy - self.centre_px[1])
+
+    def slopes(self) -> tuple[np.ndarray, np.ndarray]:
+        """The known slopes (d depth / dx, d depth / dy), (h, w) each; they hold inside
+        :data:`INNER_SHARE` of the contact radius and beyond :data:`OUTER_SHARE` of it."""
+        gy, gx = np.gradient(self.depth_mm(), self.mm_per_px)
+        return gx, gy
 
 
 def _inputs(frame: np.ndarray, background: np.ndarray) -> np.ndarray:
@@ -242,10 +242,10 @@ def fit_depth_model(
     rng = np.random.default_rng(seed)
     xs, ys = [], []
     for p in presses:
-        gx, gy, trusted = p.slopes_and_trust()
-        d = np.hypot(*(np.mgrid[:h, :w][::-1] - np.array(p.centre_px)[:, None, None]))
-        near = np.flatnonzero((trusted & (d < INNER_SHARE * p.radius_px)).ravel())
-        far = np.flatnonzero((trusted & (d > OUTER_SHARE * p.radius_px)).ravel())
+        gx, gy = p.slopes()
+        d = p.distance_px()
+        near = np.flatnonzero((d < INNER_SHARE * p.radius_px).ravel())
+        far = np.flatnonzero((d > OUTER_SHARE * p.radius_px).ravel())
         far = rng.choice(far, size=min(len(far), max(len(near), 1)), replace=False)
         keep = np.concatenate([near, far])
         xs.append(_inputs(p.frame, p.background)[keep])
@@ -313,9 +313,7 @@ def press_errors(model: DepthModel, presses: Sequence[BallPress]) -> list[PressE
     out = []
     for p in presses:
         depth = model.depth(p.frame, p.background)
-        h, w = depth.shape
-        yy, xx = np.mgrid[:h, :w]
-        d = np.hypot(xx - p.centre_px[0], yy - p.centre_px[1])
+        d = p.distance_px()
         centre = float(depth[d <= max(1.0, 0.1 * p.radius_px)].mean())
         rim = float(depth[np.abs(d - p.radius_px) <= 0.5].mean())
         out.append(PressError(p.cap_depth_mm, (centre - rim) / p.cap_depth_mm, centre / p.cap_depth_mm))

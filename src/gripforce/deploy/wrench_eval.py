@@ -301,7 +301,7 @@ def evaluate_wrench(
         for source in sources:  # both intercepts in multiples of the same wrench unit_nm
             if source in MAP_SOURCES or source in FRAME_SOURCES:
                 low = pred.lower() if source.startswith("models") else true_caps
-                jaws, margin = maps[source.split("_")[1]]
+                jaws, margin = maps["map" if source in MAP_SOURCES else "frames"]
                 ratios[source].append(safe_map_intercepts(low, jaws, along, margin) / true_s)
                 continue
             low, box = lows[source]

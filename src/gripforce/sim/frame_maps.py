@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from gripforce.contact_map import JawMap
+from gripforce.errors import GripforceError
 from gripforce.photometric import DepthModel, fit_depth_model, jaw_map
 from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import NO_CONTACT_MM, gel_dome
@@ -34,7 +35,7 @@ class FrameMaps:
     def _model(self, grip: SimulatedGrip) -> tuple[TaximRenderer, DepthModel]:
         sensor = grip.sensors["left"]
         if grip.sensors["right"] != sensor:
-            raise ValueError("maps from frames: both jaws must carry one sensor model")
+            raise GripforceError("maps from frames: both jaws must carry one sensor model")
         if sensor.name not in self._models:
             presses = ball_presses(sensor, self.size, "simulated", optics=self.cfg.optics, seed=self.seed)
             self._models[sensor.name] = (
