@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,7 @@ from gripforce.errors import GripforceError
 
 __all__ = [
     "BallPress",
+    "cap_depth_mm",
     "DepthModel",
     "PressError",
     "fit_depth_model",
@@ -67,6 +69,13 @@ simulator's rendering; no real grip has been measured."""
 _FORMAT = "gripforce-depth-model/1"
 
 
+def cap_depth_mm(contact_radius_mm: float, ball_radius_mm: float) -> float:
+    """How deep a ball of ``ball_radius_mm`` presses when it cuts the gel in a circle of
+    ``contact_radius_mm``: R - sqrt(R^2 - a^2) (a circle wider than the ball: the whole ball)."""
+    a = min(contact_radius_mm, ball_radius_mm)
+    return float(ball_radius_mm - np.sqrt(ball_radius_mm**2 - a * a))
+
+
 @dataclass(frozen=True)
 class BallPress:
     """One calibration press: a ball pressed into the gel, its contact circle annotated."""
@@ -94,9 +103,8 @@ class BallPress:
 
     @property
     def cap_depth_mm(self) -> float:
-        """How deep the ball presses: R - sqrt(R^2 - a^2) for the contact radius a."""
-        a, r = self.radius_px * self.mm_per_px, self.ball_radius_mm
-        return float(r - np.sqrt(r * r - a * a))
+        """How deep the ball presses (:func:`cap_depth_mm` of its contact radius)."""
+        return cap_depth_mm(self.radius_px * self.mm_per_px, self.ball_radius_mm)
 
     def depth_mm(self) -> np.ndarray:
         """The indentation the ball leaves, (h, w) mm: the cap below the gel's rest."""
@@ -167,11 +175,15 @@ class DepthModel:
                     f"depth model of {self.sensor} at {w}x{h}: the {name} is {np.shape(img)}, "
                     f"not ({h}, {w}, 3)"
                 )
-        x = _inputs(frame, background)
-        x[:, :3] = 0.0
-        rest = self._net(x)  # the network's answer to no change of colour, which must be no slope
-        g = self._net(_inputs(frame, background)) - rest
+        g = self._net(_inputs(frame, background)) - self._rest
         return g[:, 0].reshape(h, w), g[:, 1].reshape(h, w)
+
+    @cached_property
+    def _rest(self) -> np.ndarray:
+        """(h * w, 2): the network's answer to no change of colour, which must be no slope."""
+        w, h = self.size
+        x = _inputs(np.zeros((h, w, 3), np.uint8), np.zeros((h, w, 3), np.uint8))
+        return self._net(x)
 
     def _net(self, x: np.ndarray) -> np.ndarray:
         for k, (weight, bias) in enumerate(self.layers):

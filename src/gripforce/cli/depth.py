@@ -50,7 +50,7 @@ def depth_calibrate(
     centre, each over the ball's cap depth, per depth bin; write the model."""
     from gripforce.photometric import fit_depth_model, press_errors
     from gripforce.sensors import sensor_spec
-    from gripforce.sim.validate import ball_presses
+    from gripforce.sim.validate import ball_presses, depth_bins
 
     spec = sensor_spec(sensor)
     if spec.ball_radius_mm is None:
@@ -67,7 +67,7 @@ def depth_calibrate(
         model = fit_depth_model(
             fit, sensor, epochs=epochs, seed=seed, progress=lambda k, n: bar.update(task, completed=k)
         )
-    errors = sorted(press_errors(model, held), key=lambda e: e.cap_depth_mm)
+    errors = press_errors(model, held)
     table = Table(
         "cap depth (mm)",
         "presses",
@@ -76,8 +76,7 @@ def depth_calibrate(
         title=f"{spec.title} at {frame[0]} x {frame[1]}, {source} presses: fitted on {len(fit)}, "
         f"scored on the {len(held)} it never saw",
     )
-    for part in np.array_split(np.arange(len(errors)), min(3, len(errors))):
-        group = [errors[i] for i in part]
+    for group in depth_bins(errors, lambda e: e.cap_depth_mm):
         caps = np.array([e.cap_ratio for e in group])
         depths = np.array([e.depth_ratio for e in group])
         table.add_row(

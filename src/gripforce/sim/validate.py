@@ -23,11 +23,12 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
 from gripforce.errors import GripforceError
-from gripforce.photometric import BallPress
+from gripforce.photometric import BallPress, cap_depth_mm
 from gripforce.sensors import SENSORS, NoiseModel, SensorSpec
 from gripforce.sim.config import OpticsConfig
 from gripforce.sim.contact import NO_CONTACT_MM
@@ -73,13 +74,6 @@ class PressFrames:
         """The annotated press's depth: the cap of the ball through its contact circle."""
         assert self.sensor.ball_radius_mm is not None
         return cap_depth_mm(self.radii_px[i] * self.mm_per_px, self.sensor.ball_radius_mm)
-
-
-def cap_depth_mm(contact_radius_mm: float, ball_radius_mm: float) -> float:
-    """How deep a ball of ``ball_radius_mm`` presses when it cuts the gel in a circle of
-    ``contact_radius_mm``: R - sqrt(R^2 - a^2) (a circle wider than the ball: the whole ball)."""
-    a = min(contact_radius_mm, ball_radius_mm)
-    return float(ball_radius_mm - np.sqrt(ball_radius_mm**2 - a * a))
 
 
 def load_presses(sensor: SensorSpec = _R15, path: Path | None = None) -> PressFrames:
@@ -306,11 +300,17 @@ def plot_presses(
 DEPTH_BINS = 3
 """The presses are split into this many depth bins of equal count."""
 
+T = TypeVar("T")
 
-def depth_bins(checks: list[FrameCheck]) -> list[list[FrameCheck]]:
-    """The presses by depth, split into :data:`DEPTH_BINS` bins of equal count (fewer where
-    fewer presses are chosen)."""
-    ordered = sorted(checks, key=lambda c: c.depth_mm)
+
+def _depth_of(check: FrameCheck) -> float:
+    return check.depth_mm
+
+
+def depth_bins(items: Sequence[T], depth: Callable[[T], float] = _depth_of) -> list[list[T]]:
+    """``items`` by depth (default: a :class:`FrameCheck`'s ``depth_mm``), split into
+    :data:`DEPTH_BINS` bins of equal count (fewer where there are fewer items)."""
+    ordered = sorted(items, key=depth)
     return [
         [ordered[i] for i in part]
         for part in np.array_split(np.arange(len(ordered)), min(DEPTH_BINS, len(ordered)))
@@ -425,12 +425,12 @@ def ball_presses(
         return cv2.resize(img[..., ::-1], (w, h), interpolation=cv2.INTER_AREA)  # BGR -> RGB
 
     renderer = TaximRenderer(optics or OpticsConfig(), sensor) if source == "simulated" else None
-    gel = np.asarray(gel_dome(w, h, sensor))
+    gel = np.asarray(gel_dome(w, h, sensor)) if renderer is not None else None
     out = []
     for i in chosen:
         centre = (float(pack.centres_px[i][0]) * s, float(pack.centres_px[i][1]) * s)
         radius = float(pack.radii_px[i]) * s
-        if renderer is None:
+        if renderer is None or gel is None:
             frame, background = small(pack.frames[i]), small(pack.background)
         else:
             maps = np.stack(
