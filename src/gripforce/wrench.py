@@ -34,6 +34,8 @@ __all__ = [
     "ApproxLimitSurface",
     "PullDirection",
     "PullName",
+    "PullNames",
+    "pull_heads",
     "TWIST",
     "Target",
     "Z_PULL",
@@ -273,8 +275,8 @@ def quantity_unit(pull: str, target: str = "capacity") -> str:
 
 def unit_digits(unit: str) -> int:
     """Decimals a load is shown with: newtons to two, a twist's newton metres to four (its
-    capacities are tenths of a N m)."""
-    return 4 if unit == "N m" else 2
+    capacities are tenths of a N m), label units (a run of several pulls' epochs) to three."""
+    return {"N m": 4, "label units": 3}.get(unit, 2)
 
 
 def _pull_name(value: Any) -> str:
@@ -286,3 +288,22 @@ def _pull_name(value: Any) -> str:
 
 PullName = Annotated[str, BeforeValidator(_pull_name)]
 """A config field holding a pull direction, kept in its canonical name (``z``, ``y``, ``30``)."""
+
+
+def _pull_names(value: Any) -> str:
+    parts = list(value) if isinstance(value, list | tuple) else str(value).split(",")
+    names = [_pull_name(p.strip() if isinstance(p, str) else p) for p in parts]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"pull {value!r}: {', '.join(twice)} named twice")
+    return ",".join(names)
+
+
+PullNames = Annotated[str, BeforeValidator(_pull_names)]
+"""A config field holding one pull direction or several (a list, or names joined by commas: ``z,y,twist``),
+kept as their canonical names joined by commas."""
+
+
+def pull_heads(pull: str) -> tuple[str, ...]:
+    """The directions of a :data:`PullNames` value, in order: one for a run of one capacity."""
+    return tuple(pull.split(","))

@@ -611,3 +611,137 @@ parts:
     assert "REGRIP" in said and "< 5 N m" in said  # 5 N m is far beyond any twist here
     assert main(["predict", *frames, "--run", str(tmp_path / "run"), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["unit"] == "N m"
+
+
+def test_an_interpreter_of_several_outputs_answers_each_alone_as_the_column_of_the_whole():
+    from gripforce.models.layers import Interpreter
+
+    torch.manual_seed(0)
+    whole = Interpreter(12, (8, 8), 0.0, grip_force=True, prior="fg_line", outputs=3).eval()
+    whole.prior.copy_(torch.tensor([[0.2, 0.01], [0.5, 0.0], [0.1, 0.02]]))  # (K, k): a line per output
+    x, force = torch.randn(5, 12), torch.tensor([20.0, 30.0, 40.0, 50.0, 60.0])
+    every = whole(x, grip_force_n=force)
+    assert every.shape == (5, 3)
+    for k in range(3):
+        alone = Interpreter(12, (8, 8), 0.0, grip_force=True, prior="fg_line", outputs=3, output=k).eval()
+        alone.load_state_dict(whole.state_dict())
+        assert alone(x, grip_force_n=force).shape == (5,)
+        assert torch.equal(alone(x, grip_force_n=force), every[:, k])
+    one = Interpreter(12, (8, 8), 0.0, grip_force=True, prior="fg_line")  # as every run before several
+    assert one.prior.shape == (2,) and one(x, grip_force_n=force).shape == (5,)
+    with pytest.raises(ValueError, match="output 3 of 3 outputs"):
+        Interpreter(12, (8,), outputs=3, output=3)
+
+
+def test_the_loss_and_the_prior_of_several_pulls_are_each_rows_own():
+    from gripforce.data.cache import PairCache
+    from gripforce.training.trainer import own_output, prior_coefficients
+
+    p = torch.tensor([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
+    assert own_output(p, torch.tensor([2, 0])).tolist() == pytest.approx([0.3, 0.4])
+    assert own_output(p[:, 0], torch.tensor([1, 1])) is not None  # one output: itself
+    n = 40
+    force = np.tile(np.linspace(20, 60, n // 2), 2).astype(np.float32)
+    heads = np.repeat([0, 1], n // 2)
+    labels = np.where(heads == 0, 0.01 * force, 0.5 - 0.005 * force).astype(np.float32)  # a line each
+    cache = PairCache(
+        pairs=np.zeros((n, 2, 2, 2, 3), np.uint8),
+        ids=np.arange(n),
+        labels=labels,
+        theta=np.zeros(n, np.float32),
+        grip_force_n=force,
+        lateral=np.zeros(n, bool),
+        parts=["a"] * n,
+        splits=[["train"]] * n,
+        true_labels=np.full(n, np.nan, np.float32),
+        fingerprint="x",
+        size=(2, 2),
+        heads=heads,
+    )
+    coef = prior_coefficients("fg_line", cache, np.arange(n), outputs=2)
+    assert coef.shape == (2, 2)
+    assert coef[0].tolist() == pytest.approx([0.0, 0.6], abs=1e-5)  # F_G / 60; each on its own rows alone
+    assert coef[1].tolist() == pytest.approx([0.5, -0.3], abs=1e-5)
+
+
+def test_a_config_of_several_pulls_is_checked_where_it_is_read():
+    cfg = TrainConfig(pull=["z", "y", "twist"])
+    assert cfg.pull == "z,y,twist" and cfg.pulls == ("z", "y", "twist") and cfg.unit == "label units"
+    assert cfg.arch_args()["outputs"] == 3
+    assert "outputs" not in TrainConfig(pull="z").arch_args()  # a z run's model is built as before
+    for bad, rule in (
+        ({"pull": "z,y,z"}, "z named twice"),
+        ({"pull": "z,sideways"}, "pull direction 'sideways'"),
+        ({"pull": "z,y", "target": "lever"}, "learns capacities"),
+        ({"pull": "z,y", "model_args": {"outputs": 2}}, "set by pull z,y"),
+        ({"pull": "y", "model_args": {"outputs": 2}}, "name it \\(output\\)"),
+    ):
+        with pytest.raises(ValueError, match=rule):
+            TrainConfig(**bad)
+
+
+def test_one_model_learns_every_pulls_capacity_and_serves_each_as_a_run_of_its_own(tmp_path, capsys):
+    from tests.conftest import record_campaign
+
+    data = record_campaign(
+        tmp_path,
+        """
+name: wrench
+rig: {kind: simulated, seed: 1, image_size: [64, 48], sim: {pull: {torque_noise_nm: 0.005}}}
+grip: {forces_n: [20, 40, 60]}
+pull: {directions: [z, y, twist]}
+parts:
+  - name: gear
+    surfaces: [face]
+    poses: {face: {y_mm: [-4, 4], z_mm: [30, 30], theta_deg: [0, 0], y_step_mm: 2}}
+  - name: gear_2
+    surfaces: [lateral]
+    poses: {lateral: {y_mm: [0, 0], z_mm: [0, 0], theta_deg: [0, 0]}}
+""",
+    )
+    args = ["--model", "snn", "--folds", "2", "--epochs", "1", "--input-size", "32x24", "--fold-by", "trial"]
+    args += ["--grip-force", "--prior", "fg_line"]
+    run = tmp_path / "run"
+    code = main(["train", "--data", str(data), *args, "--pull", "z,y,twist", "--out", str(run)])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    assert "label units" in out.err  # the shared epochs, each label on its own pull's scale
+    with Dataset.open(data) as ds:
+        along = {p: [r.id for r in ds.trials(status="ok", split="train", pull=p)] for p in ("z", "y", "twist")}
+    for pull, unit in (("z", "N"), ("y", "N"), ("twist", "N m")):
+        assert f"snn (its {pull} output): cross-validated over {len(along[pull])} training trials" in out.out
+        assert f"-> {run / 'heads' / pull}" in out.out
+    shared = Run.open(run)
+    assert shared.record.pulls == ("z", "y", "twist")
+    with pytest.raises(GripforceError, match="a run of several pulls.*RUN/heads/y"):
+        shared.record.pull
+    whole, _ = load_checkpoint(shared.fold(0).checkpoint)
+    with Dataset.open(data) as ds:
+        folder = ds.trial_dir(along["y"][0])
+    for k, pull in enumerate(("z", "y", "twist")):
+        head = Run.open(run / "heads" / pull)
+        rec = head.record
+        assert rec.pull == pull and rec.config["model_args"]["output"] == k
+        with Dataset.open(data) as ds:
+            assert rec.labels == ds.meta.rule(pull).model_dump(mode="json")  # its own rule: N m for the twist
+        # the folds are the shared run's, each held out of every output together
+        shared_held = set(sum(shared.record.fold_trials, []))
+        assert set(sum(rec.fold_trials, [])) == set(along[pull]) <= shared_held
+        model, info = load_checkpoint(head.fold(0).checkpoint)
+        assert info["labels"]["f_max_norm_n"] == (0.2 if pull == "twist" else 35.0)
+        x, force = torch.rand(3, 2, 3, 24, 32), torch.tensor([20.0, 40.0, 60.0])
+        assert torch.equal(model(x, grip_force_n=force), whole(x, grip_force_n=force)[:, k])
+        cv = head.cv()
+        assert cv is not None and cv.trials == len(along[pull]) and "fg_line" in cv.baselines
+    assert main(["evaluate", "--run", str(run / "heads" / "twist"), "--data", str(data)]) == 0
+    assert " N m against the training mean " in capsys.readouterr().out
+    assert main(["evaluate", "--run", str(run), "--data", str(data)]) == 1
+    assert "RUN/heads/z, RUN/heads/y, RUN/heads/twist" in capsys.readouterr().err
+    frames = [str(folder / "left.png"), str(folder / "right.png")]
+    assert main(["predict", *frames, "--run", str(run / "heads" / "y"), "--grip-force", "40", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["prediction"]["pull"] == "y"
+    # resumed: every fold done, the heads written again as they were
+    before = (run / "heads" / "y" / "cv.json").read_text()
+    assert main(["train", "--data", str(data), *args, "--pull", "z,y,twist", "--out", str(run)]) == 0
+    capsys.readouterr()
+    assert (run / "heads" / "y" / "cv.json").read_text() == before

@@ -16,7 +16,7 @@ from gripforce.cli.options import LeverRunY, LeverRunZ
 from gripforce.errors import GripforceError
 from gripforce.training.config import TrainConfig
 from gripforce.training.space import SearchRun, SearchSpace
-from gripforce.wrench import CENTRE_RADIUS_MM, unit_digits
+from gripforce.wrench import CENTRE_RADIUS_MM, quantity_unit, unit_digits
 
 if TYPE_CHECKING:
     from rich.progress import Progress
@@ -80,7 +80,7 @@ def train(
     from gripforce.training.curves import TensorBoardLog
 
     board = TensorBoardLog(out) if tensorboard else None
-    _note_other_pulls(data, cfg.pull)
+    _note_other_pulls(data, cfg.pulls)
     with progress_bar(detail=False, transient=True) as bar, board or nullcontext():
         shown = _TrainingProgress(bar, cfg, len(set(fold)) if fold else cfg.folds, board)
         result = train_run(
@@ -94,33 +94,43 @@ def train(
             check_labels=not skip_label_check,
             mixed_sensors=mixed_sensors,
         )
-    if result is not None and result.trials:
-        u = cfg.unit
+    if result is None:
+        return
+    from gripforce.runs import Run
+    from gripforce.training.heads import head_run
+
+    results = result if isinstance(result, dict) else {cfg.pull: result}
+    for pull, cv in results.items():
+        if not cv.trials:
+            continue
+        several = len(results) > 1
+        u = quantity_unit(pull, cfg.target)
         d = unit_digits(u)
-        base = ", ".join(f"{b['what']} {b['rmse_n']:.{d}f} {u}" for b in result.baselines.values())
+        base = ", ".join(f"{b['what']} {b['rmse_n']:.{d}f} {u}" for b in cv.baselines.values())
         console.print(
-            f"{cfg.model}: cross-validated over {result.trials} training trials ({len(result.folds_done)} "
-            "folds): "
-            f"A ± P = {result.accuracy_n:+.{d}f} ± {result.precision_n:.{d}f} {u}, "
-            f"RMSE {result.rmse_n:.{d}f} {u} "
-            f"(baselines on the same trials: {base}) -> {out}",
+            f"{cfg.model}{f' (its {pull} output)' if several else ''}: cross-validated over {cv.trials} "
+            f"training trials ({len(cv.folds_done)} folds): "
+            f"A ± P = {cv.accuracy_n:+.{d}f} ± {cv.precision_n:.{d}f} {u}, "
+            f"RMSE {cv.rmse_n:.{d}f} {u} "
+            f"(baselines on the same trials: {base}) -> {head_run(Run(out), pull).root if several else out}",
             highlight=False,
         )
 
 
-def _note_other_pulls(data: Path, pull: str) -> None:
-    """Say so where a dataset holds pulls along other directions than the run's ``pull``, which a
-    run leaves out: it learns one direction's capacity (:func:`gripforce.data.cache.build_cache`)."""
+def _note_other_pulls(data: Path, pulls: tuple[str, ...]) -> None:
+    """Say so where a dataset holds pulls along other directions than the run's ``pulls``, which
+    a run leaves out (:func:`gripforce.data.cache.build_cache`)."""
     from gripforce.data.store import Dataset
 
     if not Dataset.exists(data):
         return  # what trains or evaluates on it says what is wrong
     with Dataset.open(data) as ds:
-        total, along = len(ds), len(ds.trials(pull=pull))
+        total, along = len(ds), sum(len(ds.trials(pull=p)) for p in pulls)
     if along < total:
+        named = ", ".join(pulls)
         err_console.print(
-            f"note: {data}: {total - along} of its {total} trials pull along other directions than {pull}; "
-            f"the run learns and is scored on its {along} pulls along {pull} alone (--pull chooses)",
+            f"note: {data}: {total - along} of its {total} trials pull along other directions than {named}; "
+            f"the run learns and is scored on its {along} pulls along {named} alone (--pull chooses)",
             highlight=False,
         )
 
@@ -241,7 +251,7 @@ def evaluate(
     from gripforce.evaluation.report import write_report
     from gripforce.runs import Run
 
-    _note_other_pulls(data, Run.open(run).record.pull)
+    _note_other_pulls(data, (Run.open(run).record.pull,))
     with progress_bar(detail=False, transient=True) as bar:
         task = bar.add_task("evaluating", total=None)
         ev = evaluate_run(

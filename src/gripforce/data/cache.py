@@ -25,7 +25,15 @@ from gripforce.errors import DatasetError
 from gripforce.labels import LEVER_LABELS, LabelParams, TrialStatus, normalize, pull_lever
 from gripforce.wrench import PullDirection
 
-__all__ = ["PairCache", "build_cache", "lever_labels", "target_rule", "trial_lever", "CACHE_VERSION"]
+__all__ = [
+    "PairCache",
+    "build_cache",
+    "build_heads_cache",
+    "lever_labels",
+    "target_rule",
+    "trial_lever",
+    "CACHE_VERSION",
+]
 
 CACHE_VERSION = 2
 """Bumped when the cache's per-row record changes (2: grip force and surface for the baselines)."""
@@ -48,6 +56,9 @@ class PairCache:
     """Normalised true slip force on the simulated rig, NaN elsewhere."""
     fingerprint: str
     size: tuple[int, int]
+    heads: np.ndarray | None = None
+    """Per row, which output of a model of several pulls its label is for (the index into the
+    run's ``pulls``); None for a cache of one pull (:func:`build_heads_cache`)."""
 
     def features(self, rows: np.ndarray) -> GripFeatures:
         """The commanded grip configuration of ``rows``: what the baselines see."""
@@ -152,6 +163,40 @@ def build_cache(
         true_labels=np.asarray([np.nan if v is None else v for v in meta["true_labels"]], dtype=np.float32),
         fingerprint=fingerprint,
         size=size,
+    )
+
+
+def build_heads_cache(
+    ds: Dataset,
+    size: tuple[int, int],
+    pulls: tuple[str, ...],
+    progress: Callable[[int, int], None] | None = None,
+    check_labels: bool = True,
+) -> PairCache:
+    """The rows of every one of ``pulls`` in one cache, each row's label on its own direction's
+    scale (so an N m twist and an N pull weigh alike) and its direction's index in ``heads``:
+    what a model with an output per pull trains on. Each direction's cache is built (or reused)
+    by :func:`build_cache`; their pairs are joined in memory."""
+    parts = [build_cache(ds, size, progress, check_labels=check_labels, pull=p) for p in pulls]
+    missing = [p for p, c in zip(pulls, parts, strict=True) if c.ids.size == 0]
+    if missing:
+        have = ", ".join(f"{n} along {d}" for d, n in ds.summary()["by_pull"].items()) or "none"
+        raise DatasetError(
+            f"{ds.root}: no labelled trials along {', '.join(missing)}, which the run learns (pulls: {have})"
+        )
+    return PairCache(
+        pairs=np.concatenate([np.asarray(c.pairs) for c in parts]),
+        ids=np.concatenate([c.ids for c in parts]),
+        labels=np.concatenate([c.labels for c in parts]),
+        theta=np.concatenate([c.theta for c in parts]),
+        grip_force_n=np.concatenate([c.grip_force_n for c in parts]),
+        lateral=np.concatenate([c.lateral for c in parts]),
+        parts=[p for c in parts for p in c.parts],
+        splits=[s for c in parts for s in c.splits],
+        true_labels=np.concatenate([c.true_labels for c in parts]),
+        fingerprint=parts[0].fingerprint,
+        size=size,
+        heads=np.concatenate([np.full(c.ids.size, k, dtype=np.int64) for k, c in enumerate(parts)]),
     )
 
 

@@ -57,6 +57,11 @@ class Interpreter(nn.Module):
     start, so an untrained model predicts close to the baseline and training has to earn its
     keep against it. The "configuration" prior needs theta and the surface (``lateral``) at
     prediction time, "fg_line" needs F_G.
+
+    With ``outputs`` K > 1 it has K sigmoid outputs, one per capacity a run learns with one model
+    (``TrainConfig.pull`` naming several directions), each with its own prior; the forward pass
+    answers (B, K), or with ``output`` k only the k-th, (B,): the view of one capacity that a
+    run's ``heads/<pull>`` folder serves (:mod:`gripforce.training.heads`).
     """
 
     def __init__(
@@ -67,10 +72,15 @@ class Interpreter(nn.Module):
         theta: bool = False,
         grip_force: bool = False,
         prior: str = "none",
+        outputs: int = 1,
+        output: int | None = None,
     ) -> None:
         super().__init__()
         if prior not in PRIORS:
             raise ValueError(f"prior '{prior}': must be one of {', '.join(PRIORS)}")
+        if outputs < 1 or (output is not None and not 0 <= output < outputs):
+            raise ValueError(f"output {output} of {outputs} outputs: must lie in 0..{outputs - 1}")
+        self.outputs, self.output = outputs, output
         self.theta, self.grip_force, self.prior_name = theta, grip_force, prior
         layers: list[nn.Module] = []
         width = in_features + (1 if theta else 0) + (1 if grip_force else 0)
@@ -79,7 +89,7 @@ class Interpreter(nn.Module):
             if i % 2 == 1:
                 layers.append(nn.Dropout(dropout))
             width = n
-        head = nn.Linear(width, 1)
+        head = nn.Linear(width, outputs)
         if (
             prior != "none"
         ):  # start near the baseline, with gradients flowing (an all-zero head would block them)
@@ -90,9 +100,9 @@ class Interpreter(nn.Module):
         self.mlp = nn.Sequential(*layers)
         if prior != "none":  # only then: checkpoints of models without it load as they were saved
             k = len(design_columns(prior, torch.zeros(1), torch.zeros(1), torch.zeros(1)))
-            self.register_buffer(
-                "prior", torch.cat([torch.tensor([0.5]), torch.zeros(k - 1)])
-            )  # normalised labels
+            start = torch.cat([torch.tensor([0.5]), torch.zeros(k - 1)])  # normalised labels
+            # (k,) for one output, as every checkpoint before several; (K, k) for K, a row each
+            self.register_buffer("prior", start if outputs == 1 else start.repeat(outputs, 1))
 
     @property
     def needs_theta(self) -> bool:
@@ -114,7 +124,7 @@ class Interpreter(nn.Module):
         lateral: torch.Tensor | None = None,
     ) -> torch.Tensor:
         # features (B, F), theta_deg (B,), grip_force_n (B,), lateral (B,) 1 for a lateral grip
-        # -> (B,) in [0, 1]
+        # -> (B,) in [0, 1]; (B, K) with K outputs and no ``output`` chosen
         for needed, given, name in (
             (self.needs_theta, theta_deg, "theta_deg"),
             (self.needs_grip_force, grip_force_n, "grip_force_n"),
@@ -126,7 +136,7 @@ class Interpreter(nn.Module):
             features = torch.cat([features, (theta_deg.to(features.dtype) / 90.0)[:, None]], dim=1)
         if self.grip_force:
             features = torch.cat([features, (grip_force_n.to(features.dtype) / 60.0)[:, None]], dim=1)
-        z = self.mlp(features).squeeze(1)
+        z = self.mlp(features)  # (B, K)
         if self.prior_name != "none":
             cols = design_columns(
                 self.prior_name,
@@ -134,6 +144,11 @@ class Interpreter(nn.Module):
                 lateral.to(z.dtype) if lateral is not None else None,
                 theta_deg.to(z.dtype) if theta_deg is not None else None,
             )
-            base = (torch.stack(cols, dim=1) @ self.prior.to(z.dtype)).clamp(0.01, 0.99)
+            prior = self.prior.to(z.dtype)  # (k,), or (K, k)
+            design = torch.stack(cols, dim=1)  # (B, k)
+            base = (design @ prior)[:, None] if prior.dim() == 1 else design @ prior.T  # (B, K)
+            base = base.clamp(0.01, 0.99)
             z = z + torch.log(base / (1.0 - base))
-        return torch.sigmoid(z)
+        if self.output is not None:
+            z = z[:, self.output : self.output + 1]
+        return torch.sigmoid(z.squeeze(1) if z.shape[1] == 1 else z)

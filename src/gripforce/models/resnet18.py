@@ -29,13 +29,17 @@ class ResNet18Pair(nn.Module):
         prior: Literal["none", "fg_line", "configuration"] = "none",
         dense: tuple[int, ...] = (512, 256, 128, 64),
         dropout: float = 0.5,
+        outputs: int = 1,
+        output: int | None = None,
     ) -> None:
         super().__init__()
         self.input_size = tuple(input_size)
         trunk = resnet18(weights=None)
         trunk.fc = nn.Identity()  # keep the global-average-pooled 512 features
         self.trunk = trunk
-        self.interpreter = Interpreter(2 * 512, tuple(dense), dropout, theta, grip_force, prior)
+        self.interpreter = Interpreter(
+            2 * 512, tuple(dense), dropout, theta, grip_force, prior, outputs, output
+        )
 
     def forward(
         self,

@@ -51,6 +51,8 @@ class StabilityNet(nn.Module):
         decoder: tuple[int, ...] = (256, 128, 64, 32),
         dense: tuple[int, ...] = (512, 256, 128, 64),
         dropout: float = 0.5,
+        outputs: int = 1,
+        output: int | None = None,
     ) -> None:
         """``input_size`` is (width, height) of each image."""
         super().__init__()
@@ -76,7 +78,7 @@ class StabilityNet(nn.Module):
             self.eval()
             flat = self._features(torch.zeros(1, 2, 3, h, w)).shape[1]
             self.train()
-        self.interpreter = Interpreter(flat, tuple(dense), dropout, theta, grip_force, prior)
+        self.interpreter = Interpreter(flat, tuple(dense), dropout, theta, grip_force, prior, outputs, output)
 
     def _features(self, pair: torch.Tensor) -> torch.Tensor:
         b = pair.shape[0]
@@ -102,6 +104,8 @@ def snn_narrow(
     prior: Literal["none", "fg_line", "configuration"] = "none",
     dense: tuple[int, ...] = (512, 256, 128, 64),
     dropout: float = 0.5,
+    outputs: int = 1,
+    output: int | None = None,
 ) -> StabilityNet:
     """The demo's SNN: the paper's architecture with a quarter of its filters (16..128 instead of
     64..512) and its dense head; minutes per fold on a 2-core CPU at 64 x 48."""
@@ -115,4 +119,6 @@ def snn_narrow(
         decoder=(64, 32, 16, 16),
         dense=dense,
         dropout=dropout,
+        outputs=outputs,
+        output=output,
     )

@@ -80,8 +80,26 @@ class RunRecord(BaseModel):
 
     @property
     def pull(self) -> str:
-        """The pull direction whose capacity the run learned (z for runs from before the choice)."""
-        return str(self.config.get("pull", RUN_CONFIG_ADDED["pull"]))
+        """The pull direction whose capacity the run learned (z for runs from before the choice).
+
+        Raises:
+            GripforceError: the run learned several pulls' capacities with one model, whose
+                outputs are served as runs of their own (``RUN/heads/<pull>``).
+        """
+        pull = str(self.config.get("pull", RUN_CONFIG_ADDED["pull"]))
+        if "," in pull:
+            heads = ", ".join(f"RUN/heads/{p}" for p in pull.split(","))
+            raise GripforceError(
+                f"a run of several pulls: it learned the capacities along {pull} with one model, an "
+                f"output each; evaluate, predict, export and the decision take one output, a run of its "
+                f"own ({heads})"
+            )
+        return pull
+
+    @property
+    def pulls(self) -> tuple[str, ...]:
+        """Every pull direction whose capacity the run learned: one, or one per output."""
+        return tuple(str(self.config.get("pull", RUN_CONFIG_ADDED["pull"])).split(","))
 
     @property
     def target(self) -> str:

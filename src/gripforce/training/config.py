@@ -9,7 +9,7 @@ from pydantic import AfterValidator, Field, model_validator
 from gripforce.config import ConfigModel, Seed, StrictBool, positive, within
 from gripforce.data.preprocess import FRAME_NORM_HELP, FrameNorm
 from gripforce.errors import ConfigError
-from gripforce.wrench import PullDirection, PullName, Target, quantity_unit
+from gripforce.wrench import PullDirection, PullNames, Target, pull_heads, quantity_unit
 
 __all__ = ["ModelName", "TrainConfig"]
 
@@ -92,10 +92,12 @@ class TrainConfig(ConfigModel):
     )
     seed: Seed = Field(0, description="Seed of fold assignment, initialisation and shuffling.")
     train_split: str = Field("train", description="The dataset split holding the training parts.")
-    pull: PullName = Field(
+    pull: PullNames = Field(
         "z",
         description="The pull direction whose capacity the run learns, from the dataset's trials along it: z "
-        "(the paper's pull), y, or an angle in degrees from +y towards +z (docs/campaign.md).",
+        "(the paper's pull), y, twist, or an angle in degrees from +y towards +z (docs/campaign.md). Several "
+        "(z,y,twist): one model learns each one's capacity, an output each, from the dataset's trials along "
+        "all of them; each output is served as a run of its own, OUT/heads/<pull> (docs/training.md).",
     )
     target: Target = Field(
         "capacity",
@@ -132,16 +134,36 @@ class TrainConfig(ConfigModel):
 
     @model_validator(mode="after")
     def _lever_of_a_translation(self) -> TrainConfig:
-        if self.target == "lever" and PullDirection.parse(self.pull).twist:
+        if len(self.pulls) > 1:
+            if self.target != "capacity":
+                raise ValueError(
+                    f"target {self.target}: a run of several pulls ({self.pull}) learns capacities"
+                )
+            if {"outputs", "output"} & set(self.model_args):
+                raise ValueError(
+                    f"model_args outputs/output: set by pull {self.pull} (an output each), not by hand"
+                )
+        elif "outputs" in self.model_args and "output" not in self.model_args:
+            raise ValueError(
+                f"model_args outputs {self.model_args['outputs']}: a run of one pull ({self.pull}) serves "
+                "one output; name it (output), or name several pulls"
+            )
+        elif self.target == "lever" and PullDirection.parse(self.pull).twist:
             raise ValueError(
                 "target lever: a twist has no lever (its load is the torque itself); pull z or y"
             )
         return self
 
     @property
+    def pulls(self) -> tuple[str, ...]:
+        """The directions whose capacities the run learns: one, or one per output."""
+        return pull_heads(self.pull)
+
+    @property
     def unit(self) -> str:
-        """The unit of what the run learns (:func:`gripforce.wrench.quantity_unit`)."""
-        return quantity_unit(self.pull, self.target)
+        """The unit of what the run learns (:func:`gripforce.wrench.quantity_unit`); a run of
+        several pulls' is ``label units``, each pull's own (its heads' are theirs)."""
+        return "label units" if len(self.pulls) > 1 else quantity_unit(self.pull, self.target)
 
     def arch_args(self) -> dict[str, Any]:
         """The registered model's constructor arguments."""
@@ -150,6 +172,7 @@ class TrainConfig(ConfigModel):
             "theta": self.theta,
             "grip_force": self.grip_force,
             "prior": self.prior,
+            **({"outputs": len(self.pulls)} if len(self.pulls) > 1 else {}),
             **self.model_args,
         }
 

@@ -13,10 +13,10 @@ import numpy as np
 
 from gripforce import __version__
 from gripforce.baselines import BASELINES, describe, fit_coefficients, fit_predict
-from gripforce.data.cache import PairCache, build_cache, target_rule
+from gripforce.data.cache import PairCache, build_cache, build_heads_cache, target_rule
 from gripforce.data.preprocess import PreprocessSpec
 from gripforce.data.store import Dataset
-from gripforce.errors import ConfigError
+from gripforce.errors import ConfigError, DatasetError
 from gripforce.labels import LabelParams
 from gripforce.metrics import accuracy_precision, rmse
 from gripforce.runs import CVSummary, Run, RunRecord
@@ -24,6 +24,7 @@ from gripforce.runs.checkpoint import load_checkpoint
 from gripforce.scale_fit import residual_sd_line
 from gripforce.training.config import TrainConfig
 from gripforce.training.folds import kfold, part_kfold
+from gripforce.training.heads import LABEL_UNITS, write_heads
 from gripforce.training.trainer import (
     EpochReport,
     distributed,
@@ -92,9 +93,15 @@ def plan_run(
     progress: Callable[[int, int], None] | None = None,
     check_labels: bool = True,
 ) -> RunPlan:
-    cache = build_cache(
-        ds, tuple(cfg.input_size), progress, check_labels=check_labels, pull=cfg.pull, target=cfg.target
-    )
+    if len(cfg.pulls) > 1:  # an output per pull: every pull's rows, each labelled for its own
+        try:
+            cache = build_heads_cache(ds, tuple(cfg.input_size), cfg.pulls, progress, check_labels)
+        except DatasetError as exc:
+            raise ConfigError(str(exc)) from None
+    else:
+        cache = build_cache(
+            ds, tuple(cfg.input_size), progress, check_labels=check_labels, pull=cfg.pull, target=cfg.target
+        )
     rows = cache.rows(cfg.train_split)
     if rows.size == 0:
         raise ConfigError(
@@ -131,9 +138,11 @@ def train_run(
     on_cache: Callable[[int, int], None] | None = None,
     check_labels: bool = True,
     mixed_sensors: bool = False,
-) -> CVSummary | None:
+) -> CVSummary | dict[str, CVSummary] | None:
     """Train (or resume) every fold of ``cfg`` on ``data`` into ``out``; returns the
-    cross-validated error (None on ranks other than 0 under torchrun). With ``check_labels``
+    cross-validated error (None on ranks other than 0 under torchrun), for a run of several pulls
+    each output's by pull, each written as a run of its own (:mod:`gripforce.training.heads`).
+    With ``check_labels``
     (the default), a dataset whose labels disagree with their pull logs is refused; a dataset
     whose jaws carry two sensor models is refused unless ``mixed_sensors``."""
     if cfg.freeze_encoder and cfg.init_run is None:
@@ -156,7 +165,8 @@ def train_run(
                     f"init_run {cfg.init_run}: frame_norm {plan.spec.frame_norm!r} there, "
                     f"{cfg.frame_norm!r} here; an encoder keeps the normalisation it learnt on"
                 )
-        labels = target_rule(ds, cfg.pull, cfg.target)  # the twist's in N m, a lever's in mm
+        # the twist's in N m, a lever's in mm; several pulls' each in its own label unit
+        labels = LABEL_UNITS if len(cfg.pulls) > 1 else target_rule(ds, cfg.pull, cfg.target)
         record = RunRecord(
             gripforce=__version__,
             dataset=str(Path(data).resolve()),
@@ -193,7 +203,11 @@ def train_run(
             on_batch,
             select_rows=select_rows,
         )
-    return cross_validation(run, plan, cfg) if rank == 0 else None
+    if rank != 0:
+        return None
+    if len(cfg.pulls) > 1:
+        return write_heads(run, record, plan, cfg)
+    return cross_validation(run, plan, cfg)
 
 
 def cross_validation(run: Run, plan: RunPlan, cfg: TrainConfig) -> CVSummary:

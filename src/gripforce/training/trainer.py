@@ -38,12 +38,14 @@ __all__ = [
     "distributed",
     "train_fold",
     "predict_rows",
+    "own_output",
+    "prior_coefficients",
 ]
 
 
 class PairRows(Dataset):
-    """Rows of a :class:`PairCache` as (uint8 pair (2, h, w, 3), theta, grip force, lateral, label)
-    samples."""
+    """Rows of a :class:`PairCache` as (uint8 pair (2, h, w, 3), theta, grip force, lateral, head,
+    label) samples; ``head`` is the output the label is for (0 for a model of one pull)."""
 
     def __init__(self, cache: PairCache, rows: np.ndarray) -> None:
         self.cache, self.rows = cache, rows
@@ -53,15 +55,23 @@ class PairRows(Dataset):
 
     def __getitem__(
         self, i: int
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         r = self.rows[i]
+        heads = self.cache.heads
         return (
             torch.from_numpy(np.array(self.cache.pairs[r])),
             torch.tensor(self.cache.theta[r]),
             torch.tensor(self.cache.grip_force_n[r]),
             torch.tensor(float(self.cache.lateral[r])),
+            torch.tensor(0 if heads is None else int(heads[r])),
             torch.tensor(self.cache.labels[r]),
         )
+
+
+def own_output(p: torch.Tensor, head: torch.Tensor) -> torch.Tensor:
+    """Each row's own output: ``p`` itself (B,) for a model of one pull, else column ``head`` of
+    (B, K)."""
+    return p if p.dim() == 1 else p.gather(1, head.to(p.device).long()[:, None]).squeeze(1)
 
 
 @dataclass
@@ -111,7 +121,8 @@ def predict_rows(
     batch_size: int = 64,
     bf16: bool = False,
 ) -> np.ndarray:
-    """Normalised predictions for cache rows, in order."""
+    """Normalised predictions for cache rows, in order; for a model of several pulls, each row's
+    prediction for its own pull (``cache.heads``)."""
     model.eval()
     out = []
     for start in range(0, rows.size, batch_size):
@@ -121,7 +132,15 @@ def predict_rows(
         force = torch.from_numpy(cache.grip_force_n[r]).to(device)
         lateral = torch.from_numpy(cache.lateral[r].astype(np.float32)).to(device)
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-            out.append(model(x, theta, force, lateral).float().cpu().numpy())
+            p = model(x, theta, force, lateral).float()
+        if p.dim() == 2:
+            if cache.heads is None:
+                raise ConfigError(
+                    f"a model of {p.shape[1]} pulls' capacities predicts a cache of one pull: use one of its "
+                    "outputs (the run's heads/<pull>)"
+                )
+            p = own_output(p, torch.from_numpy(cache.heads[r]))
+        out.append(p.cpu().numpy())
     return np.concatenate(out) if out else np.zeros(0, np.float32)
 
 
@@ -160,8 +179,9 @@ class FoldTrainer:
                 for name, p in self.model.named_parameters():
                     p.requires_grad_(name.startswith("interpreter."))
         if cfg.prior != "none":  # the baseline the model corrects, fitted on the trials it trains on
-            coef = fit_coefficients(cfg.prior, cache.features(train_rows), cache.labels[train_rows])
-            self.model.interpreter.prior.copy_(torch.as_tensor(coef, dtype=torch.float32))
+            self.model.interpreter.prior.copy_(
+                prior_coefficients(cfg.prior, cache, train_rows, len(cfg.pulls))
+            )
         self.optimizer = make_optimizer(
             self.model, cfg.lr, cfg.momentum, cfg.weight_decay, cfg.sam, cfg.rho, cfg.optimizer
         )
@@ -236,11 +256,11 @@ class FoldTrainer:
         )
         self.net.train()
         losses = []
-        for b, (pair, theta, force, lateral, y) in enumerate(loader):
+        for b, (pair, theta, force, lateral, head, y) in enumerate(loader):
             x = normalize_batch(pair.to(device), self.spec)
             theta, force, lateral, y = theta.to(device), force.to(device), lateral.to(device), y.to(device)
 
-            loss_fn = functools.partial(self._loss, device, x, theta, force, lateral, y)
+            loss_fn = functools.partial(self._loss, device, x, theta, force, lateral, head.to(device), y)
             losses.append(training_step(self.net, self.optimizer, loss_fn, cfg.grad_clip_norm))
             self.schedule.step()
             if self.ema is not None:
@@ -256,12 +276,14 @@ class FoldTrainer:
         theta: torch.Tensor,
         force: torch.Tensor,
         lateral: torch.Tensor,
+        head: torch.Tensor,
         y: torch.Tensor,
     ) -> torch.Tensor:
-        """The batch's MSE on the normalised labels (SAM calls it twice a step)."""
+        """The batch's MSE on the normalised labels, each row's on its own pull's output (SAM calls
+        it twice a step)."""
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=self.cfg.bf16):
             p = self.net(x, theta, force, lateral)
-        return nn.functional.mse_loss(p.float(), y)
+        return nn.functional.mse_loss(own_output(p.float(), head), y)
 
     def evaluate(self, rows: np.ndarray | None = None) -> dict[str, float]:
         """MSE (normalised), A and P and RMSE in N on ``rows`` (default: the held-out rows)."""
@@ -272,6 +294,23 @@ class FoldTrainer:
         mse = float(np.mean((pred - lab) ** 2))
         a, p = accuracy_precision(lab, pred, scale=scale)
         return {"held_mse": mse, "accuracy_n": a, "precision_n": p, "rmse_n": math.sqrt(mse) * scale}
+
+
+def prior_coefficients(prior: str, cache: PairCache, rows: np.ndarray, outputs: int = 1) -> torch.Tensor:
+    """The baseline ``prior`` a model corrects, fitted on ``rows``: (k,) for one output, (K, k)
+    with a row per output fitted on that output's rows alone (``cache.heads``)."""
+    if outputs == 1:
+        coef = fit_coefficients(prior, cache.features(rows), cache.labels[rows])
+        return torch.as_tensor(coef, dtype=torch.float32)
+    if cache.heads is None:
+        raise ConfigError(f"a model of {outputs} outputs trains on a cache of several pulls' rows")
+    own = [rows[cache.heads[rows] == k] for k in range(outputs)]
+    return torch.stack(
+        [
+            torch.as_tensor(fit_coefficients(prior, cache.features(r), cache.labels[r]), dtype=torch.float32)
+            for r in own
+        ]
+    )
 
 
 def lr_factor(epoch: float, cfg: TrainConfig) -> float:

@@ -27,6 +27,7 @@ import numpy as np
 from gripforce.data.cache import target_rule
 from gripforce.data.store import Dataset
 from gripforce.errors import ConfigError
+from gripforce.training.heads import LABEL_UNITS
 from gripforce.training.run import plan_run
 from gripforce.training.space import SearchRun, SearchSpace, suggest_config
 from gripforce.training.trainer import FoldTrainer, resolve_device
@@ -45,7 +46,7 @@ def _objective(
         trial.set_user_attr("config", cfg.model_dump(mode="json"))
         with Dataset.open(data) as ds:
             plan = plan_run(ds, cfg)
-            labels = target_rule(ds, cfg.pull, cfg.target)
+            labels = LABEL_UNITS if len(cfg.pulls) > 1 else target_rule(ds, cfg.pull, cfg.target)
         dev = resolve_device(device)
         trainers = []
         for k in range(cfg.folds):
