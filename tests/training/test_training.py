@@ -629,6 +629,7 @@ def test_an_interpreter_of_several_outputs_answers_each_alone_as_the_column_of_t
         assert torch.equal(alone(x, grip_force_n=force), every[:, k])
     one = Interpreter(12, (8, 8), 0.0, grip_force=True, prior="fg_line")  # as every run before several
     assert one.prior.shape == (2,) and one(x, grip_force_n=force).shape == (5,)
+    assert "mlp.0.weight" in one.state_dict() and "mlp.2.5.weight" in whole.state_dict()  # a tower each
     with pytest.raises(ValueError, match="output 3 of 3 outputs"):
         Interpreter(12, (8,), outputs=3, output=3)
 
@@ -707,14 +708,17 @@ parts:
     assert code == 0, out.err
     assert "label units" in out.err  # the shared epochs, each label on its own pull's scale
     with Dataset.open(data) as ds:
-        along = {p: [r.id for r in ds.trials(status="ok", split="train", pull=p)] for p in ("z", "y", "twist")}
+        along = {
+            p: [r.id for r in ds.trials(status="ok", split="train", pull=p)] for p in ("z", "y", "twist")
+        }
     for pull, unit in (("z", "N"), ("y", "N"), ("twist", "N m")):
-        assert f"snn (its {pull} output): cross-validated over {len(along[pull])} training trials" in out.out
-        assert f"-> {run / 'heads' / pull}" in out.out
+        (line,) = [ln for ln in out.out.splitlines() if f"snn (its {pull} output)" in ln]
+        assert f"cross-validated over {len(along[pull])} training trials" in line
+        assert f" {unit}, RMSE " in line and line.endswith(f"-> {run / 'heads' / pull}")
     shared = Run.open(run)
     assert shared.record.pulls == ("z", "y", "twist")
     with pytest.raises(GripforceError, match="a run of several pulls.*RUN/heads/y"):
-        shared.record.pull
+        _ = shared.record.pull
     whole, _ = load_checkpoint(shared.fold(0).checkpoint)
     with Dataset.open(data) as ds:
         folder = ds.trial_dir(along["y"][0])
@@ -740,6 +744,17 @@ parts:
     frames = [str(folder / "left.png"), str(folder / "right.png")]
     assert main(["predict", *frames, "--run", str(run / "heads" / "y"), "--grip-force", "40", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["prediction"]["pull"] == "y"
+    assert main(["predict", *frames, "--run", str(run), "--grip-force", "40"]) == 1
+    assert "predict one of them with its output's run" in capsys.readouterr().err
+    wrench = ["--wrench", "0.5", "1", "0.001", "--grip-force", "40", "--json"]
+    assert main(["predict", *frames, "--run", str(run), *wrench]) == 0  # its three outputs decide
+    said = json.loads(capsys.readouterr().out)
+    by_heads = [str(run / "heads" / p) for p in ("z", "y", "twist")]
+    given = ["--run", by_heads[0], "--run-y", by_heads[1], "--run-twist", by_heads[2]]
+    assert main(["predict", *frames, *given, *wrench]) == 0
+    assert json.loads(capsys.readouterr().out) == said  # the same as its outputs' runs given one by one
+    assert main(["predict", *frames, "--run", str(run), "--run-y", by_heads[1], *wrench]) == 1
+    assert "gives them all; leave them out" in capsys.readouterr().err
     # resumed: every fold done, the heads written again as they were
     before = (run / "heads" / "y" / "cv.json").read_text()
     assert main(["train", "--data", str(data), *args, "--pull", "z,y,twist", "--out", str(run)]) == 0

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from gripforce.cli._app import app, console, err_console
-from gripforce.cli.options import LeverRunY, LeverRunZ
+from gripforce.cli.options import LeverRunY, LeverRunZ, capacity_runs
 from gripforce.errors import GripforceError
 from gripforce.metrics import SAFETY_MARGIN_N, SAFETY_MARGIN_NM
 from gripforce.wrench import CENTRE_RADIUS_MM, PullDirection, unit_digits
@@ -58,7 +58,8 @@ def predict(
         typer.Option(
             metavar="FY FZ MX",
             help="The process wrench (f_y N, f_z N, m_x N m, gripper frame): PROCEED or REGRIP on the shape "
-            "of three capacities; --run is then the z run, with --run-y and --run-twist (docs/service.md).",
+            "of three capacities; --run is then the z run, with --run-y and --run-twist, or one model of all "
+            "three (train --pull z,y,twist) alone (docs/service.md).",
         ),
     ] = None,
     run_y: Annotated[Path | None, typer.Option(help="With --wrench: the run trained with --pull y.")] = None,
@@ -96,6 +97,7 @@ def predict(
 
     if backend not in ("torch", "onnx", "auto"):
         raise GripforceError(f"--backend {backend!r}: must be torch, onnx or auto")
+    run, run_y, run_twist = capacity_runs(run, run_y, run_twist, decides_wrench=wrench is not None)
     runs = {"y": run_y, "z": run, "twist": run_twist, "lever_z": run_lever_z, "lever_y": run_lever_y}
     if (
         wrench is not None
@@ -342,7 +344,8 @@ def serve(
     run_y: Annotated[
         Path | None,
         typer.Option(
-            help="With --run-twist: serve /v1/predict/wrench, --run as the z run (docs/service.md)."
+            help="With --run-twist: serve /v1/predict/wrench, --run as the z run (docs/service.md); a --run "
+            "of the z, y and twist capacities in one model (train --pull z,y,twist) serves it alone."
         ),
     ] = None,
     run_twist: Annotated[
@@ -376,6 +379,7 @@ def serve(
     from gripforce.monitor import MonitorParams
     from gripforce.monitor.learned import load_model
 
+    run, run_y, run_twist = capacity_runs(run, run_y, run_twist, decides_wrench=True)
     watch = None if monitor_params is None else load_config(MonitorParams, monitor_params)
     learned = None if monitor_model is None else load_model(monitor_model)
     pred = Predictor.load(run, backend, members=members, variant=variant, force=force)  # type: ignore[arg-type]

@@ -12,7 +12,7 @@ from rich.table import Table
 
 from gripforce.cli._app import app, console, err_console, progress_bar, report_app
 from gripforce.cli.fields import field_options
-from gripforce.cli.options import LeverRunY, LeverRunZ
+from gripforce.cli.options import LeverRunY, LeverRunZ, capacity_runs
 from gripforce.errors import GripforceError
 from gripforce.training.config import TrainConfig
 from gripforce.training.space import SearchRun, SearchSpace
@@ -97,7 +97,6 @@ def train(
     if result is None:
         return
     from gripforce.runs import Run
-    from gripforce.training.heads import head_run
 
     results = result if isinstance(result, dict) else {cfg.pull: result}
     for pull, cv in results.items():
@@ -112,7 +111,7 @@ def train(
             f"training trials ({len(cv.folds_done)} folds): "
             f"A ± P = {cv.accuracy_n:+.{d}f} ± {cv.precision_n:.{d}f} {u}, "
             f"RMSE {cv.rmse_n:.{d}f} {u} "
-            f"(baselines on the same trials: {base}) -> {head_run(Run(out), pull).root if several else out}",
+            f"(baselines on the same trials: {base}) -> {Run(out).head(pull).root if several else out}",
             highlight=False,
         )
 
@@ -271,12 +270,18 @@ def evaluate(
 
 @app.command("evaluate-wrench")
 def evaluate_wrench_cmd(
-    run: Annotated[Path, typer.Option(help="The run trained on the z pulls (its capacity F_z).")],
-    run_y: Annotated[Path, typer.Option(help="The run trained with --pull y.")],
-    run_twist: Annotated[Path, typer.Option(help="The run trained with --pull twist.")],
+    run: Annotated[
+        Path,
+        typer.Option(
+            help="The run trained on the z pulls (its capacity F_z), or one model of the z, y and twist "
+            "capacities (train --pull z,y,twist) alone."
+        ),
+    ],
     data: Annotated[
         Path, typer.Option(help="A simulated dataset of z pulls: its unseen parts' grips are scored.")
     ],
+    run_y: Annotated[Path | None, typer.Option(help="The run trained with --pull y.")] = None,
+    run_twist: Annotated[Path | None, typer.Option(help="The run trained with --pull twist.")] = None,
     run_lever_z: LeverRunZ = None,
     run_lever_y: LeverRunY = None,
     grips: Annotated[int, typer.Option(min=1, max=10000, help="Grips sampled from the unseen parts.")] = 100,
@@ -320,6 +325,13 @@ def evaluate_wrench_cmd(
     from gripforce.deploy.wrench_decision import WrenchRule
     from gripforce.deploy.wrench_eval import SOURCE_NAMES, evaluate_wrench, plot_ratios
 
+    run, run_y, run_twist = capacity_runs(run, run_y, run_twist, decides_wrench=True)
+    if run_y is None or run_twist is None:
+        missing = [n for n, v in (("--run-y", run_y), ("--run-twist", run_twist)) if v is None]
+        raise GripforceError(
+            f"{', '.join(missing)}: the decision takes the z, y and twist capacity runs (--run for z), or "
+            "one model of all three as --run alone"
+        )
     rule = WrenchRule(centre_radius_mm=centre_radius)
     given = {"y": run_y, "z": run, "twist": run_twist, "lever_z": run_lever_z, "lever_y": run_lever_y}
     runs = {k: v for k, v in given.items() if v is not None}  # a lever run alone: WrenchPredictor says so

@@ -12,7 +12,7 @@ import typer
 from gripforce.config import parse_wxh
 from gripforce.errors import ConfigError, GripforceError
 
-__all__ = ["LeverRunY", "LeverRunZ", "parse_size", "campaign_path"]
+__all__ = ["LeverRunY", "LeverRunZ", "capacity_runs", "parse_size", "campaign_path"]
 
 LeverRunZ = Annotated[
     Path | None,
@@ -69,3 +69,37 @@ def campaign_path(name: str) -> Path:
     raise GripforceError(
         f"campaign {name!r}: no such file, and no shipped campaign of that name (shipped: {', '.join(names)})"
     )
+
+
+def capacity_runs(
+    run: Path, run_y: Path | None, run_twist: Path | None, decides_wrench: bool
+) -> tuple[Path, Path | None, Path | None]:
+    """``(run, run_y, run_twist)`` as given, or, where ``run`` is one model of the z, y and twist
+    capacities (``train --pull z,y,twist``), its three outputs' runs; a run of several pulls
+    serves no single force alone, and its outputs are not given twice."""
+    from gripforce.runs import Run
+
+    if not (run / Run.RECORD).is_file():
+        return run, run_y, run_twist  # what loads it says what is wrong
+    heads = Run.open(run).heads()
+    if not heads:
+        return run, run_y, run_twist
+    outputs = ", ".join(str(h.root) for h in heads.values())
+    if not decides_wrench:
+        raise GripforceError(
+            f"--run {run}: one model of several pulls' capacities ({', '.join(heads)}); predict one of them "
+            f"with its output's run ({outputs}), or decide on a process wrench with --wrench"
+        )
+    missing = [p for p in ("z", "y", "twist") if p not in heads]
+    if missing:
+        raise GripforceError(
+            f"--run {run}: its model has no output along {', '.join(missing)}; the wrench decision takes the "
+            "z, y and twist capacities"
+        )
+    given = [n for n, v in (("--run-y", run_y), ("--run-twist", run_twist)) if v is not None]
+    if given:
+        raise GripforceError(
+            f"{', '.join(given)}: --run {run} is one model of the z, y and twist capacities and gives "
+            "them all; leave them out"
+        )
+    return heads["z"].root, heads["y"].root, heads["twist"].root

@@ -59,7 +59,8 @@ class Interpreter(nn.Module):
     prediction time, "fg_line" needs F_G.
 
     With ``outputs`` K > 1 it has K sigmoid outputs, one per capacity a run learns with one model
-    (``TrainConfig.pull`` naming several directions), each with its own prior; the forward pass
+    (``TrainConfig.pull`` naming several directions), each with its own dense layers (a tower on
+    the shared image features) and its own prior; the forward pass
     answers (B, K), or with ``output`` k only the k-th, (B,): the view of one capacity that a
     run's ``heads/<pull>`` folder serves (:mod:`gripforce.training.heads`).
     """
@@ -82,14 +83,30 @@ class Interpreter(nn.Module):
             raise ValueError(f"output {output} of {outputs} outputs: must lie in 0..{outputs - 1}")
         self.outputs, self.output = outputs, output
         self.theta, self.grip_force, self.prior_name = theta, grip_force, prior
-        layers: list[nn.Module] = []
         width = in_features + (1 if theta else 0) + (1 if grip_force else 0)
+        # one output: the dense layers as every checkpoint before several holds them; K outputs: a
+        # tower of them each (one shared stack under three heads fitted all three worse than a run
+        # of one pull does: docs/campaign.md, "One model for every capacity")
+        self.mlp = (
+            self._tower(width, units, dropout, prior)
+            if outputs == 1
+            else nn.ModuleList(self._tower(width, units, dropout, prior) for _ in range(outputs))
+        )
+        if prior != "none":  # only then: checkpoints of models without it load as they were saved
+            k = len(design_columns(prior, torch.zeros(1), torch.zeros(1), torch.zeros(1)))
+            start = torch.cat([torch.tensor([0.5]), torch.zeros(k - 1)])  # normalised labels
+            # (k,) for one output, as every checkpoint before several; (K, k) for K, a row each
+            self.register_buffer("prior", start if outputs == 1 else start.repeat(outputs, 1))
+
+    @staticmethod
+    def _tower(width: int, units: tuple[int, ...], dropout: float, prior: str) -> nn.Sequential:
+        layers: list[nn.Module] = []
         for i, n in enumerate(units):
             layers += [nn.Linear(width, n), nn.ReLU()]
             if i % 2 == 1:
                 layers.append(nn.Dropout(dropout))
             width = n
-        head = nn.Linear(width, outputs)
+        head = nn.Linear(width, 1)
         if (
             prior != "none"
         ):  # start near the baseline, with gradients flowing (an all-zero head would block them)
@@ -97,12 +114,7 @@ class Interpreter(nn.Module):
                 head.weight.mul_(0.1)
                 head.bias.zero_()
         layers.append(head)
-        self.mlp = nn.Sequential(*layers)
-        if prior != "none":  # only then: checkpoints of models without it load as they were saved
-            k = len(design_columns(prior, torch.zeros(1), torch.zeros(1), torch.zeros(1)))
-            start = torch.cat([torch.tensor([0.5]), torch.zeros(k - 1)])  # normalised labels
-            # (k,) for one output, as every checkpoint before several; (K, k) for K, a row each
-            self.register_buffer("prior", start if outputs == 1 else start.repeat(outputs, 1))
+        return nn.Sequential(*layers)
 
     @property
     def needs_theta(self) -> bool:
@@ -136,7 +148,11 @@ class Interpreter(nn.Module):
             features = torch.cat([features, (theta_deg.to(features.dtype) / 90.0)[:, None]], dim=1)
         if self.grip_force:
             features = torch.cat([features, (grip_force_n.to(features.dtype) / 60.0)[:, None]], dim=1)
-        z = self.mlp(features)  # (B, K)
+        if isinstance(self.mlp, nn.ModuleList):  # K towers, or the one asked for
+            towers = self.mlp if self.output is None else [self.mlp[self.output]]
+            z = torch.cat([t(features) for t in towers], dim=1)  # (B, K), or (B, 1)
+        else:
+            z = self.mlp(features)  # (B, 1)
         if self.prior_name != "none":
             cols = design_columns(
                 self.prior_name,
@@ -147,8 +163,8 @@ class Interpreter(nn.Module):
             prior = self.prior.to(z.dtype)  # (k,), or (K, k)
             design = torch.stack(cols, dim=1)  # (B, k)
             base = (design @ prior)[:, None] if prior.dim() == 1 else design @ prior.T  # (B, K)
+            if self.output is not None:
+                base = base[:, self.output : self.output + 1]
             base = base.clamp(0.01, 0.99)
             z = z + torch.log(base / (1.0 - base))
-        if self.output is not None:
-            z = z[:, self.output : self.output + 1]
         return torch.sigmoid(z.squeeze(1) if z.shape[1] == 1 else z)

@@ -13,6 +13,8 @@
     RUN/model-int8.onnx     the ensemble quantised to INT8 (``gripforce export --variant int8``)
     RUN/distilled/          a student distilled from the ensemble (``gripforce distill``)
     RUN/variants.json       each fast variant's check against the ensemble (``deploy.variants``)
+    RUN/heads/<pull>/       for a run of several pulls, each output served as a run of its own
+                            (``training.heads``)
 
 Training writes a run through :class:`Run`; evaluation, the predictor, export, the benchmarks,
 the demo and the CLI read it through it. Nothing here imports torch until fold models are
@@ -211,6 +213,7 @@ class Run:
     RECORD, CV, ONNX, REPORT, REPORT_JSON = "run.json", "cv.json", "model.onnx", "report", "report.json"
     CALIBRATIONS = "calibrations.json"
     INT8_ONNX, DISTILLED, VARIANTS = "model-int8.onnx", "distilled", "variants.json"
+    HEADS = "heads"
 
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
@@ -313,6 +316,29 @@ class Run:
         )
 
     # folds
+    def head(self, pull: str) -> Run:
+        """The run that serves this run's output along ``pull`` (a run of several pulls)."""
+        return Run(self.root / self.HEADS / pull)
+
+    def heads(self) -> dict[str, Run]:
+        """Each output's run by pull for a run of several pulls ({} for a run of one), every one
+        checked to be written.
+
+        Raises:
+            GripforceError: an output's run is missing (its training did not finish).
+        """
+        pulls = self.record.pulls
+        if len(pulls) == 1:
+            return {}
+        heads = {p: self.head(p) for p in pulls}
+        missing = [str(h.root) for h in heads.values() if not (h.root / self.RECORD).is_file()]
+        if missing:
+            raise GripforceError(
+                f"{self.root}: a run of several pulls ({', '.join(pulls)}) without its outputs' runs "
+                f"({', '.join(missing)}); train it to the end (rerun train)"
+            )
+        return heads
+
     def fold(self, k: int) -> FoldFiles:
         return FoldFiles(self.root / f"fold-{k}")
 

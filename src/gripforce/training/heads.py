@@ -34,10 +34,7 @@ from gripforce.training.config import TrainConfig
 if TYPE_CHECKING:
     from gripforce.training.run import RunPlan
 
-__all__ = ["LABEL_UNITS", "HEADS", "head_config", "head_run", "write_heads"]
-
-HEADS = "heads"
-"""The folder of a run of several pulls that holds a run per output."""
+__all__ = ["LABEL_UNITS", "head_config", "write_heads"]
 
 LABEL_UNITS = LabelParams(epsilon_n=1.0, f_min_n=0.0, f_max_norm_n=1.0)
 """The scale a run of several pulls reports its shared epochs in: each label's own pull's label
@@ -57,11 +54,6 @@ def head_config(cfg: TrainConfig, k: int) -> TrainConfig:
     )
 
 
-def head_run(run: Run, pull: str) -> Run:
-    """The run that serves ``run``'s output along ``pull``."""
-    return Run(run.root / HEADS / pull)
-
-
 def write_heads(run: Run, record: RunRecord, plan: RunPlan, cfg: TrainConfig) -> dict[str, CVSummary]:
     """Write a run per output of ``run``'s trained folds (its record, its fold models, its
     cross-validated error on the trials of its own pull) and return each one's error by pull.
@@ -77,7 +69,7 @@ def write_heads(run: Run, record: RunRecord, plan: RunPlan, cfg: TrainConfig) ->
     with Dataset.open(record.dataset) as ds:
         for k, pull in enumerate(cfg.pulls):
             hcfg = head_config(cfg, k)
-            view = head_run(run, pull)
+            view = run.head(pull)
             own = build_cache(ds, cache.size, pull=pull, check_labels=False)  # built and checked by the run
             where = {int(i): n for n, i in enumerate(own.ids)}
             fold_ids = [cache.ids[rows[f]][cache.heads[rows[f]] == k] for f in folds]
