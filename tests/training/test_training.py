@@ -569,25 +569,28 @@ parts:
     assert code == 1 and "no labelled trials along 30 in split 'train'" in capsys.readouterr().err
 
 
-def test_a_run_on_the_twist_learns_its_torque_in_n_m_and_decides_in_n_m(tmp_path, capsys):
-    from tests.conftest import record_campaign
-
-    data = record_campaign(
-        tmp_path,
-        """
-name: twists
-rig: {kind: simulated, seed: 1, image_size: [64, 48], sim: {pull: {torque_noise_nm: 0.005}}}
-grip: {forces_n: [20, 40, 60]}
-pull: {directions: [z, twist]}
+def _twisting_campaign(name: str, directions: str) -> str:
+    """A small simulated campaign pulling along ``directions`` on a wrist fine enough to twist
+    (54 trials with three directions: gear's face for training, gear_2's lateral for validation)."""
+    return f"""
+name: {name}
+rig: {{kind: simulated, seed: 1, image_size: [64, 48], sim: {{pull: {{torque_noise_nm: 0.005}}}}}}
+grip: {{forces_n: [20, 40, 60]}}
+pull: {{directions: {directions}}}
 parts:
   - name: gear
     surfaces: [face]
-    poses: {face: {y_mm: [-4, 4], z_mm: [30, 30], theta_deg: [0, 0], y_step_mm: 2}}
+    poses: {{face: {{y_mm: [-4, 4], z_mm: [30, 30], theta_deg: [0, 0], y_step_mm: 2}}}}
   - name: gear_2
     surfaces: [lateral]
-    poses: {lateral: {y_mm: [0, 0], z_mm: [0, 0], theta_deg: [0, 0]}}
-""",
-    )
+    poses: {{lateral: {{y_mm: [0, 0], z_mm: [0, 0], theta_deg: [0, 0]}}}}
+"""
+
+
+def test_a_run_on_the_twist_learns_its_torque_in_n_m_and_decides_in_n_m(tmp_path, capsys):
+    from tests.conftest import record_campaign
+
+    data = record_campaign(tmp_path, _twisting_campaign("twists", "[z, twist]"))
     args = ["--model", "snn", "--folds", "2", "--epochs", "1", "--input-size", "32x24", "--fold-by", "trial"]
     code = main(["train", "--data", str(data), *args, "--pull", "twist", "--out", str(tmp_path / "run")])
     out = capsys.readouterr()
@@ -684,22 +687,7 @@ def test_a_config_of_several_pulls_is_checked_where_it_is_read():
 def test_one_model_learns_every_pulls_capacity_and_serves_each_as_a_run_of_its_own(tmp_path, capsys):
     from tests.conftest import record_campaign
 
-    data = record_campaign(
-        tmp_path,
-        """
-name: wrench
-rig: {kind: simulated, seed: 1, image_size: [64, 48], sim: {pull: {torque_noise_nm: 0.005}}}
-grip: {forces_n: [20, 40, 60]}
-pull: {directions: [z, y, twist]}
-parts:
-  - name: gear
-    surfaces: [face]
-    poses: {face: {y_mm: [-4, 4], z_mm: [30, 30], theta_deg: [0, 0], y_step_mm: 2}}
-  - name: gear_2
-    surfaces: [lateral]
-    poses: {lateral: {y_mm: [0, 0], z_mm: [0, 0], theta_deg: [0, 0]}}
-""",
-    )
+    data = record_campaign(tmp_path, _twisting_campaign("wrench", "[z, y, twist]"))
     args = ["--model", "snn", "--folds", "2", "--epochs", "1", "--input-size", "32x24", "--fold-by", "trial"]
     args += ["--grip-force", "--prior", "fg_line"]
     run = tmp_path / "run"
