@@ -177,26 +177,26 @@ def build_heads_cache(
     scale (so an N m twist and an N pull weigh alike) and its direction's index in ``heads``:
     what a model with an output per pull trains on. Each direction's cache is built (or reused)
     by :func:`build_cache`; their pairs are joined in memory."""
-    parts = [build_cache(ds, size, progress, check_labels=check_labels, pull=p) for p in pulls]
-    missing = [p for p, c in zip(pulls, parts, strict=True) if c.ids.size == 0]
+    caches = [build_cache(ds, size, progress, check_labels=check_labels, pull=p) for p in pulls]
+    missing = [p for p, c in zip(pulls, caches, strict=True) if c.ids.size == 0]
     if missing:
         have = ", ".join(f"{n} along {d}" for d, n in ds.summary()["by_pull"].items()) or "none"
         raise DatasetError(
             f"{ds.root}: no labelled trials along {', '.join(missing)}, which the run learns (pulls: {have})"
         )
     return PairCache(
-        pairs=np.concatenate([np.asarray(c.pairs) for c in parts]),
-        ids=np.concatenate([c.ids for c in parts]),
-        labels=np.concatenate([c.labels for c in parts]),
-        theta=np.concatenate([c.theta for c in parts]),
-        grip_force_n=np.concatenate([c.grip_force_n for c in parts]),
-        lateral=np.concatenate([c.lateral for c in parts]),
-        parts=[p for c in parts for p in c.parts],
-        splits=[s for c in parts for s in c.splits],
-        true_labels=np.concatenate([c.true_labels for c in parts]),
-        fingerprint=parts[0].fingerprint,
+        pairs=np.concatenate([np.asarray(c.pairs) for c in caches]),
+        ids=np.concatenate([c.ids for c in caches]),
+        labels=np.concatenate([c.labels for c in caches]),
+        theta=np.concatenate([c.theta for c in caches]),
+        grip_force_n=np.concatenate([c.grip_force_n for c in caches]),
+        lateral=np.concatenate([c.lateral for c in caches]),
+        parts=[p for c in caches for p in c.parts],
+        splits=[s for c in caches for s in c.splits],
+        true_labels=np.concatenate([c.true_labels for c in caches]),
+        fingerprint=caches[0].fingerprint,
         size=size,
-        heads=np.concatenate([np.full(c.ids.size, k, dtype=np.int64) for k, c in enumerate(parts)]),
+        heads=np.concatenate([np.full(c.ids.size, k, dtype=np.int64) for k, c in enumerate(caches)]),
     )
 
 

@@ -24,11 +24,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 
-from gripforce.data.cache import build_cache
+from gripforce.data.cache import build_cache, target_rule
 from gripforce.data.store import Dataset
 from gripforce.labels import LabelParams
 from gripforce.runs import CVSummary, Run, RunRecord
-from gripforce.runs.checkpoint import atomic_torch_save
+from gripforce.runs.checkpoint import atomic_torch_save, checkpoint_info
 from gripforce.training.config import TrainConfig
 
 if TYPE_CHECKING:
@@ -60,12 +60,15 @@ def write_heads(run: Run, record: RunRecord, plan: RunPlan, cfg: TrainConfig) ->
 
     ``plan`` is the shared run's (its cache of every pull's rows,
     :func:`~gripforce.data.cache.build_heads_cache`). Written again, identically, on a resumed run."""
-    from gripforce.runs.checkpoint import checkpoint_info
     from gripforce.training.run import RunPlan, cross_validation
 
     cache, rows, folds = plan.cache, plan.rows, plan.folds
     assert cache.heads is not None
     out: dict[str, CVSummary] = {}
+    shared = {  # each fold's model, read once for every head
+        j: torch.load(run.fold(j).checkpoint, map_location="cpu", weights_only=True)
+        for j in run.trained_folds()
+    }
     with Dataset.open(record.dataset) as ds:
         for k, pull in enumerate(cfg.pulls):
             hcfg = head_config(cfg, k)
@@ -78,7 +81,7 @@ def write_heads(run: Run, record: RunRecord, plan: RunPlan, cfg: TrainConfig) ->
             view_folds = [
                 np.sort(np.asarray([at[where[int(i)]] for i in f], dtype=np.int64)) for f in fold_ids
             ]
-            rule = ds.meta.rule(pull)
+            rule = target_rule(ds, pull)
             view.write_record(
                 record.model_copy(
                     update={
@@ -88,8 +91,7 @@ def write_heads(run: Run, record: RunRecord, plan: RunPlan, cfg: TrainConfig) ->
                     }
                 )
             )
-            for j in run.trained_folds():
-                blob = torch.load(run.fold(j).checkpoint, map_location="cpu", weights_only=True)
+            for j, blob in shared.items():
                 info = dict(blob["info"])
                 info.update(
                     checkpoint_info(
