@@ -356,6 +356,31 @@ def test_bench_slip_scores_beside_never_slips_and_fits_on_training_only(capsys, 
     assert code == 1 and "give --fit" in err
 
 
+def test_the_wrong_verdicts_are_drawn_at_the_frame_that_shows_them(capsys, tmp_path):
+    from PIL import Image
+
+    from gripforce.monitor.plots import plot_wrong_frames, telling_frame
+
+    trials = find_trials(slip_set(tmp_path / "copy"), "validation")
+    n = {t.key: sum(1 for _ in video_pair(*t.videos)) for t in trials}
+    missed = result("cheese_tube/exp_num_1", True, n["cheese_tube/exp_num_1"], ())
+    alarm = result("bag_of_peanuts/exp_num_1", False, n["bag_of_peanuts/exp_num_1"], (40, 90))
+    right = result("bag_of_peanuts/exp_num_1", False, n["bag_of_peanuts/exp_num_1"], ())
+    assert telling_frame(missed) == missed.frames - 1 and telling_frame(alarm) == 40
+    one = plot_wrong_frames([missed, right], trials, tmp_path / "one.png")
+    two = plot_wrong_frames([missed, alarm], trials, tmp_path / "two.png")
+    assert one is not None and two is not None
+    assert Image.open(two).height > Image.open(one).height  # a row a wrong trial
+    assert plot_wrong_frames([right], trials, tmp_path / "none.png") is None
+    assert not (tmp_path / "none.png").exists()
+    root = tmp_path / "copy"
+    code, out, err = run(
+        capsys, "bench", "slip", "--data", str(root), "--workers", "1", "--frames", str(tmp_path / "w.png")
+    )
+    assert code == 0, err
+    assert "no trial judged wrongly" in out and not (tmp_path / "w.png").exists()
+
+
 def test_bench_monitor_times_the_monitor_beside_dense_flow(capsys):
     code, out, err = run(
         capsys,

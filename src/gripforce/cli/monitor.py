@@ -183,6 +183,13 @@ def bench_slip(
     plot: Annotated[
         Path | None, typer.Option(help="Also draw every trial's alarms over its video's time (PNG).")
     ] = None,
+    frames: Annotated[
+        Path | None,
+        typer.Option(
+            help="Also draw each wrongly judged trial's frames (PNG): both jaws at its first frame and at "
+            "its first alarm (a false alarm) or its last frame (a missed slip)."
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Score a slip monitor on the public GelSight Mini slip set, beside "never slips"."""
@@ -239,6 +246,11 @@ def bench_slip(
             plot,
         )
         say(f"wrote {drawn}")
+    if frames is not None:
+        from gripforce.monitor.plots import plot_wrong_frames
+
+        drawn = plot_wrong_frames(results, trials, frames)
+        say(f"wrote {drawn}" if drawn is not None else f"no trial judged wrongly: {frames} not written")
     cost = sum(r.update_ms * r.frames for r in results) / sum(r.frames for r in results)
     if as_json:
         print(

@@ -11,8 +11,9 @@ import numpy as np
 from gripforce.data.streams import FrameStream
 from gripforce.monitor.bench import FPS, TrialResult
 from gripforce.monitor.pull_slip import EARLY_S, PullWatch
+from gripforce.monitor.slipset import SlipTrial
 
-__all__ = ["plot_alarms", "plot_pull_alarms", "plot_stream"]
+__all__ = ["plot_alarms", "plot_pull_alarms", "plot_stream", "plot_wrong_frames", "telling_frame"]
 
 
 def plot_alarms(results: Sequence[TrialResult], title: str, out: Path, fps: float = FPS) -> Path:
@@ -42,6 +43,51 @@ def plot_alarms(results: Sequence[TrialResult], title: str, out: Path, fps: floa
     ax.set_title(f"{title}\nred: slipped, blue: did not; triangles: SLIP raised", fontsize=9)
     ax.grid(axis="x", alpha=0.3)
     return _save(fig, out, 120)
+
+
+def telling_frame(result: TrialResult) -> int:
+    """The frame that shows why a verdict is wrong: a false alarm's first alarm, else (a missed
+    slip) the trial's last frame, what the gels showed when its video ended."""
+    return result.first_alarm if result.first_alarm is not None else result.frames - 1
+
+
+def plot_wrong_frames(
+    results: Sequence[TrialResult], trials: Sequence[SlipTrial], out: Path, fps: float = FPS
+) -> Path | None:
+    """One row for each trial whose verdict is wrong, in the order given: both jaws' first frame
+    beside both jaws' :func:`telling_frame` (``bench slip --frames``). PNG; None where no verdict
+    is wrong (nothing written)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gripforce.monitor.videos import video_pair
+
+    videos = {t.key: t.videos for t in trials}
+    wrong = [r for r in results if r.alarmed != r.slipped]
+    if not wrong:
+        return None
+    fig, axes = plt.subplots(len(wrong), 4, figsize=(8.0, 1.75 * len(wrong)), squeeze=False)
+    for row, r in enumerate(wrong):
+        k = telling_frame(r)
+        shown = {}
+        for index, pair in enumerate(video_pair(*videos[r.key])):
+            if index in (0, k):
+                shown[index] = pair
+            if index >= k:
+                break
+        what = "missed slip: its last frame" if r.slipped else "false alarm: its first alarm"
+        for col, (index, jaw) in enumerate(((0, 0), (0, 1), (k, 0), (k, 1))):
+            ax = axes[row][col]
+            ax.imshow(shown[index][jaw])
+            ax.set_xticks([])
+            ax.set_yticks([])
+            side = ("left", "right")[jaw]
+            ax.set_title(f"{side}, frame {index} ({index / fps:.2f} s)", fontsize=6)
+        axes[row][0].set_ylabel(f"{r.key}\n{what}", fontsize=6)
+    fig.suptitle("the wrong verdicts: each trial's first frame, then the frame that shows it", fontsize=9)
+    return _save(fig, out, 90)
 
 
 def plot_pull_alarms(watches: Sequence[PullWatch], title: str, out: Path, early_s: float = EARLY_S) -> Path:
