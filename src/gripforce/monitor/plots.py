@@ -87,7 +87,7 @@ def plot_wrong_frames(
             ax.set_title(f"{side}, frame {index} ({index / fps:.2f} s)", fontsize=6)
         axes[row][0].set_ylabel(f"{r.key}\n{what}", fontsize=6)
     fig.suptitle("the wrong verdicts: each trial's first frame, then the frame that shows it", fontsize=9)
-    return _save(fig, out, 90)
+    return _save(fig, out, 72)
 
 
 def plot_pull_alarms(watches: Sequence[PullWatch], title: str, out: Path, early_s: float = EARLY_S) -> Path:
