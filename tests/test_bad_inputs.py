@@ -13,7 +13,7 @@ import trimesh
 
 from gripforce.cli import main
 from gripforce.config import load_config
-from gripforce.errors import ConfigError, DatasetError
+from gripforce.errors import ConfigError, DatasetError, GripforceError
 from gripforce.experiment.campaign import Campaign
 from gripforce.training.config import TrainConfig
 
@@ -230,3 +230,28 @@ def test_the_label_check_is_remembered_and_redone_when_a_label_changes(small_dat
     with Dataset.open(small_dataset) as ds, pytest.raises(DatasetError, match="trial 2: pull.npz"):
         relabel.check_labels(ds)
     assert len(calls) == first + 1  # only the changed trial was read again
+
+
+def test_a_checkpoint_whose_weights_are_another_models_is_refused_naming_the_file(tmp_path):
+    import torch
+
+    from gripforce.data.preprocess import PreprocessSpec
+    from gripforce.labels import LabelParams
+    from gripforce.models import create_model
+    from gripforce.runs.checkpoint import checkpoint_info, load_checkpoint, save_checkpoint
+
+    args = {"input_size": [32, 24], "theta": False}
+    net = create_model("snn_narrow", **args)
+    info = checkpoint_info(
+        "snn_narrow", args, PreprocessSpec(input_size=(32, 24)), False, LabelParams(), "0" * 64, {}, 0, {}
+    )
+    path = tmp_path / "model.pt"
+    save_checkpoint(path, net, info)
+    assert load_checkpoint(path)[1]["arch"] == "snn_narrow"
+    blob = torch.load(path, weights_only=True)
+    blob["info"]["arch_args"] = {**args, "dense": [64, 32]}  # the weights are of another dense stack
+    torch.save(blob, path)
+    with pytest.raises(
+        GripforceError, match=r"model\.pt: its weights do not fit this release's 'snn_narrow'"
+    ):
+        load_checkpoint(path)

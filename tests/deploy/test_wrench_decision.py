@@ -392,6 +392,52 @@ def test_a_lever_prediction_decides_nothing_on_a_required_force():
         answer(lever, DecisionRule())
 
 
+def test_bench_predict_times_the_wrench_decision_beside_each_of_its_runs(wrench_runs, capsys):
+    _, runs = wrench_runs
+    args = ["bench", "predict", *_capacity_runs(runs), "--repeats", "5"]
+    assert main([*args, "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["wrench"]
+    assert [r["what"] for r in rows] == [
+        "y run alone",
+        "z run alone",
+        "twist run alone",
+        "the wrench decision (3 runs)",
+    ]
+    assert [r["run"] for r in rows[:3]] == [str(runs[k]) for k in ("y", "z", "twist")]
+    assert all(r["calls"] == 5 and 0 < r["min_ms"] <= r["p50_ms"] <= r["p99_ms"] for r in rows)
+    assert rows[-1]["members"] == sum(r["members"] for r in rows[:3]) == 6  # 2 folds a run
+    assert main(args) == 0
+    assert "a decision on a process wrench" in capsys.readouterr().out
+    assert main(["bench", "predict", "--run", str(runs["z"]), "--run-y", str(runs["y"])]) == 1
+    assert "the wrench decision is timed with its three capacity runs" in capsys.readouterr().err
+    assert main([*args, "--members", "1"]) == 1
+    assert "each run is timed as predict --wrench loads it" in capsys.readouterr().err
+
+
+def test_the_wrench_decisions_onnx_sessions_do_not_spin_and_a_run_alone_does(wrench_runs, tmp_path):
+    import shutil
+
+    from gripforce.deploy.predictor import Predictor
+    from gripforce.deploy.wrench_decision import WrenchPredictor
+
+    _, runs = wrench_runs
+    copies = {
+        k: Path(shutil.copytree(v, tmp_path / k)) for k, v in runs.items()
+    }  # the export writes in a run
+    for run in copies.values():
+        assert main(["export", "--run", str(run), "--format", "onnx"]) == 0
+    entry = "session.intra_op.allow_spinning"
+    wp = WrenchPredictor.load(copies)
+    assert {p.backend for p in wp.predictors.values()} == {"onnx"}
+    assert {
+        p._runner.get_session_options().get_session_config_entry(entry) for p in wp.predictors.values()
+    } == {"0"}
+    alone = Predictor.load(copies["z"])
+    assert (
+        alone.backend == "onnx" and alone._runner.get_session_options().get_session_config_entry(entry) == "1"
+    )
+
+
 @pytest.fixture(scope="module")
 def lever_runs(wrench_runs) -> dict[str, Path]:
     """Tiny lever runs on the wrench dataset's z and y pulls."""

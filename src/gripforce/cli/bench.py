@@ -11,7 +11,8 @@ import typer
 from rich.table import Table
 
 from gripforce.cli._app import bench_app, console, progress_bar
-from gripforce.cli.options import parse_size
+from gripforce.cli.options import LeverRunY, LeverRunZ, capacity_runs, parse_size
+from gripforce.errors import GripforceError
 
 
 @bench_app.command("sim")
@@ -149,11 +150,42 @@ def bench_predict(
             help="Untrained members: also their ONNX graph quantised to INT8 (calibrated on random frames).",
         ),
     ] = False,
+    run_y: Annotated[
+        Path | None,
+        typer.Option(
+            help="With --run (the z run) and --run-twist: time the decision on a process wrench instead "
+            "(predict --wrench), each run alone beside it."
+        ),
+    ] = None,
+    run_twist: Annotated[
+        Path | None, typer.Option(help="With --run-y: the run trained with --pull twist.")
+    ] = None,
+    run_lever_z: LeverRunZ = None,
+    run_lever_y: LeverRunY = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Latency (p50, p99) of one decision from two raw frames: PyTorch against ONNX Runtime; with
-    --run, also each of the run's fast variants beside it (docs/service.md)."""
+    --run, also each of the run's fast variants beside it; with the wrench decision's runs, that
+    decision beside each of its runs alone (docs/service.md)."""
     from gripforce.deploy.bench import bench_predict as run_bench
+
+    if run is not None:
+        run, run_y, run_twist = capacity_runs(run, run_y, run_twist, decides_wrench=True)
+    levers = {"lever_z": run_lever_z, "lever_y": run_lever_y}
+    if run_y is not None or run_twist is not None or any(v is not None for v in levers.values()):
+        if run is None or run_y is None or run_twist is None:
+            raise GripforceError(
+                "--run-y, --run-twist: the wrench decision is timed with its three capacity runs (--run for "
+                "z, --run-y, --run-twist; the lever runs beside them)"
+            )
+        if members or int8:
+            raise GripforceError(
+                "--members, --int8: with the wrench decision's runs, each run is timed as predict --wrench "
+                "loads it (every member, its fastest variant that holds); leave them out"
+            )
+        runs = {"y": run_y, "z": run, "twist": run_twist}
+        _bench_wrench({**runs, **{k: v for k, v in levers.items() if v is not None}}, repeats, as_json)
+        return
 
     with progress_bar(detail=False, transient=True) as bar:  # on stderr: --json's stdout stays clean
         task = bar.add_task("benchmarking decisions", total=None)
@@ -209,6 +241,44 @@ def bench_predict(
     console.print(table)
     if run is not None:
         _print_variants(_bench_variants(run, repeats))
+
+
+def _bench_wrench(runs: dict[str, Path], repeats: int, as_json: bool) -> None:
+    """``bench predict`` with the wrench decision's runs: each run alone, then the decision."""
+    from gripforce.deploy.bench import bench_wrench
+
+    with progress_bar(detail=False, transient=True) as bar:
+        task = bar.add_task("the wrench decision", total=None)
+        rows = bench_wrench(
+            runs,
+            repeats,
+            progress=lambda k, n, what: bar.update(task, completed=k, total=n, description=what),
+        )
+    if as_json:
+        print(json.dumps({"wrench": rows}, indent=2))
+        return
+    table = Table(
+        "",
+        "backend",
+        "members",
+        "input",
+        "frames",
+        "p50 ms",
+        "p99 ms",
+        title="a decision on a process wrench from two raw frames, each run as predict --wrench loads it, "
+        "timed in one process on the same frames (budget: 16.7 ms)",
+    )
+    for r in rows:
+        table.add_row(
+            r["what"],
+            r["backend"],
+            str(r["members"]),
+            r["input_size"],
+            r["frame_size"],
+            f"{r['p50_ms']:.2f}",
+            f"{r['p99_ms']:.2f}",
+        )
+    console.print(table)
 
 
 def _bench_variants(run: Path, repeats: int) -> list[dict]:

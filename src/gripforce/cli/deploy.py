@@ -382,7 +382,8 @@ def serve(
     run, run_y, run_twist = capacity_runs(run, run_y, run_twist, decides_wrench=True)
     watch = None if monitor_params is None else load_config(MonitorParams, monitor_params)
     learned = None if monitor_model is None else load_model(monitor_model)
-    pred = Predictor.load(run, backend, members=members, variant=variant, force=force)  # type: ignore[arg-type]
+    several = run_y is not None and run_twist is not None  # the wrench's runs answer in this process too
+    pred = Predictor.load(run, backend, members=members, variant=variant, force=force, spin=not several)  # type: ignore[arg-type]
     err_console.print(f"serving {pred.run}: variant {pred.variant} on {pred.backend}")
     wrench = None
     if (run_y is None) != (run_twist is None):
@@ -396,7 +397,7 @@ def serve(
 
         others = {"y": run_y, "twist": run_twist, "lever_z": run_lever_z, "lever_y": run_lever_y}
         loaded = {
-            k: Predictor.load(v, backend, members=members, variant=variant, force=force)  # type: ignore[arg-type]
+            k: Predictor.load(v, backend, members=members, variant=variant, force=force, spin=False)  # type: ignore[arg-type]
             for k, v in others.items()
             if v is not None
         }

@@ -8,7 +8,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +26,7 @@ from gripforce.models import create_model
 from gripforce.runs import Run, RunRecord
 from gripforce.runs.checkpoint import checkpoint_info, save_checkpoint
 
-__all__ = ["bench_predict", "bench_variants", "synthetic_run"]
+__all__ = ["bench_predict", "bench_variants", "bench_wrench", "synthetic_run"]
 
 
 def synthetic_run(
@@ -241,4 +241,76 @@ def bench_variants(
         )
     if progress is not None:
         progress(len(entries), len(entries), "done")
+    return rows
+
+
+BENCH_WRENCH = (2.0, 5.0, 0.01)
+"""The process wrench (F_y N, F_z N, M_x N m) ``bench_wrench`` decides on: its cost does not
+depend on it."""
+
+
+def bench_wrench(
+    runs: Mapping[str, Path],
+    repeats: int = 50,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """A decision on a process wrench timed from two raw frames, the three capacity runs (and the
+    lever runs, where given) each loaded as ``predict --wrench`` loads it (each its fastest
+    variant that holds), all in this one process on the same frames: each run's own prediction
+    alone, then the whole decision (every run's prediction and ``decide_wrench``). The runs are
+    only read."""
+    from gripforce.deploy.wrench_decision import WrenchPredictor, WrenchRule, decide_wrench
+
+    wp = WrenchPredictor.load(runs)
+    rng = np.random.default_rng(0)
+    w, h = wp.frame_size
+    frames = (
+        rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
+        rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
+    )
+    rows: list[dict[str, Any]] = []
+    steps = len(wp.predictors) + 1
+    for i, (name, pred) in enumerate(wp.predictors.items()):
+        if progress is not None:
+            progress(i, steps, f"the {name} run")
+        rows.append(
+            {
+                "what": f"{name} run alone",
+                "run": str(pred.run),
+                "backend": pred.backend,
+                "members": pred.members,
+                "input_size": f"{pred.spec.input_size[0]}x{pred.spec.input_size[1]}",
+                "frame_size": f"{w}x{h}",
+                **time_decisions(pred, frames, repeats),
+            }
+        )
+    if progress is not None:
+        progress(steps - 1, steps, "the wrench decision")
+    preds = wp.predictors.values()
+    grip = (
+        0.0 if any(p.theta for p in preds) else None,
+        40.0 if any(p.grip_force for p in preds) else None,
+        "face" if any(p.surface for p in preds) else None,
+    )
+    rule = WrenchRule()
+    for _ in range(3):
+        decide_wrench(wp.predict(*frames, *grip), BENCH_WRENCH, rule)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        decide_wrench(wp.predict(*frames, *grip), BENCH_WRENCH, rule)
+        times.append(time.perf_counter() - t0)
+    rows.append(
+        {
+            "what": f"the wrench decision ({len(wp.predictors)} runs)",
+            "run": "",
+            "backend": "",
+            "members": sum(p.members for p in preds),
+            "input_size": "",
+            "frame_size": f"{w}x{h}",
+            **_percentiles(np.array(times) * 1e3),
+        }
+    )
+    if progress is not None:
+        progress(steps, steps, "done")
     return rows

@@ -154,10 +154,17 @@ class Predictor:
         device: str = "cpu",
         variant: str = "auto",
         force: bool = False,
+        spin: bool = True,
     ) -> Predictor:
         """The run's fold models (the first ``members`` of them) on ``backend``; ``auto`` takes
         ONNX Runtime when the run has been exported. ``device`` (torch backend only): ``cpu``
         or ``cuda``.
+
+        ``spin`` (ONNX Runtime only): its threads spin while they wait for work, which a session
+        alone in its process answers a little sooner for. Where several runs answer in one process
+        (the wrench decision's), give False: each session's spinning threads would take the cores
+        from the one at work (measured on 2 cores: three ResNet-18 runs' decision 213 ms spinning,
+        86 ms not; docs/service.md).
 
         ``variant`` (docs/service.md, "Fast variants"): ``ensemble`` is the fold ensemble
         itself; ``int8`` or ``distilled`` a fast variant, refused unless its check against the
@@ -186,7 +193,7 @@ class Predictor:
             require_holds(folder, variant, force)
         if variant != "ensemble":
             path = variant_file(folder, variant)
-            return cls._onnx(folder, path, None, variant, frame_size, cv_precision, k_sigma)
+            return cls._onnx(folder, path, None, variant, frame_size, cv_precision, k_sigma, spin)
         onnx_path = folder.onnx_path
         if backend == "auto":
             backend = "onnx" if onnx_path.is_file() else "torch"
@@ -195,7 +202,7 @@ class Predictor:
                 raise GripforceError(
                     f"{run}: no {onnx_path.name}; run 'gripforce export --run {run} --format onnx' first"
                 )
-            return cls._onnx(folder, onnx_path, members, "ensemble", frame_size, cv_precision, k_sigma)
+            return cls._onnx(folder, onnx_path, members, "ensemble", frame_size, cv_precision, k_sigma, spin)
         if device not in ("cpu", "cuda"):
             raise GripforceError(f"device {device!r}: must be cpu or cuda")
         ensemble, info = build_ensemble(run, members)
@@ -230,6 +237,7 @@ class Predictor:
         frame_size: tuple[int, int],
         cv_precision: float,
         k_sigma: float,
+        spin: bool = True,
     ) -> Predictor:
         """A predictor over one of the run's ONNX graphs (the ensemble's or a variant's)."""
         import onnx
@@ -244,9 +252,9 @@ class Predictor:
             n = int(props["members"])
             output = props.get("output", "members")
             spec = PreprocessSpec.model_validate(info["preprocess"])
-            session = ort.InferenceSession(
-                str(path), ort.SessionOptions(), providers=["CPUExecutionProvider"]
-            )
+            options = ort.SessionOptions()
+            options.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin else "0")
+            session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
         except Exception as exc:
             raise GripforceError(
                 f"{path}: not a readable gripforce ONNX export (truncated, corrupt or from "

@@ -373,9 +373,12 @@ class WrenchPredictor:
         force: bool = False,
     ) -> WrenchPredictor:
         """Each of ``runs`` (``{"y": ..., "z": ..., "twist": ...}``, and optionally ``"lever_z"``
-        and ``"lever_y"``) as a :class:`Predictor`."""
+        and ``"lever_y"``) as a :class:`Predictor`, none of them spinning (several in one process)."""
         return cls(
-            {name: Predictor.load(path, backend, variant=variant, force=force) for name, path in runs.items()}
+            {
+                name: Predictor.load(path, backend, variant=variant, force=force, spin=False)
+                for name, path in runs.items()
+            }
         )
 
     def predict(
