@@ -163,8 +163,8 @@ class Predictor:
         ``spin`` (ONNX Runtime only): its threads spin while they wait for work, which a session
         alone in its process answers a little sooner for. Where several runs answer in one process
         (the wrench decision's), give False: each session's spinning threads would take the cores
-        from the one at work (measured on 2 cores: three ResNet-18 runs' decision 213 ms spinning,
-        86 ms not; docs/service.md).
+        from the one at work (measured on 2 cores: three ResNet-18 runs' decision 205 ms p50
+        spinning, 67 ms not; docs/service.md, "Its cost").
 
         ``variant`` (docs/service.md, "Fast variants"): ``ensemble`` is the fold ensemble
         itself; ``int8`` or ``distilled`` a fast variant, refused unless its check against the

@@ -87,10 +87,11 @@ def load_checkpoint(path: str | Path, map_location: str = "cpu") -> tuple[nn.Mod
     except (TypeError, ValueError, RuntimeError, KeyError) as exc:
         # RuntimeError: a state dict whose tensors are not this release's model of that name
         # (another layer layout, another width); TypeError: arguments it no longer takes
-        first = " ".join(str(exc).split())[:240]
+        said = " ".join(str(exc).split())
+        first = said if len(said) <= 240 else said[:240] + "..."
         raise GripforceError(
             f"{path}: its weights do not fit this release's {info['arch']!r} model with the arguments it "
-            f"records ({type(exc).__name__}: {first}...): it was saved by a gripforce whose model differs "
+            f"records ({type(exc).__name__}: {first}): it was saved by a gripforce whose model differs "
             f"(it says {info.get('gripforce', 'no version')}; this is {__version__}): train the run again, "
             "or load it with the gripforce that saved it"
         ) from None
