@@ -11,7 +11,7 @@ import typer
 from rich.table import Table
 
 from gripforce.cli._app import bench_app, console, progress_bar
-from gripforce.cli.options import LeverRunY, LeverRunZ, capacity_runs, parse_size
+from gripforce.cli.options import LeverRunY, LeverRunZ, TwistRun, capacity_runs, parse_size
 from gripforce.errors import GripforceError
 
 
@@ -157,9 +157,7 @@ def bench_predict(
             "(predict --wrench), each run alone beside it."
         ),
     ] = None,
-    run_twist: Annotated[
-        Path | None, typer.Option(help="With --run-y: the run trained with --pull twist.")
-    ] = None,
+    run_twist: TwistRun = None,
     run_lever_z: LeverRunZ = None,
     run_lever_y: LeverRunY = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,

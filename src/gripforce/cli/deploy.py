@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from gripforce.cli._app import app, console, err_console
-from gripforce.cli.options import LeverRunY, LeverRunZ, capacity_runs
+from gripforce.cli.options import LeverRunY, LeverRunZ, TwistRun, capacity_runs
 from gripforce.errors import GripforceError
 from gripforce.metrics import SAFETY_MARGIN_N, SAFETY_MARGIN_NM
 from gripforce.wrench import CENTRE_RADIUS_MM, PullDirection, unit_digits
@@ -63,9 +63,7 @@ def predict(
         ),
     ] = None,
     run_y: Annotated[Path | None, typer.Option(help="With --wrench: the run trained with --pull y.")] = None,
-    run_twist: Annotated[
-        Path | None, typer.Option(help="With --wrench: the run trained with --pull twist.")
-    ] = None,
+    run_twist: TwistRun = None,
     run_lever_z: LeverRunZ = None,
     run_lever_y: LeverRunY = None,
     centre_radius: Annotated[
@@ -348,9 +346,7 @@ def serve(
             "of the z, y and twist capacities in one model (train --pull z,y,twist) serves it alone."
         ),
     ] = None,
-    run_twist: Annotated[
-        Path | None, typer.Option(help="With --run-y: the run trained with --pull twist.")
-    ] = None,
+    run_twist: TwistRun = None,
     run_lever_z: LeverRunZ = None,
     run_lever_y: LeverRunY = None,
     centre_radius: Annotated[

@@ -12,7 +12,13 @@ import typer
 from gripforce.config import parse_wxh
 from gripforce.errors import ConfigError, GripforceError
 
-__all__ = ["LeverRunY", "LeverRunZ", "capacity_runs", "parse_size", "campaign_path"]
+__all__ = ["LeverRunY", "LeverRunZ", "TwistRun", "capacity_runs", "parse_size", "campaign_path"]
+
+TwistRun = Annotated[
+    Path | None,
+    typer.Option(help="The run trained with --pull twist: the wrench decision's M_x (with --run-y)."),
+]
+"""The twist run of a wrench decision (``predict``, ``serve``, ``bench predict``)."""
 
 LeverRunZ = Annotated[
     Path | None,

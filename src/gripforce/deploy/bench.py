@@ -19,7 +19,7 @@ from gripforce.data.preprocess import PreprocessSpec, resize_pair
 from gripforce.deploy.export import export_onnx
 from gripforce.deploy.predictor import Predictor
 from gripforce.deploy.quantize import quantize_graph
-from gripforce.deploy.variants import FAST_VARIANTS, time_decisions, variant_file
+from gripforce.deploy.variants import FAST_VARIANTS, random_frames, time_decisions, variant_file
 from gripforce.errors import GripforceError
 from gripforce.labels import LabelParams
 from gripforce.models import create_model
@@ -201,12 +201,8 @@ def bench_variants(
     if folder.onnx_path.is_file():
         entries.append(("ensemble", "onnx"))
     entries += [(v, "onnx") for v in FAST_VARIANTS if variant_file(folder, v).is_file()]
-    rng = np.random.default_rng(0)
     w, h = folder.record.frame_size
-    frames = (
-        rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
-        rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
-    )
+    frames = random_frames((w, h))
     rows: list[dict[str, Any]] = []
     sizes: dict[tuple[int, int], None] = {}
     for i, (variant, backend) in enumerate(entries):
@@ -262,12 +258,8 @@ def bench_wrench(
     from gripforce.deploy.wrench_decision import WrenchPredictor, WrenchRule, decide_wrench
 
     wp = WrenchPredictor.load(runs)
-    rng = np.random.default_rng(0)
     w, h = wp.frame_size
-    frames = (
-        rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
-        rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
-    )
+    frames = random_frames((w, h))
     rows: list[dict[str, Any]] = []
     steps = len(wp.predictors) + 1
     for i, (name, pred) in enumerate(wp.predictors.items()):

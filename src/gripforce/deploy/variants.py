@@ -159,6 +159,17 @@ def chosen_variant(run: Run) -> str:
     return min(good, key=lambda c: c.p99_ms).variant if good else "ensemble"
 
 
+def random_frames(frame_size: tuple[int, int], seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Two raw frames of ``frame_size`` (W, H) of uniform noise: what the benchmarks time a
+    decision on (its cost does not depend on the pixels)."""
+    w, h = frame_size
+    rng = np.random.default_rng(seed)
+    return (
+        rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
+        rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
+    )
+
+
 def time_decisions(pred: Any, frames: tuple[np.ndarray, np.ndarray], n: int) -> dict[str, float]:
     """One decision's latency from two raw frames (resize, normalise, the graph, the decision), ms.
     A lever run decides nothing alone: its prediction is timed, what the wrench decision takes."""
@@ -229,12 +240,7 @@ def _time_both(folder: Run, name: str, repeats: int) -> tuple[dict[str, float], 
     from gripforce.deploy.predictor import Predictor
 
     fast = Predictor.load(folder.root, variant=name, force=True)
-    w, h = fast.frame_size
-    rng = np.random.default_rng(0)
-    frames = (
-        rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
-        rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
-    )
+    frames = random_frames(fast.frame_size)
     with tempfile.TemporaryDirectory() as tmp:
         source_run = folder.root
         if not folder.onnx_path.is_file():
