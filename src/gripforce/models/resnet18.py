@@ -3,9 +3,6 @@ shared weights, trained from scratch (no downloaded weights), its pooled 512 fea
 image concatenated, then the SNN's decoder-interpreter.
 
     pair (B, 2, 3, H, W) -> trunk per image (2B, 512) -> concat (B, 1024) -> interpreter (B,)
-
-With ``coords`` each image gains the pixels' place on the pad as three channels before the trunk
-(:mod:`gripforce.models.coords`): its first convolution then takes 6 channels, not 3.
 """
 
 from __future__ import annotations
@@ -16,7 +13,6 @@ import torch
 import torch.nn as nn
 from torchvision.models import resnet18
 
-from gripforce.models.coords import COORD_CHANNELS, CoordChannels
 from gripforce.models.layers import Interpreter
 from gripforce.models.registry import register_model
 
@@ -35,15 +31,11 @@ class ResNet18Pair(nn.Module):
         dropout: float = 0.5,
         outputs: int = 1,
         output: int | None = None,
-        coords: bool = False,
     ) -> None:
         super().__init__()
         self.input_size = tuple(input_size)
         trunk = resnet18(weights=None)
         trunk.fc = nn.Identity()  # keep the global-average-pooled 512 features
-        self.coords = CoordChannels(self.input_size) if coords else None
-        if coords:  # torchvision's stem, fed the three coordinate channels too
-            trunk.conv1 = nn.Conv2d(3 + COORD_CHANNELS, 64, kernel_size=7, stride=2, padding=3, bias=False)
         self.trunk = trunk
         self.interpreter = Interpreter(
             2 * 512, tuple(dense), dropout, theta, grip_force, prior, outputs, output
@@ -57,8 +49,5 @@ class ResNet18Pair(nn.Module):
         lateral: torch.Tensor | None = None,
     ) -> torch.Tensor:
         b = pair.shape[0]
-        images = pair.flatten(0, 1)  # (2B, 3, H, W)
-        if self.coords is not None:
-            images = self.coords(images)  # (2B, 6, H, W)
-        feats = self.trunk(images).view(b, 2 * 512)
+        feats = self.trunk(pair.flatten(0, 1)).view(b, 2 * 512)
         return self.interpreter(feats, theta_deg, grip_force_n, lateral)

@@ -18,8 +18,7 @@ Choices where the paper is silent: all kernels 3x3 with padding 1; the stem has 
 the first block's zero padding doubles its channels); pooling sits *between* the decoder's
 blocks (three times), with ``ceil_mode`` so small inputs never pool to nothing; the flatten
 size follows from the input size, found by a dry run at construction (it is a constructor
-argument, stored in every checkpoint). With ``coords`` each image gains the pixels' place on the
-pad as three channels before the encoder (:mod:`gripforce.models.coords`): the stem takes 6.
+argument, stored in every checkpoint).
 """
 
 from __future__ import annotations
@@ -29,7 +28,6 @@ from typing import Literal
 import torch
 import torch.nn as nn
 
-from gripforce.models.coords import COORD_CHANNELS, CoordChannels
 from gripforce.models.layers import Interpreter, ResNetBlock
 from gripforce.models.registry import register_model
 
@@ -55,14 +53,11 @@ class StabilityNet(nn.Module):
         dropout: float = 0.5,
         outputs: int = 1,
         output: int | None = None,
-        coords: bool = False,
     ) -> None:
         """``input_size`` is (width, height) of each image."""
         super().__init__()
         self.input_size = tuple(input_size)
-        self.coords = CoordChannels(self.input_size) if coords else None
-        channels = 3 + (COORD_CHANNELS if coords else 0)
-        enc: list[nn.Module] = [nn.Conv2d(channels, stem, 3, padding=1), *_pool_relu_bn(stem)]
+        enc: list[nn.Module] = [nn.Conv2d(3, stem, 3, padding=1), *_pool_relu_bn(stem)]
         width = stem
         for i, c in enumerate(encoder):
             enc.append(ResNetBlock(width, c))
@@ -87,10 +82,7 @@ class StabilityNet(nn.Module):
 
     def _features(self, pair: torch.Tensor) -> torch.Tensor:
         b = pair.shape[0]
-        images = pair.flatten(0, 1)  # (2B, 3, H, W)
-        if self.coords is not None:
-            images = self.coords(images)  # (2B, 6, H, W)
-        both = self.encoder(images)  # (2B, C, h, w): one pass, shared weights
+        both = self.encoder(pair.flatten(0, 1))  # (2B, C, h, w): one pass, shared weights
         left, right = both.view(b, 2, *both.shape[1:]).unbind(1)
         return self.decoder(torch.cat([left, right], dim=1)).flatten(1)
 
@@ -114,7 +106,6 @@ def snn_narrow(
     dropout: float = 0.5,
     outputs: int = 1,
     output: int | None = None,
-    coords: bool = False,
 ) -> StabilityNet:
     """The demo's SNN: the paper's architecture with a quarter of its filters (16..128 instead of
     64..512) and its dense head; minutes per fold on a 2-core CPU at 64 x 48."""
@@ -130,5 +121,4 @@ def snn_narrow(
         dropout=dropout,
         outputs=outputs,
         output=output,
-        coords=coords,
     )
