@@ -36,3 +36,21 @@ def test_the_ur5es_torque_noise_is_the_levers_noise_floor(quiet_wrist):
     # the same grips and the same force labels: only the torque reading's noise differs
     assert noisy["label_error_vs_truth_n"] == quiet["label_error_vs_truth_n"]
     assert noisy["lever_error_vs_truth_mm"]["std"] > 3 * quiet["lever_error_vs_truth_mm"]["std"]
+
+
+def test_what_no_image_shows_per_direction_is_the_materials_share_of_each_capacity():
+    """With ``wrench``, each grip's capacities along y and for the twist with its drawn material
+    beside the expected one: spread by the shared prior's few per cent, and nothing when the prior
+    is one material (the midpoint is then every trial's material)."""
+    drawn = summarize(census_trials(_gear(), per_surface=1, seed=3, wrench=True), dz_mm=2.0)
+    u = drawn["unseen_by_direction"]
+    assert u["z"]["std"] == pytest.approx(drawn["truth_vs_expected_material_n"]["std"], rel=0.5)
+    for direction, capacity in (("z", (5.0, 60.0)), ("y", (5.0, 60.0)), ("twist", (0.02, 0.4))):
+        assert capacity[0] < u[direction]["mean_capacity"] < capacity[1], direction
+        assert 0.005 < u[direction]["share"] < 0.05, (direction, u[direction])
+    one = SimConfig.model_validate(
+        {"prior": {"mu": [0.17, 0.17], "adhesion_n_per_mm2": [0.035, 0.035], "kinetic_ratio": [0.75, 0.75]}}
+    )
+    fixed = summarize(census_trials(_gear(), per_surface=1, seed=3, cfg=one, wrench=True), dz_mm=2.0)
+    assert all(fixed["unseen_by_direction"][d]["std"] < 1e-9 for d in ("z", "y", "twist"))
+    assert "unseen_by_direction" not in summarize(census_trials(_gear(), per_surface=1, seed=3), dz_mm=2.0)

@@ -141,6 +141,21 @@ def _lever_row(r: dict) -> list[str]:
 
 _LEVER_COLUMNS = ("lever label - truth (mm)", "true lever (mm)")
 
+_UNSEEN_COLUMNS = ("z (N)", "y (N)", "twist (N m)")
+_UNSEEN_TITLE = (
+    "what no image shows per direction: std of the capacity less its value at the expected material"
+)
+
+
+def _unseen_row(r: dict) -> list[str]:
+    """Per direction: truth less expected, its std and its std as a share of the capacity."""
+    u = r.get("unseen_by_direction", {})
+    cells = []
+    for direction, digits in (("z", 2), ("y", 2), ("twist", 4)):
+        d = u.get(direction)
+        cells.append(f"{d['std']:.{digits}f} ({100 * d['share']:.1f}%)" if d else "-")
+    return cells
+
 
 _CENSUS_COLUMNS = (
     "trials",
@@ -173,6 +188,14 @@ def sim_census(
             "(a dotted SimConfig field, e.g. slip.hysteresis_alpha=0,0.1,0.2)."
         ),
     ] = None,
+    wrench: Annotated[
+        bool,
+        typer.Option(
+            "--wrench",
+            help="Also what no image shows along y and for the twist (each grip's limit surface with its "
+            "material and at the expected one; about 0.2 s more a grip).",
+        ),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """The distribution of labels per part over the paper's grid (no images rendered), beside
@@ -200,9 +223,9 @@ def sim_census(
         task = bar.add_task("pulling", total=per_pass * (len(values) if vary is not None else 1))
         step = lambda n: bar.advance(task, n)  # noqa: E731
         if vary is not None:
-            result = vary_census(parts, name, values, per_surface, seed, cfg, progress=step)
+            result = vary_census(parts, name, values, per_surface, seed, cfg, progress=step, wrench=wrench)
         else:
-            result = census(parts, per_surface, seed, cfg, progress=step)
+            result = census(parts, per_surface, seed, cfg, progress=step, wrench=wrench)
     if as_json:
         print(json.dumps(result, indent=2))
         return
@@ -211,19 +234,25 @@ def sim_census(
             name, *_CENSUS_COLUMNS, title=f"sensitivity to {name}, all parts, {materials} materials"
         )
         levers = Table(name, *_LEVER_COLUMNS, title="the z pull's lever about the closing axis, all parts")
+        unseen = Table(name, *_UNSEEN_COLUMNS, title=_UNSEEN_TITLE + ", all parts")
         for value, r in result.items():
             table.add_row(value, *_census_row(r))
             levers.add_row(value, *_lever_row(r))
+            unseen.add_row(value, *_unseen_row(r))
     else:
         table = Table(
             "part", "role", *_CENSUS_COLUMNS, title=f"labels per part, simulated rig, {materials} materials"
         )
         levers = Table("part", "role", *_LEVER_COLUMNS, title="the z pull's lever about the closing axis")
+        unseen = Table("part", "role", *_UNSEEN_COLUMNS, title=_UNSEEN_TITLE)
         for part, r in result.items():
             table.add_row(part, r["role"], *_census_row(r))
             levers.add_row(part, r["role"], *_lever_row(r))
+            unseen.add_row(part, r["role"], *_unseen_row(r))
     console.print(table)
     console.print(levers)
+    if wrench:
+        console.print(unseen)
 
 
 @sim_app.command("gallery")

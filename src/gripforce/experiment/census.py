@@ -24,12 +24,15 @@ from gripforce.sim.config import SimConfig
 from gripforce.sim.contact import GripMissError
 from gripforce.sim.devices import SimArm, SimGripper, SimWorld
 from gripforce.sim.force_mode import stick_travel_mm
+from gripforce.sim.grip import SimulatedGrip
 from gripforce.sim.shapes import Material, PartSpec
+from gripforce.sim.slip import expected_material
 from gripforce.wrench import Z_PULL
 
 __all__ = [
     "FORCES",
     "CensusTrial",
+    "WrenchUnseen",
     "blind_material",
     "census_trials",
     "census",
@@ -62,6 +65,21 @@ class CensusTrial:
     where the pull did not slip or too few samples qualify."""
     true_lever_mm: float
     """The contact model's lever of the pull's resultant at slip (``SimulatedGrip.lever_mm``)."""
+    wrench: WrenchUnseen | None = None
+    """The grip's capacities along y and for the twist, with its material and at the expected
+    one (``census_trials(..., wrench=True)``); None where not asked for."""
+
+
+@dataclass(frozen=True)
+class WrenchUnseen:
+    """A grip's constrained capacities along y (N) and about the closing axis (N m), with the
+    trial's material and at the expected material: the difference is what no image shows of them,
+    as ``true_slip_force_n - expected_slip_force_n`` is along z."""
+
+    true_y_n: float
+    expected_y_n: float
+    true_twist_nm: float
+    expected_twist_nm: float
 
 
 def census_trials(
@@ -73,9 +91,12 @@ def census_trials(
     limits: PullLimits | None = None,
     labels: LabelParams | None = None,
     progress: Callable[[int], None] | None = None,
+    wrench: bool = False,
 ) -> list[CensusTrial]:
     """Pull ``per_surface`` random grid poses of every surface at every grip force of the
-    paper's grid (20..60 N in 5 N steps); grips the pad cannot make are left out."""
+    paper's grid (20..60 N in 5 N steps); grips the pad cannot make are left out. With
+    ``wrench``, each grip's capacities along y and for the twist too, with its material and at
+    the expected one (:class:`WrenchUnseen`: two limit surfaces a grip, some 0.2 s)."""
     world = SimWorld(parts, cfg, seed=seed)
     arm, gripper = SimArm(world), SimGripper(world)
     arm.connect()
@@ -123,12 +144,36 @@ def census_trials(
                             sum(c.deformation_n for c in grip.capacities.values()),
                             lever,
                             grip.lever_mm(Z_PULL),
+                            _wrench_unseen(grip, expected_material(part, world.cfg)) if wrench else None,
                         )
                     )
                     gripper.release()
                 if progress:
                     progress(len(FORCES))
     return out
+
+
+def _wrench_unseen(grip: SimulatedGrip, expected: Material) -> WrenchUnseen:
+    own, mid = grip.limit_surface(), grip.limit_surface(expected)
+    # beta 0 deg: the slide along y; the twist's capacity in N mm from the limit surface
+    return WrenchUnseen(
+        own.constrained(0.0),
+        mid.constrained(0.0),
+        own.constrained("twist") / 1000,
+        mid.constrained("twist") / 1000,
+    )
+
+
+def _unseen(truth: np.ndarray, expected: np.ndarray) -> dict[str, float]:
+    """What no image shows of a capacity: the spread of truth less expected, absolute and as a
+    share of the expected capacity, beside the capacities' mean."""
+    if truth.size < 2:
+        return {}
+    return {
+        "std": float(np.std(truth - expected, ddof=1)),
+        "share": float(np.std((truth - expected) / expected, ddof=1)),
+        "mean_capacity": float(truth.mean()),
+    }
 
 
 def blind_material(parts: dict[str, PartSpec], cfg: SimConfig) -> Material:
@@ -194,6 +239,31 @@ def summarize(trials: list[CensusTrial], dz_mm: float, labels: LabelParams | Non
         "stick_beyond_dz": float(np.mean(travel > dz_mm)) if travel.size else 0.0,
         "lever_error_vs_truth_mm": _mean_std(lever_error),
         "true_lever_mm": _mean_std(np.array([t.true_lever_mm for t in levered], float)),
+        **_unseen_by_direction(trials),
+    }
+
+
+def _unseen_by_direction(trials: list[CensusTrial]) -> dict[str, Any]:
+    """Per direction, what no image shows on every grip that has its capacities
+    (``census_trials(..., wrench=True)``): along z from the slip force, along y and for the twist
+    from the limit surface. Nothing where none has them."""
+    grips = [t for t in trials if t.wrench is not None]
+    if not grips:
+        return {}
+    w = [t.wrench for t in grips if t.wrench is not None]
+
+    def col(name: str) -> np.ndarray:
+        return np.array([getattr(u, name) for u in w], float)
+
+    return {
+        "unseen_by_direction": {
+            "z": _unseen(
+                np.array([t.true_slip_force_n for t in grips]),
+                np.array([t.expected_slip_force_n for t in grips]),
+            ),
+            "y": _unseen(col("true_y_n"), col("expected_y_n")),
+            "twist": _unseen(col("true_twist_nm"), col("expected_twist_nm")),
+        }
     }
 
 
@@ -206,10 +276,11 @@ def census(
     limits: PullLimits | None = None,
     labels: LabelParams | None = None,
     progress: Callable[[int], None] | None = None,
+    wrench: bool = False,
 ) -> dict[str, dict[str, Any]]:
     """:func:`census_trials`, summarised per part (with its role) and over all parts ("all")."""
     limits, labels = limits or PullLimits(), labels or LabelParams()
-    trials = census_trials(parts, per_surface, seed, cfg, profile, limits, labels, progress)
+    trials = census_trials(parts, per_surface, seed, cfg, profile, limits, labels, progress, wrench)
     out: dict[str, dict[str, Any]] = {}
     for name, part in parts.items():
         out[name] = {
@@ -253,13 +324,16 @@ def vary(
     limits: PullLimits | None = None,
     labels: LabelParams | None = None,
     progress: Callable[[int], None] | None = None,
+    wrench: bool = False,
 ) -> dict[str, dict[str, Any]]:
     """The census over all parts once per value of one simulator constant (its sensitivity)."""
     cfg, limits = cfg or SimConfig(), limits or PullLimits()
     configs = {v: with_value(cfg, name, v) for v in values}  # every value checked before the first pull
     return {
         v: summarize(
-            census_trials(parts, per_surface, seed, c, None, limits, labels, progress), limits.dz_mm, labels
+            census_trials(parts, per_surface, seed, c, None, limits, labels, progress, wrench),
+            limits.dz_mm,
+            labels,
         )
         for v, c in configs.items()
     }
