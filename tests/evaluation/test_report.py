@@ -206,3 +206,12 @@ def test_last_epochs_spread_reads_the_fold_history(tmp_path):
         "last_rmse_range_n": 0.5,
     }
     assert last_epochs_spread(history, epochs=5) == {}
+
+
+def test_the_cap_note_speaks_the_runs_unit():
+    from gripforce.evaluation.render import cap_note
+
+    assert "the force that maps to label 1" in cap_note("N") and "35 N by default" in cap_note("N")
+    twist = cap_note("N m")
+    assert "the torque that maps to label 1" in twist and "0.2 N m by default for a twist" in twist
+    assert "35 N" not in twist

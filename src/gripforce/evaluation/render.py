@@ -33,14 +33,20 @@ __all__ = [
     "markdown",
     "html_blocks",
     "terminal_lines",
-    "CAP_NOTE",
+    "cap_note",
 ]
 
-CAP_NOTE = (
-    "A label at the cap is a grip that held F_max at or above the force that maps to label 1 (the label "
-    "rule's f_max_norm_n, 35 N by default): labels are clipped there, so it says the grip holds at least "
-    "that much and no more (crosses in the scatter plots)."
-)
+
+def cap_note(unit: str) -> str:
+    """What a label at the cap means, in the run's unit (a twist's label rule is in N m)."""
+    load, default = (
+        ("torque", "0.2 N m by default for a twist") if unit == "N m" else ("force", "35 N by default")
+    )
+    return (
+        f"A label at the cap is a grip that held F_max at or above the {load} that maps to label 1 (the "
+        f"label rule's f_max_norm_n, {default}): labels are clipped there, so it says the grip holds at "
+        "least that much and no more (crosses in the scatter plots)."
+    )
 
 
 @dataclass(frozen=True)
@@ -256,7 +262,7 @@ def report_blocks(report: EvaluationReport) -> list[Block]:
         ),
     ]
     if any(s.labels_at_cap for s in report.splits.values()):
-        blocks.append(Paragraph.plain(CAP_NOTE))
+        blocks.append(Paragraph.plain(cap_note(u)))
     return blocks
 
 
