@@ -44,7 +44,8 @@ def test_what_no_image_shows_per_direction_is_the_materials_share_of_each_capaci
     is one material (the midpoint is then every trial's material)."""
     drawn = summarize(census_trials(_gear(), per_surface=1, seed=3, wrench=True), dz_mm=2.0)
     u = drawn["unseen_by_direction"]
-    assert u["z"]["std"] == pytest.approx(drawn["truth_vs_expected_material_n"]["std"], rel=0.5)
+    assert drawn["by_status"]["ok"] == drawn["trials"]  # every pull slipped: the same grips in both
+    assert u["z"]["std"] == pytest.approx(drawn["truth_vs_expected_material_n"]["std"], rel=1e-9)
     for direction, capacity in (("z", (5.0, 60.0)), ("y", (5.0, 60.0)), ("twist", (0.02, 0.4))):
         assert capacity[0] < u[direction]["mean_capacity"] < capacity[1], direction
         assert 0.005 < u[direction]["share"] < 0.05, (direction, u[direction])
