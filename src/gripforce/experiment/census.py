@@ -247,19 +247,18 @@ def _unseen_by_direction(trials: list[CensusTrial]) -> dict[str, Any]:
     """Per direction, what no image shows on every grip that has its capacities
     (``census_trials(..., wrench=True)``): along z from the slip force, along y and for the twist
     from the limit surface. Nothing where none has them."""
-    grips = [t for t in trials if t.wrench is not None]
-    if not grips:
+    pairs = [(t, t.wrench) for t in trials if t.wrench is not None]
+    if not pairs:
         return {}
-    w = [t.wrench for t in grips if t.wrench is not None]
 
     def col(name: str) -> np.ndarray:
-        return np.array([getattr(u, name) for u in w], float)
+        return np.array([getattr(u, name) for _, u in pairs], float)
 
     return {
         "unseen_by_direction": {
             "z": _unseen(
-                np.array([t.true_slip_force_n for t in grips]),
-                np.array([t.expected_slip_force_n for t in grips]),
+                np.array([t.true_slip_force_n for t, _ in pairs]),
+                np.array([t.expected_slip_force_n for t, _ in pairs]),
             ),
             "y": _unseen(col("true_y_n"), col("expected_y_n")),
             "twist": _unseen(col("true_twist_nm"), col("expected_twist_nm")),
