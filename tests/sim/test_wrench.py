@@ -299,6 +299,34 @@ def test_a_pull_s_lever_is_the_friction_centre_and_the_z_pull_s_needs_no_depth_q
         grip.lever_mm(PullDirection.parse("twist"))
 
 
+def test_another_material_s_surface_reuses_the_grip_s_slid_depths_and_equals_a_fresh_grip_s():
+    def grip():
+        return simulate_grip(
+            builtin_parts()["gear"],
+            "lateral",
+            GripPose(6.0, -2.0, -15.0),
+            40.0,
+            SimConfig(),
+            np.random.default_rng(3),
+        )
+
+    other = Material(mu=0.45, adhesion_n_per_mm2=0.01)
+    fresh = grip().limit_surface(other)
+    g = grip()
+    g.limit_surface()  # the trial's own material: the depth queries are made here
+    calls = []
+    depth = g.part.depth
+    g.part.__dict__["depth"] = lambda *a: calls.append(a) or depth(*a)  # count the depth queries
+    try:
+        again = g.limit_surface(other)
+    finally:
+        del g.part.__dict__["depth"]
+    assert not calls
+    for direction in (0.0, 90.0, "twist"):
+        assert again.constrained(direction) == pytest.approx(fresh.constrained(direction), rel=1e-12)
+    assert again.constrained("twist") != pytest.approx(g.limit_surface().constrained("twist"), rel=1e-3)
+
+
 def test_the_census_with_bounds_reports_each_parts_floors_beside_the_fitted_shapes():
     from gripforce.sim.wrench_census import wrench_census
 

@@ -156,8 +156,16 @@ class SimulatedGrip:
             return self._own_surface
         return self._surface(self.material if material is None else material, along_z_only)
 
+    @cached_property
+    def _slid_memo(self) -> dict[tuple[Side, float], np.ndarray]:
+        """The clearances under each jaw's cells after a slide, by jaw and slide direction, as the
+        limit surfaces have asked for them: geometry alone, the same for every material, so each
+        is a depth query once per grip however many materials a census takes."""
+        return {}
+
     def _surface(self, m: Material, along_z_only: bool) -> LimitSurface:
         jaws = []
+        memo = self._slid_memo
         for side in SIDES:
             grid = PadGrid(*self.cfg.gel.physics_grid, fov_mm=self.sensors[side].fov_mm)
             dome = gel_dome(grid.width, grid.height, self.sensors[side])
@@ -170,9 +178,11 @@ class SimulatedGrip:
             def slid(phi_deg: float, a=a, c=c, dome=dome, t=t, h=h, side=side) -> np.ndarray:
                 if along_z_only:  # no material under any cell off +z: only +z's column is real
                     return self.slid_clearance[side] if phi_deg == 90.0 else np.full(a.shape, np.inf)
-                dy, dz = h * np.cos(np.deg2rad(phi_deg)), h * np.sin(np.deg2rad(phi_deg))
-                da, dc = np.cos(t) * dy - np.sin(t) * dz, np.sin(t) * dy + np.cos(t) * dz
-                return self.part.depth(self.face, side, a + da, c + dc) - dome
+                if (side, phi_deg) not in memo:
+                    dy, dz = h * np.cos(np.deg2rad(phi_deg)), h * np.sin(np.deg2rad(phi_deg))
+                    da, dc = np.cos(t) * dy - np.sin(t) * dz, np.sin(t) * dy + np.cos(t) * dz
+                    memo[side, phi_deg] = self.part.depth(self.face, side, a + da, c + dc) - dome
+                return memo[side, phi_deg]
 
             jaws.append(
                 jaw_cells(
