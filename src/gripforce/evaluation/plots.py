@@ -65,6 +65,10 @@ def histogram(
     return out
 
 
+LEGEND_ROWS = 12
+"""The most parts a scatter's legend lists inside its axes; more go beside them, in columns."""
+
+
 def scatter(
     labels: np.ndarray,
     predictions: np.ndarray,
@@ -78,11 +82,17 @@ def scatter(
     the top of the label range (F_max at or above the force that maps to label 1, where labels
     are clipped: the grip holds at least that much) are drawn as crosses and counted in the legend."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(5.2, 4.8))
     capped = labels >= 1.0 - 1e-6
-    for part in dict.fromkeys(parts):
+    entries = len(dict.fromkeys(parts)) + int(capped.any())
+    # a legend of many parts (a campaign of generated ones) goes beside the axes, in columns of
+    # at most LEGEND_ROWS, so that it neither hides the points nor overflows the figure
+    columns = 0 if entries <= LEGEND_ROWS else -(-entries // LEGEND_ROWS)
+    fig, ax = plt.subplots(figsize=(5.2 + 1.9 * columns, 4.8))
+    for i, part in enumerate(dict.fromkeys(parts)):
         m = np.array([p == part for p in parts]) & ~capped
-        ax.scatter(labels[m] * scale, predictions[m] * scale, s=10, alpha=0.6, label=part)
+        # the colour cycle has 10: a marker per ten parts tells the eleventh from the first
+        marker = "osD^v"[i // 10 % 5]
+        ax.scatter(labels[m] * scale, predictions[m] * scale, s=10, alpha=0.6, marker=marker, label=part)
     if capped.any():
         ax.scatter(
             labels[capped] * scale,
@@ -99,7 +109,10 @@ def scatter(
     ax.set_xlabel(f"label {'M_max' if unit == 'N m' else 'F_max'} ({unit})")
     ax.set_ylabel(f"prediction ({unit})")
     ax.set_title(title)
-    ax.legend(markerscale=1.5, loc="upper left", fontsize=10)
+    if columns:
+        ax.legend(markerscale=1.5, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, ncol=columns)
+    else:
+        ax.legend(markerscale=1.5, loc="upper left", fontsize=10)
     fig.tight_layout()
     fig.savefig(out, dpi=DPI)
     plt.close(fig)
