@@ -338,6 +338,14 @@ def test_a_campaigns_fingerprint_is_what_its_recorded_datasets_resume_on(name, f
     assert Campaign.load(path).fingerprint()[:16] == fingerprint
 
 
+@pytest.mark.parametrize(
+    "path", sorted((Path(__file__).resolve().parents[2] / "docs/examples").glob("*.yaml")), ids=lambda p: p.name
+)
+def test_every_campaign_the_docs_ship_loads_and_plans(path):
+    camp = Campaign.load(path)
+    assert camp.resolved_parts()  # its part files (paths relative to it) are found
+
+
 def test_a_sampled_campaign_pulls_every_configuration_it_draws_along_every_direction(tmp_path):
     from gripforce.legacy import campaign_as_hashed
 
