@@ -25,7 +25,6 @@ def test_a_scatter_of_many_parts_puts_its_legend_beside_the_axes_without_overflo
     few, many = _scatter(tmp_path, 4), _scatter(tmp_path, 39)
     assert few.size[1] == many.size[1]
     assert many.size[0] > few.size[0] + 300  # columns of names beside the axes
-    # the area the axes would have had to themselves is not overdrawn by the legend: the plot's
-    # right third holds the legend's columns, not white space
+    # the legend's columns fill the figure's right quarter: they are drawn, not cut off
     right = np.asarray(many.convert("L"))[:, -many.size[0] // 4 :]
     assert (right < 128).mean() > 0.005
