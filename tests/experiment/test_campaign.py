@@ -118,6 +118,49 @@ def test_a_real_rig_campaign_loads_a_shapeless_part_without_the_simulator_or_the
     assert modules == "[]"
 
 
+def test_a_resume_refuses_a_part_file_edited_since_its_trials_were_recorded(tmp_path):
+    """The fingerprint names a campaign's part files; their content is recorded beside it, so an
+    edited part (its YAML, or its mesh) never continues a dataset made with the other version."""
+    import shutil
+
+    parts = Path(__file__).resolve().parents[2] / "src/gripforce/campaigns/parts"
+    for name in ("hex_nut_m24.yaml", "hex_nut_m24.stl"):
+        shutil.copy(parts / name, tmp_path / name)
+    path = tiny(tmp_path)
+    text = path.read_text().replace(
+        "rig: {kind: simulated, seed: 3, image_size: [64, 48]}",
+        "rig: {kind: simulated, seed: 3, image_size: [64, 48], part_files: [hex_nut_m24.yaml]}",
+    )
+    path.write_text(text.replace("grip: {forces_n", "  - {name: hex_nut_m24}\ngrip: {forces_n"))
+    camp, out = Campaign.load(path), tmp_path / "ds"
+    digests = camp.part_file_digests()
+    assert set(digests) == {"hex_nut_m24"}
+    run_campaign(camp, out, PlanSlice(limit=2))
+    with Dataset.open(out) as ds:
+        assert ds.meta.campaign["part_files_sha256"] == digests
+    run_campaign(Campaign.load(path), out, PlanSlice(limit=3))  # unchanged files: it resumes
+
+    yaml_text = (tmp_path / "hex_nut_m24.yaml").read_text()
+    (tmp_path / "hex_nut_m24.yaml").write_text(
+        yaml_text.replace("title: Hex nut M24", "title: A hex nut M24")
+    )
+    edited = Campaign.load(path)
+    assert edited.fingerprint() == camp.fingerprint()  # what the digests are for
+    with pytest.raises(DatasetError, match="the part files of hex_nut_m24 differ from those its trials"):
+        run_campaign(edited, out, PlanSlice(limit=4))
+    run_campaign(edited, tmp_path / "other", PlanSlice(limit=1))  # a shard made with the other file
+    from gripforce.data.merge import merge_datasets
+
+    with pytest.raises(DatasetError, match="part files differs from"):
+        merge_datasets(tmp_path / "merged", [out, tmp_path / "other"])
+    (tmp_path / "hex_nut_m24.yaml").write_text(yaml_text)
+    mesh = (tmp_path / "hex_nut_m24.stl").read_bytes()
+    (tmp_path / "hex_nut_m24.stl").write_bytes(b"x" + mesh[1:])  # the 80-byte header: the same solid
+    assert Campaign.load(path).part_file_digests() != digests
+    with Dataset.open(out) as ds:
+        assert len(ds) == 3  # nothing recorded by the refused resumes
+
+
 def test_a_shapeless_part_on_the_simulated_rig_is_refused_by_name(tmp_path):
     (tmp_path / "bracket.yaml").write_text(BRACKET)
     path = tiny(tmp_path)
@@ -339,7 +382,9 @@ def test_a_campaigns_fingerprint_is_what_its_recorded_datasets_resume_on(name, f
 
 
 @pytest.mark.parametrize(
-    "path", sorted((Path(__file__).resolve().parents[2] / "docs/examples").glob("*.yaml")), ids=lambda p: p.name
+    "path",
+    sorted((Path(__file__).resolve().parents[2] / "docs/examples").glob("*.yaml")),
+    ids=lambda p: p.name,
 )
 def test_every_campaign_the_docs_ship_loads_and_plans(path):
     camp = Campaign.load(path)

@@ -29,6 +29,7 @@ def merge_datasets(out: Path, shards: Sequence[Path], progress: Callable[[int], 
             m = ds.meta
             for what, a, b in (
                 ("campaign", first.campaign.get("fingerprint"), m.campaign.get("fingerprint")),
+                ("part files", first.campaign.get("part_files_sha256"), m.campaign.get("part_files_sha256")),
                 ("image size", (first.image_width, first.image_height), (m.image_width, m.image_height)),
                 ("label rule", first.labels, m.labels),
                 ("twist's label rule", first.twist_labels, m.twist_labels),

@@ -460,6 +460,25 @@ class Campaign(ConfigModel):
             self._resolved = (key, self._resolve_parts())
         return dict(self._resolved[1])
 
+    def part_file_digests(self) -> dict[str, str]:
+        """The sha256 of each part file's bytes, and of its mesh's where its shape is a mesh, by
+        part name: the files' content, which the fingerprint (naming the files) does not hash.
+        A dataset records them, and a resume refuses a part file changed since
+        (:func:`~gripforce.experiment.runner.open_campaign_dataset`)."""
+        base = self.source.parent if self.source else Path.cwd()
+        out = {}
+        for file in self.rig.part_files:
+            path = file if file.is_absolute() else base / file
+            part = load_part(path)
+            digest = hashlib.sha256(path.read_bytes())
+            shape = part.shape or {}
+            if shape.get("kind") == "mesh" and isinstance(shape.get("path"), str):
+                mesh = path.parent / shape["path"]
+                if mesh.is_file():  # a missing mesh is refused, naming it, when the part is simulated
+                    digest.update(mesh.read_bytes())
+            out[part.name] = digest.hexdigest()
+        return out
+
     def _parts_key(self) -> str:
         """What the resolved parts depend on: the file they are relative to, ``parts`` and ``rig``."""
         return f"{self.source}|{self.model_dump_json(include={'parts', 'rig'})}"

@@ -83,6 +83,17 @@ def open_campaign_dataset(out: Path, campaign: Campaign, rig: Rig) -> Dataset:
                 f"'{campaign.name}' ({fingerprint[:12]}). Record into another folder, or use the campaign "
                 "file that made it."
             )
+        recorded = ds.meta.campaign.get("part_files_sha256")  # absent from datasets before session 29
+        if isinstance(recorded, dict):
+            now = campaign.part_file_digests()
+            edited = sorted(n for n in set(recorded) | set(now) if recorded.get(n) != now.get(n))
+            if edited:
+                ds.close()
+                raise DatasetError(
+                    f"{out}: the part files of {', '.join(edited)} differ from those its trials were "
+                    "recorded with (their sha256, with any mesh); resuming would mix two versions of a "
+                    "part in one dataset. Restore the files, or record into another folder."
+                )
         changed = _simulator_changes(ds.meta.rig_description.get("sim"), rig.description.get("sim"))
         if changed:
             ds.close()
@@ -109,6 +120,7 @@ def open_campaign_dataset(out: Path, campaign: Campaign, rig: Rig) -> Dataset:
         campaign={
             "name": campaign.name,
             "fingerprint": fingerprint,
+            "part_files_sha256": campaign.part_file_digests(),
             "gripforce": __version__,
             "config": campaign.model_dump(mode="json"),
         },
