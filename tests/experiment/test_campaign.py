@@ -386,7 +386,7 @@ def test_a_campaigns_fingerprint_is_what_its_recorded_datasets_resume_on(name, f
     sorted((Path(__file__).resolve().parents[2] / "docs/examples").glob("*.yaml")),
     ids=lambda p: p.name,
 )
-def test_every_campaign_the_docs_ship_loads_and_plans(path):
+def test_every_campaign_the_docs_ship_loads_and_finds_its_part_files(path):
     camp = Campaign.load(path)
     assert camp.resolved_parts()  # its part files (paths relative to it) are found
 
