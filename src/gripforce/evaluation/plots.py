@@ -83,13 +83,14 @@ def scatter(
     are clipped: the grip holds at least that much) are drawn as crosses and counted in the legend."""
     plt = _plt()
     capped = labels >= 1.0 - 1e-6
-    entries = len(dict.fromkeys(parts)) + int(capped.any())
+    names, of = list(dict.fromkeys(parts)), np.asarray(parts)
+    entries = len(names) + int(capped.any())
     # a legend of many parts (a campaign of generated ones) goes beside the axes, in columns of
     # at most LEGEND_ROWS, so that it neither hides the points nor overflows the figure
     columns = 0 if entries <= LEGEND_ROWS else -(-entries // LEGEND_ROWS)
     fig, ax = plt.subplots(figsize=(5.2 + 1.9 * columns, 4.8))
-    for i, part in enumerate(dict.fromkeys(parts)):
-        m = np.array([p == part for p in parts]) & ~capped
+    for i, part in enumerate(names):
+        m = (of == part) & ~capped
         # the colour cycle has 10: a marker per ten parts tells the eleventh from the first
         marker = "osD^v"[i // 10 % 5]
         ax.scatter(labels[m] * scale, predictions[m] * scale, s=10, alpha=0.6, marker=marker, label=part)

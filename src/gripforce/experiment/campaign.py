@@ -461,22 +461,24 @@ class Campaign(ConfigModel):
         return dict(self._resolved[1])
 
     def part_file_digests(self) -> dict[str, str]:
-        """The sha256 of each part file's bytes, and of its mesh's where its shape is a mesh, by
-        part name: the files' content, which the fingerprint (naming the files) does not hash.
-        A dataset records them, and a resume refuses a part file changed since
-        (:func:`~gripforce.experiment.runner.open_campaign_dataset`)."""
+        """The sha256 of each part file the campaign grips, and of its mesh's where its shape is
+        a mesh, by part name: the files' content, which the fingerprint (naming the files) does
+        not hash. A dataset records them, and a resume refuses a part file changed since
+        (:func:`~gripforce.experiment.runner.open_campaign_dataset`). The parts are the resolved
+        ones (read once per campaign); the built-in parts are the package's own."""
         base = self.source.parent if self.source else Path.cwd()
+        files = {(f if f.is_absolute() else base / f).resolve() for f in self.rig.part_files}
         out = {}
-        for file in self.rig.part_files:
-            path = file if file.is_absolute() else base / file
-            part = load_part(path)
-            digest = hashlib.sha256(path.read_bytes())
+        for name, part in self.resolved_parts().items():
+            if part.source is None or part.source not in files:
+                continue
+            digest = hashlib.sha256(part.source.read_bytes())
             shape = part.shape or {}
             if shape.get("kind") == "mesh" and isinstance(shape.get("path"), str):
-                mesh = path.parent / shape["path"]
+                mesh = part.source.parent / shape["path"]
                 if mesh.is_file():  # a missing mesh is refused, naming it, when the part is simulated
                     digest.update(mesh.read_bytes())
-            out[part.name] = digest.hexdigest()
+            out[name] = digest.hexdigest()
         return out
 
     def _parts_key(self) -> str:
