@@ -1,6 +1,7 @@
 """Each kind of bad config named in the trust issue: one ConfigError naming file, field, value and rule."""
 
 import time
+from dataclasses import replace
 
 import pytest
 
@@ -54,10 +55,35 @@ def test_a_huge_grid_is_refused_before_it_is_built(tmp_path):
     )
     t0 = time.monotonic()
     with pytest.raises(
-        ConfigError, match=r"c.yaml: the grid expands to [\d,]{14,} trials, more than the 1,000,000"
+        ConfigError,
+        match=r"c.yaml: the grid expands to [\d,]{14,} grip configurations, more than the 1,000,000",
     ):
         Campaign.load(path)
     assert time.monotonic() - t0 < 5  # nothing was built (it would take gigabytes)
+
+
+GRID_388K = GEAR + "    poses: {face: {y_mm: [-20, 20], z_mm: [10, 40], y_step_mm: 0.4, z_step_mm: 0.5}}\n"
+"""388,143 configurations: within the cap, but not when each is pulled along three directions."""
+
+
+def test_a_plan_of_more_trials_than_the_cap_is_refused_naming_its_directions(tmp_path):
+    path = _campaign(tmp_path, GRID_388K + "pull: {directions: [z, y, 45]}\n")
+    with pytest.raises(ConfigError) as err:
+        Campaign.load(path)
+    assert (
+        "c.yaml: the plan holds 1,164,429 trials (388,143 grip configurations, each pulled along 3 "
+        "directions), more than the 1,000,000"
+    ) in str(err.value)
+
+
+def test_a_sample_of_a_large_grid_may_be_pulled_along_several_directions(tmp_path):
+    """The cap counts the configurations the grid builds and the trials the plan holds: a sample
+    of a grid within the cap, each configuration pulled along three directions, is a small plan."""
+    path = _campaign(tmp_path, GRID_388K + "pull: {directions: [z, y, 45]}\nsample: {train: 100}\n")
+    plan = Campaign.load(path).plan()
+    assert len(plan) == 300
+    assert [t.grip.pull for t in plan[:3]] == ["z", "y", "45"]
+    assert len({replace(t.grip, pull="z") for t in plan}) == 100  # each configuration along every direction
 
 
 def test_a_rig_without_kind_is_the_simulated_one(tmp_path):

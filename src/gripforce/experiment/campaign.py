@@ -216,7 +216,8 @@ RigConfig = Annotated[
 ]
 
 MAX_PLAN_TRIALS = 1_000_000
-"""The largest plan a campaign may expand to (the paper's is 40,000); checked before it is built."""
+"""The most grip configurations a campaign's grid may expand to, and the most trials its plan
+may hold (the paper's: 40,000 of each); both checked before anything is built."""
 
 
 class PartChoice(ConfigModel):
@@ -423,18 +424,27 @@ class Campaign(ConfigModel):
                     "whether a twist can be labelled (docs/campaign.md, 'The twist')"
                 )
             self._check_torque_noise(noise, "rig.arm.torque_noise_nm", "real")
-        size = (
-            sum(pr.count() for part in parts.values() for pr in part.faces.values())
-            * len(self.grip.forces_n)
-            * self.repeats
-            * len(self.pull.directions)
-        )
-        if size > MAX_PLAN_TRIALS:
+        # the grid's configurations are built before the sample is drawn; the plan holds the
+        # configurations drawn, each pulled along every direction
+        configs = {role: 0 for role in ("train", "validation")}
+        for part in parts.values():
+            configs[part.role] += sum(pr.count() for pr in part.faces.values())
+        configs = {role: n * len(self.grip.forces_n) * self.repeats for role, n in configs.items()}
+        grid = sum(configs.values())
+        name = self.source.name if self.source else "campaign"
+        if grid > MAX_PLAN_TRIALS:
             raise ConfigError(
-                f"{self.source.name if self.source else 'campaign'}: the grid expands to {size:,} trials, "
-                "more "
-                f"than the {MAX_PLAN_TRIALS:,} a campaign may hold (coarser *_step_* fields, fewer parts or "
-                "forces)"
+                f"{name}: the grid expands to {grid:,} grip configurations, more than the "
+                f"{MAX_PLAN_TRIALS:,} a campaign may hold (coarser *_step_* fields, fewer parts or forces)"
+            )
+        drawn = sum(min(self.sample.get(role, n), n) for role, n in configs.items())
+        trials = drawn * len(self.pull.directions)
+        if trials > MAX_PLAN_TRIALS:
+            raise ConfigError(
+                f"{name}: the plan holds {trials:,} trials ({drawn:,} grip configurations, each pulled "
+                f"along {len(self.pull.directions)} directions), more than the {MAX_PLAN_TRIALS:,} a "
+                "campaign may hold (a smaller sample, coarser *_step_* fields, fewer parts, forces or "
+                "directions)"
             )
         return parts
 
