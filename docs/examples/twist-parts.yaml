@@ -3,6 +3,8 @@
 # short of training parts, not of pixels or of model. The wrist's torque noise is a stated
 # assumption (a 0.005 N m F/T sensor; the UR5e's own is refused: "The twist"). About 15 minutes
 # on a 2-core CPU as two shards. From a source checkout (the mesh part is the package's own file).
+# The same grips pulled along z or y: `pull: {directions: [z]}` (or [y]); all three in one campaign,
+# `[z, y, twist]`, is 30,000 trials.
 name: demo-twist-72
 rig:
   kind: simulated
