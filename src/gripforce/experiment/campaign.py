@@ -381,7 +381,7 @@ class Campaign(ConfigModel):
         if eps < 2.5 * noise_nm:
             default = "; the UR5e datasheet's 0.2 N m precision by default" if rig == "simulated" else ""
             raise ConfigError(
-                f"{self.source.name if self.source else 'campaign'}: pull.directions has twist, but the "
+                f"{self._file_name}: pull.directions has twist, but the "
                 f"{rig} wrist's torque noise ({field} = {noise_nm:.4g} N m{default}) is more than "
                 f"epsilon / 2.5 = {eps / 2.5:.4g} N m (pull.twist.labels.epsilon_n = {eps:g} N m): its "
                 "readings would leave the band while the part holds, and the twists' capacities, "
@@ -401,7 +401,7 @@ class Campaign(ConfigModel):
         other = [d for d in self.pull.directions if d != "z"]
         if other and isinstance(self.rig, RealRigConfig) and self.rig.arm.closing_axis is None:
             raise ConfigError(
-                f"{self.source.name if self.source else 'campaign'}: pull.directions {other} on the real rig "
+                f"{self._file_name}: pull.directions {other} on the real rig "
                 "need rig.arm.closing_axis: which way along tool x the gripper frame's x points, which "
                 "decides where y is (docs/rig.md, 'Pulls along other directions')"
             )
@@ -418,7 +418,7 @@ class Campaign(ConfigModel):
             noise = self.rig.arm.torque_noise_nm
             if noise is None:
                 raise ConfigError(
-                    f"{self.source.name if self.source else 'campaign'}: pull.directions has twist, but "
+                    f"{self._file_name}: pull.directions has twist, but "
                     "rig.arm.torque_noise_nm is not given: state your wrist F/T sensor's torque noise (one "
                     "sigma, N m; the UR5e's own reads to 0.2 N m, 0.067 N m as one sigma), which decides "
                     "whether a twist can be labelled (docs/campaign.md, 'The twist')"
@@ -426,27 +426,31 @@ class Campaign(ConfigModel):
             self._check_torque_noise(noise, "rig.arm.torque_noise_nm", "real")
         # the grid's configurations are built before the sample is drawn; the plan holds the
         # configurations drawn, each pulled along every direction
-        configs = {role: 0 for role in ("train", "validation")}
+        per_pose = len(self.grip.forces_n) * self.repeats
+        configs = dict.fromkeys(("train", "validation"), 0)
         for part in parts.values():
-            configs[part.role] += sum(pr.count() for pr in part.faces.values())
-        configs = {role: n * len(self.grip.forces_n) * self.repeats for role, n in configs.items()}
+            configs[part.role] += per_pose * sum(pr.count() for pr in part.faces.values())
         grid = sum(configs.values())
-        name = self.source.name if self.source else "campaign"
         if grid > MAX_PLAN_TRIALS:
             raise ConfigError(
-                f"{name}: the grid expands to {grid:,} grip configurations, more than the "
+                f"{self._file_name}: the grid expands to {grid:,} grip configurations, more than the "
                 f"{MAX_PLAN_TRIALS:,} a campaign may hold (coarser *_step_* fields, fewer parts or forces)"
             )
         drawn = sum(min(self.sample.get(role, n), n) for role, n in configs.items())
         trials = drawn * len(self.pull.directions)
         if trials > MAX_PLAN_TRIALS:
             raise ConfigError(
-                f"{name}: the plan holds {trials:,} trials ({drawn:,} grip configurations, each pulled "
-                f"along {len(self.pull.directions)} directions), more than the {MAX_PLAN_TRIALS:,} a "
-                "campaign may hold (a smaller sample, coarser *_step_* fields, fewer parts, forces or "
-                "directions)"
+                f"{self._file_name}: the plan holds {trials:,} trials ({drawn:,} grip configurations, "
+                f"each pulled along {len(self.pull.directions)} directions), more than the "
+                f"{MAX_PLAN_TRIALS:,} a campaign may hold (a smaller sample, coarser *_step_* fields, fewer "
+                "parts, forces or directions)"
             )
         return parts
+
+    @property
+    def _file_name(self) -> str:
+        """What an error names the campaign by: its file's name, where it came from one."""
+        return self.source.name if self.source else "campaign"
 
     def fingerprint(self) -> str:
         """A hash of everything that decides the trials' content (not ``on_fault``, nor where the
