@@ -59,6 +59,22 @@ def test_arm_takes_the_next_pair_as_the_grip_and_grey_frames_are_taken(server, c
     assert answers[0]["jaws"][0]["shift_px"] == [0.0, 0.0]
 
 
+def test_disarm_stops_the_watch_until_the_next_arm(server, clip):
+    url, _, _ = server
+    with open_socket(ws_url(url)) as ws:
+        ws.send(json.dumps({"arm": True}))
+        answers = []
+        for k, (a, b) in enumerate(clip[:6]):
+            if k == 3:
+                ws.send(json.dumps({"disarm": True}))
+            if k == 5:
+                ws.send(json.dumps({"arm": True}))
+            ws.send(a.tobytes() + b.tobytes())
+            answers.append(json.loads(ws.recv(timeout=5)))
+    assert [a["state"] for a in answers] == ["stick"] * 3 + ["disarmed"] * 2 + ["stick"]
+    assert "jaws" not in answers[3] and answers[3]["index"] == 3
+
+
 def test_a_wrong_token_is_refused_at_the_handshake(server):
     url, _, _ = server
     with pytest.raises(InvalidStatus) as refused:

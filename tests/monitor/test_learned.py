@@ -145,6 +145,11 @@ def test_the_learned_monitor_answers_what_one_pass_of_its_features_scores():
     armed = LearnedMonitor(fps, model)
     armed.arm()
     assert armed.update(left[0], right[0]).state == "stick"  # the pair after arm() is the grip
+    armed.disarm()  # before the gripper opens: nothing is watched, until armed again
+    later = [armed.update(a, b) for a, b in zip(left[1:], right[1:])]
+    assert {a.state for a in later} == {"disarmed"} and all(a.slip_score is None for a in later)
+    armed.arm()
+    assert armed.update(left[0], right[0]).slip_score is not None
     with pytest.raises(MonitorError, match="fitted at 25 fps"):
         LearnedMonitor(60.0, model)
     with pytest.raises(MonitorError, match="left: frame is .*takes RGB frames"):

@@ -127,6 +127,30 @@ def test_an_imprint_sliding_over_still_markers_raises_slip():
     assert max(s.imprint_change for s in frames[-1].jaws) > MonitorParams().imprint_change_max
 
 
+def test_a_disarmed_monitor_does_not_take_the_release_for_a_slip():
+    # the gripper opens: the object's imprint leaves a still gel at once. Watched, that is SLIP;
+    # disarmed first (what a rig does before it opens the gripper), nothing is watched
+    ref = lattice()
+    held = [render(ref, press(*CENTRE), seed=i) for i in range(10)]
+    released = [render(ref, seed=400 + k) for k in range(6)]
+    watched = feed(held + released)
+    assert watched[9].state == "stick" and watched[-1].state == "slip"
+    monitor = SlipMonitor(25.0)
+    answers = [monitor.update(f, f) for f in held]
+    monitor.disarm()
+    after = [monitor.update(f, f) for f in released]
+    assert answers[-1].state == "stick" and not monitor.armed
+    assert all(a.state == "disarmed" and a.jaws is None and a.slip_since_s is None for a in after)
+    assert after[0].index == len(held)  # the clock runs on
+    # the pairs are not read while disarmed: a frame of another size is no error there
+    assert monitor.update(held[0][:100], held[0][:100]).state == "disarmed"
+    monitor.arm(held[0], held[0])  # the next grip
+    assert monitor.update(held[1], held[1]).state == "stick"
+    monitor.disarm()
+    monitor.rearm()  # or: wait for the gels to settle again
+    assert [monitor.update(f, f).state for f in held][:2] == ["waiting", "waiting"]
+
+
 def _doubled(frame: np.ndarray) -> np.ndarray:
     """The frame at twice its size: what a VGA camera shows of the same gel."""
     return np.repeat(np.repeat(frame, 2, axis=0), 2, axis=1)
@@ -305,6 +329,22 @@ def test_monitor_command_raises_slip_on_the_real_slip_and_not_on_the_shake(capsy
     assert {x["state"] for x in lines} == {"waiting", "stick"}
     armed = [x for x in lines if "jaws" in x]
     assert armed and set(armed[0]["jaws"][0]) >= {"shift_px", "rotation_deg", "stick_ratio", "imprint_change"}
+
+
+def test_monitor_command_arms_and_disarms_at_the_times_given(capsys):
+    videos = ("--left", str(SLIP / "camera_0.avi"), "--right", str(SLIP / "camera_2.avi"))
+    code, out, _ = run(capsys, "monitor", *videos, "--arm-at", "0.4", "--disarm-at", "1.0", "--json")
+    states = [json.loads(x)["state"] for x in out.strip().splitlines()]
+    assert code == 0 and len(states) == 68
+    # not watched before 0.4 s (frame 10) nor from 1.0 s (frame 25): the slip at 1.16 s is not seen
+    assert states[:10] == ["disarmed"] * 10 and states[10:25] == ["stick"] * 15
+    assert set(states[25:]) == {"disarmed"}
+    code, out, _ = run(capsys, "monitor", *videos, "--disarm-at", "1.0")
+    assert code == 0 and "not watching (disarmed)" in out and " SLIP " not in out
+    code, _, err = run(capsys, "monitor", *videos, "--arm-at", "1.0", "--disarm-at", "0.5")
+    assert code == 1 and "--disarm-at: 0.5 s: must come after --arm-at (1 s)" in err
+    code, _, err = run(capsys, "monitor", *videos, "--arm-at", "9")
+    assert code == 1 and "--arm-at: 9 s: the stream ended at 2.68 s, before it" in err
 
 
 def test_monitor_command_refuses_half_an_input(capsys):

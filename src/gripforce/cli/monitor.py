@@ -45,6 +45,21 @@ def monitor(
             help="With --method learned: the model (JSON, as 'bench slip --fit --write-model' writes)."
         ),
     ] = None,
+    arm_at: Annotated[
+        float | None,
+        typer.Option(
+            min=0.0,
+            help="Arm on the frame at this time (s from the first frame; the grip, from the robot's log) "
+            "instead of once the gels settle.",
+        ),
+    ] = None,
+    disarm_at: Annotated[
+        float | None,
+        typer.Option(
+            min=0.0,
+            help="Disarm at this time (s; before the gripper opened): later frames are not watched.",
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON line per frame.")] = False,
 ) -> None:
     """Watch a grip's two tactile streams and print the shear state; SLIP is raised when a stick
@@ -57,6 +72,10 @@ def monitor(
         raise GripforceError(f"--method: '{method}': must be classical or learned")
     if model is not None and method != "learned":
         raise GripforceError("--model: it is the learned monitor's model: give --method learned")
+    if arm_at is not None and disarm_at is not None and disarm_at <= arm_at:
+        raise GripforceError(
+            f"--disarm-at: {disarm_at:g} s: must come after --arm-at ({arm_at:g} s), or nothing is watched"
+        )
 
     if campaign is not None:
         if left is not None or right is not None:
@@ -74,8 +93,16 @@ def monitor(
         if method == "classical"
         else LearnedMonitor(fps or rate, load_model(model), settings)
     )
-    last = None
-    for a, b in source:
+    period = 1.0 / (fps or rate)
+    if arm_at is not None:
+        watcher.disarm()  # nothing is watched before the grip the caller names
+    last, t = None, 0.0
+    for index, (a, b) in enumerate(source):
+        t = index * period
+        if arm_at is not None and t >= arm_at and (t - period < arm_at or index == 0):
+            watcher.arm(a, b)
+        if disarm_at is not None and t >= disarm_at and (t - period < disarm_at or index == 0):
+            watcher.disarm()
         frame = watcher.update(a, b)
         if as_json:
             print(json.dumps(frame.as_dict()), flush=True)
@@ -83,6 +110,8 @@ def monitor(
         if frame.state != last or frame.index % every == 0:
             console.print(_frame_line(frame), highlight=False, markup=False)
         last = frame.state
+    if arm_at is not None and t < arm_at:
+        raise GripforceError(f"--arm-at: {arm_at:g} s: the stream ended at {t:.2f} s, before it")
     if not as_json:
         console.print(f"{frame.index + 1} frames: {frame.state.upper()}", highlight=False, markup=False)
 
@@ -126,7 +155,9 @@ def _frames_from_rig(
 
 
 def _frame_line(frame) -> str:  # type: ignore[no-untyped-def]
-    head = f"{frame.time_s:7.2f} s  frame {frame.index:5d}  {frame.state.upper():7s}"
+    head = f"{frame.time_s:7.2f} s  frame {frame.index:5d}  {frame.state.upper():8s}"
+    if frame.state == "disarmed":
+        return head + "  not watching (disarmed)"
     if frame.jaws is None:
         return head + "  waiting for the grip to settle"
     jaws = "  ".join(

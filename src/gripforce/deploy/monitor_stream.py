@@ -8,9 +8,11 @@ binary message is one frame pair: the left jaw's frame, then the right's, uint8,
 ``height * width * channels`` bytes each (channels 3: RGB, 1: grey). Each is answered with one
 text message, the monitor's JSON for that pair (as ``gripforce monitor --json`` prints it). A
 text message ``{"arm": true}`` takes the next pair as the grip's reference (a rig sends it when
-its gripper reports the grip); ``{"rearm": true}`` waits for the gels to settle again. Both
-clear SLIP. ``method=learned`` watches with the learned monitor (the service's model: the one
-gripforce ships, or ``serve --monitor-model``; RGB frames only), whose answers carry its score.
+its gripper reports the grip); ``{"rearm": true}`` waits for the gels to settle again;
+``{"disarm": true}`` stops the watch before the gripper opens (the pairs after it are answered
+``disarmed`` until ``arm`` or ``rearm``). All three clear SLIP. ``method=learned`` watches with
+the learned monitor (the service's model: the one gripforce ships, or ``serve --monitor-model``;
+RGB frames only), whose answers carry its score.
 
 A refusal is one text message ``{"detail": "<what>: <rule>"}`` and the socket's close: 1008 for
 a missing or wrong token (before the handshake completes: HTTP 403), 1003 for a message of the
@@ -159,6 +161,11 @@ class MonitorStream:
         if command == {"rearm": True}:
             monitor.rearm()
             return False
+        if command == {"disarm": True}:
+            monitor.disarm()
+            return False
         raise _Refused(
-            1003, f'text message {text[:40]!r}: the commands are {{"arm": true}} and {{"rearm": true}}'
+            1003,
+            f'text message {text[:40]!r}: the commands are {{"arm": true}}, {{"rearm": true}} and '
+            '{"disarm": true}',
         )

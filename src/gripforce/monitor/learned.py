@@ -132,7 +132,8 @@ class LearnedMonitor:
     The same interface as :class:`~gripforce.monitor.SlipMonitor`: :meth:`update` takes a frame
     pair (RGB, one size) and answers a :class:`MonitorFrame`. It arms once both gels have
     settled (``params``' settle_s and still_px), or at the pair after :meth:`arm`; SLIP, once
-    raised, stays raised until :meth:`arm` or :meth:`rearm`. Each answer once armed carries the
+    raised, stays raised until :meth:`arm` or :meth:`rearm`; :meth:`disarm` stops the watch until
+    either (the pairs after it are answered ``disarmed``). Each answer once armed carries the
     model's score (``slip_score``). Of ``params`` only the settling, shear and marker settings
     count: the SLIP rule is the model's.
     """
@@ -154,6 +155,7 @@ class LearnedMonitor:
         self._index = -1
         self._over = 0
         self._slip_since: float | None = None
+        self._disarmed = False
 
     def arm(self, left: np.ndarray | None = None, right: np.ndarray | None = None) -> None:
         """The next pair is the grip's reference (clears SLIP). The frames are not needed: the
@@ -161,12 +163,20 @@ class LearnedMonitor:
         self._watch.arm()
         self._over = 0
         self._slip_since = None
+        self._disarmed = False
 
     def rearm(self) -> None:
         """Forgets the grip: waits for the gels to settle again and arms then (clears SLIP)."""
         self._watch.rearm()
         self._over = 0
         self._slip_since = None
+        self._disarmed = False
+
+    def disarm(self) -> None:
+        """Forgets the grip and stops watching (clears SLIP), as the classical monitor's
+        :meth:`~gripforce.monitor.SlipMonitor.disarm`: until :meth:`arm` or :meth:`rearm`."""
+        self.rearm()
+        self._disarmed = True
 
     @property
     def armed(self) -> bool:
@@ -176,6 +186,8 @@ class LearnedMonitor:
         """The monitor's answer for the next frame pair."""
         self._index += 1
         t = self._index / self.fps
+        if self._disarmed:
+            return MonitorFrame(self._index, t, "disarmed", None, None)
         seen = self._watch.update(left, right)
         if seen is None:
             return MonitorFrame(self._index, t, "waiting", None, None)

@@ -26,7 +26,9 @@ __all__ = [
     "to_gray",
 ]
 
-State = Literal["waiting", "stick", "slip"]
+State = Literal["waiting", "stick", "slip", "disarmed"]
+"""waiting: for the gels to settle; stick: watching a grip that holds; slip: SLIP raised;
+disarmed: told to stop watching (the gripper is about to open) until armed again."""
 
 
 def _above_zero(value: float) -> float:
@@ -72,7 +74,8 @@ class MonitorFrame:
     time_s: float
     state: State
     jaws: tuple[ShearState, ShearState] | None
-    """Both jaws' shear states since the grip; None while waiting for the grip to settle."""
+    """Both jaws' shear states since the grip; None while waiting for the grip to settle, or
+    disarmed."""
     slip_since_s: float | None
     """When SLIP was first raised (the time of the frame that completed ``hold_s``)."""
     slip_score: float | None = None
@@ -176,7 +179,9 @@ class SlipMonitor:
     Feed it frame pairs (RGB as the sensor drivers deliver them, or grey; one size) with
     :meth:`update`. It arms itself once both gels have settled after the grip, or when
     :meth:`arm` is called (a rig calls it when the gripper reports the grip). SLIP, once
-    raised, stays raised until :meth:`arm` or :meth:`rearm` is called.
+    raised, stays raised until :meth:`arm` or :meth:`rearm` is called. :meth:`disarm` stops the
+    watch before the gripper opens (a part let go looks like a part lost): the pairs after it are
+    answered ``disarmed``, unread, until :meth:`arm` or :meth:`rearm`.
     """
 
     def __init__(self, fps: float, params: MonitorParams | None = None) -> None:
@@ -191,9 +196,11 @@ class SlipMonitor:
         self._size = FrameSize()
         self._over = 0
         self._slip_since: float | None = None
+        self._disarmed = False
 
     def arm(self, left: np.ndarray, right: np.ndarray) -> None:
         """Takes this frame pair as the grip's reference and clears SLIP."""
+        self._disarmed = False
         self._size.reset()
         self._size.check(left, right)
         width = self.params.watch_width_px
@@ -211,11 +218,18 @@ class SlipMonitor:
 
     def rearm(self) -> None:
         """Forgets the grip: waits for the gels to settle again and arms then (clears SLIP)."""
+        self.disarm()
+        self._disarmed = False
+
+    def disarm(self) -> None:
+        """Forgets the grip and stops watching (clears SLIP): a rig calls it before its gripper
+        opens. The pairs after it are answered ``disarmed`` until :meth:`arm` or :meth:`rearm`."""
         self._jaws = None
         self._settling.reset()
         self._size.reset()
         self._over = 0
         self._slip_since = None
+        self._disarmed = True
 
     @property
     def armed(self) -> bool:
@@ -225,6 +239,8 @@ class SlipMonitor:
         """The monitor's answer for the next frame pair."""
         self._index += 1
         t = self._index / self.fps
+        if self._disarmed:
+            return MonitorFrame(self._index, t, "disarmed", None, None)
         self._size.check(left, right)
         width = self.params.watch_width_px
         grays = [to_gray(left, width), to_gray(right, width)]
