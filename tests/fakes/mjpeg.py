@@ -24,7 +24,8 @@ def frame(k: int, size: tuple[int, int] = (640, 480)) -> np.ndarray:
 class FakeMJPEG:
     """``size``: the frames' (w, h); ``drop_after``: the first connection ends after that many
     frames; ``stall_after``: every connection stops sending after that many frames, yet stays
-    open until the server closes (a camera that hangs)."""
+    open until the server closes (a camera that hangs); ``frames``: BGR images to send instead
+    of the counter's, in order and again from the first (a recorded gel)."""
 
     def __init__(
         self,
@@ -32,8 +33,10 @@ class FakeMJPEG:
         drop_after: int | None = None,
         size: tuple[int, int] = (640, 480),
         stall_after: int | None = None,
+        frames: list[np.ndarray] | None = None,
     ) -> None:
         self.fps, self.drop_after, self.size, self.stall_after = fps, drop_after, size, stall_after
+        self.frames = frames
         self.connections = 0
         self._closed = threading.Event()
         owner = self
@@ -50,7 +53,8 @@ class FakeMJPEG:
                     if owner.stall_after is not None and k >= owner.stall_after:
                         owner._closed.wait(30.0)  # hangs, bounded: until the server closes
                         return
-                    ok, buf = cv2.imencode(".jpg", frame(k, owner.size), [cv2.IMWRITE_JPEG_QUALITY, 95])
+                    image = owner.frames[k % len(owner.frames)] if owner.frames else frame(k, owner.size)
+                    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 95])
                     try:
                         self.wfile.write(
                             b"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: %d\r\n\r\n" % len(buf)
