@@ -74,12 +74,17 @@ def test_the_monitor_watches_a_real_rigs_sensors_and_raises_slip(rig, capsys):
     first = states.index("slip")
     assert all(s == "slip" for s in states[first:])
     assert min(j["stick_ratio"] for j in frames[first]["jaws"]) < 0.5
+    # the times are the sensors' capture times (25 fps here), not frame counts at the R1.5's 30
+    steps = np.diff([f["time_s"] for f in frames])
+    assert frames[0]["time_s"] == 0.0 and 0.036 < np.median(steps) < 0.05
 
 
 def test_the_live_monitor_arms_and_disarms_at_the_times_given(rig, capsys):
-    # the R1.5's nominal 30 fps sets the clock: 0.5 s is frame 15, 0.6 s frame 18; SLIP needs its
-    # hold (4 frames at 30 fps), more than the 3 frames watched
+    # on the capture clock: armed at the first pair at or after 0.5 s, disarmed at 0.6 s; SLIP
+    # needs its hold (4 frames at the nominal 30 fps), more than the 2 or 3 pairs watched
     argv = ("--campaign", str(rig), "--duration-s", "1.5", "--arm-at", "0.5", "--disarm-at", "0.6")
-    states = [f["state"] for f in _states(capsys, *argv)]
-    assert states[:15] == ["disarmed"] * 15 and states[15:18] == ["stick"] * 3
-    assert len(states) > 20 and set(states[18:]) == {"disarmed"}
+    frames = _states(capsys, *argv)
+    watched = [f for f in frames if 0.5 <= f["time_s"] < 0.6]
+    assert len(frames) > 20 and 2 <= len(watched) <= 4
+    assert all(f["state"] == "stick" and "jaws" in f for f in watched)
+    assert all(f["state"] == "disarmed" for f in frames if not 0.5 <= f["time_s"] < 0.6)

@@ -151,6 +151,18 @@ def test_a_disarmed_monitor_does_not_take_the_release_for_a_slip():
     assert [monitor.update(f, f).state for f in held][:2] == ["waiting", "waiting"]
 
 
+def test_the_answers_carry_the_capture_times_given():
+    ref = lattice()
+    frames = [render(ref, press(*CENTRE), seed=i) for i in range(4)]
+    monitor = SlipMonitor(25.0)
+    times = [monitor.update(f, f, time_s=100.0 + 0.05 * k).time_s for k, f in enumerate(frames)]
+    assert times == pytest.approx([0.0, 0.05, 0.10, 0.15])  # since the first pair, not k / 25
+    with pytest.raises(MonitorError, match="give every pair's capture time, or none"):
+        monitor.update(frames[0], frames[0])
+    with pytest.raises(MonitorError, match="time_s: nan at frame pair 0: must be a finite number"):
+        SlipMonitor(25.0).update(frames[0], frames[0], time_s=float("nan"))
+
+
 def _doubled(frame: np.ndarray) -> np.ndarray:
     """The frame at twice its size: what a VGA camera shows of the same gel."""
     return np.repeat(np.repeat(frame, 2, axis=0), 2, axis=1)

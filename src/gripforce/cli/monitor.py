@@ -82,7 +82,7 @@ def monitor(
             raise GripforceError("monitor: give --left and --right (videos) or --campaign (a rig), not both")
         source, rate = _frames_from_rig(campaign, duration_s)
     elif left is not None and right is not None:
-        source, rate = video_pair(left, right), (fps or video_fps(left))
+        source, rate = ((a, b, None) for a, b in video_pair(left, right)), (fps or video_fps(left))
     else:
         raise GripforceError(
             "monitor: give --left and --right (two videos) or --campaign (a real rig's sensors)"
@@ -96,22 +96,26 @@ def monitor(
     period = 1.0 / (fps or rate)
     if arm_at is not None:
         watcher.disarm()  # nothing is watched before the grip the caller names
-    last, t = None, 0.0
-    for index, (a, b) in enumerate(source):
-        t = index * period
-        if arm_at is not None and t >= arm_at and (t - period < arm_at or index == 0):
+    to_arm, to_disarm = arm_at, disarm_at  # each done once, at the first pair at or after its time
+    last, t, first = None, 0.0, None
+    for index, (a, b, captured) in enumerate(source):
+        first = captured if index == 0 else first
+        t = index * period if captured is None or first is None else captured - first
+        if to_arm is not None and t >= to_arm:
             watcher.arm(a, b)
-        if disarm_at is not None and t >= disarm_at and (t - period < disarm_at or index == 0):
+            to_arm = None
+        if to_disarm is not None and t >= to_disarm:
             watcher.disarm()
-        frame = watcher.update(a, b)
+            to_disarm = None
+        frame = watcher.update(a, b, captured)
         if as_json:
             print(json.dumps(frame.as_dict()), flush=True)
             continue
         if frame.state != last or frame.index % every == 0:
             console.print(_frame_line(frame), highlight=False, markup=False)
         last = frame.state
-    if arm_at is not None and t < arm_at:
-        raise GripforceError(f"--arm-at: {arm_at:g} s: the stream ended at {t:.2f} s, before it")
+    if to_arm is not None:
+        raise GripforceError(f"--arm-at: {to_arm:g} s: the stream ended at {t:.2f} s, before it")
     if not as_json:
         console.print(f"{frame.index + 1} frames: {frame.state.upper()}", highlight=False, markup=False)
 
@@ -125,8 +129,9 @@ def _params(path: Path | None) -> MonitorParams:
 
 def _frames_from_rig(
     campaign: str, duration_s: float
-) -> tuple[Iterator[tuple[np.ndarray, np.ndarray]], float]:
-    """Both jaws' frames from a real rig's sensors for ``duration_s``, and their frame rate."""
+) -> tuple[Iterator[tuple[np.ndarray, np.ndarray, float]], float]:
+    """Both jaws' frames from a real rig's sensors for ``duration_s``, each pair with its capture
+    time (the later jaw's, s, monotonic), and the sensors' nominal frame rate."""
     from gripforce.cli.options import campaign_path
     from gripforce.experiment.campaign import Campaign, RealRigConfig
     from gripforce.rig.tactile import open_sensor
@@ -149,7 +154,8 @@ def _frames_from_rig(
         ):
             end = time.monotonic() + duration_s
             while time.monotonic() < end:  # bounded: each read has the driver's own timeout
-                yield a.read().image, b.read().image
+                fa, fb = a.read(), b.read()
+                yield fa.image, fb.image, max(fa.timestamp, fb.timestamp)
 
     return frames(), rate
 

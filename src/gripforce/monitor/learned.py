@@ -23,7 +23,7 @@ from gripforce.config import ConfigModel, within
 from gripforce.errors import GripforceError
 from gripforce.monitor.features import FEATURE_SETS, FEATURES, GripWatch
 from gripforce.monitor.markers import MonitorError
-from gripforce.monitor.slip import MonitorFrame, MonitorParams, State
+from gripforce.monitor.slip import MonitorFrame, MonitorParams, PairClock, State
 
 __all__ = ["SlipModel", "LearnedMonitor", "DEFAULT_MODEL", "load_model", "MODEL_FORMAT"]
 
@@ -156,6 +156,7 @@ class LearnedMonitor:
         self._over = 0
         self._slip_since: float | None = None
         self._disarmed = False
+        self._clock = PairClock(self.fps)
 
     def arm(self, left: np.ndarray | None = None, right: np.ndarray | None = None) -> None:
         """The next pair is the grip's reference (clears SLIP). The frames are not needed: the
@@ -182,10 +183,11 @@ class LearnedMonitor:
     def armed(self) -> bool:
         return self._watch.armed
 
-    def update(self, left: np.ndarray, right: np.ndarray) -> MonitorFrame:
-        """The monitor's answer for the next frame pair."""
+    def update(self, left: np.ndarray, right: np.ndarray, time_s: float | None = None) -> MonitorFrame:
+        """The monitor's answer for the next frame pair; ``time_s`` as the classical monitor's
+        (:meth:`~gripforce.monitor.SlipMonitor.update`)."""
+        t = self._clock.time(time_s)
         self._index += 1
-        t = self._index / self.fps
         if self._disarmed:
             return MonitorFrame(self._index, t, "disarmed", None, None)
         seen = self._watch.update(left, right)

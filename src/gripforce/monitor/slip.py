@@ -21,6 +21,7 @@ __all__ = [
     "SlipMonitor",
     "Settling",
     "FrameSize",
+    "PairClock",
     "State",
     "jaw_named",
     "to_gray",
@@ -135,6 +136,31 @@ class FrameSize:
                 )
 
 
+class PairClock:
+    """A monitor's time for each frame pair: the pair's index over ``fps``, or, where the caller
+    gives capture times, the time since the first pair's (one or the other for a whole stream)."""
+
+    def __init__(self, fps: float) -> None:
+        self.fps = fps
+        self._index = -1
+        self._first: float | None = None
+
+    def time(self, time_s: float | None) -> float:
+        """The next pair's time (s)."""
+        self._index += 1
+        if time_s is not None and not np.isfinite(time_s):
+            raise MonitorError(f"time_s: {time_s!r} at frame pair {self._index}: must be a finite number")
+        if self._index == 0 and time_s is not None:
+            self._first = time_s
+        if (time_s is None) != (self._first is None):
+            raise MonitorError(
+                f"time_s: {time_s!r} at frame pair {self._index}: give every pair's capture time, or none"
+            )
+        if time_s is None or self._first is None:
+            return self._index / self.fps
+        return time_s - self._first
+
+
 class Settling:
     """Whether both gels have been still for ``settle_s`` since watching began (or :meth:`reset`).
 
@@ -197,6 +223,7 @@ class SlipMonitor:
         self._over = 0
         self._slip_since: float | None = None
         self._disarmed = False
+        self._clock = PairClock(self.fps)
 
     def arm(self, left: np.ndarray, right: np.ndarray) -> None:
         """Takes this frame pair as the grip's reference and clears SLIP."""
@@ -235,10 +262,12 @@ class SlipMonitor:
     def armed(self) -> bool:
         return self._jaws is not None
 
-    def update(self, left: np.ndarray, right: np.ndarray) -> MonitorFrame:
-        """The monitor's answer for the next frame pair."""
+    def update(self, left: np.ndarray, right: np.ndarray, time_s: float | None = None) -> MonitorFrame:
+        """The monitor's answer for the next frame pair. ``time_s``: the pair's capture time (s,
+        on any clock; a live sensor's timestamp), which the answers' times count from the first
+        pair's; without it a pair's time is its index over ``fps``. The hold is frames at ``fps``."""
+        t = self._clock.time(time_s)
         self._index += 1
-        t = self._index / self.fps
         if self._disarmed:
             return MonitorFrame(self._index, t, "disarmed", None, None)
         self._size.check(left, right)
