@@ -65,7 +65,7 @@ def monitor(
     """Watch a grip's two tactile streams and print the shear state; SLIP is raised when a stick
     region collapses (classical) or a fitted network's score stays high (learned; docs/monitor.md)."""
     from gripforce.monitor.learned import LearnedMonitor, load_model
-    from gripforce.monitor.slip import SlipMonitor
+    from gripforce.monitor.slip import PairClock, SlipMonitor
     from gripforce.monitor.videos import video_fps, video_pair
 
     if method not in ("classical", "learned"):
@@ -93,14 +93,13 @@ def monitor(
         if method == "classical"
         else LearnedMonitor(fps or rate, load_model(model), settings)
     )
-    period = 1.0 / (fps or rate)
     if arm_at is not None:
         watcher.disarm()  # nothing is watched before the grip the caller names
     to_arm, to_disarm = arm_at, disarm_at  # each done once, at the first pair at or after its time
-    last, t, first = None, 0.0, None
-    for index, (a, b, captured) in enumerate(source):
-        first = captured if index == 0 else first
-        t = index * period if captured is None or first is None else captured - first
+    clock = PairClock(fps or rate)  # the monitor's own clock, for the times of --arm-at, --disarm-at
+    last, t = None, 0.0
+    for a, b, captured in source:
+        t = clock.time(captured)
         if to_arm is not None and t >= to_arm:
             watcher.arm(a, b)
             to_arm = None

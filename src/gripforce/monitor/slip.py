@@ -227,11 +227,11 @@ class SlipMonitor:
 
     def arm(self, left: np.ndarray, right: np.ndarray) -> None:
         """Takes this frame pair as the grip's reference and clears SLIP."""
-        self._disarmed = False
         self._size.reset()
         self._size.check(left, right)
         width = self.params.watch_width_px
         self._arm([to_gray(left, width), to_gray(right, width)])
+        self._disarmed = False
 
     def _arm(self, grays: Sequence[np.ndarray]) -> None:
         p = self.params
