@@ -75,6 +75,23 @@ def test_disarm_stops_the_watch_until_the_next_arm(server, clip):
     assert "jaws" not in answers[3] and answers[3]["index"] == 3
 
 
+def test_pairs_may_carry_their_capture_times(server, clip):
+    url, _, _ = server
+    with open_socket(ws_url(url, "fps=25&width=320&height=240&channels=3&time=1")) as ws:
+        times = []
+        for k, (a, b) in enumerate(clip[:3]):
+            ws.send(np.float64(50.0 + 0.05 * k).astype("<f8").tobytes() + a.tobytes() + b.tobytes())
+            times.append(json.loads(ws.recv(timeout=5))["time_s"])
+        assert times == pytest.approx([0.0, 0.05, 0.10])  # since the first pair's, not k / 25
+        ws.send(clip[3][0].tobytes() + clip[3][1].tobytes())  # no time: 8 bytes short
+        detail, code = refusal(ws)
+    assert code == 1003
+    assert detail == (
+        "frame pair 3: 460800 bytes: a pair of 320x240x3 frames with its capture time (time=1) is "
+        "460808 bytes (the time's 8, then left, then right)"
+    )
+
+
 def test_a_wrong_token_is_refused_at_the_handshake(server):
     url, _, _ = server
     with pytest.raises(InvalidStatus) as refused:
@@ -117,6 +134,7 @@ def test_a_frame_without_markers_names_the_jaw(server, clip):
         ("fps=0&width=320&height=240", "fps=0: must be within [1, 10000]"),
         ("fps=25&width=320&height=240&channels=2", "channels=2: must be 1 (grey) or 3 (RGB)"),
         ("fps=25&width=wide&height=240", "width='wide': not a number"),
+        ("fps=25&width=320&height=240&time=2", "time=2: must be within [0, 1]"),
     ],
 )
 def test_a_bad_query_is_refused_by_name(server, query, rule):

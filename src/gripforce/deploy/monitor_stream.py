@@ -1,11 +1,13 @@
 """The service's slip-monitor stream: a WebSocket that takes frame pairs and answers each one's
 shear state (docs/monitor.md).
 
-    WS /v1/monitor?fps=25&width=320&height=240&channels=3[&method=learned]
+    WS /v1/monitor?fps=25&width=320&height=240&channels=3[&method=learned][&time=1]
 
 The bearer token goes in the ``Authorization`` header, as for every endpoint but /health. Each
 binary message is one frame pair: the left jaw's frame, then the right's, uint8, row-major,
-``height * width * channels`` bytes each (channels 3: RGB, 1: grey). Each is answered with one
+``height * width * channels`` bytes each (channels 3: RGB, 1: grey); with ``time=1`` the pair
+opens with its capture time (8 bytes, float64 little-endian, s on any clock), and the answers'
+times count from the first pair's instead of counting pairs at ``fps``. Each is answered with one
 text message, the monitor's JSON for that pair (as ``gripforce monitor --json`` prints it). A
 text message ``{"arm": true}`` takes the next pair as the grip's reference (a rig sends it when
 its gripper reports the grip); ``{"rearm": true}`` waits for the gels to settle again;
@@ -103,8 +105,10 @@ class MonitorStream:
         method = ws.query_params.get("method", "classical")
         if method not in ("classical", "learned"):
             raise _Refused(1003, f"method={method!r}: must be classical or learned")
+        stamped = _query_number(ws, "time", int, 0, 1, default=0) == 1
         shape = (height, width) if channels == 1 else (height, width, 3)
         one = height * width * channels
+        head = 8 if stamped else 0  # time=1: each pair opens with its capture time, float64 LE
         monitor: SlipMonitor | LearnedMonitor
         if method == "classical":
             monitor = SlipMonitor(fps, self.params)
@@ -132,19 +136,22 @@ class MonitorStream:
                 arm_next = self._command(message["text"], monitor, arm_next)
                 continue
             data = message.get("bytes") or b""
-            if len(data) != 2 * one:
+            if len(data) != head + 2 * one:
+                what = "frames with its capture time (time=1)" if stamped else "frames"
+                order = "the time's 8, then left, then right" if stamped else "left, then right"
                 raise _Refused(
                     1003,
                     f"frame pair {pairs}: {len(data)} bytes: a pair of {width}x{height}x{channels} "
-                    f"frames is {2 * one} bytes (left, then right)",
+                    f"{what} is {head + 2 * one} bytes ({order})",
                 )
-            left = np.frombuffer(data, np.uint8, one).reshape(shape)
-            right = np.frombuffer(data, np.uint8, one, one).reshape(shape)
+            captured = float(np.frombuffer(data, "<f8", 1)[0]) if stamped else None
+            left = np.frombuffer(data, np.uint8, one, head).reshape(shape)
+            right = np.frombuffer(data, np.uint8, one, head + one).reshape(shape)
             try:
                 if arm_next:
                     await run_in_threadpool(monitor.arm, left, right)
                     arm_next = False
-                frame = await run_in_threadpool(monitor.update, left, right)
+                frame = await run_in_threadpool(monitor.update, left, right, captured)
             except MonitorError as exc:
                 raise _Refused(1007, f"frame pair {pairs}: {exc}") from None
             pairs += 1
