@@ -152,7 +152,6 @@ class LearnedMonitor:
         self.fps = float(fps)
         image = any(f not in FEATURE_SETS["markers"] for f in model.features)
         self._watch = GripWatch(fps, model.window_frames, params, image)
-        self._index = -1
         self._over = 0
         self._slip_since: float | None = None
         self._disarmed = False
@@ -168,16 +167,18 @@ class LearnedMonitor:
 
     def rearm(self) -> None:
         """Forgets the grip: waits for the gels to settle again and arms then (clears SLIP)."""
-        self._watch.rearm()
-        self._over = 0
-        self._slip_since = None
-        self._disarmed = False
+        self._forget(disarmed=False)
 
     def disarm(self) -> None:
         """Forgets the grip and stops watching (clears SLIP), as the classical monitor's
         :meth:`~gripforce.monitor.SlipMonitor.disarm`: until :meth:`arm` or :meth:`rearm`."""
-        self.rearm()
-        self._disarmed = True
+        self._forget(disarmed=True)
+
+    def _forget(self, disarmed: bool) -> None:
+        self._watch.rearm()
+        self._over = 0
+        self._slip_since = None
+        self._disarmed = disarmed
 
     @property
     def armed(self) -> bool:
@@ -187,16 +188,16 @@ class LearnedMonitor:
         """The monitor's answer for the next frame pair; ``time_s`` as the classical monitor's
         (:meth:`~gripforce.monitor.SlipMonitor.update`)."""
         t = self._clock.time(time_s)
-        self._index += 1
+        index = self._clock.index
         if self._disarmed:
-            return MonitorFrame(self._index, t, "disarmed", None, None)
+            return MonitorFrame(index, t, "disarmed", None, None)
         seen = self._watch.update(left, right)
         if seen is None:
-            return MonitorFrame(self._index, t, "waiting", None, None)
+            return MonitorFrame(index, t, "waiting", None, None)
         states, x = seen
         score = float(self.model.scores(x[None])[0])
         self._over = self._over + 1 if score > self.model.threshold else 0
         if self._slip_since is None and self._over >= self.model.hold_frames:
             self._slip_since = t
         state: State = "slip" if self._slip_since is not None else "stick"
-        return MonitorFrame(self._index, t, state, states, self._slip_since, slip_score=score)
+        return MonitorFrame(index, t, state, states, self._slip_since, slip_score=score)

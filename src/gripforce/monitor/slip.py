@@ -142,22 +142,22 @@ class PairClock:
 
     def __init__(self, fps: float) -> None:
         self.fps = fps
-        self._index = -1
+        self.index = -1  # the last pair's index (-1 before the first)
         self._first: float | None = None
 
     def time(self, time_s: float | None) -> float:
-        """The next pair's time (s)."""
-        self._index += 1
+        """The next pair's time (s); counts it (``index``)."""
+        self.index += 1
         if time_s is not None and not np.isfinite(time_s):
-            raise MonitorError(f"time_s: {time_s!r} at frame pair {self._index}: must be a finite number")
-        if self._index == 0 and time_s is not None:
+            raise MonitorError(f"time_s: {time_s!r} at frame pair {self.index}: must be a finite number")
+        if self.index == 0 and time_s is not None:
             self._first = time_s
         if (time_s is None) != (self._first is None):
             raise MonitorError(
-                f"time_s: {time_s!r} at frame pair {self._index}: give every pair's capture time, or none"
+                f"time_s: {time_s!r} at frame pair {self.index}: give every pair's capture time, or none"
             )
         if time_s is None or self._first is None:
-            return self._index / self.fps
+            return self.index / self.fps
         return time_s - self._first
 
 
@@ -216,7 +216,6 @@ class SlipMonitor:
         self.fps = float(fps)
         self.params = params = params or MonitorParams()
         self._hold_frames = max(1, round(params.hold_s * fps))
-        self._index = -1
         self._jaws: list[JawShear] | None = None
         self._settling = Settling(fps, params)
         self._size = FrameSize()
@@ -245,18 +244,20 @@ class SlipMonitor:
 
     def rearm(self) -> None:
         """Forgets the grip: waits for the gels to settle again and arms then (clears SLIP)."""
-        self.disarm()
-        self._disarmed = False
+        self._forget(disarmed=False)
 
     def disarm(self) -> None:
         """Forgets the grip and stops watching (clears SLIP): a rig calls it before its gripper
         opens. The pairs after it are answered ``disarmed`` until :meth:`arm` or :meth:`rearm`."""
+        self._forget(disarmed=True)
+
+    def _forget(self, disarmed: bool) -> None:
         self._jaws = None
         self._settling.reset()
         self._size.reset()
         self._over = 0
         self._slip_since = None
-        self._disarmed = True
+        self._disarmed = disarmed
 
     @property
     def armed(self) -> bool:
@@ -267,15 +268,15 @@ class SlipMonitor:
         on any clock; a live sensor's timestamp), which the answers' times count from the first
         pair's; without it a pair's time is its index over ``fps``. The hold is frames at ``fps``."""
         t = self._clock.time(time_s)
-        self._index += 1
+        index = self._clock.index
         if self._disarmed:
-            return MonitorFrame(self._index, t, "disarmed", None, None)
+            return MonitorFrame(index, t, "disarmed", None, None)
         self._size.check(left, right)
         width = self.params.watch_width_px
         grays = [to_gray(left, width), to_gray(right, width)]
         if self._jaws is None:
             if not self._settling.update(grays):
-                return MonitorFrame(self._index, t, "waiting", None, None)
+                return MonitorFrame(index, t, "waiting", None, None)
             self._arm(grays)
         assert self._jaws is not None
         with jaw_named("left"):
@@ -291,4 +292,4 @@ class SlipMonitor:
         if self._slip_since is None and self._over >= self._hold_frames:
             self._slip_since = t
         state: State = "slip" if self._slip_since is not None else "stick"
-        return MonitorFrame(self._index, t, state, states, self._slip_since)
+        return MonitorFrame(index, t, state, states, self._slip_since)
